@@ -1,0 +1,265 @@
+//! The command line: clap derive, one function per subcommand, each a thin call into the library.
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::model::{self, ActFunc, LayerKind, LoadOptions, Network};
+use crate::reference::Reference;
+use crate::target;
+use crate::vectors::{self, CsvOptions};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+const ABOUT: &str = "Compile a trained, quantized multilayer perceptron (model.json v1) into bit-exact, pipelined FPGA hardware.";
+
+const LONG_ABOUT: &str = "\
+Compile a trained, quantized multilayer perceptron (model.json v1) into bit-exact, pipelined FPGA hardware:
+synthesizable Verilog-2001, Vivado TCL and XDC, and resource/latency reports.
+
+Typical use:
+  mlp2rtl check models/cartpole.json                 validate a model and summarise it
+  mlp2rtl sim models/cartpole.json --input x.csv     evaluate it exactly (reference arithmetic)
+  mlp2rtl models/cartpole.json --target zynq7020     generate rtl-out/<name>/
+  mlp2rtl estimate models/cartpole.json --target zynq7020
+  mlp2rtl verify models/cartpole.json --target zynq7020
+
+Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
+a mismatch or an external tool fails.";
+
+#[derive(Parser, Debug)]
+#[command(name = "mlp2rtl", version, about = ABOUT, long_about = LONG_ABOUT, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Model file to compile to hardware (when no subcommand is given).
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub hw: HwArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Validate a model and print a summary: layers, shapes, formats, non-zero weights, accumulators.
+    Check {
+        model: PathBuf,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
+    /// Evaluate a model on CSV vectors with the reference arithmetic (exactly as the spec says).
+    Sim(SimArgs),
+    /// List the target devices and their capacities.
+    Targets,
+    /// Print the resource and latency report without writing RTL.
+    Estimate {
+        model: PathBuf,
+        #[command(flatten)]
+        hw: HwArgs,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct LoadArgs {
+    /// Round weights and biases that are off their grid or out of range (rnd_conv, sat) instead of
+    /// refusing the model; reports the largest change.
+    #[arg(long)]
+    pub quantize_weights: bool,
+}
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct HwArgs {
+    /// Target device (see `mlp2rtl targets`), e.g. zynq7020.
+    #[arg(long, short = 't')]
+    pub target: Option<String>,
+    /// Resource budget: lut=70%,dsp=100%,bram=100%,ff=100% (percent of the device or absolute counts).
+    #[arg(long)]
+    pub budget: Option<String>,
+    /// Clock frequency the design is scheduled for, in MHz.
+    #[arg(long, default_value_t = 200.0)]
+    pub clock_mhz: f64,
+    /// What to minimise: latency (default) or area (under the latency bound --max-latency-ns).
+    #[arg(long, default_value = "latency")]
+    pub objective: String,
+    /// Output folder (default rtl-out/<name>).
+    #[arg(long, short = 'o')]
+    pub out: Option<PathBuf>,
+    /// Overwrite an output folder that holds files mlp2rtl did not generate.
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct SimArgs {
+    pub model: PathBuf,
+    /// CSV file of input vectors (one per line).
+    #[arg(long, short = 'i')]
+    pub input: PathBuf,
+    /// Inputs and outputs are raw integer codes rather than real values.
+    #[arg(long)]
+    pub raw: bool,
+    /// Round real inputs to the input format (rnd_conv, sat) instead of refusing inexact values.
+    #[arg(long)]
+    pub quantize_inputs: bool,
+    /// Write the outputs here instead of standard output.
+    #[arg(long, short = 'o')]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
+
+pub fn load(path: &std::path::Path, args: &LoadArgs) -> Result<Network> {
+    let net = model::load_file(
+        path,
+        &LoadOptions {
+            quantize_weights: args.quantize_weights,
+        },
+    )?;
+    for w in &net.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(r) = &net.quantize_report {
+        eprintln!("{r}");
+    }
+    Ok(net)
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Check { model, load: l }) => cmd_check(&load(&model, &l)?),
+        Some(Command::Sim(a)) => cmd_sim(&a),
+        Some(Command::Targets) => cmd_targets(),
+        Some(Command::Estimate { model, hw, json }) => {
+            let net = load(&model, &hw.load)?;
+            crate::cmd::estimate(&net, &hw, json)
+        }
+        None => match cli.model {
+            Some(model) => {
+                let net = load(&model, &cli.hw.load)?;
+                crate::cmd::compile(&net, &cli.hw)
+            }
+            None => Err(Error::new(
+                ErrorKind::Usage,
+                "no model given. Usage: mlp2rtl MODEL --target T (compile), or a subcommand: check, sim, estimate, targets; see mlp2rtl --help",
+            )),
+        },
+    }
+}
+
+fn cmd_check(net: &Network) -> Result<()> {
+    println!(
+        "model {} (hash {}), from {}",
+        net.name, net.hash, net.source
+    );
+    println!("input: {} × {}", net.input.size, net.input.fmt);
+    println!(
+        "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  {}",
+        "#", "name", "type", "shape", "formats", "nonzero", "accumulator"
+    );
+    for l in &net.layers {
+        let shape = format!("{}→{}", l.n_in, l.n_out);
+        match &l.kind {
+            LayerKind::Dense(d) => {
+                let formats = format!(
+                    "w {} b {} → {}",
+                    d.w_fmt,
+                    if d.bias.is_some() {
+                        d.b_fmt.to_string()
+                    } else {
+                        "-".into()
+                    },
+                    d.result
+                );
+                println!(
+                    "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  {} ({})",
+                    l.index,
+                    l.name,
+                    "dense",
+                    shape,
+                    formats,
+                    format!("{}/{}", d.nonzero_weights(), l.n_in * l.n_out),
+                    d.acc,
+                    if d.acc_auto {
+                        "auto, exact"
+                    } else {
+                        "explicit, wraps"
+                    }
+                );
+            }
+            LayerKind::Act(a) => {
+                let f = match &a.func {
+                    ActFunc::Table(t) => format!(
+                        "→ {} (table {}×{}, range 2^{})",
+                        a.out, t.size, t.fmt, t.range_log2
+                    ),
+                    ActFunc::Exact(_) => format!("→ {} (exact)", a.out),
+                    _ => format!("→ {}", a.out),
+                };
+                println!(
+                    "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  -",
+                    l.index,
+                    l.name,
+                    l.type_name(),
+                    shape,
+                    f,
+                    "-"
+                );
+            }
+        }
+    }
+    println!("output: {} × {}", net.output_size(), net.output_fmt());
+    let total: usize = net
+        .layers
+        .iter()
+        .map(|l| {
+            if let LayerKind::Dense(d) = &l.kind {
+                d.nonzero_weights()
+            } else {
+                0
+            }
+        })
+        .sum();
+    println!("non-zero weights: {total}");
+    Ok(())
+}
+
+fn cmd_sim(a: &SimArgs) -> Result<()> {
+    let net = load(&a.model, &a.load)?;
+    let text = std::fs::read_to_string(&a.input).map_err(|e| Error::io(&a.input, e))?;
+    let xs = vectors::parse_csv(
+        &text,
+        &a.input.display().to_string(),
+        net.input.size,
+        &net.input.fmt,
+        CsvOptions {
+            raw: a.raw,
+            quantize: a.quantize_inputs,
+        },
+    )?;
+    let r = Reference::new(&net);
+    let ys: Vec<Vec<i128>> = xs.iter().map(|x| r.eval(x)).collect();
+    let out = vectors::format_csv(&ys, &net.output_fmt(), a.raw);
+    match &a.output {
+        Some(p) => vectors::write_atomic(p, out.as_bytes()),
+        None => {
+            use std::io::Write;
+            let _ = std::io::stdout().lock().write_all(out.as_bytes());
+            Ok(())
+        }
+    }
+}
+
+fn cmd_targets() -> Result<()> {
+    println!(
+        "{:<12} {:<22} {:>8} {:>8} {:>6} {:>7} {:>7}  {}",
+        "target", "part", "LUT", "FF", "DSP", "BRAM36", "LUTRAM", "family"
+    );
+    for d in target::DEVICES {
+        println!(
+            "{:<12} {:<22} {:>8} {:>8} {:>6} {:>7} {:>7}  {}",
+            d.name, d.part, d.lut, d.ff, d.dsp, d.bram36, d.lutram, d.family
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,9 @@
+//! mlp2rtl: compile trained, quantized multilayer perceptrons into bit-exact FPGA hardware.
+pub mod cli;
+pub mod cmd;
+pub mod error;
+pub mod model;
+pub mod quant;
+pub mod reference;
+pub mod target;
+pub mod vectors;

@@ -1,0 +1,173 @@
+//! The model: parsed (json), checked (validate), and the typed, validated `Network` that every
+//! later stage takes. A `Network` can only be built by `validate`.
+
+pub mod json;
+pub mod names;
+mod validate;
+
+pub use validate::{LoadOptions, load_file, load_str};
+
+use crate::quant::{ActKind, Format};
+
+/// A validated network. Weights are raw codes of their formats.
+#[derive(Debug, Clone)]
+pub struct Network {
+    pub name: String,
+    /// Where the model came from (for messages).
+    pub source: String,
+    /// First 16 hex digits of the SHA-256 of the model file's bytes.
+    pub hash: String,
+    pub input: InputSpec,
+    pub layers: Vec<Layer>,
+    pub output_names: Vec<String>,
+    /// Warnings found while validating (e.g. tables hls4ml computes differently).
+    pub warnings: Vec<String>,
+    /// Largest change made by `--quantize-weights`, as text, if any value was changed.
+    pub quantize_report: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct InputSpec {
+    pub size: usize,
+    pub fmt: Format,
+    pub names: Vec<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Layer {
+    pub name: String,
+    pub index: usize,
+    pub n_in: usize,
+    pub n_out: usize,
+    /// Format of the values this layer reads (previous layer's output, or the input format).
+    pub in_fmt: Format,
+    /// Format of the values it produces.
+    pub out_fmt: Format,
+    pub kind: LayerKind,
+}
+
+#[derive(Debug, Clone)]
+pub enum LayerKind {
+    Dense(Dense),
+    Act(Activation),
+}
+
+#[derive(Debug, Clone)]
+pub struct Dense {
+    /// `w[i][j]`: raw code of the weight from input i to unit j.
+    pub w: Vec<Vec<i128>>,
+    pub w_fmt: Format,
+    /// Raw bias codes (in `b_fmt`), if the layer has a bias.
+    pub bias: Option<Vec<i128>>,
+    pub b_fmt: Format,
+    /// The accumulator format A (resolved when `auto`).
+    pub acc: Format,
+    /// True when A was `auto` (exact; every cast_A is the identity).
+    pub acc_auto: bool,
+    /// The result format R.
+    pub result: Format,
+}
+
+impl Dense {
+    pub fn units(&self) -> usize {
+        self.w.first().map(|r| r.len()).unwrap_or(0)
+    }
+    pub fn bias_raw(&self, j: usize) -> i128 {
+        self.bias.as_ref().map(|b| b[j]).unwrap_or(0)
+    }
+    pub fn nonzero_weights(&self) -> usize {
+        self.w.iter().flatten().filter(|v| **v != 0).count()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Activation {
+    pub func: ActFunc,
+    pub out: Format,
+}
+
+#[derive(Debug, Clone)]
+pub enum ActFunc {
+    /// tanh or sigmoid through an hls4ml-style table.
+    Table(Table),
+    /// tanh or sigmoid, correctly rounded.
+    Exact(ActKind),
+    Relu,
+    HardTanh,
+    /// linear / quantize: a cast.
+    Linear,
+}
+
+#[derive(Debug, Clone)]
+pub struct Table {
+    pub kind: ActKind,
+    /// N (a power of two)
+    pub size: usize,
+    /// log2 of the range R
+    pub range_log2: i32,
+    /// table format T
+    pub fmt: Format,
+    /// table[k] = cast_T(f(2R(k − N/2)/N)), raw codes of T
+    pub entries: Vec<i128>,
+    /// cast_Q(table[k]), raw codes of the layer's output format
+    pub out_entries: Vec<i128>,
+}
+
+impl Table {
+    /// `index = clamp(trunc_toward_zero(x · N/(2R)) + N/2, 0, N−1)` for x = raw · 2^-frac.
+    pub fn index(&self, raw: i128, frac: i32) -> usize {
+        let log2n = self.size.trailing_zeros() as i32;
+        let s = log2n - 1 - self.range_log2 - frac; // x·N/(2R) = raw · 2^s
+        let half = (self.size / 2) as i128;
+        let t: i128 = if s >= 0 {
+            if s >= 100 || raw.unsigned_abs() >= (1u128 << (126 - s as u32).min(126)) {
+                raw.signum() * (1i128 << 100)
+            } else {
+                raw << s
+            }
+        } else {
+            let d = (-s) as u32;
+            if d >= 127 {
+                0
+            } else {
+                let q = raw.unsigned_abs() >> d;
+                if raw < 0 { -(q as i128) } else { q as i128 }
+            }
+        };
+        (t.saturating_add(half)).clamp(0, self.size as i128 - 1) as usize
+    }
+}
+
+impl Layer {
+    pub fn type_name(&self) -> &'static str {
+        match &self.kind {
+            LayerKind::Dense(_) => "dense",
+            LayerKind::Act(a) => match &a.func {
+                ActFunc::Table(t) => t.kind.name(),
+                ActFunc::Exact(k) => k.name(),
+                ActFunc::Relu => "relu",
+                ActFunc::HardTanh => "hard_tanh",
+                ActFunc::Linear => "linear",
+            },
+        }
+    }
+    /// "layer 2 (`fc2`)" — how messages name a layer.
+    pub fn label(&self) -> String {
+        format!("layer {} (`{}`)", self.index, self.name)
+    }
+}
+
+impl Network {
+    pub fn output_fmt(&self) -> Format {
+        self.layers
+            .last()
+            .map(|l| l.out_fmt)
+            .unwrap_or(self.input.fmt)
+    }
+    pub fn output_size(&self) -> usize {
+        self.layers
+            .last()
+            .map(|l| l.n_out)
+            .unwrap_or(self.input.size)
+    }
+}

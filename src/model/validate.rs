@@ -1,0 +1,833 @@
+//! Validation: turns the parsed document into a `Network`, or refuses it with an error that names
+//! the file, the layer (index and name), the field and what was expected.
+
+use super::json::{self, LayerDoc, ModelDoc};
+use super::names::check_name;
+use super::*;
+use crate::error::{Error, Result};
+use crate::quant::{
+    self, Format, Overflow, Rounding, big_to_i128_sat, exact_act_cast, parse_decimal,
+};
+use num_bigint::BigInt;
+use num_traits::ToPrimitive;
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use std::collections::HashSet;
+use std::path::Path;
+
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// Round weights and biases that are off their grid or out of range (rnd_conv, sat) instead of
+    /// refusing them.
+    pub quantize_weights: bool,
+}
+
+pub const FORMAT_TAG: &str = "mlp2rtl.model/1";
+
+/// Reads and validates a model file.
+pub fn load_file(path: &Path, opts: &LoadOptions) -> Result<Network> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Error::model(format!("{}: the file is not UTF-8 text", path.display())))?;
+    load_str(&text, &path.display().to_string(), opts)
+}
+
+/// Validates the text of a model file; `source` names it in messages.
+pub fn load_str(text: &str, source: &str, opts: &LoadOptions) -> Result<Network> {
+    let doc = json::parse(text).map_err(|m| Error::model(format!("{source}: {m}")))?;
+    let mut v = Validator {
+        src: source.to_string(),
+        opts: opts.clone(),
+        warnings: vec![],
+        max_change: None,
+    };
+    let mut net = v.network(doc)?;
+    let digest = Sha256::digest(text.as_bytes());
+    net.hash = digest.iter().take(8).map(|b| format!("{b:02x}")).collect();
+    net.warnings = v.warnings;
+    net.quantize_report = v
+        .max_change
+        .map(|(d, w)| format!("largest change made by --quantize-weights: {d} at {w}"));
+    Ok(net)
+}
+
+struct Validator {
+    src: String,
+    opts: LoadOptions,
+    warnings: Vec<String>,
+    /// (largest |change| as f64 text, where)
+    max_change: Option<(String, String)>,
+}
+
+/// Where a message points.
+#[derive(Clone)]
+struct At {
+    layer: Option<(usize, String)>,
+    field: String,
+}
+
+impl At {
+    fn top(field: &str) -> At {
+        At {
+            layer: None,
+            field: field.to_string(),
+        }
+    }
+    fn describe(&self) -> String {
+        match &self.layer {
+            Some((i, n)) => format!("layer {i} (`{n}`), field `{}`", self.field),
+            None => format!("field `{}`", self.field),
+        }
+    }
+    fn sub(&self, field: &str) -> At {
+        At {
+            layer: self.layer.clone(),
+            field: field.to_string(),
+        }
+    }
+}
+
+impl Validator {
+    fn err(&self, at: &At, msg: impl std::fmt::Display) -> Error {
+        Error::model(format!("{}: {}: {}", self.src, at.describe(), msg))
+    }
+
+    fn network(&mut self, doc: ModelDoc) -> Result<Network> {
+        if doc.format != FORMAT_TAG {
+            return Err(self.err(
+                &At::top("format"),
+                format!(
+                    "unknown format \"{}\"; this mlp2rtl reads \"{FORMAT_TAG}\"",
+                    doc.format.escape_debug()
+                ),
+            ));
+        }
+        check_name(&doc.name).map_err(|m| self.err(&At::top("name"), m))?;
+
+        let size = self.positive_int(&doc.input.size, &At::top("input.size"))?;
+        let in_fmt = self.format(&doc.input.quant, &At::top("input.quant"))?;
+        let input_names = match doc.input.names {
+            Some(names) => {
+                self.name_list(&names, size, &At::top("input.names"))?;
+                names
+            }
+            None => (0..size).map(|i| format!("in{i}")).collect(),
+        };
+        if doc.layers.is_empty() {
+            return Err(self.err(
+                &At::top("layers"),
+                "the layer list is empty; a model needs at least one layer",
+            ));
+        }
+        let mut layers: Vec<Layer> = Vec::new();
+        let mut seen: HashSet<String> = HashSet::new();
+        let mut cur_fmt = in_fmt.plain();
+        let mut cur_n = size;
+        for (index, ld) in doc.layers.into_iter().enumerate() {
+            let name = match &ld.name {
+                Some(n) => {
+                    let at = At {
+                        layer: Some((index, n.escape_debug().to_string())),
+                        field: "name".into(),
+                    };
+                    check_name(n).map_err(|m| self.err(&at, m))?;
+                    n.clone()
+                }
+                None => format!(
+                    "{}{}",
+                    ld.kind.replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
+                    index
+                ),
+            };
+            let at = At {
+                layer: Some((index, name.clone())),
+                field: "name".into(),
+            };
+            if !seen.insert(name.to_ascii_lowercase()) {
+                return Err(self.err(&at, format!("the name \"{name}\" is used by an earlier layer (names are unique ignoring case)")));
+            }
+            let layer = self.layer(ld, index, name, cur_fmt, cur_n)?;
+            cur_fmt = layer.out_fmt;
+            cur_n = layer.n_out;
+            layers.push(layer);
+        }
+        let output_names = match doc.output.and_then(|o| o.names) {
+            Some(names) => {
+                self.name_list(&names, cur_n, &At::top("output.names"))?;
+                names
+            }
+            None => (0..cur_n).map(|i| format!("out{i}")).collect(),
+        };
+        Ok(Network {
+            name: doc.name,
+            source: self.src.clone(),
+            hash: String::new(),
+            input: InputSpec {
+                size,
+                fmt: in_fmt,
+                names: input_names,
+            },
+            layers,
+            output_names,
+            warnings: vec![],
+            quantize_report: None,
+        })
+    }
+
+    fn name_list(&self, names: &[String], n: usize, at: &At) -> Result<()> {
+        if names.len() != n {
+            return Err(self.err(
+                at,
+                format!("has {} names but there are {} values", names.len(), n),
+            ));
+        }
+        let mut seen = HashSet::new();
+        for (i, name) in names.iter().enumerate() {
+            let a = at.sub(&format!("{}[{i}]", at.field));
+            check_name(name).map_err(|m| self.err(&a, m))?;
+            if !seen.insert(name.to_ascii_lowercase()) {
+                return Err(self.err(
+                    &a,
+                    format!("\"{name}\" appears twice (names are unique ignoring case)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn positive_int(&self, v: &Value, at: &At) -> Result<usize> {
+        let text = match v {
+            Value::Number(n) => n.to_string(),
+            other => {
+                return Err(self.err(
+                    at,
+                    format!("expected a positive integer, got {}", short(other)),
+                ));
+            }
+        };
+        match text.parse::<i64>() {
+            Ok(n) if n >= 1 && n <= 1 << 20 => Ok(n as usize),
+            Ok(n) if n < 1 => Err(self.err(at, format!("expected a positive integer, got {n}"))),
+            Ok(n) => Err(self.err(at, format!("{n} is larger than the supported 1048576"))),
+            Err(_) => Err(self.err(at, format!("expected a positive integer, got {text}"))),
+        }
+    }
+
+    fn format(&self, v: &Value, at: &At) -> Result<Format> {
+        let f = match v {
+            Value::String(s) => Format::parse(s).map_err(|m| self.err(at, m))?,
+            Value::Object(map) => {
+                for k in map.keys() {
+                    if !["bits", "integer", "signed", "rounding", "overflow"].contains(&k.as_str())
+                    {
+                        return Err(self.err(at, format!("unknown field `{k}` in a format object (expected bits, integer, signed, rounding, overflow)")));
+                    }
+                }
+                let num = |k: &str| -> Result<i64> {
+                    match map.get(k) {
+                        Some(Value::Number(n)) => n
+                            .to_string()
+                            .parse::<i64>()
+                            .ok()
+                            .filter(|v| v.abs() < 1 << 20)
+                            .ok_or_else(|| {
+                                self.err(at, format!("`{k}` must be an integer, got {n}"))
+                            }),
+                        Some(o) => {
+                            Err(self.err(at, format!("`{k}` must be an integer, got {}", short(o))))
+                        }
+                        None => Err(self.err(at, format!("a format object needs `{k}`"))),
+                    }
+                };
+                let bits = num("bits")?;
+                let int = num("integer")?;
+                if bits < 0 {
+                    return Err(self.err(at, format!("`bits` must be at least 1, got {bits}")));
+                }
+                let signed = match map.get("signed") {
+                    None => true,
+                    Some(Value::Bool(b)) => *b,
+                    Some(o) => {
+                        return Err(self.err(
+                            at,
+                            format!("`signed` must be true or false, got {}", short(o)),
+                        ));
+                    }
+                };
+                let mode = |k: &str| -> Result<Option<String>> {
+                    match map.get(k) {
+                        None => Ok(None),
+                        Some(Value::String(s)) => Ok(Some(s.clone())),
+                        Some(o) => {
+                            Err(self.err(at, format!("`{k}` must be a string, got {}", short(o))))
+                        }
+                    }
+                };
+                let rounding = match mode("rounding")? {
+                    None => Rounding::Trn,
+                    Some(s) => Rounding::parse(&s).ok_or_else(|| {
+                        self.err(at, format!("unknown rounding mode \"{}\" (expected trn, trn_zero, rnd, rnd_zero, rnd_inf, rnd_min_inf, rnd_conv)", s.escape_debug()))
+                    })?,
+                };
+                let overflow = match mode("overflow")? {
+                    None => Overflow::Wrap,
+                    Some(s) => Overflow::parse(&s).ok_or_else(|| {
+                        self.err(at, format!("unknown overflow mode \"{}\" (expected wrap, sat, sat_zero, sat_sym)", s.escape_debug()))
+                    })?,
+                };
+                Format {
+                    bits: bits as u32,
+                    int: int as i32,
+                    signed,
+                    rounding,
+                    overflow,
+                }
+            }
+            other => {
+                return Err(self.err(
+                    at,
+                    format!("expected a format such as \"Q14.4\", got {}", short(other)),
+                ));
+            }
+        };
+        f.check_model_limits()
+            .map_err(|m| self.err(at, format!("{m} (in {f})")))?;
+        Ok(f)
+    }
+
+    fn layer(
+        &mut self,
+        ld: LayerDoc,
+        index: usize,
+        name: String,
+        in_fmt: Format,
+        n_in: usize,
+    ) -> Result<Layer> {
+        let base = At {
+            layer: Some((index, name.clone())),
+            field: "type".into(),
+        };
+        let allowed: &[&str] = match ld.kind.as_str() {
+            "dense" => &["units", "weight_quant", "bias_quant", "accum_quant", "result_quant", "kernel", "kernel_raw", "bias", "bias_raw", "use_bias"],
+            "tanh" | "sigmoid" => &["quant", "table"],
+            "relu" | "hard_tanh" | "linear" | "quantize" => &["quant"],
+            other => {
+                return Err(self.err(&base, format!(
+                    "unknown layer type \"{}\" (expected dense, tanh, sigmoid, relu, hard_tanh, linear or quantize)",
+                    other.escape_debug()
+                )))
+            }
+        };
+        for f in ld.present_fields() {
+            if !allowed.contains(&f) {
+                return Err(self.err(
+                    &base.sub(f),
+                    format!(
+                        "a {} layer has no field `{f}` (its fields: {})",
+                        ld.kind,
+                        allowed.join(", ")
+                    ),
+                ));
+            }
+        }
+        if ld.kind == "dense" {
+            return self.dense(ld, index, name, in_fmt, n_in);
+        }
+        let q_at = base.sub("quant");
+        let out = match &ld.quant {
+            Some(q) => self.format(q, &q_at)?,
+            None if matches!(ld.kind.as_str(), "relu" | "linear" | "quantize") => in_fmt.plain(),
+            None => {
+                return Err(self.err(
+                    &q_at,
+                    format!("a {} layer needs `quant` (its output format)", ld.kind),
+                ));
+            }
+        };
+        let func = match ld.kind.as_str() {
+            "relu" => ActFunc::Relu,
+            "hard_tanh" => ActFunc::HardTanh,
+            "linear" | "quantize" => ActFunc::Linear,
+            k => {
+                let kind = if k == "tanh" {
+                    ActKind::Tanh
+                } else {
+                    ActKind::Sigmoid
+                };
+                match &ld.table {
+                    None => {
+                        if out.frac() > 120 {
+                            return Err(self.err(
+                                &q_at,
+                                format!(
+                                    "{out} has {} fractional bits; exact {k} supports at most 120",
+                                    out.frac()
+                                ),
+                            ));
+                        }
+                        ActFunc::Exact(kind)
+                    }
+                    Some(t) => ActFunc::Table(self.table(t, kind, &out, &base.sub("table"))?),
+                }
+            }
+        };
+        Ok(Layer {
+            name,
+            index,
+            n_in,
+            n_out: n_in,
+            in_fmt,
+            out_fmt: out,
+            kind: LayerKind::Act(Activation { func, out }),
+        })
+    }
+
+    fn table(&mut self, v: &Value, kind: ActKind, out: &Format, at: &At) -> Result<Table> {
+        let default_range = match kind {
+            ActKind::Tanh => 4.0,
+            ActKind::Sigmoid => 8.0,
+        };
+        let (mut size, mut range_text, mut fmt) =
+            (1024usize, format!("{default_range}"), Format::q(18, 8));
+        match v {
+            Value::String(s) if s == "hls4ml" => {}
+            Value::Object(map) => {
+                for (k, val) in map {
+                    match k.as_str() {
+                        "size" => {
+                            let n = self.positive_int(val, &at.sub("table.size"))?;
+                            if !n.is_power_of_two() || !(2..=65536).contains(&n) {
+                                return Err(self.err(
+                                    &at.sub("table.size"),
+                                    format!("{n} is not a power of two from 2 to 65536"),
+                                ));
+                            }
+                            size = n;
+                        }
+                        "range" => match val {
+                            Value::Number(n) => range_text = n.to_string(),
+                            o => {
+                                return Err(self.err(
+                                    &at.sub("table.range"),
+                                    format!(
+                                        "expected a power of two such as 4.0, got {}",
+                                        short(o)
+                                    ),
+                                ));
+                            }
+                        },
+                        "quant" => fmt = self.format(val, &at.sub("table.quant"))?,
+                        other => return Err(self.err(
+                            at,
+                            format!(
+                                "unknown field `{other}` in a table (expected size, range, quant)"
+                            ),
+                        )),
+                    }
+                }
+            }
+            o => {
+                return Err(self.err(
+                    at,
+                    format!(
+                        "expected \"hls4ml\" or an object {{size, range, quant}}, got {}",
+                        short(o)
+                    ),
+                ));
+            }
+        }
+        let range_log2 = parse_decimal(&range_text)
+            .and_then(|d| {
+                // a power of two 2^r: d·2^-r == 1 for some r in a sane span
+                (-64..=64).find(|r| {
+                    d.exact_raw(-*r)
+                        .map(|v| v == BigInt::from(1))
+                        .unwrap_or(false)
+                })
+            })
+            .ok_or_else(|| {
+                self.err(
+                    &at.sub("table.range"),
+                    format!("{range_text} is not a power of two"),
+                )
+            })?;
+        let log2n = size.trailing_zeros() as i32;
+        let arg_frac = log2n - 1 - range_log2;
+        if fmt.frac() > 120 {
+            return Err(self.err(
+                &at.sub("table.quant"),
+                format!("{fmt} has more than 120 fractional bits"),
+            ));
+        }
+        let entries: Vec<i128> = (0..size)
+            .map(|k| exact_act_cast(kind, k as i128 - (size / 2) as i128, arg_frac, &fmt))
+            .collect();
+        let out_entries = entries
+            .iter()
+            .map(|&e| quant::cast(e, fmt.frac(), out))
+            .collect();
+        if fmt.frac() > 15 {
+            self.warnings.push(format!(
+                "{}: {}: the table format {fmt} has {} fractional bits; hls4ml computes its entries in single precision and agrees with this table only up to 15",
+                self.src, at.describe(), fmt.frac()
+            ));
+        }
+        Ok(Table {
+            kind,
+            size,
+            range_log2,
+            fmt,
+            entries,
+            out_entries,
+        })
+    }
+
+    fn dense(
+        &mut self,
+        ld: LayerDoc,
+        index: usize,
+        name: String,
+        in_fmt: Format,
+        n_in: usize,
+    ) -> Result<Layer> {
+        let at = At {
+            layer: Some((index, name.clone())),
+            field: "units".into(),
+        };
+        let units = match &ld.units {
+            Some(u) => self.positive_int(u, &at)?,
+            None => return Err(self.err(&at, "a dense layer needs `units` (a positive integer)")),
+        };
+        let w_fmt = match &ld.weight_quant {
+            Some(q) => self.format(q, &at.sub("weight_quant"))?,
+            None => {
+                return Err(self.err(
+                    &at.sub("weight_quant"),
+                    "a dense layer needs `weight_quant`",
+                ));
+            }
+        };
+        let w = match (&ld.kernel, &ld.kernel_raw) {
+            (Some(_), Some(_)) => {
+                return Err(self.err(
+                    &at.sub("kernel_raw"),
+                    "give `kernel` or `kernel_raw`, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(self.err(
+                    &at.sub("kernel"),
+                    "a dense layer needs `kernel` (or `kernel_raw`)",
+                ));
+            }
+            (Some(k), None) => self.matrix(k, n_in, units, &w_fmt, false, &at.sub("kernel"))?,
+            (None, Some(k)) => self.matrix(k, n_in, units, &w_fmt, true, &at.sub("kernel_raw"))?,
+        };
+        if ld.use_bias == Some(false) && (ld.bias.is_some() || ld.bias_raw.is_some()) {
+            return Err(self.err(&at.sub("use_bias"), "is false but the layer gives a bias"));
+        }
+        let (bias, b_fmt) = match (&ld.bias, &ld.bias_raw) {
+            (Some(_), Some(_)) => {
+                return Err(self.err(&at.sub("bias_raw"), "give `bias` or `bias_raw`, not both"));
+            }
+            (None, None) => (None, w_fmt),
+            (b, braw) => {
+                let b_fmt = match &ld.bias_quant {
+                    Some(q) => self.format(q, &at.sub("bias_quant"))?,
+                    None => {
+                        return Err(self.err(
+                            &at.sub("bias_quant"),
+                            "a layer with a bias needs `bias_quant`",
+                        ));
+                    }
+                };
+                let (v, raw, field) = match (b, braw) {
+                    (Some(v), _) => (v, false, "bias"),
+                    (_, Some(v)) => (v, true, "bias_raw"),
+                    _ => unreachable!(),
+                };
+                let m = self.matrix(v, 1, units, &b_fmt, raw, &at.sub(field))?;
+                (Some(m.into_iter().next().unwrap()), b_fmt)
+            }
+        };
+        let (acc, acc_auto) = match &ld.accum_quant {
+            None => (
+                self.auto_acc(&w, &bias, &in_fmt, &w_fmt, &b_fmt, &at.sub("accum_quant"))?,
+                true,
+            ),
+            Some(Value::String(s)) if s == "auto" => (
+                self.auto_acc(&w, &bias, &in_fmt, &w_fmt, &b_fmt, &at.sub("accum_quant"))?,
+                true,
+            ),
+            Some(v) => {
+                let a = self.format(v, &at.sub("accum_quant"))?;
+                if a.rounding != Rounding::Trn || a.overflow != Overflow::Wrap {
+                    return Err(self.err(
+                        &at.sub("accum_quant"),
+                        format!("{a}: an accumulator is always trn/wrap (saturation would make the order of summation matter); write {}", a.plain()),
+                    ));
+                }
+                (a, false)
+            }
+        };
+        let result = match &ld.result_quant {
+            Some(q) => self.format(q, &at.sub("result_quant"))?,
+            None => {
+                if acc.bits > quant::MAX_MODEL_BITS {
+                    return Err(self.err(
+                        &at.sub("result_quant"),
+                        format!("is not given, so the output would be the {}-bit accumulator {acc}; a layer output is at most 64 bits: give `result_quant`", acc.bits),
+                    ));
+                }
+                acc
+            }
+        };
+        Ok(Layer {
+            name,
+            index,
+            n_in,
+            n_out: units,
+            in_fmt,
+            out_fmt: result,
+            kind: LayerKind::Dense(Dense {
+                w,
+                w_fmt,
+                bias,
+                b_fmt,
+                acc,
+                acc_auto,
+                result,
+            }),
+        })
+    }
+
+    /// The exact accumulator of the spec's `auto`.
+    fn auto_acc(
+        &self,
+        w: &[Vec<i128>],
+        bias: &Option<Vec<i128>>,
+        x: &Format,
+        wf: &Format,
+        bf: &Format,
+        at: &At,
+    ) -> Result<Format> {
+        let pf = x.frac() + wf.frac();
+        let f = if bias.is_some() {
+            pf.max(bf.frac())
+        } else {
+            pf
+        };
+        let too_wide = || {
+            self.err(at, "the exact (`auto`) accumulator would be wider than 128 bits; give a narrower `accum_quant`")
+        };
+        let units = w.first().map(|r| r.len()).unwrap_or(0);
+        let (xmin, xmax) = (x.min_raw(), x.max_raw());
+        let mut lo_all: i128 = 0;
+        let mut hi_all: i128 = 0;
+        for j in 0..units {
+            let mut lo: i128 = 0;
+            let mut hi: i128 = 0;
+            for row in w {
+                let wv = row[j];
+                if wv == 0 {
+                    continue;
+                }
+                let a = wv.checked_mul(xmin).ok_or_else(too_wide)?;
+                let b = wv.checked_mul(xmax).ok_or_else(too_wide)?;
+                let a = quant::align(a, pf, f).ok_or_else(too_wide)?;
+                let b = quant::align(b, pf, f).ok_or_else(too_wide)?;
+                lo = lo.checked_add(a.min(b)).ok_or_else(too_wide)?;
+                hi = hi.checked_add(a.max(b)).ok_or_else(too_wide)?;
+            }
+            if let Some(b) = bias {
+                let bv = quant::align(b[j], bf.frac(), f).ok_or_else(too_wide)?;
+                lo = lo.checked_add(bv).ok_or_else(too_wide)?;
+                hi = hi.checked_add(bv).ok_or_else(too_wide)?;
+            }
+            if j == 0 {
+                lo_all = lo;
+                hi_all = hi;
+            } else {
+                lo_all = lo_all.min(lo);
+                hi_all = hi_all.max(hi);
+            }
+        }
+        let bits = quant::signed_width(lo_all, hi_all);
+        if bits > quant::MAX_INTERNAL_BITS {
+            return Err(too_wide());
+        }
+        Ok(Format::q(bits, bits as i32 - f))
+    }
+
+    /// A `[rows][cols]` matrix of values on `fmt`'s grid (or raw codes when `raw`).
+    fn matrix(
+        &mut self,
+        v: &Value,
+        rows: usize,
+        cols: usize,
+        fmt: &Format,
+        raw: bool,
+        at: &At,
+    ) -> Result<Vec<Vec<i128>>> {
+        let what = if rows == 1 && (at.field == "bias" || at.field == "bias_raw") {
+            "bias"
+        } else {
+            "kernel"
+        };
+        let outer = match v {
+            Value::Array(a) => a,
+            o => return Err(self.err(at, format!("expected an array, got {}", short(o)))),
+        };
+        if what == "kernel" && outer.len() != rows {
+            let hint = if outer.len() == cols
+                && outer
+                    .first()
+                    .map(|r| r.as_array().map(|x| x.len()) == Some(rows))
+                    .unwrap_or(false)
+            {
+                " (it looks transposed: the layout is [inputs][units], as Keras)"
+            } else {
+                ""
+            };
+            return Err(self.err(at, format!("has {} rows but the layer has {rows} inputs; expected shape [{rows}][{cols}] (inputs × units){hint}", outer.len())));
+        }
+        let mut m = Vec::with_capacity(rows);
+        for i in 0..rows {
+            let row: &Vec<Value> = if what == "bias" {
+                outer
+            } else {
+                match &outer[i] {
+                    Value::Array(r) => r,
+                    o => {
+                        return Err(self.err(
+                            at,
+                            format!(
+                                "row {i}: expected an array of {cols} numbers, got {}",
+                                short(o)
+                            ),
+                        ));
+                    }
+                }
+            };
+            if row.len() != cols {
+                return Err(if what == "bias" {
+                    self.err(
+                        at,
+                        format!("has {} values but the layer has {cols} units", row.len()),
+                    )
+                } else {
+                    self.err(at, format!("row {i} has {} values but the layer has {cols} units; expected shape [{rows}][{cols}] (inputs × units)", row.len()))
+                });
+            }
+            let mut out = Vec::with_capacity(cols);
+            for (j, val) in row.iter().enumerate() {
+                let pos = if what == "bias" {
+                    format!("element {j}")
+                } else {
+                    format!("row {i}, column {j}")
+                };
+                out.push(self.value(val, fmt, raw, at, &pos)?);
+            }
+            m.push(out);
+        }
+        Ok(m)
+    }
+
+    fn value(&mut self, val: &Value, fmt: &Format, raw: bool, at: &At, pos: &str) -> Result<i128> {
+        let text = match val {
+            Value::Number(n) => n.to_string(),
+            Value::String(s)
+                if ["nan", "inf", "-inf", "+inf", "infinity", "-infinity"]
+                    .contains(&s.to_ascii_lowercase().as_str()) =>
+            {
+                return Err(self.err(at, format!("{pos}: {s} is not a finite number")));
+            }
+            o => return Err(self.err(at, format!("{pos}: expected a number, got {}", short(o)))),
+        };
+        if raw {
+            let code: Option<BigInt> = text.parse().ok();
+            let code =
+                code.ok_or_else(|| self.err(at, format!("{pos}: {text} is not an integer code")))?;
+            return match code.to_i128().filter(|c| fmt.contains_raw(*c)) {
+                Some(c) => Ok(c),
+                None => Err(self.err(
+                    at,
+                    format!(
+                        "{pos}: code {code} is outside {fmt}'s codes {}..{}",
+                        fmt.min_raw(),
+                        fmt.max_raw()
+                    ),
+                )),
+            };
+        }
+        let d = parse_decimal(&text)
+            .ok_or_else(|| self.err(at, format!("{pos}: {text} is not a finite number")))?;
+        let f = fmt.frac();
+        if let Some(r) = d
+            .exact_raw(f)
+            .and_then(|r| r.to_i128())
+            .filter(|r| fmt.contains_raw(*r))
+        {
+            return Ok(r);
+        }
+        let lo = fmt.min_raw();
+        let hi = fmt.max_raw();
+        let clampb = |b: BigInt| big_to_i128_sat(&b).clamp(lo, hi);
+        if self.opts.quantize_weights {
+            let q = clampb(d.round_conv_raw(f));
+            let change = (text.parse::<f64>().unwrap_or(0.0) - fmt.to_f64(q)).abs();
+            let better = match &self.max_change {
+                None => true,
+                Some((c, _)) => change > c.parse::<f64>().unwrap_or(0.0),
+            };
+            if better {
+                self.max_change = Some((
+                    format!("{change:e}"),
+                    format!("{} {pos} ({text} → {})", at.describe(), fmt.decimal(q)),
+                ));
+            }
+            return Ok(q);
+        }
+        let (fl, ce) = d.floor_ceil_raw(f);
+        let (fl, ce) = (big_to_i128_sat(&fl), big_to_i128_sat(&ce));
+        let out_of_range = fl == ce || fl >= hi || ce <= lo;
+        let (fl, ce) = (fl.clamp(lo, hi), ce.clamp(lo, hi));
+        let msg = if out_of_range {
+            format!(
+                "{pos}: {text} is outside the range of {fmt} [{}, {}] (nearest representable: {}); use --quantize-weights to saturate",
+                fmt.decimal(lo),
+                fmt.decimal(hi),
+                if d.is_negative() {
+                    fmt.decimal(lo)
+                } else {
+                    fmt.decimal(hi)
+                }
+            )
+        } else {
+            format!(
+                "{pos}: {text} is not on the grid of {fmt} (step 2^{}); the nearest representable values are {} and {}; use --quantize-weights to round",
+                -f,
+                fmt.decimal(fl),
+                fmt.decimal(ce)
+            )
+        };
+        Err(self.err(at, msg))
+    }
+}
+
+fn short(v: &Value) -> String {
+    let s = v.to_string();
+    if s.len() > 40 {
+        format!(
+            "{}…",
+            &s[..s
+                .char_indices()
+                .take_while(|(i, _)| *i < 40)
+                .last()
+                .map(|(i, _)| i)
+                .unwrap_or(0)]
+        )
+    } else {
+        s
+    }
+}

@@ -1,0 +1,217 @@
+//! The reference evaluator: the network computed with `quant` exactly as the spec's formulas say,
+//! with no notion of time. It is the executable form of the model format's arithmetic.
+
+use crate::model::{ActFunc, Dense, Layer, LayerKind, Network};
+use crate::quant::{self, Format, cast, exact_act_cast, wrap_bits};
+
+/// A network prepared for fast evaluation (sparse weights, precomputed shifts).
+pub struct Reference<'a> {
+    net: &'a Network,
+    layers: Vec<Prepared>,
+}
+
+enum Prepared {
+    /// Exact (`auto`) accumulator that fits 64 bits with 64-bit products: wrapping i64 arithmetic
+    /// is exact modulo 2^64 and the true sum fits, so the result is exact.
+    Auto64 {
+        units: Vec<(i64, Vec<(usize, i64)>)>,
+        prod_shift: u32,
+        acc_frac: i32,
+        result: Format,
+    },
+    /// Exact accumulator in i128.
+    Auto128 {
+        units: Vec<(i128, Vec<(usize, i128)>)>,
+        prod_shift: u32,
+        acc_frac: i32,
+        result: Format,
+    },
+    /// Explicit accumulator A: every term cast to A (trn, wrap), the sum wraps in A.
+    Narrow {
+        units: Vec<(i128, Vec<(usize, i128)>)>,
+        in_frac: i32,
+        w_frac: i32,
+        acc: Format,
+        result: Format,
+    },
+    Act,
+}
+
+/// Prepared per-unit data of a dense layer: (aligned bias, nonzero (input, weight) pairs).
+fn sparse_units(d: &Dense) -> Vec<Vec<(usize, i128)>> {
+    (0..d.units())
+        .map(|j| {
+            d.w.iter()
+                .enumerate()
+                .filter(|(_, r)| r[j] != 0)
+                .map(|(i, r)| (i, r[j]))
+                .collect()
+        })
+        .collect()
+}
+
+impl<'a> Reference<'a> {
+    pub fn new(net: &'a Network) -> Reference<'a> {
+        let layers = net.layers.iter().map(prepare).collect();
+        Reference { net, layers }
+    }
+
+    /// Evaluates one vector of raw input codes; returns raw output codes.
+    pub fn eval(&self, x: &[i128]) -> Vec<i128> {
+        let mut cur = x.to_vec();
+        for (l, p) in self.net.layers.iter().zip(&self.layers) {
+            cur = eval_layer(l, p, &cur);
+        }
+        cur
+    }
+
+    /// Evaluates one vector and returns the output of every layer (index k = layer k).
+    pub fn trace(&self, x: &[i128]) -> Vec<Vec<i128>> {
+        let mut out = Vec::with_capacity(self.layers.len());
+        let mut cur = x.to_vec();
+        for (l, p) in self.net.layers.iter().zip(&self.layers) {
+            cur = eval_layer(l, p, &cur);
+            out.push(cur.clone());
+        }
+        out
+    }
+}
+
+fn prepare(l: &Layer) -> Prepared {
+    let LayerKind::Dense(d) = &l.kind else {
+        return Prepared::Act;
+    };
+    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+    let sparse = sparse_units(d);
+    if d.acc_auto {
+        let f = d.acc.frac();
+        let prod_shift = (f - pf) as u32;
+        let bias: Vec<i128> = (0..d.units())
+            .map(|j| {
+                quant::align(d.bias_raw(j), d.b_fmt.frac(), f)
+                    .expect("validated: the auto accumulator holds the bias")
+            })
+            .collect();
+        if d.acc.bits <= 64 && l.in_fmt.bits + d.w_fmt.bits <= 64 {
+            let units = sparse
+                .into_iter()
+                .zip(bias)
+                .map(|(ws, b)| {
+                    (
+                        b as i64,
+                        ws.into_iter().map(|(i, w)| (i, w as i64)).collect(),
+                    )
+                })
+                .collect();
+            return Prepared::Auto64 {
+                units,
+                prod_shift,
+                acc_frac: f,
+                result: d.result,
+            };
+        }
+        return Prepared::Auto128 {
+            units: bias.into_iter().zip(sparse).collect(),
+            prod_shift,
+            acc_frac: f,
+            result: d.result,
+        };
+    }
+    let bias: Vec<i128> = (0..d.units())
+        .map(|j| cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc))
+        .collect();
+    Prepared::Narrow {
+        units: bias.into_iter().zip(sparse).collect(),
+        in_frac: l.in_fmt.frac(),
+        w_frac: d.w_fmt.frac(),
+        acc: d.acc,
+        result: d.result,
+    }
+}
+
+fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
+    match p {
+        Prepared::Auto64 {
+            units,
+            prod_shift,
+            acc_frac,
+            result,
+        } => units
+            .iter()
+            .map(|(b, ws)| {
+                let mut acc = *b;
+                for &(i, w) in ws {
+                    acc = acc.wrapping_add((x[i] as i64).wrapping_mul(w).wrapping_shl(*prod_shift));
+                }
+                cast(acc as i128, *acc_frac, result)
+            })
+            .collect(),
+        Prepared::Auto128 {
+            units,
+            prod_shift,
+            acc_frac,
+            result,
+        } => units
+            .iter()
+            .map(|(b, ws)| {
+                let mut acc = *b;
+                for &(i, w) in ws {
+                    acc = acc.wrapping_add(x[i].wrapping_mul(w).wrapping_shl(*prod_shift));
+                }
+                cast(acc, *acc_frac, result)
+            })
+            .collect(),
+        Prepared::Narrow {
+            units,
+            in_frac,
+            w_frac,
+            acc,
+            result,
+        } => units
+            .iter()
+            .map(|(b, ws)| {
+                let mut s = *b;
+                for &(i, w) in ws {
+                    s = s.wrapping_add(cast(x[i] * w, in_frac + w_frac, acc));
+                }
+                cast(wrap_bits(s, acc.bits, acc.signed), acc.frac(), result)
+            })
+            .collect(),
+        Prepared::Act => {
+            let LayerKind::Act(a) = &l.kind else {
+                unreachable!()
+            };
+            let fx = l.in_fmt.frac();
+            x.iter()
+                .map(|&v| act_scalar(&a.func, v, fx, &a.out))
+                .collect()
+        }
+    }
+}
+
+/// One element of an activation layer: input raw code `v` at `frac` fractional bits.
+pub fn act_scalar(func: &ActFunc, v: i128, frac: i32, out: &Format) -> i128 {
+    match func {
+        ActFunc::Table(t) => t.out_entries[t.index(v, frac)],
+        ActFunc::Exact(kind) => exact_act_cast(*kind, v, frac, out),
+        ActFunc::Relu => cast(v.max(0), frac, out),
+        ActFunc::Linear => cast(v, frac, out),
+        ActFunc::HardTanh => {
+            let (v, f) = hard_tanh_clamp(v, frac);
+            cast(v, f, out)
+        }
+    }
+}
+
+/// clamp(x, −1, 1) on a grid fine enough to hold ±1: returns (raw, frac).
+pub fn hard_tanh_clamp(v: i128, frac: i32) -> (i128, i32) {
+    let f = frac.max(0);
+    let one = 1i128 << f.min(126);
+    let x = if frac < 0 {
+        // |x| ≥ 2 whenever x ≠ 0 on this grid: only its sign matters
+        v.signum() * one * 2
+    } else {
+        v
+    };
+    (x.clamp(-one, one), f)
+}
