@@ -2,8 +2,10 @@
 pub mod cli;
 pub mod cmd;
 pub mod error;
+pub mod hw;
 pub mod model;
 pub mod quant;
 pub mod reference;
+pub mod sim;
 pub mod target;
 pub mod vectors;

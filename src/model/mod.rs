@@ -116,25 +116,11 @@ pub struct Table {
 impl Table {
     /// `index = clamp(trunc_toward_zero(x · N/(2R)) + N/2, 0, N−1)` for x = raw · 2^-frac.
     pub fn index(&self, raw: i128, frac: i32) -> usize {
-        let log2n = self.size.trailing_zeros() as i32;
-        let s = log2n - 1 - self.range_log2 - frac; // x·N/(2R) = raw · 2^s
-        let half = (self.size / 2) as i128;
-        let t: i128 = if s >= 0 {
-            if s >= 100 || raw.unsigned_abs() >= (1u128 << (126 - s as u32).min(126)) {
-                raw.signum() * (1i128 << 100)
-            } else {
-                raw << s
-            }
-        } else {
-            let d = (-s) as u32;
-            if d >= 127 {
-                0
-            } else {
-                let q = raw.unsigned_abs() >> d;
-                if raw < 0 { -(q as i128) } else { q as i128 }
-            }
-        };
-        (t.saturating_add(half)).clamp(0, self.size as i128 - 1) as usize
+        crate::quant::table_index(raw, self.shift(frac), self.size)
+    }
+    /// The shift s with x·N/(2R) = raw · 2^s for inputs with `frac` fractional bits.
+    pub fn shift(&self, frac: i32) -> i32 {
+        self.size.trailing_zeros() as i32 - 1 - self.range_log2 - frac
     }
 }
 

@@ -2,7 +2,7 @@
 //! arithmetic. A double-precision evaluation with an error margin settles almost every input;
 //! the rest (values within a few ulps of a rounding boundary) are recomputed with big integers.
 
-use super::{Format, Overflow, cast};
+use super::{Format, cast};
 use num_bigint::BigInt;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
@@ -34,17 +34,7 @@ impl ActKind {
     }
 }
 
-/// Rounds a real `m · 2^e` (exact double parts) to `to`'s grid without overflow handling.
-fn grid_of(raw: i128, frac: i32, to: &Format) -> i128 {
-    let wide = Format {
-        bits: 128,
-        int: 128 - to.frac(),
-        signed: true,
-        rounding: to.rounding,
-        overflow: Overflow::Sat,
-    };
-    cast(raw, frac, &wide)
-}
+use super::round_to_grid as grid_of;
 
 /// Exact parts of a finite double: `(m, f)` with value = m · 2^-f.
 fn f64_parts(v: f64) -> (i128, i32) {
@@ -197,7 +187,7 @@ fn exp_neg(zn: &BigInt, zf: i32, p: u32) -> BigInt {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quant::Rounding;
+    use crate::quant::{Overflow, Rounding};
 
     #[test]
     fn known_values() {

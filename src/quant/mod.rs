@@ -474,6 +474,36 @@ pub fn cast(raw: i128, from_frac: i32, to: &Format) -> i128 {
     }
 }
 
+/// Rounds `raw · 2^-from_frac` onto `to`'s grid with its rounding mode, without any overflow
+/// handling (the result may lie outside `to`'s range).
+pub fn round_to_grid(raw: i128, from_frac: i32, to: &Format) -> i128 {
+    let wide = Format {
+        bits: 128,
+        int: 128 - to.frac(),
+        signed: true,
+        rounding: to.rounding,
+        overflow: Overflow::Sat,
+    };
+    cast(raw, from_frac, &wide)
+}
+
+/// The interval of `cast_fmt(v)` for every v in `[lo, hi]` (raw codes at `from_frac`).
+pub fn cast_interval(lo: i128, hi: i128, from_frac: i32, fmt: &Format) -> (i128, i128) {
+    let (ql, qh) = (
+        round_to_grid(lo, from_frac, fmt),
+        round_to_grid(hi, from_frac, fmt),
+    );
+    let (mn, mx) = (fmt.min_raw(), fmt.max_raw());
+    if ql >= mn && qh <= mx {
+        return (cast(lo, from_frac, fmt), cast(hi, from_frac, fmt));
+    }
+    match fmt.overflow {
+        Overflow::Wrap => (mn, mx),
+        Overflow::Sat | Overflow::SatSym => (cast(lo, from_frac, fmt), cast(hi, from_frac, fmt)),
+        Overflow::SatZero => (ql.clamp(mn, mx).min(0), qh.clamp(mn, mx).max(0)),
+    }
+}
+
 /// Aligns a raw code from `from_frac` to `to_frac ≥ from_frac` exactly (a left shift).
 /// Returns None when the result does not fit in i128.
 pub fn align(raw: i128, from_frac: i32, to_frac: i32) -> Option<i128> {
@@ -487,6 +517,28 @@ pub fn align(raw: i128, from_frac: i32, to_frac: i32) -> Option<i128> {
     }
     let v = raw << s;
     if v >> s == raw { Some(v) } else { None }
+}
+
+/// The hls4ml table index: `clamp(trunc_toward_zero(raw · 2^shift) + size/2, 0, size − 1)`.
+pub fn table_index(raw: i128, shift: i32, size: usize) -> usize {
+    let half = (size / 2) as i128;
+    let t: i128 = if shift >= 0 {
+        let s = shift as u32;
+        if s >= 100 || (raw != 0 && raw.unsigned_abs() >= (1u128 << (126 - s))) {
+            raw.signum() << 100
+        } else {
+            raw << s
+        }
+    } else {
+        let d = (-shift) as u32;
+        if d >= 127 {
+            0
+        } else {
+            let q = (raw.unsigned_abs() >> d) as i128;
+            if raw < 0 { -q } else { q }
+        }
+    };
+    t.saturating_add(half).clamp(0, size as i128 - 1) as usize
 }
 
 /// Smallest signed width holding every integer of `[lo, hi]` (at least 1).

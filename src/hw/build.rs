@@ -1,0 +1,1073 @@
+//! Builds the `Datapath` for a network under a binding plan: one choice per layer, made by the
+//! scheduler. Widths come from exact interval analysis of every node (the `ranges` pass is the
+//! interval bookkeeping here); zero weights produce no hardware.
+
+use super::csd::csd;
+use super::*;
+use crate::error::{Error, ErrorKind, Result};
+use crate::model::{ActFunc, Dense, Layer, LayerKind, Network};
+use crate::quant::{self, Format, signed_width, unsigned_width};
+use crate::reference::hard_tanh_clamp;
+use crate::target::Device;
+
+/// How one layer is bound to hardware.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LayerChoice {
+    /// Dense layer as fully parallel constant shift-add adder trees in LUTs (II = 1).
+    Lut,
+    /// Dense layer on `dsps` time-shared DSP multiply-accumulate units.
+    Dsp { dsps: usize },
+    /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
+    Act { lanes: usize, block: bool },
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Plan {
+    pub layers: Vec<LayerChoice>,
+}
+
+/// Exact interval of a node's values.
+type Iv = (i128, i128);
+
+struct Builder<'a> {
+    g: DiGraph<Node, ()>,
+    iv: Vec<Iv>,
+    dev: &'a Device,
+    /// Combinational time available per cycle (ns).
+    avail: f64,
+}
+
+/// Width and signedness of a node holding values in `iv`.
+fn width_of(iv: Iv, signed: bool) -> u32 {
+    if signed {
+        signed_width(iv.0, iv.1)
+    } else {
+        unsigned_width(iv.1.max(0))
+    }
+}
+
+impl<'a> Builder<'a> {
+    fn add(
+        &mut self,
+        op: Op,
+        iv: Iv,
+        signed: bool,
+        layer: Option<usize>,
+        cycle: u32,
+        label: String,
+    ) -> NodeId {
+        let width = width_of(iv, signed);
+        self.add_w(op, iv, width, signed, layer, cycle, label)
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn add_w(
+        &mut self,
+        op: Op,
+        iv: Iv,
+        width: u32,
+        signed: bool,
+        layer: Option<usize>,
+        cycle: u32,
+        label: String,
+    ) -> NodeId {
+        let srcs = op.sources();
+        let id = self.g.add_node(Node {
+            op,
+            width,
+            signed,
+            layer,
+            cycle,
+            label,
+        });
+        for s in srcs {
+            self.g.add_edge(s, id, ());
+        }
+        self.iv.push(iv);
+        debug_assert_eq!(self.iv.len(), self.g.node_count());
+        id
+    }
+    fn ivl(&self, n: NodeId) -> Iv {
+        self.iv[n.index()]
+    }
+    fn cycle(&self, n: NodeId) -> u32 {
+        self.g[n].cycle
+    }
+    fn konst(&mut self, v: i128, layer: Option<usize>, label: String) -> NodeId {
+        self.add(Op::Const { value: v }, (v, v), true, layer, 0, label)
+    }
+    fn reg(&mut self, src: NodeId, en: Option<Taps>, cycle: u32, label: String) -> NodeId {
+        let (iv, w, s, layer) = (
+            self.ivl(src),
+            self.g[src].width,
+            self.g[src].signed,
+            self.g[src].layer,
+        );
+        self.add_w(Op::Reg { src, en }, iv, w, s, layer, cycle, label)
+    }
+    /// Delay of an adder of width w (ns).
+    fn t_add(&self, w: u32) -> f64 {
+        self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
+    }
+    /// Delay of a cast (rounding increment + overflow detection).
+    fn t_cast(&self, w: u32) -> f64 {
+        2.0 * self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
+    }
+    fn cast(
+        &mut self,
+        src: NodeId,
+        from_frac: i32,
+        fmt: Format,
+        layer: usize,
+        label: String,
+    ) -> NodeId {
+        let (lo, hi) = self.ivl(src);
+        let iv = quant::cast_interval(lo, hi, from_frac, &fmt);
+        let c = self.cycle(src);
+        // the node holds raw codes of fmt: its width is the format's, its interval possibly narrower
+        self.add_w(
+            Op::Cast {
+                src,
+                from_frac,
+                fmt,
+            },
+            iv,
+            fmt.bits,
+            fmt.signed,
+            Some(layer),
+            c,
+            label,
+        )
+    }
+}
+
+fn term_iv(iv: Iv, shift: u32, neg: bool) -> Iv {
+    let (a, b) = (iv.0 << shift, iv.1 << shift);
+    if neg { (-b, -a) } else { (a, b) }
+}
+
+fn taps_range(from: u32, n: u32) -> Taps {
+    (from..from + n).collect()
+}
+
+/// Builds the datapath of `net` under `plan`.
+pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result<Datapath> {
+    if plan.layers.len() != net.layers.len() {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            "internal: plan does not match the network",
+        ));
+    }
+    let period = 1000.0 / clock_mhz;
+    let mut b = Builder {
+        g: DiGraph::new(),
+        iv: vec![],
+        dev,
+        avail: (period - dev.t_reg).max(0.2),
+    };
+    // input capture: one register per used input, enabled by the accept (tap 0)
+    let used: Vec<bool> = input_use(net);
+    let fmt = net.input.fmt;
+    let mut cur: Vec<NodeId> = Vec::with_capacity(net.input.size);
+    for e in 0..net.input.size {
+        if used[e] {
+            let iv = (fmt.min_raw(), fmt.max_raw());
+            let i = b.add_w(
+                Op::Input { elem: e },
+                iv,
+                fmt.bits,
+                fmt.signed,
+                None,
+                0,
+                format!("in{e}"),
+            );
+            cur.push(b.reg(i, Some(vec![0]), 1, format!("in{e}_q")));
+        } else {
+            // an input nobody reads: a constant stands in for it (it is never used)
+            cur.push(b.konst(0, None, format!("in{e}_unused")));
+        }
+    }
+    let mut start = 1u32;
+    let mut plans = Vec::new();
+    let mut layer_outputs = Vec::new();
+    for (l, choice) in net.layers.iter().zip(&plan.layers) {
+        let (out, lp) = match (&l.kind, choice) {
+            (LayerKind::Dense(d), LayerChoice::Lut) => dense_lut(&mut b, l, d, &cur, start)?,
+            (LayerKind::Dense(d), LayerChoice::Dsp { dsps }) => {
+                dense_dsp(&mut b, l, d, &cur, start, *dsps)?
+            }
+            (LayerKind::Act(_), LayerChoice::Act { lanes, block }) => {
+                act(&mut b, l, &cur, start, *lanes, *block)?
+            }
+            _ => {
+                return Err(Error::new(
+                    ErrorKind::Hardware,
+                    format!("internal: choice {choice:?} does not fit {}", l.label()),
+                ));
+            }
+        };
+        start = lp.start_cycle + lp.latency;
+        plans.push(lp);
+        layer_outputs.push(out.clone());
+        cur = out;
+    }
+    let latency = start;
+    let ii = plans.iter().map(|p| p.reuse).max().unwrap_or(1).max(1);
+    let dp = Datapath {
+        name: net.name.clone(),
+        graph: b.g,
+        in_fmt: net.input.fmt,
+        out_fmt: net.output_fmt(),
+        n_in: net.input.size,
+        n_out: net.output_size(),
+        outputs: cur,
+        layer_outputs,
+        latency,
+        ii,
+        layers: plans,
+        clock_mhz,
+    };
+    Ok(dp)
+}
+
+/// Which inputs some unit of the first dense layer reads (all of them if the first layer is not
+/// dense).
+fn input_use(net: &Network) -> Vec<bool> {
+    match net.layers.first().map(|l| &l.kind) {
+        Some(LayerKind::Dense(d)) => d.w.iter().map(|row| row.iter().any(|&w| w != 0)).collect(),
+        _ => vec![true; net.input.size],
+    }
+}
+
+/// For unit j: the accumulator frac F, the shift applied to products, the aligned bias.
+struct UnitArith {
+    f: i32,
+    prod_shift: u32,
+}
+
+fn unit_arith(l: &Layer, d: &Dense) -> UnitArith {
+    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+    if d.acc_auto {
+        UnitArith {
+            f: d.acc.frac(),
+            prod_shift: (d.acc.frac() - pf) as u32,
+        }
+    } else {
+        UnitArith {
+            f: d.acc.frac(),
+            prod_shift: 0,
+        }
+    }
+}
+
+/// Level-synchronous balanced adder tree over `terms`, registering a whole level when its
+/// arrival time would exceed the clock. Returns (sum node, registers inserted, arrival ns).
+/// `wrap` forces every adder to that width (explicit narrow accumulators).
+fn adder_tree(
+    b: &mut Builder,
+    mut level: Vec<(Term, f64)>,
+    layer: usize,
+    label: &str,
+    wrap: Option<u32>,
+    adders: &mut u32,
+) -> (NodeId, u32, f64) {
+    let mut regs = 0u32;
+    let mut depth = 0;
+    loop {
+        if level.len() == 1 && !level[0].0.neg && level[0].0.shift == 0 {
+            return (level[0].0.src, regs, level[0].1);
+        }
+        // pair neighbours
+        let mut next: Vec<(NodeId, f64)> = Vec::new();
+        let mut i = 0;
+        let mut planned: Vec<(Vec<Term>, f64, Iv)> = Vec::new();
+        while i < level.len() {
+            let n = if i + 1 < level.len() { 2 } else { 1 };
+            let ts: Vec<Term> = level[i..i + n].iter().map(|t| t.0.clone()).collect();
+            let arr = level[i..i + n].iter().map(|t| t.1).fold(0.0, f64::max);
+            let iv = ts.iter().fold((0i128, 0i128), |acc, t| {
+                let ti = term_iv(b.ivl(t.src), t.shift, t.neg);
+                (acc.0 + ti.0, acc.1 + ti.1)
+            });
+            planned.push((ts, arr, iv));
+            i += n;
+        }
+        // would this level be too slow? then register the current level's sources first
+        let fresh = level.iter().all(|t| t.1 == 0.0);
+        let slow = !fresh
+            && planned.iter().any(|(ts, arr, iv)| {
+                ts.len() > 1
+                    && arr + b.t_add(wrap.unwrap_or_else(|| signed_width(iv.0, iv.1))) > b.avail
+            });
+        if slow {
+            for (t, arr) in level.iter_mut() {
+                let c = b.cycle(t.src) + 1;
+                t.src = b.reg(t.src, None, c, format!("{label}_p{depth}"));
+                *arr = 0.0;
+            }
+            regs += 1;
+            continue;
+        }
+        for (ts, arr, iv) in planned {
+            if ts.len() == 1 && !ts[0].neg && ts[0].shift == 0 {
+                next.push((ts[0].src, arr));
+                continue;
+            }
+            let c = b.cycle(ts[0].src);
+            let (iv, w) = match wrap {
+                Some(w) => ((quant::min_signed(w), quant::max_signed(w)), w),
+                None => (iv, signed_width(iv.0, iv.1)),
+            };
+            let t = b.t_add(w);
+            *adders += (ts.len() > 1) as u32;
+            let n = b.add_w(
+                Op::Add { terms: ts },
+                iv,
+                w,
+                true,
+                Some(layer),
+                c,
+                format!("{label}_a{depth}"),
+            );
+            next.push((n, arr + t));
+        }
+        level = next
+            .into_iter()
+            .map(|(n, a)| {
+                (
+                    Term {
+                        src: n,
+                        shift: 0,
+                        neg: false,
+                    },
+                    a,
+                )
+            })
+            .collect();
+        depth += 1;
+    }
+}
+
+fn dense_lut(
+    b: &mut Builder,
+    l: &Layer,
+    d: &Dense,
+    x: &[NodeId],
+    start: u32,
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let ua = unit_arith(l, d);
+    let li = l.index;
+    let mut sums: Vec<(NodeId, u32, f64)> = Vec::new();
+    let mut adders = 0u32;
+    let mut mults = 0u32;
+    for j in 0..d.units() {
+        let label = format!("{}_u{j}", l.name);
+        let bias = d.bias_raw(j);
+        let mut leaves: Vec<(Term, f64)> = Vec::new();
+        if d.acc_auto {
+            for (i, row) in d.w.iter().enumerate() {
+                if row[j] == 0 {
+                    continue;
+                }
+                mults += 1;
+                for (k, neg) in csd(row[j]) {
+                    leaves.push((
+                        Term {
+                            src: x[i],
+                            shift: k + ua.prod_shift,
+                            neg,
+                        },
+                        0.0,
+                    ));
+                }
+            }
+            let bv = quant::align(bias, d.b_fmt.frac(), ua.f).expect("validated");
+            if bv != 0 || leaves.is_empty() {
+                let c = b.konst(bv, Some(li), format!("{label}_bias"));
+                leaves.push((
+                    Term {
+                        src: c,
+                        shift: 0,
+                        neg: false,
+                    },
+                    0.0,
+                ));
+            }
+        } else {
+            // explicit accumulator A: every product is cast to A (trn, wrap) on its own
+            let pf = l.in_fmt.frac() + d.w_fmt.frac();
+            for (i, row) in d.w.iter().enumerate() {
+                if row[j] == 0 {
+                    continue;
+                }
+                mults += 1;
+                let digits: Vec<(Term, f64)> = csd(row[j])
+                    .into_iter()
+                    .map(|(k, neg)| {
+                        (
+                            Term {
+                                src: x[i],
+                                shift: k,
+                                neg,
+                            },
+                            0.0,
+                        )
+                    })
+                    .collect();
+                let (p, _, arr) =
+                    adder_tree(b, digits, li, &format!("{label}_m{i}"), None, &mut adders);
+                let c = b.cast(p, pf, d.acc, li, format!("{label}_m{i}_a"));
+                leaves.push((
+                    Term {
+                        src: c,
+                        shift: 0,
+                        neg: false,
+                    },
+                    arr + b.dev.t_lut,
+                ));
+            }
+            let bv = quant::cast(bias, d.b_fmt.frac(), &d.acc);
+            if bv != 0 || leaves.is_empty() {
+                let c = b.konst(bv, Some(li), format!("{label}_bias"));
+                leaves.push((
+                    Term {
+                        src: c,
+                        shift: 0,
+                        neg: false,
+                    },
+                    0.0,
+                ));
+            }
+        }
+        // constant leaves carry no cycle; give them the input's cycle
+        for (t, _) in &leaves {
+            if matches!(b.g[t.src].op, Op::Const { .. }) {
+                b.g[t.src].cycle = start;
+            }
+        }
+        let wrap = if d.acc_auto { None } else { Some(d.acc.bits) };
+        let (sum, _, arr) = align_tree(b, leaves, li, &label, wrap, &mut adders);
+        sums.push((sum, 0, arr));
+    }
+    // cast to R, registering first when the cast would not fit the cycle
+    let mut casts = Vec::new();
+    for (j, (s, _, arr)) in sums.iter().enumerate() {
+        let mut s = *s;
+        let w = b.g[s].width;
+        if *arr + b.t_cast(w) > b.avail {
+            let c = b.cycle(s) + 1;
+            s = b.reg(s, None, c, format!("{}_u{j}_pc", l.name));
+        }
+        casts.push(b.cast(s, ua.f, d.result, li, format!("{}_u{j}_r", l.name)));
+    }
+    let done = casts
+        .iter()
+        .map(|&c| b.cycle(c))
+        .max()
+        .unwrap_or(start)
+        .max(start);
+    let mut outs = Vec::new();
+    for (j, c) in casts.into_iter().enumerate() {
+        let mut c = c;
+        while b.cycle(c) < done {
+            let cy = b.cycle(c) + 1;
+            c = b.reg(c, None, cy, format!("{}_u{j}_d", l.name));
+        }
+        outs.push(b.reg(c, Some(vec![done]), done + 1, format!("{}_y{j}", l.name)));
+    }
+    let latency = done + 1 - start;
+    Ok((
+        outs,
+        LayerPlan {
+            index: li,
+            name: l.name.clone(),
+            kind: "dense".into(),
+            binding: "lut-shift-add".into(),
+            reuse: 1,
+            parallel: d.units() as u32,
+            multipliers: mults,
+            adders,
+            start_cycle: start,
+            latency,
+            stages: done - start,
+            out_width: d.result.bits,
+            reason: String::new(),
+        },
+    ))
+}
+
+/// An adder tree whose leaves may sit at different cycles (products registered inside their own
+/// trees): delays the early ones first so every adder reads values of one cycle.
+fn align_tree(
+    b: &mut Builder,
+    mut leaves: Vec<(Term, f64)>,
+    layer: usize,
+    label: &str,
+    wrap: Option<u32>,
+    adders: &mut u32,
+) -> (NodeId, u32, f64) {
+    let top = leaves
+        .iter()
+        .map(|(t, _)| b.cycle(t.src))
+        .max()
+        .unwrap_or(0);
+    for (i, (t, arr)) in leaves.iter_mut().enumerate() {
+        while b.cycle(t.src) < top {
+            if matches!(b.g[t.src].op, Op::Const { .. }) {
+                b.g[t.src].cycle = top;
+                break;
+            }
+            let c = b.cycle(t.src) + 1;
+            t.src = b.reg(t.src, None, c, format!("{label}_l{i}d"));
+            *arr = 0.0;
+        }
+    }
+    adder_tree(b, leaves, layer, label, wrap, adders)
+}
+
+fn dense_dsp(
+    b: &mut Builder,
+    l: &Layer,
+    d: &Dense,
+    x: &[NodeId],
+    o: u32,
+    dsps: usize,
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let ua = unit_arith(l, d);
+    let li = l.index;
+    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+    let units = d.units();
+    // units with work, heaviest first, spread over the DSPs (longest-processing-time first)
+    let ops: Vec<Vec<(usize, i128)>> = (0..units)
+        .map(|j| {
+            d.w.iter()
+                .enumerate()
+                .filter(|(_, r)| r[j] != 0)
+                .map(|(i, r)| (i, r[j]))
+                .collect()
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..units).filter(|&j| !ops[j].is_empty()).collect();
+    order.sort_by_key(|&j| (std::cmp::Reverse(ops[j].len()), j));
+    let p = dsps.clamp(1, order.len().max(1));
+    let mut bins: Vec<Vec<usize>> = vec![vec![]; p];
+    let mut load = vec![0usize; p];
+    for j in order {
+        let k = (0..p).min_by_key(|&k| (load[k], k)).unwrap();
+        load[k] += ops[j].len();
+        bins[k].push(j);
+    }
+    for bin in bins.iter_mut() {
+        bin.sort();
+    }
+    let r = load.iter().copied().max().unwrap_or(0).max(1) as u32;
+    let mut outs: Vec<Option<NodeId>> = vec![None; units];
+    let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
+    let (xw, ww) = (l.in_fmt.bits + (!l.in_fmt.signed) as u32, d.w_fmt.bits);
+    let mut used_dsps = 0u32;
+    for (k, bin) in bins.iter().enumerate() {
+        if bin.is_empty() {
+            continue;
+        }
+        used_dsps += 1;
+        let label = format!("{}_d{k}", l.name);
+        // the phase program: (unit, input, weight) in order
+        let mut prog: Vec<(usize, usize, i128)> = Vec::new();
+        let mut first: Vec<(usize, u32)> = Vec::new(); // (unit, first phase)
+        let mut last: Vec<(usize, u32)> = Vec::new();
+        for &j in bin {
+            first.push((j, prog.len() as u32));
+            for &(i, w) in &ops[j] {
+                prog.push((j, i, w));
+            }
+            last.push((j, prog.len() as u32 - 1));
+        }
+        // operand muxes, grouped by source
+        let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
+        let mut wcases: Vec<(Taps, i128)> = Vec::new();
+        for (ph, &(_, i, w)) in prog.iter().enumerate() {
+            let t = o + ph as u32;
+            match xcases.iter_mut().find(|c| c.1 == x[i]) {
+                Some(c) => c.0.push(t),
+                None => xcases.push((vec![t], x[i])),
+            }
+            match wcases.iter_mut().find(|c| c.1 == w) {
+                Some(c) => c.0.push(t),
+                None => wcases.push((vec![t], w)),
+            }
+        }
+        let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
+            let v = b.ivl(c.1);
+            (a.0.min(v.0), a.1.max(v.1))
+        });
+        let xiv = (xiv.0.min(0), xiv.1.max(0));
+        let xm = b.add(
+            Op::Mux {
+                cases: xcases,
+                default: None,
+            },
+            xiv,
+            true,
+            Some(li),
+            o,
+            format!("{label}_xm"),
+        );
+        let wcases: Vec<(Taps, NodeId)> = wcases
+            .into_iter()
+            .map(|(t, w)| (t, b.konst(w, Some(li), format!("{label}_w"))))
+            .collect();
+        let wiv = (d.w_fmt.min_raw().min(0), d.w_fmt.max_raw().max(0));
+        let wm = b.add(
+            Op::Mux {
+                cases: wcases,
+                default: None,
+            },
+            wiv,
+            true,
+            Some(li),
+            o,
+            format!("{label}_wm"),
+        );
+        let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
+        let wr = b.reg(wm, None, o + 1, format!("{label}_wr"));
+        let piv = {
+            let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
+            (*c.iter().min().unwrap(), *c.iter().max().unwrap())
+        };
+        let _ = (xw, ww);
+        let prod = b.add(
+            Op::Mul { a: xr, b: wr },
+            piv,
+            true,
+            Some(li),
+            o + 1,
+            format!("{label}_m"),
+        );
+        // accumulator: width from the exact intervals of its units (the sum wraps, so partial
+        // sums may exceed it while the final value is exact)
+        let (acc_iv, acc_w, addend) = if d.acc_auto {
+            let mut lo = 0i128;
+            let mut hi = 0i128;
+            for &j in bin {
+                let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
+                let (mut a, mut c) = (bv, bv);
+                for &(i, w) in &ops[j] {
+                    let v = b.ivl(x[i]);
+                    let (p0, p1) = ((w * v.0) << ua.prod_shift, (w * v.1) << ua.prod_shift);
+                    a += p0.min(p1);
+                    c += p0.max(p1);
+                }
+                lo = lo.min(a);
+                hi = hi.max(c);
+            }
+            let w = signed_width(lo, hi);
+            (
+                (quant::min_signed(w), quant::max_signed(w)),
+                w,
+                Term {
+                    src: prod,
+                    shift: ua.prod_shift,
+                    neg: false,
+                },
+            )
+        } else {
+            let pc = b.cast(prod, pf, d.acc, li, format!("{label}_mc"));
+            let w = d.acc.bits;
+            (
+                (quant::min_signed(w), quant::max_signed(w)),
+                w,
+                Term {
+                    src: pc,
+                    shift: 0,
+                    neg: false,
+                },
+            )
+        };
+        // feedback: the bias at a unit's first phase, else the running sum
+        let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
+        for &(j, ph) in &first {
+            let bv = if d.acc_auto {
+                quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
+            } else {
+                quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
+            };
+            let c = b.konst(bv, Some(li), format!("{label}_b{j}"));
+            match bcases.iter_mut().find(|c2| c2.1 == c) {
+                Some(c2) => c2.0.push(o + ph + 1),
+                None => bcases.push((vec![o + ph + 1], c)),
+            }
+        }
+        let fb = b.add_w(
+            Op::Mux {
+                cases: bcases,
+                default: None,
+            },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li),
+            o + 1,
+            format!("{label}_fb"),
+        );
+        let sum = b.add_w(
+            Op::Add {
+                terms: vec![
+                    addend,
+                    Term {
+                        src: fb,
+                        shift: 0,
+                        neg: false,
+                    },
+                ],
+            },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li),
+            o + 1,
+            format!("{label}_s"),
+        );
+        let acc = b.add_w(
+            Op::Reg { src: sum, en: None },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li),
+            o + 2,
+            format!("{label}_acc"),
+        );
+        // close the loop: the mux default reads the accumulator register
+        if let Op::Mux { default, .. } = &mut b.g[fb].op {
+            *default = Some(acc);
+        }
+        b.g.add_edge(acc, fb, ());
+        let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));
+        for &(j, ph) in &last {
+            let is_last = ph + 1 == prog.len() as u32;
+            let src = if is_last {
+                cast
+            } else {
+                b.reg(
+                    cast,
+                    Some(vec![o + ph + 2]),
+                    o + ph + 3,
+                    format!("{}_u{j}_st", l.name),
+                )
+            };
+            outs[j] = Some(b.reg(src, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
+        }
+    }
+    // units without weights: constant cast_R(bias)
+    for j in 0..units {
+        if outs[j].is_none() {
+            let v = if d.acc_auto {
+                let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
+                quant::cast(bv, ua.f, &d.result)
+            } else {
+                let bv = quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc);
+                quant::cast(bv, d.acc.frac(), &d.result)
+            };
+            let c = b.add_w(
+                Op::Const { value: v },
+                (v, v),
+                d.result.bits,
+                d.result.signed,
+                Some(li),
+                cap + 1,
+                format!("{}_y{j}_const", l.name),
+            );
+            outs[j] = Some(c);
+        }
+    }
+    let outs: Vec<NodeId> = outs.into_iter().map(|o| o.unwrap()).collect();
+    Ok((
+        outs,
+        LayerPlan {
+            index: li,
+            name: l.name.clone(),
+            kind: "dense".into(),
+            binding: "dsp-mac".into(),
+            reuse: r,
+            parallel: used_dsps,
+            multipliers: used_dsps,
+            adders: used_dsps,
+            start_cycle: o,
+            latency: r + 2,
+            stages: 2,
+            out_width: d.result.bits,
+            reason: String::new(),
+        },
+    ))
+}
+
+fn act(
+    b: &mut Builder,
+    l: &Layer,
+    x: &[NodeId],
+    o: u32,
+    lanes: usize,
+    block: bool,
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let LayerKind::Act(a) = &l.kind else {
+        unreachable!()
+    };
+    let li = l.index;
+    let n = l.n_in;
+    let fx = l.in_fmt.frac();
+    let out = a.out;
+    // element-wise logic (relu, hard_tanh, linear): clamp + cast, one register
+    let rom_data: Option<(Vec<i128>, Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>)> = match &a
+        .func
+    {
+        ActFunc::Table(t) => {
+            let log2n = t.size.trailing_zeros() as i32;
+            let shift = log2n - 1 - t.range_log2 - fx;
+            let size = t.size;
+            let lname = l.name.clone();
+            Some((
+                t.out_entries.clone(),
+                Box::new(move |b: &mut Builder, src: NodeId, c: u32| {
+                    b.add(
+                        Op::TableIndex { src, shift, size },
+                        (0, size as i128 - 1),
+                        false,
+                        Some(li),
+                        c,
+                        format!("{lname}_ix"),
+                    )
+                }),
+            ))
+        }
+        ActFunc::Exact(kind) => {
+            // a function ROM over the inputs that can occur, clipped where the result is constant
+            let (ilo, ihi) = x.iter().fold((i128::MAX, i128::MIN), |acc, &e| {
+                let v = b.ivl(e);
+                (acc.0.min(v.0), acc.1.max(v.1))
+            });
+            let fo = out.frac().max(0) as f64;
+            let xsat = match kind {
+                quant::ActKind::Tanh => ((fo + 6.0) * std::f64::consts::LN_2) / 2.0 + 1.0,
+                quant::ActKind::Sigmoid => (fo + 6.0) * std::f64::consts::LN_2 + 1.0,
+            };
+            let lim = if fx >= 0 && fx < 100 {
+                (xsat * (fx as f64).exp2()).ceil() as i128
+            } else {
+                i128::MAX / 4
+            };
+            let lo = ilo.max(-lim);
+            let hi = ihi.min(lim).max(lo);
+            if hi - lo + 1 > 65536 {
+                return Err(Error::new(
+                    ErrorKind::Hardware,
+                    format!(
+                        "{}: {}: an exact {} over inputs of {} needs a ROM of {} entries (more than 65536); use a table (\"table\": \"hls4ml\") or a narrower input format",
+                        "model",
+                        l.label(),
+                        kind.name(),
+                        l.in_fmt,
+                        hi - lo + 1
+                    ),
+                ));
+            }
+            let data: Vec<i128> = (lo..=hi)
+                .map(|v| quant::exact_act_cast(*kind, v, fx, &out))
+                .collect();
+            let lname = l.name.clone();
+            Some((
+                data,
+                Box::new(move |b: &mut Builder, src: NodeId, c: u32| {
+                    b.add(
+                        Op::RangeIndex { src, lo, hi },
+                        (0, hi - lo),
+                        false,
+                        Some(li),
+                        c,
+                        format!("{lname}_ix"),
+                    )
+                }),
+            ))
+        }
+        _ => None,
+    };
+    let Some((data, index)) = rom_data else {
+        let mut outs = Vec::new();
+        for (e, &s) in x.iter().enumerate() {
+            let (v, f) = match &a.func {
+                ActFunc::Relu => {
+                    let iv = b.ivl(s);
+                    let c = b.add(
+                        Op::Clamp {
+                            src: s,
+                            lo: Some(0),
+                            hi: None,
+                        },
+                        (iv.0.max(0), iv.1.max(0)),
+                        true,
+                        Some(li),
+                        o,
+                        format!("{}_e{e}_c", l.name),
+                    );
+                    (c, fx)
+                }
+                ActFunc::HardTanh => {
+                    let (_, f) = hard_tanh_clamp(0, fx);
+                    let s2 = if f != fx {
+                        // bring x onto a grid that holds ±1 (x is a multiple of 2 here)
+                        let iv = b.ivl(s);
+                        let sh = (f - fx) as u32;
+                        b.add(
+                            Op::Add {
+                                terms: vec![Term {
+                                    src: s,
+                                    shift: sh,
+                                    neg: false,
+                                }],
+                            },
+                            (iv.0 << sh, iv.1 << sh),
+                            true,
+                            Some(li),
+                            o,
+                            format!("{}_e{e}_al", l.name),
+                        )
+                    } else {
+                        s
+                    };
+                    let one = 1i128 << f;
+                    let iv = b.ivl(s2);
+                    let c = b.add(
+                        Op::Clamp {
+                            src: s2,
+                            lo: Some(-one),
+                            hi: Some(one),
+                        },
+                        (iv.0.clamp(-one, one), iv.1.clamp(-one, one)),
+                        true,
+                        Some(li),
+                        o,
+                        format!("{}_e{e}_c", l.name),
+                    );
+                    (c, f)
+                }
+                _ => (s, fx),
+            };
+            let c = b.cast(v, f, out, li, format!("{}_e{e}_q", l.name));
+            outs.push(b.reg(c, Some(vec![o]), o + 1, format!("{}_y{e}", l.name)));
+        }
+        return Ok((
+            outs,
+            LayerPlan {
+                index: li,
+                name: l.name.clone(),
+                kind: l.type_name().into(),
+                binding: "logic".into(),
+                reuse: 1,
+                parallel: n as u32,
+                multipliers: 0,
+                adders: 0,
+                start_cycle: o,
+                latency: 1,
+                stages: 0,
+                out_width: out.bits,
+                reason: String::new(),
+            },
+        ));
+    };
+    let lanes = lanes.clamp(1, n);
+    let m = n.div_ceil(lanes) as u32; // phases per lane
+    let style = if block {
+        RomStyle::Block
+    } else {
+        RomStyle::Distributed
+    };
+    let oiv = data
+        .iter()
+        .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+    let mut outs: Vec<Option<NodeId>> = vec![None; n];
+    let cap = o + m; // common copy into the hold registers
+    for lane in 0..lanes {
+        let elems: Vec<usize> = (lane..n).step_by(lanes).collect();
+        if elems.is_empty() {
+            continue;
+        }
+        let src = if elems.len() == 1 {
+            x[elems[0]]
+        } else {
+            let cases: Vec<(Taps, NodeId)> = elems
+                .iter()
+                .enumerate()
+                .map(|(p, &e)| (vec![o + p as u32], x[e]))
+                .collect();
+            let iv = elems.iter().fold((i128::MAX, i128::MIN), |acc, &e| {
+                let v = b.ivl(x[e]);
+                (acc.0.min(v.0), acc.1.max(v.1))
+            });
+            b.add(
+                Op::Mux {
+                    cases,
+                    default: None,
+                },
+                (iv.0.min(0), iv.1.max(0)),
+                true,
+                Some(li),
+                o,
+                format!("{}_l{lane}_xm", l.name),
+            )
+        };
+        let addr = index(b, src, o);
+        let en = taps_range(o, elems.len() as u32);
+        let rom = b.add_w(
+            Op::Rom {
+                addr,
+                data: data.clone(),
+                en: Some(en),
+                style,
+            },
+            oiv,
+            out.bits,
+            out.signed,
+            Some(li),
+            o + 1,
+            format!("{}_l{lane}_rom", l.name),
+        );
+        if m == 1 {
+            outs[elems[0]] = Some(rom);
+            continue;
+        }
+        for (p, &e) in elems.iter().enumerate() {
+            let p = p as u32;
+            let s = if p + 1 == elems.len() as u32 {
+                rom
+            } else {
+                b.reg(
+                    rom,
+                    Some(vec![o + p + 1]),
+                    o + p + 2,
+                    format!("{}_e{e}_st", l.name),
+                )
+            };
+            outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
+        }
+    }
+    let latency = if m == 1 { 1 } else { m + 1 };
+    Ok((
+        outs.into_iter().map(|o| o.unwrap()).collect(),
+        LayerPlan {
+            index: li,
+            name: l.name.clone(),
+            kind: l.type_name().into(),
+            binding: if block {
+                "rom-block".into()
+            } else {
+                "rom-distributed".into()
+            },
+            reuse: m,
+            parallel: lanes as u32,
+            multipliers: 0,
+            adders: 0,
+            start_cycle: o,
+            latency,
+            stages: 0,
+            out_width: out.bits,
+            reason: String::new(),
+        },
+    ))
+}

@@ -1,0 +1,216 @@
+//! The hardware IR — THE hub. A `Datapath` is a petgraph graph of operations (input ports,
+//! constants, shift-add adders, casts, multipliers, ROMs, registers and the muxes of time-shared
+//! units), each with its bit width, signedness, layer and the cycle at which its value is valid.
+//! The estimator, the Verilog emitter and the cycle-accurate interpreter all read it; none of them
+//! re-derives a schedule.
+//!
+//! Timing model: a vector accepted at cycle t travels down a valid shift register `vp`; tap k
+//! (`vp[k]`, tap 0 = the accept itself) is high at cycle t + k. Every enable and every mux
+//! select of the design is an OR of taps, so every action happens at a fixed offset from the
+//! vector's acceptance. Vectors are at least II cycles apart, so the taps of one unit's phases are
+//! one-hot.
+
+pub mod build;
+pub mod csd;
+
+use crate::quant::Format;
+use petgraph::graph::{DiGraph, NodeIndex};
+
+pub type NodeId = NodeIndex<u32>;
+
+/// A set of valid-pipe taps; the signal is their OR.
+pub type Taps = Vec<u32>;
+
+/// One addend of an `Add`: `±(src << shift)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Term {
+    pub src: NodeId,
+    pub shift: u32,
+    pub neg: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Op {
+    /// Element `elem` of `in_data` (combinational, valid at the accept cycle).
+    Input { elem: usize },
+    /// A constant raw code.
+    Const { value: i128 },
+    /// Σ ±(src << shift), wrapped to the node's width (two's complement).
+    Add { terms: Vec<Term> },
+    /// Signed product `a · b` (bound to a DSP slice).
+    Mul { a: NodeId, b: NodeId },
+    /// `cast_fmt` of the source read as a code with `from_frac` fractional bits.
+    Cast {
+        src: NodeId,
+        from_frac: i32,
+        fmt: Format,
+    },
+    /// clamp(src, lo, hi) on raw codes (None: unbounded on that side).
+    Clamp {
+        src: NodeId,
+        lo: Option<i128>,
+        hi: Option<i128>,
+    },
+    /// The hls4ml table index: clamp(trunc_toward_zero(src · 2^shift) + size/2, 0, size − 1).
+    TableIndex {
+        src: NodeId,
+        shift: i32,
+        size: usize,
+    },
+    /// addr = clamp(src, lo, hi) − lo (index of a function ROM over [lo, hi]).
+    RangeIndex { src: NodeId, lo: i128, hi: i128 },
+    /// One-hot mux: the source whose taps are high, else `default` (or 0 when None).
+    Mux {
+        cases: Vec<(Taps, NodeId)>,
+        default: Option<NodeId>,
+    },
+    /// Registered ROM read: q ← data[addr] at each clock edge where `en` (None: every edge).
+    Rom {
+        addr: NodeId,
+        data: Vec<i128>,
+        en: Option<Taps>,
+        style: RomStyle,
+    },
+    /// D flip-flop: q ← src at each clock edge where `en` (None: every edge).
+    Reg { src: NodeId, en: Option<Taps> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RomStyle {
+    Block,
+    Distributed,
+}
+
+impl Op {
+    /// The nodes this one reads.
+    pub fn sources(&self) -> Vec<NodeId> {
+        match self {
+            Op::Input { .. } | Op::Const { .. } => vec![],
+            Op::Add { terms } => terms.iter().map(|t| t.src).collect(),
+            Op::Mul { a, b } => vec![*a, *b],
+            Op::Cast { src, .. }
+            | Op::Clamp { src, .. }
+            | Op::TableIndex { src, .. }
+            | Op::RangeIndex { src, .. } => vec![*src],
+            Op::Mux { cases, default } => cases
+                .iter()
+                .map(|c| c.1)
+                .chain(default.iter().copied())
+                .collect(),
+            Op::Rom { addr, .. } => vec![*addr],
+            Op::Reg { src, .. } => vec![*src],
+        }
+    }
+    pub fn is_sequential(&self) -> bool {
+        matches!(self, Op::Rom { .. } | Op::Reg { .. })
+    }
+    /// Taps this node uses (enables and selects).
+    pub fn taps(&self) -> Vec<u32> {
+        match self {
+            Op::Mux { cases, .. } => cases.iter().flat_map(|c| c.0.iter().copied()).collect(),
+            Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => t.clone(),
+            _ => vec![],
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Node {
+    pub op: Op,
+    pub width: u32,
+    pub signed: bool,
+    /// Index of the model layer this node belongs to (None: input capture / top level).
+    pub layer: Option<usize>,
+    /// Cycle offset (from acceptance) at which this node carries its vector's value.
+    pub cycle: u32,
+    /// What the node is, for readable Verilog names and diagnostics ("fc1_u3_acc").
+    pub label: String,
+}
+
+/// How one layer was bound, for reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LayerPlan {
+    pub index: usize,
+    pub name: String,
+    pub kind: String,
+    /// "lut-shift-add", "dsp-mac", "rom-block", "rom-distributed", "logic"
+    pub binding: String,
+    /// Cycles the layer's hardware is busy per vector (its reuse factor).
+    pub reuse: u32,
+    /// Parallel units: DSP slices, ROM lanes, ...
+    pub parallel: u32,
+    pub multipliers: u32,
+    pub adders: u32,
+    pub start_cycle: u32,
+    pub latency: u32,
+    /// Pipeline registers inside the layer (adder-tree stages).
+    pub stages: u32,
+    pub out_width: u32,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct Datapath {
+    pub name: String,
+    pub graph: DiGraph<Node, ()>,
+    pub in_fmt: Format,
+    pub out_fmt: Format,
+    pub n_in: usize,
+    pub n_out: usize,
+    /// The registers holding the outputs (element order).
+    pub outputs: Vec<NodeId>,
+    /// The registers holding every layer's output vector (k = layer k), for diagnostics.
+    pub layer_outputs: Vec<Vec<NodeId>>,
+    pub latency: u32,
+    pub ii: u32,
+    pub layers: Vec<LayerPlan>,
+    pub clock_mhz: f64,
+}
+
+impl Datapath {
+    pub fn node(&self, id: NodeId) -> &Node {
+        &self.graph[id]
+    }
+    /// Combinational nodes in an order where every source comes first (registers and ROMs are
+    /// sources of the combinational graph; their own inputs are read at the clock edge).
+    pub fn comb_order(&self) -> Vec<NodeId> {
+        let n = self.graph.node_count();
+        let mut indeg = vec![0usize; n];
+        let mut users: Vec<Vec<usize>> = vec![vec![]; n];
+        for id in self.graph.node_indices() {
+            let node = &self.graph[id];
+            if node.op.is_sequential() {
+                continue;
+            }
+            for s in node.op.sources() {
+                if !self.graph[s].op.is_sequential() {
+                    indeg[id.index()] += 1;
+                    users[s.index()].push(id.index());
+                }
+            }
+        }
+        let mut ready: std::collections::VecDeque<usize> =
+            (0..n).filter(|&i| indeg[i] == 0).collect();
+        let mut order = Vec::with_capacity(n);
+        while let Some(i) = ready.pop_front() {
+            order.push(NodeIndex::new(i));
+            for &u in &users[i] {
+                indeg[u] -= 1;
+                if indeg[u] == 0 {
+                    ready.push_back(u);
+                }
+            }
+        }
+        assert_eq!(order.len(), n, "combinational loop in the datapath");
+        order
+    }
+    /// Largest tap used anywhere (the length of the valid pipe).
+    pub fn max_tap(&self) -> u32 {
+        self.graph
+            .node_weights()
+            .flat_map(|n| n.op.taps())
+            .max()
+            .unwrap_or(0)
+            .max(self.latency)
+    }
+}

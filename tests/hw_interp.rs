@@ -1,0 +1,162 @@
+//! Reference (Network) against the cycle-accurate interpreter (Datapath) under several bindings.
+
+use mlp2rtl::hw::build::{LayerChoice, Plan, build};
+use mlp2rtl::model::{LayerKind, LoadOptions, Network, load_file};
+use mlp2rtl::reference::Reference;
+use mlp2rtl::sim::{Event, run_stream};
+use mlp2rtl::target;
+
+fn load(p: &str) -> Network {
+    load_file(std::path::Path::new(p), &LoadOptions::default()).unwrap()
+}
+
+fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
+    Plan {
+        layers: net
+            .layers
+            .iter()
+            .map(|l| match &l.kind {
+                LayerKind::Dense(_) => match dsp {
+                    Some(p) => LayerChoice::Dsp { dsps: p },
+                    None => LayerChoice::Lut,
+                },
+                LayerKind::Act(_) => LayerChoice::Act {
+                    lanes: lanes.unwrap_or(l.n_in),
+                    block: false,
+                },
+            })
+            .collect(),
+    }
+}
+
+/// Small deterministic generator (xorshift) so the test needs no extra crate.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn range(&mut self, lo: i128, hi: i128) -> i128 {
+        lo + (self.next() as i128).rem_euclid(hi - lo + 1)
+    }
+}
+
+fn check(net: &Network, plan: &Plan, n: usize, seed: u64) {
+    let dev = target::find("zynq7020").unwrap();
+    let dp = build(net, plan, dev, 200.0).unwrap();
+    let r = Reference::new(net);
+    let mut rng = Rng(seed | 1);
+    let f = net.input.fmt;
+    let mut events = Vec::new();
+    let mut xs = Vec::new();
+    for k in 0..n {
+        let x: Vec<i128> = (0..net.input.size)
+            .map(|_| rng.range(f.min_raw(), f.max_raw()))
+            .collect();
+        let gap = if k % 7 == 3 {
+            (rng.next() % 5) as u32
+        } else {
+            0
+        };
+        xs.push(x.clone());
+        events.push(Event::Vector { gap, data: x });
+    }
+    let mut accepted = Vec::new();
+    let outs = run_stream(&dp, &events, |i, c| accepted.push((i, c)));
+    assert_eq!(
+        outs.len(),
+        n,
+        "{}: outputs {} of {n} vectors (plan {plan:?})",
+        net.name,
+        outs.len()
+    );
+    for (k, o) in outs.iter().enumerate() {
+        assert_eq!(
+            o.data,
+            r.eval(&xs[k]),
+            "{}: vector {k} plan {plan:?}",
+            net.name
+        );
+        assert_eq!(
+            o.cycle,
+            accepted[k].1 + dp.latency as u64,
+            "{}: vector {k} cycle",
+            net.name
+        );
+    }
+    // II: consecutive accepts of back-to-back vectors are II apart
+    for w in accepted.windows(2) {
+        assert!(w[1].1 - w[0].1 >= dp.ii as u64);
+    }
+}
+
+#[test]
+fn small_models_all_bindings() {
+    for m in [
+        "tiny_2_2_1",
+        "tiny_tanh",
+        "tiny_sigmoid_exact",
+        "tiny_wrap",
+        "sparse_4_8_2",
+    ] {
+        let net = load(&format!("models/small/{m}.json"));
+        for (dsp, lanes) in [
+            (None, None),
+            (Some(1), Some(1)),
+            (Some(2), Some(2)),
+            (Some(64), None),
+            (None, Some(3)),
+        ] {
+            check(&net, &plan(&net, dsp, lanes), 300, 7);
+        }
+    }
+}
+
+#[test]
+fn paper_models_lut_and_dsp() {
+    for m in ["cartpole", "f1tenth"] {
+        let net = load(&format!("models/{m}.json"));
+        check(&net, &plan(&net, None, None), 200, 3);
+        check(&net, &plan(&net, Some(64), Some(4)), 100, 5);
+        check(&net, &plan(&net, Some(8), Some(1)), 30, 9);
+    }
+}
+
+#[test]
+fn corrupted_datapath_is_caught() {
+    // flipping one constant in the datapath must make the interpreter disagree with the reference
+    let net = load("models/small/tiny_2_2_1.json");
+    let dev = target::find("zynq7020").unwrap();
+    let mut dp = build(&net, &plan(&net, None, None), dev, 200.0).unwrap();
+    let c = dp
+        .graph
+        .node_indices()
+        .find(|&n| matches!(dp.graph[n].op, mlp2rtl::hw::Op::Const { value } if value != 0))
+        .unwrap();
+    if let mlp2rtl::hw::Op::Const { value } = &mut dp.graph[c].op {
+        *value += 1;
+    }
+    let r = Reference::new(&net);
+    let f = net.input.fmt;
+    let mut bad = 0;
+    let mut events = vec![];
+    let mut xs = vec![];
+    for a in (f.min_raw()..=f.max_raw()).step_by(7) {
+        for b in (f.min_raw()..=f.max_raw()).step_by(11) {
+            xs.push(vec![a, b]);
+            events.push(Event::Vector {
+                gap: 0,
+                data: vec![a, b],
+            });
+        }
+    }
+    let outs = run_stream(&dp, &events, |_, _| {});
+    for (k, o) in outs.iter().enumerate() {
+        if o.data != r.eval(&xs[k]) {
+            bad += 1;
+        }
+    }
+    assert!(bad > 0, "a corrupted constant went unnoticed");
+}

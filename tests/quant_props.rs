@@ -1,0 +1,1179 @@
+//! Property tests of `mlp2rtl::quant` against an independent exact oracle.
+//!
+//! The oracle represents every value as a `BigRational`, rounds it with explicit
+//! floor / ceil / compare-to-one-half logic per rounding mode, and applies the overflow mode
+//! with modular arithmetic on `BigInt`. It shares no code with `src/quant`.
+//!
+//! For the activations the oracle encloses tanh / sigmoid in a rational interval (analytic
+//! bounds far out in the tails, alternating Taylor series with rigorous error brackets near
+//! zero) and only decides a case when no rounding boundary lies inside the interval.
+
+use std::cmp::Ordering;
+
+use mlp2rtl::quant::{
+    ActKind, Format, Overflow, Rounding, cast, exact_act_cast, format_decimal, parse_decimal,
+    signed_width, unsigned_width, wrap_bits,
+};
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+use proptest::prelude::*;
+use proptest::test_runner::Config;
+
+// ---------------------------------------------------------------------------------------------
+// configuration
+
+fn config(cases: u32) -> Config {
+    Config {
+        cases,
+        failure_persistence: None,
+        max_shrink_iters: 4096,
+        ..Config::default()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// exact oracle
+
+fn big(v: i128) -> BigInt {
+    BigInt::from(v)
+}
+
+fn pow2(e: u32) -> BigInt {
+    BigInt::one() << (e as usize)
+}
+
+/// 2^e as a rational, for any sign of e.
+fn pow2_rat(e: i64) -> BigRational {
+    if e >= 0 {
+        BigRational::from_integer(pow2(e as u32))
+    } else {
+        BigRational::new(BigInt::one(), pow2((-e) as u32))
+    }
+}
+
+fn rat_int(v: BigInt) -> BigRational {
+    BigRational::from_integer(v)
+}
+
+fn half() -> BigRational {
+    BigRational::new(BigInt::one(), BigInt::from(2))
+}
+
+/// The real value `raw · 2^-frac`.
+fn value_of(raw: i128, frac: i32) -> BigRational {
+    rat_int(big(raw)) * pow2_rat(-(frac as i64))
+}
+
+/// Code range of a format, computed from the definition (not from the crate).
+fn range_of(f: &Format) -> (BigInt, BigInt) {
+    if f.signed {
+        (-pow2(f.bits - 1), pow2(f.bits - 1) - 1)
+    } else {
+        (BigInt::zero(), pow2(f.bits) - 1)
+    }
+}
+
+/// Rounds a rational to an integer with the given mode.
+fn round_rat(y: &BigRational, mode: Rounding) -> BigInt {
+    let (n, d) = (y.numer(), y.denom()); // d > 0
+    let (fl, rem) = n.div_mod_floor(d); // y = fl + rem/d, 0 ≤ rem < d
+    if rem.is_zero() {
+        return fl; // already an integer
+    }
+    let ce: BigInt = &fl + 1u32;
+    let neg = n.is_negative();
+    let toward_zero = if neg { ce.clone() } else { fl.clone() };
+    let away_from_zero = if neg { fl.clone() } else { ce.clone() };
+    match mode {
+        Rounding::Trn => fl,
+        Rounding::TrnZero => toward_zero,
+        // compare the fractional part rem/d with 1/2
+        _ => match (rem * 2u32).cmp(d) {
+            Ordering::Less => fl,
+            Ordering::Greater => ce,
+            Ordering::Equal => match mode {
+                Rounding::Rnd => ce,
+                Rounding::RndZero => toward_zero,
+                Rounding::RndInf => away_from_zero,
+                Rounding::RndMinInf => fl,
+                Rounding::RndConv => {
+                    if fl.is_even() {
+                        fl
+                    } else {
+                        ce
+                    }
+                }
+                Rounding::Trn | Rounding::TrnZero => unreachable!(),
+            },
+        },
+    }
+}
+
+/// Fits an integer code into the format's range with its overflow mode.
+fn fit(k: BigInt, f: &Format) -> BigInt {
+    let (lo, hi) = range_of(f);
+    let sym = f.signed && f.bits >= 2;
+    if k >= lo && k <= hi {
+        if f.overflow == Overflow::SatSym && sym && k == lo {
+            return -hi;
+        }
+        return k;
+    }
+    match f.overflow {
+        Overflow::Wrap => wrap_oracle(&k, f.bits, f.signed),
+        Overflow::Sat => {
+            if k < lo {
+                lo
+            } else {
+                hi
+            }
+        }
+        Overflow::SatZero => BigInt::zero(),
+        Overflow::SatSym => {
+            if k < lo {
+                if sym { -hi } else { lo }
+            } else {
+                hi
+            }
+        }
+    }
+}
+
+fn wrap_oracle(k: &BigInt, bits: u32, signed: bool) -> BigInt {
+    let m = pow2(bits);
+    let r = k.mod_floor(&m); // in [0, 2^bits)
+    if signed && r >= pow2(bits - 1) {
+        r - m
+    } else {
+        r
+    }
+}
+
+/// cast_F(v) for a rational v: round to F's step, then fit F's range.
+fn oracle_cast_value(v: &BigRational, f: &Format) -> BigInt {
+    let scaled = v * pow2_rat(f.frac() as i64);
+    fit(round_rat(&scaled, f.rounding), f)
+}
+
+fn oracle_cast(raw: i128, from_frac: i32, f: &Format) -> BigInt {
+    // the value raw·2^-from_frac in units of F's step 2^-frac, as one rational
+    let scaled = rat_int(big(raw)) * pow2_rat(f.frac() as i64 - from_frac as i64);
+    fit(round_rat(&scaled, f.rounding), f)
+}
+
+/// Signed 1-bit sat_sym is outside the spec ("it needs a signed format of at least 2 bits").
+fn supported(f: &Format) -> bool {
+    !(f.overflow == Overflow::SatSym && f.signed && f.bits < 2)
+}
+
+// ---------------------------------------------------------------------------------------------
+// strategies
+
+fn rounding() -> impl Strategy<Value = Rounding> {
+    prop::sample::select(Rounding::ALL.to_vec())
+}
+
+fn overflow() -> impl Strategy<Value = Overflow> {
+    prop::sample::select(Overflow::ALL.to_vec())
+}
+
+/// Targets: widths 1..=128 (unsigned at most 127, the widest unsigned code an i128 holds),
+/// integer bits negative, zero, inside and beyond the width, and extreme.
+fn target_format() -> impl Strategy<Value = Format> {
+    let bits = prop_oneof![
+        5 => 1u32..=64,
+        2 => 65u32..=128,
+        2 => prop::sample::select(vec![1u32, 2, 3, 63, 64, 65, 126, 127, 128]),
+    ];
+    (bits, any::<bool>(), rounding(), overflow())
+        .prop_flat_map(|(bits, signed, r, o)| {
+            let b = bits as i32;
+            let int = prop_oneof![
+                3 => -8i32..=8,
+                3 => (b - 6)..=(b + 8),
+                1 => -256i32..=256,
+                1 => prop::sample::select(vec![-256i32, -130, -129, -128, -2, -1, 0, 1, 2, 129, 256]),
+            ];
+            (Just((bits, signed, r, o)), int)
+        })
+        .prop_map(|((bits, signed, r, o), int)| {
+            let bits = if !signed && bits == 128 { 127 } else { bits };
+            let f = Format { bits, int, signed, rounding: r, overflow: o };
+            if supported(&f) { f } else { f.with_modes(r, Overflow::Sat) }
+        })
+}
+
+fn clamp_i128(v: BigInt) -> i128 {
+    v.to_i128().unwrap_or(if v.is_negative() {
+        i128::MIN
+    } else {
+        i128::MAX
+    })
+}
+
+/// A source code and its fractional bits, aimed at the interesting parts of `f`:
+/// arbitrary codes, ties, codes that land next to the range limits, extremes.
+fn source_for(f: Format) -> impl Strategy<Value = (i128, i32)> {
+    let d = prop_oneof![
+        4 => -70i32..=70,
+        2 => -140i32..=140,
+        1 => prop::sample::select(vec![
+            -400i32, -300, -200, -130, -129, -128, -127, -126, -65, -64, -63, -1, 0, 1, 2, 63, 64, 65,
+            126, 127, 128, 129, 130, 200, 300, 400,
+        ]),
+    ];
+    (d, 0u8..6, any::<i128>(), any::<u64>(), -4i64..=4, 0u32..128).prop_map(
+        move |(d, kind, r, u, small, sh)| {
+            let from_frac = f.frac() + d;
+            let raw: i128 = match kind {
+                // arbitrary code of arbitrary magnitude
+                0 => r >> sh,
+                // small code
+                1 => (r % 5000) as i128,
+                // exact tie between two codes of the target: odd multiple of 2^(d-1)
+                2 => {
+                    if (1..=127).contains(&d) {
+                        let cap = 127 - d as u32; // t in [-2^cap, 2^cap)
+                        let t_full = r >> (d as u32);
+                        let t = if u & 1 == 0 {
+                            let s = (r % 1000) as i128;
+                            s.clamp(-(1i128 << cap), (1i128 << cap) - 1)
+                        } else {
+                            t_full
+                        };
+                        (2 * t + 1) << (d as u32 - 1)
+                    } else if d == 128 {
+                        i128::MIN // -1/2 of a target step: the only tie at this distance
+                    } else {
+                        r >> sh
+                    }
+                }
+                // next to a range limit (or zero) of the target, after rounding
+                3 | 4 => {
+                    let (lo, hi) = range_of(&f);
+                    let c = match u % 9 {
+                        0 => lo.clone() - 1,
+                        1 => lo.clone(),
+                        2 => lo + 1,
+                        3 => hi.clone() - 1,
+                        4 => hi.clone(),
+                        5 => hi + 1,
+                        6 => BigInt::zero(),
+                        7 => BigInt::from(-1),
+                        _ => BigInt::from(1),
+                    };
+                    if d > 0 {
+                        let step = pow2(d as u32);
+                        let off = match (u >> 8) % 4 {
+                            0 => pow2(d as u32 - 1),
+                            1 => -pow2(d as u32 - 1),
+                            2 => BigInt::from(small),
+                            _ => (BigInt::from(r).mod_floor(&(step.clone() * 2))) - &step,
+                        };
+                        clamp_i128(c * step + off)
+                    } else {
+                        // a coarser source: raw·2^-d is the target code, so only multiples of
+                        // 2^-d are reachable; take the nearest ones
+                        clamp_i128(c.div_floor(&pow2((-d) as u32)) + small)
+                    }
+                }
+                // extremes
+                _ => [
+                    i128::MIN,
+                    i128::MIN + 1,
+                    i128::MAX,
+                    i128::MAX - 1,
+                    -1,
+                    1,
+                    0,
+                    i128::MIN / 2,
+                ][(u % 8) as usize],
+            };
+            (raw, from_frac)
+        },
+    )
+}
+
+fn cast_case() -> impl Strategy<Value = (Format, i128, i32)> {
+    target_format()
+        .prop_flat_map(|f| (Just(f), source_for(f)))
+        .prop_map(|(f, (r, ff))| (f, r, ff))
+}
+
+// ---------------------------------------------------------------------------------------------
+// cast
+
+fn check_cast(raw: i128, from_frac: i32, f: &Format) -> Result<(), TestCaseError> {
+    let got = cast(raw, from_frac, f);
+    let want = oracle_cast(raw, from_frac, f);
+    prop_assert_eq!(
+        big(got),
+        want,
+        "cast({}, {}, {}) [bits {} int {} signed {}]",
+        raw,
+        from_frac,
+        f,
+        f.bits,
+        f.int,
+        f.signed
+    );
+    prop_assert!(got >= f.min_raw() && got <= f.max_raw());
+    if f.overflow == Overflow::SatSym && f.signed {
+        prop_assert_ne!(got, f.min_raw(), "sat_sym produced the most negative code");
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(5000))]
+
+    /// Every rounding × overflow mode, signed and unsigned, widths 1..=128, any integer bits,
+    /// shifts in both directions (including ≥ 128), ties, range limits and extreme codes.
+    #[test]
+    fn cast_matches_exact_oracle((f, raw, from_frac) in cast_case()) {
+        check_cast(raw, from_frac, &f)?;
+    }
+
+    /// Casting an in-range code to its own format is the identity, except that sat_sym maps the
+    /// most negative code of a signed format (≥ 2 bits) to −max.
+    #[test]
+    fn cast_in_range_code_is_identity(f in target_format(), r in any::<i128>(), sh in 0u32..128) {
+        let (lo, hi) = (f.min_raw(), f.max_raw());
+        let span = big(hi) - big(lo) + 1;
+        let c = clamp_i128(big(lo) + (big(r >> sh)).mod_floor(&span));
+        let got = cast(c, f.frac(), &f);
+        let want = if f.overflow == Overflow::SatSym && f.signed && f.bits >= 2 && c == lo { -hi } else { c };
+        prop_assert_eq!(got, want, "cast({}, {}, {})", c, f.frac(), f);
+        // and then casting again changes nothing
+        prop_assert_eq!(cast(got, f.frac(), &f), got);
+    }
+
+    /// cast is idempotent and, with a saturating overflow mode, monotone.
+    #[test]
+    fn cast_idempotent_and_monotone_when_saturating(
+        (f, a, from_frac) in cast_case(),
+        delta in prop_oneof![0i128..=3, any::<i128>()],
+    ) {
+        let ca = cast(a, from_frac, &f);
+        prop_assert_eq!(cast(ca, f.frac(), &f), ca, "not idempotent at cast({}, {}, {})", a, from_frac, f);
+        let b = a.saturating_add(delta.saturating_abs());
+        let cb = cast(b, from_frac, &f);
+        if matches!(f.overflow, Overflow::Sat | Overflow::SatSym) {
+            prop_assert!(ca <= cb, "not monotone: cast({a})={ca} > cast({b})={cb} at from_frac {from_frac}, {f}");
+        }
+    }
+
+    /// The rounding step alone, through a format too wide to overflow: only the rounding rule.
+    #[test]
+    fn rounding_of_ties_and_near_ties(
+        r in rounding(),
+        d in 1u32..=126,
+        t in -100_000i128..=100_000,
+        eps in -1i128..=1,
+    ) {
+        // keep |2t+1|·2^(d-1) ≤ 2^126
+        let cap = 1i128 << (126 - d).min(20);
+        let t = t.clamp(-cap, cap - 1);
+        // value (2t+1)/2 + eps·2^-d of a step: an exact tie when eps = 0
+        let raw = ((2 * t + 1) << (d - 1)) + eps;
+        let f = Format::q(128, 128).with_modes(r, Overflow::Wrap); // frac 0
+        let got = cast(raw, d as i32, &f);
+        let want = round_rat(&value_of(raw, d as i32), r);
+        prop_assert_eq!(big(got), want.clone());
+        // spelled out for the exact tie
+        if eps == 0 {
+            let (lo, hi) = (t, t + 1);
+            let expect = match r {
+                Rounding::Trn => lo,
+                Rounding::TrnZero => if t < 0 { hi } else { lo },
+                Rounding::Rnd => hi,
+                Rounding::RndZero => if t < 0 { hi } else { lo },
+                Rounding::RndInf => if t < 0 { lo } else { hi },
+                Rounding::RndMinInf => lo,
+                Rounding::RndConv => if lo % 2 == 0 { lo } else { hi },
+            };
+            prop_assert_eq!(got, expect);
+        }
+    }
+}
+
+/// Hand-picked corners, exhaustively over all modes: 1-bit formats, the most negative code,
+/// 128-bit targets, i128 extremes, shifts of exactly 126/127/128 bits and beyond.
+#[test]
+fn cast_corners_exhaustive() {
+    let mut formats = Vec::new();
+    for &(bits, int) in &[
+        (1u32, 1i32),
+        (1, 0),
+        (1, -3),
+        (1, 5),
+        (2, 1),
+        (2, 2),
+        (3, -1),
+        (4, 6),
+        (8, -2),
+        (8, 8),
+        (16, 4),
+        (63, 1),
+        (64, 64),
+        (64, 0),
+        (65, 70),
+        (127, 127),
+        (127, 0),
+        (128, 128),
+        (128, 1),
+        (128, 0),
+        (128, -1),
+    ] {
+        for signed in [true, false] {
+            let bits = if !signed && bits == 128 { 127 } else { bits };
+            formats.push(Format {
+                bits,
+                int,
+                signed,
+                rounding: Rounding::Trn,
+                overflow: Overflow::Wrap,
+            });
+        }
+    }
+    let raws: Vec<i128> = vec![
+        0,
+        1,
+        -1,
+        2,
+        -2,
+        3,
+        -3,
+        i128::MIN,
+        i128::MIN + 1,
+        i128::MAX,
+        i128::MAX - 1,
+        1 << 126,
+        -(1 << 126),
+        (1 << 126) + (1 << 125),
+        -(1 << 126) - (1 << 125),
+        1 << 63,
+        -(1i128 << 63),
+        (1 << 64) - 1,
+    ];
+    let ds: Vec<i32> = vec![
+        -300, -129, -128, -127, -126, -125, -64, -1, 0, 1, 2, 63, 64, 125, 126, 127, 128, 129, 300,
+    ];
+    let mut failures = Vec::new();
+    let mut checked = 0u32;
+    for base in &formats {
+        for &raw in &raws {
+            for &d in &ds {
+                let from_frac = base.frac() + d;
+                // the exact value in units of the target step, rounded once per mode
+                let scaled = rat_int(big(raw)) * pow2_rat(-(d as i64));
+                for r in Rounding::ALL {
+                    let k = round_rat(&scaled, r);
+                    for o in Overflow::ALL {
+                        let f = base.with_modes(r, o);
+                        if !supported(&f) {
+                            continue;
+                        }
+                        let got = cast(raw, from_frac, &f);
+                        let want = fit(k.clone(), &f);
+                        checked += 1;
+                        if big(got) != want {
+                            failures.push(format!(
+                                "cast({raw}, {from_frac}, {f} [bits {} int {} signed {}]) = {got}, expected {want}",
+                                f.bits, f.int, f.signed
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let shown: Vec<&str> = failures.iter().take(20).map(String::as_str).collect();
+    assert!(checked > 100_000);
+    assert!(
+        failures.is_empty(),
+        "{} mismatches, first ones:\n{}",
+        failures.len(),
+        shown.join("\n")
+    );
+}
+
+/// 1-bit formats and sat_sym, spelled out.
+#[test]
+fn one_bit_formats_and_sat_sym_by_hand() {
+    let s1 = Format::q(1, 1); // holds {-1, 0}
+    let u1 = Format::uq(1, 1); // holds {0, 1}
+    assert_eq!((s1.min_raw(), s1.max_raw()), (-1, 0));
+    assert_eq!((u1.min_raw(), u1.max_raw()), (0, 1));
+    assert_eq!(cast(1, 0, &s1), -1); // wrap
+    assert_eq!(cast(1, 0, &s1.with_modes(Rounding::Trn, Overflow::Sat)), 0);
+    assert_eq!(
+        cast(-2, 0, &s1.with_modes(Rounding::Trn, Overflow::Sat)),
+        -1
+    );
+    assert_eq!(
+        cast(-2, 0, &s1.with_modes(Rounding::Trn, Overflow::SatZero)),
+        0
+    );
+    assert_eq!(cast(-1, 0, &s1), -1);
+    assert_eq!(cast(2, 0, &u1), 0);
+    assert_eq!(cast(-1, 0, &u1), 1);
+    assert_eq!(cast(-1, 0, &u1.with_modes(Rounding::Trn, Overflow::Sat)), 0);
+    assert_eq!(
+        cast(-1, 0, &u1.with_modes(Rounding::Trn, Overflow::SatSym)),
+        0
+    );
+    assert_eq!(
+        cast(5, 0, &u1.with_modes(Rounding::Trn, Overflow::SatSym)),
+        1
+    );
+    // sat_sym: the in-range most negative code becomes -max
+    let q = Format::q(8, 8).with_modes(Rounding::Trn, Overflow::SatSym);
+    assert_eq!(cast(-128, 0, &q), -127);
+    assert_eq!(cast(-129, 0, &q), -127);
+    assert_eq!(cast(-127, 0, &q), -127);
+    assert_eq!(cast(128, 0, &q), 127);
+    // also when reached by rounding: -127.5 rounds (trn) to -128, then becomes -127
+    assert_eq!(cast(-255, 1, &q), -127);
+    // unsigned sat_sym is sat
+    let u = Format::uq(8, 8).with_modes(Rounding::Trn, Overflow::SatSym);
+    assert_eq!(cast(0, 0, &u), 0);
+    assert_eq!(cast(-5, 0, &u), 0);
+    assert_eq!(cast(300, 0, &u), 255);
+    // Q4.6: step 4; Q8.-2: step 2^-10, range [-1/8, 1/8)
+    assert_eq!(
+        cast(
+            6,
+            0,
+            &Format::q(4, 6).with_modes(Rounding::Rnd, Overflow::Wrap)
+        ),
+        2
+    ); // 6/4 = 1.5 -> 2
+    assert_eq!(
+        cast(
+            1,
+            3,
+            &Format::q(8, -2).with_modes(Rounding::Trn, Overflow::Sat)
+        ),
+        127
+    );
+    assert_eq!(
+        cast(
+            -1,
+            3,
+            &Format::q(8, -2).with_modes(Rounding::Trn, Overflow::Sat)
+        ),
+        -128
+    );
+    assert_eq!(
+        cast(
+            -1,
+            3,
+            &Format::q(8, -2).with_modes(Rounding::Trn, Overflow::SatSym)
+        ),
+        -127
+    );
+}
+
+/// A 128-bit signed target whose most negative code is exactly `-1 · 2^127` of the source:
+/// the value is in range, so no overflow mode may change it (sat_sym turns it into −max).
+#[test]
+fn most_negative_128_bit_code_reached_by_a_127_bit_left_shift() {
+    let base = Format::q(128, 1); // frac 127, range [-1, 1)
+    for r in Rounding::ALL {
+        for o in Overflow::ALL {
+            let f = base.with_modes(r, o);
+            let want = if o == Overflow::SatSym {
+                -i128::MAX
+            } else {
+                i128::MIN
+            };
+            assert_eq!(cast(-1, 0, &f), want, "cast(-1, 0, {f})");
+            assert_eq!(big(want), oracle_cast(-1, 0, &f));
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// wrap_bits, signed_width, unsigned_width
+
+fn signed_width_oracle(lo: i128, hi: i128) -> u32 {
+    (1u32..=128)
+        .find(|&w| big(lo) >= -pow2(w - 1) && big(hi) <= pow2(w - 1) - 1)
+        .expect("128 bits hold every i128")
+}
+
+fn unsigned_width_oracle(hi: i128) -> u32 {
+    (1u32..=127)
+        .find(|&w| big(hi) <= pow2(w) - 1)
+        .expect("127 bits hold every non-negative i128")
+}
+
+fn spread_i128() -> impl Strategy<Value = i128> {
+    prop_oneof![
+        (any::<i128>(), 0u32..128).prop_map(|(r, s)| r >> s),
+        prop::sample::select(vec![
+            0i128,
+            1,
+            -1,
+            2,
+            -2,
+            i128::MIN,
+            i128::MAX,
+            i128::MIN + 1,
+            i128::MAX - 1
+        ]),
+        (0u32..127, -1i128..=1, any::<bool>()).prop_map(|(k, e, n)| {
+            let p = 1i128 << k;
+            if n { -p + e } else { p + e }
+        }),
+    ]
+}
+
+proptest! {
+    #![proptest_config(config(5000))]
+
+    #[test]
+    fn wrap_bits_matches_modular_oracle(v in spread_i128(), bits in 1u32..=128, signed in any::<bool>()) {
+        let bits = if !signed && bits == 128 { 127 } else { bits };
+        let got = wrap_bits(v, bits, signed);
+        prop_assert_eq!(big(got), wrap_oracle(&big(v), bits, signed), "wrap_bits({}, {}, {})", v, bits, signed);
+    }
+
+    #[test]
+    fn signed_width_matches_oracle(a in spread_i128(), b in spread_i128()) {
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let w = signed_width(lo, hi);
+        prop_assert_eq!(w, signed_width_oracle(lo, hi), "signed_width({}, {})", lo, hi);
+        // the width is tight and sufficient, as a format
+        let f = Format::q(w, w as i32);
+        prop_assert!(f.min_raw() <= lo && hi <= f.max_raw());
+    }
+
+    #[test]
+    fn unsigned_width_matches_oracle(a in spread_i128()) {
+        let hi = if a < 0 { !a } else { a };
+        prop_assert_eq!(unsigned_width(hi), unsigned_width_oracle(hi), "unsigned_width({})", hi);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// decimal text
+
+/// Independent reading of the canonical text: checks the spelling rules and returns the value.
+fn read_canonical(s: &str) -> Result<BigRational, String> {
+    if s.contains(['e', 'E', '+']) {
+        return Err("exponent or plus sign".into());
+    }
+    if s == "-0.0" {
+        return Err("negative zero".into());
+    }
+    let (neg, body) = match s.strip_prefix('-') {
+        Some(b) => (true, b),
+        None => (false, s),
+    };
+    let (ip, fp) = body.split_once('.').ok_or("no decimal point")?;
+    if ip.is_empty() || !ip.bytes().all(|b| b.is_ascii_digit()) {
+        return Err("bad integer part".into());
+    }
+    if ip.len() > 1 && ip.starts_with('0') {
+        return Err("leading zero".into());
+    }
+    if fp.is_empty() || !fp.bytes().all(|b| b.is_ascii_digit()) {
+        return Err("no digit after the point".into());
+    }
+    if fp.len() > 1 && fp.ends_with('0') {
+        return Err("trailing zeros beyond one".into());
+    }
+    let ten_n = num_traits::pow(BigInt::from(10), fp.len());
+    let n: BigInt = format!("{ip}{fp}").parse().map_err(|_| "digits")?;
+    let v = BigRational::new(n, ten_n);
+    Ok(if neg { -v } else { v })
+}
+
+fn decimal_frac() -> impl Strategy<Value = i32> {
+    prop_oneof![4 => -70i32..=140, 1 => -1000i32..=1000, 1 => prop::sample::select(vec![-1000i32, -128, -1, 0, 1, 127, 128, 320, 1000])]
+}
+
+proptest! {
+    #![proptest_config(config(3000))]
+
+    #[test]
+    fn format_decimal_is_canonical_and_round_trips(raw in spread_i128(), frac in decimal_frac()) {
+        let s = format_decimal(raw, frac);
+        let v = read_canonical(&s).map_err(|e| TestCaseError::fail(format!("`{s}`: {e}")))?;
+        prop_assert_eq!(&v, &value_of(raw, frac), "`{}` is not the value of {} at frac {}", s, raw, frac);
+        if raw == 0 {
+            prop_assert_eq!(s.as_str(), "0.0");
+        }
+        let d = parse_decimal(&s);
+        prop_assert!(d.is_some(), "parse_decimal rejected `{}`", s);
+        let d = d.unwrap();
+        prop_assert_eq!(d.exact_raw(frac), Some(big(raw)), "round trip of `{}` at frac {}", s, frac);
+        prop_assert_eq!(d.is_negative(), raw < 0);
+        // one more fractional bit is still exact; one fewer only if raw is even
+        prop_assert_eq!(d.exact_raw(frac + 1), Some(big(raw) * 2));
+        let coarser = d.exact_raw(frac - 1);
+        if raw % 2 == 0 {
+            prop_assert_eq!(coarser, Some(big(raw / 2)));
+        } else {
+            prop_assert_eq!(coarser, None);
+        }
+    }
+
+    /// Other spellings of a decimal (exponents, signs, leading/trailing zeros, `.5`, `5.`):
+    /// grid membership, floor/ceil and rnd_conv rounding against the rational value.
+    #[test]
+    fn parse_decimal_spellings_against_rationals(
+        neg in any::<bool>(),
+        plus in any::<bool>(),
+        ip in "[0-9]{0,25}",
+        fp in "[0-9]{0,25}",
+        exp in prop::option::of(-40i32..=40),
+        upper in any::<bool>(),
+        frac in -20i32..=80,
+    ) {
+        prop_assume!(!(ip.is_empty() && fp.is_empty()));
+        let mut s = String::new();
+        if neg { s.push('-') } else if plus { s.push('+') }
+        s.push_str(&ip);
+        if !fp.is_empty() || ip.is_empty() || plus { s.push('.'); s.push_str(&fp); }
+        if let Some(e) = exp { s.push(if upper { 'E' } else { 'e' }); s.push_str(&e.to_string()); }
+
+        let digits: BigInt = format!("0{ip}{fp}").parse().unwrap();
+        let mut v = rat_int(digits) / rat_int(num_traits::pow(BigInt::from(10), fp.len()));
+        if let Some(e) = exp {
+            let p = rat_int(num_traits::pow(BigInt::from(10), e.unsigned_abs() as usize));
+            v = if e >= 0 { v * p } else { v / p };
+        }
+        if neg { v = -v; }
+
+        let d = parse_decimal(&s);
+        prop_assert!(d.is_some(), "rejected `{}`", s);
+        let d = d.unwrap();
+        let scaled = &v * pow2_rat(frac as i64);
+        let want_exact = if scaled.is_integer() { Some(scaled.to_integer()) } else { None };
+        prop_assert_eq!(d.exact_raw(frac), want_exact, "`{}` at frac {}", s, frac);
+        prop_assert_eq!(d.floor_ceil_raw(frac), (scaled.floor().to_integer(), scaled.ceil().to_integer()));
+        prop_assert_eq!(d.round_conv_raw(frac), round_rat(&scaled, Rounding::RndConv));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Format::parse / Display
+
+proptest! {
+    #![proptest_config(config(3000))]
+
+    #[test]
+    fn format_display_parse_round_trip(
+        bits in prop_oneof![1u32..=128, 1u32..=999_999],
+        int in prop_oneof![-300i32..=300, -999_999i32..=999_999],
+        signed in any::<bool>(),
+        r in rounding(),
+        o in overflow(),
+    ) {
+        let f = Format { bits, int, signed, rounding: r, overflow: o };
+        let text = f.to_string();
+        prop_assert_eq!(Format::parse(&text), Ok(f), "`{}`", text);
+        // canonical spelling: QM.N / UQM.N exactly for trn/wrap
+        let short = format!("{}Q{}.{}", if signed { "" } else { "U" }, bits, int);
+        prop_assert_eq!(text == short, r == Rounding::Trn && o == Overflow::Wrap, "`{}`", text);
+        // other spellings of the same format
+        let u = if signed { "" } else { "u" };
+        let long = format!("ap_{u}fixed<{bits},{int},AP_{},AP_{}>", r.name().to_uppercase(), o.name().to_uppercase());
+        prop_assert_eq!(Format::parse(&long), Ok(f), "`{}`", long);
+        let bare = format!("{u}fixed< {bits} , {int} , {} , {} >", r.name(), o.name().to_uppercase());
+        prop_assert_eq!(Format::parse(&bare), Ok(f), "`{}`", bare);
+        if r == Rounding::Trn && o == Overflow::Wrap {
+            prop_assert_eq!(Format::parse(&format!("ap_{u}fixed<{bits},{int}>")), Ok(f));
+        }
+        prop_assert_eq!(f.frac(), bits as i32 - int);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// activations
+
+/// An enclosure of f(x): either its exact value or an open interval (lo, hi) holding it.
+enum Encl {
+    Exact(BigRational),
+    Open(BigRational, BigRational),
+}
+
+fn floor_to(v: &BigRational, p: u32) -> BigRational {
+    BigRational::new((v * rat_int(pow2(p))).floor().to_integer(), pow2(p))
+}
+
+fn ceil_to(v: &BigRational, p: u32) -> BigRational {
+    BigRational::new((v * rat_int(pow2(p))).ceil().to_integer(), pow2(p))
+}
+
+/// [lo, hi] ∋ e^{-r} for 0 ≤ r ≤ 1: consecutive partial sums of the alternating Taylor series
+/// (terms r^k/k! non-increasing) bracket the limit. Rounded outward to p bits.
+fn exp_neg_unit(r: &BigRational, p: u32) -> (BigRational, BigRational) {
+    if r.is_zero() {
+        return (BigRational::one(), BigRational::one());
+    }
+    let eps = pow2_rat(-(p as i64) - 8);
+    let mut sum = BigRational::one();
+    let mut term = BigRational::one();
+    let mut k = 0u32;
+    loop {
+        k += 1;
+        term = term * r / rat_int(BigInt::from(k));
+        let next = if k % 2 == 1 {
+            &sum - &term
+        } else {
+            &sum + &term
+        };
+        if term < eps {
+            let (lo, hi) = if next < sum { (next, sum) } else { (sum, next) };
+            return (floor_to(&lo, p), ceil_to(&hi, p));
+        }
+        sum = next;
+    }
+}
+
+/// Interval product of non-negative intervals, rounded outward to p bits.
+fn mul_iv(
+    a: &(BigRational, BigRational),
+    b: &(BigRational, BigRational),
+    p: u32,
+) -> (BigRational, BigRational) {
+    (floor_to(&(&a.0 * &b.0), p), ceil_to(&(&a.1 * &b.1), p))
+}
+
+/// [lo, hi] ∋ e^{-b} for a rational b ≥ 0: e^{-⌊b⌋} by square-and-multiply of an enclosure of
+/// e^{-1}, times e^{-(b-⌊b⌋)}.
+fn exp_neg(b: &BigRational, p: u32) -> (BigRational, BigRational) {
+    let m = b.floor().to_integer().to_u64().expect("moderate argument");
+    let r = b - b.floor();
+    let mut acc = exp_neg_unit(&r, p);
+    let mut base = exp_neg_unit(&BigRational::one(), p);
+    let mut e = m;
+    while e > 0 {
+        if e & 1 == 1 {
+            acc = mul_iv(&acc, &base, p);
+        }
+        e >>= 1;
+        if e > 0 {
+            base = mul_iv(&base, &base, p);
+        }
+    }
+    acc
+}
+
+/// Encloses tanh(x) or sigmoid(x) for x = raw·2^-frac; `p` is the working precision (bits),
+/// `None` asks for the cheap analytic tail bounds only.
+fn act_enclosure(kind: ActKind, raw: i128, frac: i32, p: Option<u32>) -> Option<Encl> {
+    let x = value_of(raw, frac);
+    if raw == 0 {
+        return Some(Encl::Exact(match kind {
+            ActKind::Tanh => BigRational::zero(),
+            ActKind::Sigmoid => half(),
+        }));
+    }
+    let neg = raw < 0;
+    let a = x.abs();
+    // b: the argument of the exponential, e^{-b}
+    let b = match kind {
+        ActKind::Tanh => &a * rat_int(BigInt::from(2)),
+        ActKind::Sigmoid => a.clone(),
+    };
+    let one = BigRational::one();
+    let (lo, hi) = match p {
+        None => {
+            // e^{-b} < 2^{-b} ≤ 2^{-⌊b⌋} =: w (e > 2). Then
+            //   tanh(a) = (1-u)/(1+u) ∈ (1 - 2w, 1),  σ(a) = 1/(1+u) ∈ (1 - w, 1),
+            //   σ(-a) = u/(1+u) ∈ (0, w).
+            let fb = b
+                .floor()
+                .to_integer()
+                .to_u64()
+                .unwrap_or(u64::MAX)
+                .min(20_000);
+            if fb < 2 {
+                return None;
+            }
+            let w = pow2_rat(-(fb as i64));
+            match (kind, neg) {
+                (ActKind::Tanh, _) => (&one - &w * rat_int(BigInt::from(2)), one.clone()),
+                (ActKind::Sigmoid, false) => (&one - &w, one.clone()),
+                (ActKind::Sigmoid, true) => (BigRational::zero(), w),
+            }
+        }
+        Some(p) => {
+            if b > rat_int(BigInt::from(200)) {
+                return None;
+            }
+            let (ul, uh) = exp_neg(&b, p);
+            match (kind, neg) {
+                // (1-u)/(1+u) is decreasing in u
+                (ActKind::Tanh, _) => ((&one - &uh) / (&one + &uh), (&one - &ul) / (&one + &ul)),
+                // 1/(1+u) decreasing, u/(1+u) increasing
+                (ActKind::Sigmoid, false) => (&one / (&one + &uh), &one / (&one + &ul)),
+                (ActKind::Sigmoid, true) => (&ul / (&one + &ul), &uh / (&one + &uh)),
+            }
+        }
+    };
+    Some(match (kind, neg) {
+        (ActKind::Tanh, true) => Encl::Open(-hi, -lo),
+        _ => Encl::Open(lo, hi),
+    })
+}
+
+fn is_nearest(r: Rounding) -> bool {
+    !matches!(r, Rounding::Trn | Rounding::TrnZero)
+}
+
+/// cast_F of every value in (lo, hi), if they all give the same code. tanh and sigmoid are
+/// irrational at rational x ≠ 0, so the true value is never an endpoint.
+fn decide(lo: &BigRational, hi: &BigRational, f: &Format) -> Option<BigInt> {
+    let s = pow2_rat(f.frac() as i64);
+    let (a, b) = (lo * &s, hi * &s);
+    // boundaries: integers (directed modes) or integers + 1/2 (nearest modes)
+    let (a2, b2) = if is_nearest(f.rounding) {
+        (&a - half(), &b - half())
+    } else {
+        (a.clone(), b.clone())
+    };
+    let first_boundary_above = rat_int(a2.floor().to_integer() + 1);
+    if first_boundary_above < b2 {
+        return None;
+    }
+    let mid = (a + b) * half();
+    Some(fit(round_rat(&mid, f.rounding), f))
+}
+
+/// The correctly rounded cast_F(f(x)), or None when the oracle cannot settle it.
+fn act_oracle(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Option<BigInt> {
+    for p in [None, Some(192), Some(600)] {
+        match act_enclosure(kind, raw, frac, p) {
+            Some(Encl::Exact(v)) => return Some(oracle_cast_value(&v, f)),
+            Some(Encl::Open(lo, hi)) => {
+                if let Some(k) = decide(&lo, &hi, f) {
+                    return Some(k);
+                }
+            }
+            None => {}
+        }
+    }
+    None
+}
+
+/// A double-precision check, used only where the double is far from every rounding boundary.
+fn act_f64_check(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Option<BigInt> {
+    let x = raw as f64 * (-(frac as f64)).exp2(); // exact: |raw| ≤ 2^20, small frac
+    let t = match kind {
+        ActKind::Tanh => x.tanh(),
+        ActKind::Sigmoid => 1.0 / (1.0 + (-x).exp()),
+    };
+    let y = t * (f.frac() as f64).exp2(); // exact scaling
+    // generous error bound of libm tanh/exp and the arithmetic above, in units of the step,
+    // plus the required 1e-9 of a step
+    let tol = 1e-9 + 64.0 * f64::EPSILON * y.abs();
+    let fl = y.floor();
+    let dist = if is_nearest(f.rounding) {
+        (y - (fl + 0.5)).abs()
+    } else {
+        (y - fl).min(fl + 1.0 - y)
+    };
+    if !(dist > tol) {
+        return None;
+    }
+    let k = match f.rounding {
+        Rounding::Trn => fl,
+        Rounding::TrnZero => y.trunc(),
+        _ => (y + 0.5).floor(), // not a tie
+    };
+    Some(fit(BigInt::from(k as i64), f))
+}
+
+fn act_kind() -> impl Strategy<Value = ActKind> {
+    prop::sample::select(vec![ActKind::Tanh, ActKind::Sigmoid])
+}
+
+/// Inputs: raw in ±2^20, frac 0..=16 (mostly the whole range, sometimes near zero).
+fn act_input() -> impl Strategy<Value = (i128, i32)> {
+    let raw = prop_oneof![
+        3 => -(1i128 << 20)..=(1i128 << 20),
+        1 => -2000i128..=2000,
+        1 => prop::sample::select(vec![0i128, 1, -1, 1 << 20, -(1 << 20)]),
+    ];
+    (raw, 0i32..=16)
+}
+
+fn act_format() -> impl Strategy<Value = Format> {
+    (2u32..=24, -2i32..=4, any::<bool>(), rounding(), overflow()).prop_map(
+        |(bits, int, signed, r, o)| Format {
+            bits,
+            int,
+            signed,
+            rounding: r,
+            overflow: o,
+        },
+    )
+}
+
+fn check_act(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Result<i128, TestCaseError> {
+    let t0 = std::time::Instant::now();
+    let got = exact_act_cast(kind, raw, frac, f);
+    let t1 = t0.elapsed();
+    let t0 = std::time::Instant::now();
+    let o = act_oracle(kind, raw, frac, f);
+    let t2 = t0.elapsed();
+    if t1.as_millis() > 20 || t2.as_millis() > 20 {
+        eprintln!("SLOW {kind:?} {raw} {frac} {f}: impl {t1:?} oracle {t2:?}");
+    }
+    if std::env::var("NOCHECK").is_ok() {
+        let _ = o;
+        return Ok(got);
+    }
+    if let Some(want) = act_oracle(kind, raw, frac, f) {
+        prop_assert_eq!(
+            big(got),
+            want,
+            "exact_act_cast({:?}, {}, {}, {}) [bits {} int {} signed {}]",
+            kind,
+            raw,
+            frac,
+            f,
+            f.bits,
+            f.int,
+            f.signed
+        );
+    }
+    if let Some(want) = act_f64_check(kind, raw, frac, f) {
+        prop_assert_eq!(
+            big(got),
+            want,
+            "f64 check: exact_act_cast({:?}, {}, {}, {})",
+            kind,
+            raw,
+            frac,
+            f
+        );
+    }
+    Ok(got)
+}
+
+proptest! {
+    #![proptest_config(config(2000))]
+
+    #[test]
+    fn act_matches_high_precision_oracle(kind in act_kind(), (raw, frac) in act_input(), f in act_format()) {
+        let got = check_act(kind, raw, frac, &f)?;
+        prop_assert!(got >= f.min_raw() && got <= f.max_raw());
+    }
+
+    /// Non-decreasing in x for saturating formats.
+    #[test]
+    fn act_monotone_for_sat(
+        kind in act_kind(),
+        (raw, frac) in act_input(),
+        delta in prop_oneof![1i128..=3, 0i128..=(1 << 21)],
+        f in act_format(),
+        sym in any::<bool>(),
+    ) {
+        let f = f.with_modes(f.rounding, if sym { Overflow::SatSym } else { Overflow::Sat });
+        let lo = exact_act_cast(kind, raw, frac, &f);
+        let hi = exact_act_cast(kind, raw + delta, frac, &f);
+        prop_assert!(lo <= hi, "{:?} in {}: f({}·2^-{}) = {} > f({}·2^-{}) = {}", kind, f, raw, frac, lo, raw + delta, frac, hi);
+    }
+
+    /// tanh(-x) = -tanh(x) exactly for the rounding modes symmetric about zero, with sat_sym
+    /// (always) and sat (unless the negative side reached the most negative code, in which
+    /// case the positive side must sit at max).
+    #[test]
+    fn tanh_odd_symmetry(
+        (raw, frac) in act_input(),
+        bits in 2u32..=24,
+        int in -2i32..=4,
+        r in prop::sample::select(vec![Rounding::TrnZero, Rounding::RndZero, Rounding::RndInf, Rounding::RndConv]),
+        o in prop::sample::select(vec![Overflow::Sat, Overflow::SatSym]),
+    ) {
+        let f = Format::q(bits, int).with_modes(r, o);
+        let p = exact_act_cast(ActKind::Tanh, raw, frac, &f);
+        let n = exact_act_cast(ActKind::Tanh, -raw, frac, &f);
+        if o == Overflow::Sat && (n == f.min_raw() || p == f.min_raw()) {
+            let other = if n == f.min_raw() { p } else { n };
+            prop_assert_eq!(other, f.max_raw(), "tanh(±{}·2^-{}) in {}", raw, frac, f);
+        } else {
+            prop_assert_eq!(n, -p, "tanh({}·2^-{}) = {} but tanh(-x) = {} in {}", raw, frac, p, n, f);
+        }
+    }
+
+    /// σ(-x) = 1 - σ(x): in a format holding [0, 1] (no overflow), the two codes add up to
+    /// the code of 1.0 for round-to-nearest modes, and to one less for directed modes
+    /// (σ(x) is never on the grid for x ≠ 0).
+    #[test]
+    fn sigmoid_complement(
+        (raw, frac) in act_input(),
+        bits in 3u32..=24,
+        signed in any::<bool>(),
+        r in rounding(),
+        o in overflow(),
+        int_pick in 0i32..=3,
+    ) {
+        prop_assume!(raw != 0);
+        let int = if signed { 2 + int_pick } else { 1 + int_pick };
+        let int = int.min(bits as i32);
+        prop_assume!(if signed { int >= 2 } else { int >= 1 });
+        let f = Format { bits, int, signed, rounding: r, overflow: o };
+        let one = 1i128 << f.frac();
+        let a = exact_act_cast(ActKind::Sigmoid, raw, frac, &f);
+        let b = exact_act_cast(ActKind::Sigmoid, -raw, frac, &f);
+        let want = match r {
+            Rounding::Trn => one - 1,
+            Rounding::TrnZero => one - 1,
+            _ => one,
+        };
+        prop_assert_eq!(a + b, want, "σ({}·2^-{}) = {}, σ(-x) = {} in {}", raw, frac, a, b, f);
+    }
+}
+
+#[test]
+fn act_oracle_sanity() {
+    // the oracle itself on known values
+    let q = Format::q(18, 8); // frac 10
+    assert_eq!(act_oracle(ActKind::Tanh, 1, 0, &q), Some(BigInt::from(779))); // 0.76159·1024 = 779.87
+    assert_eq!(
+        act_oracle(ActKind::Tanh, -1, 0, &q),
+        Some(BigInt::from(-780))
+    );
+    assert_eq!(
+        act_oracle(ActKind::Sigmoid, 0, 0, &q),
+        Some(BigInt::from(512))
+    );
+    // sigmoid(1) = 0.7310585786..., ·1024 = 748.6
+    let r = q.with_modes(Rounding::RndConv, Overflow::Sat);
+    assert_eq!(
+        act_oracle(ActKind::Sigmoid, 1, 0, &r),
+        Some(BigInt::from(749))
+    );
+    assert_eq!(
+        act_oracle(ActKind::Sigmoid, 1, 0, &q),
+        Some(BigInt::from(748))
+    );
+    // tails: tanh(-2^20) is just above -1, sigmoid(-2^20) just above 0
+    assert_eq!(
+        act_oracle(ActKind::Tanh, -(1 << 20), 0, &q),
+        Some(BigInt::from(-1024))
+    );
+    assert_eq!(
+        act_oracle(ActKind::Sigmoid, -(1 << 20), 0, &q),
+        Some(BigInt::from(0))
+    );
+    let z = q.with_modes(Rounding::TrnZero, Overflow::Wrap);
+    assert_eq!(
+        act_oracle(ActKind::Tanh, -(1 << 20), 0, &z),
+        Some(BigInt::from(-1023))
+    );
+    assert_eq!(
+        act_oracle(ActKind::Tanh, 1 << 20, 0, &z),
+        Some(BigInt::from(1023))
+    );
+}
