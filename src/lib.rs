@@ -1,6 +1,7 @@
 //! mlp2rtl: compile trained, quantized multilayer perceptrons into bit-exact FPGA hardware.
 pub mod cli;
 pub mod cmd;
+pub mod emit;
 pub mod error;
 pub mod hw;
 pub mod model;

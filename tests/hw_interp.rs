@@ -130,13 +130,17 @@ fn corrupted_datapath_is_caught() {
     let net = load("models/small/tiny_2_2_1.json");
     let dev = target::find("zynq7020").unwrap();
     let mut dp = build(&net, &plan(&net, None, None), dev, 200.0).unwrap();
+    // the bias constant of the last layer's unit
     let c = dp
         .graph
         .node_indices()
-        .find(|&n| matches!(dp.graph[n].op, mlp2rtl::hw::Op::Const { value } if value != 0))
+        .filter(|&n| {
+            matches!(dp.graph[n].op, mlp2rtl::hw::Op::Const { .. }) && dp.graph[n].layer == Some(2)
+        })
+        .last()
         .unwrap();
     if let mlp2rtl::hw::Op::Const { value } = &mut dp.graph[c].op {
-        *value += 1;
+        *value += 64;
     }
     let r = Reference::new(&net);
     let f = net.input.fmt;

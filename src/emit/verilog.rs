@@ -1,0 +1,609 @@
+//! Verilog-2001 from the Datapath: one line (or a few) per node, written into the top-level
+//! template; ROMs become modules of their own. Every bit a node does not read is collected into
+//! an `*_unused` sink, the Verilator idiom, so the output is clean under `-Wall` without waivers.
+
+use crate::hw::{Datapath, NodeId, Op, RomStyle, Term};
+use crate::quant::{Format, Overflow, Rounding};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+pub struct VerilogFile {
+    pub name: String,
+    pub text: String,
+}
+
+struct E<'a> {
+    dp: &'a Datapath,
+    /// bits of each node read by some expression
+    read: Vec<u128>,
+    lines: Vec<String>,
+    roms: BTreeMap<(Vec<i128>, u32, bool), String>,
+    rom_files: Vec<VerilogFile>,
+    banner: String,
+}
+
+fn mask(w: u32) -> u128 {
+    if w >= 128 {
+        u128::MAX
+    } else {
+        (1u128 << w) - 1
+    }
+}
+
+/// A W-bit two's-complement literal.
+fn lit(v: i128, w: u32) -> String {
+    let m = (v as u128) & mask(w);
+    format!("{w}'h{m:x}")
+}
+
+fn slit(v: i128, w: u32) -> String {
+    format!("$signed({})", lit(v, w))
+}
+
+impl<'a> E<'a> {
+    fn name(&self, n: NodeId) -> String {
+        format!("n{}_{}", n.index(), self.dp.graph[n].label)
+    }
+    fn mark(&mut self, n: NodeId, m: u128) {
+        self.read[n.index()] |= m;
+    }
+    /// `src` as a W-bit signed expression whose value is src's value modulo 2^W.
+    fn ext(&mut self, src: NodeId, w: u32) -> String {
+        let node = &self.dp.graph[src];
+        let (sw, signed) = (node.width, node.signed);
+        let nm = self.name(src);
+        if w <= sw {
+            self.mark(src, mask(w));
+            if w == sw {
+                if signed { nm } else { format!("$signed({nm})") }
+            } else {
+                format!("$signed({nm}[{}:0])", w - 1)
+            }
+        } else {
+            self.mark(src, mask(sw));
+            let fill = if signed {
+                format!("{{{}{{{nm}[{}]}}}}", w - sw, sw - 1)
+            } else {
+                format!("{{{}{{1'b0}}}}", w - sw)
+            };
+            format!("$signed({{{fill}, {nm}}})")
+        }
+    }
+    fn tap(&self, t: u32) -> String {
+        if t == 0 {
+            "accept".into()
+        } else {
+            format!("vp[{t}]")
+        }
+    }
+    fn taps(&self, ts: &[u32]) -> String {
+        let v: Vec<String> = ts.iter().map(|&t| self.tap(t)).collect();
+        if v.len() == 1 {
+            v[0].clone()
+        } else {
+            format!("({})", v.join(" | "))
+        }
+    }
+    fn decl(&self, n: NodeId) -> String {
+        let node = &self.dp.graph[n];
+        format!(
+            "{}[{}:0] {}",
+            if node.signed { "signed " } else { "" },
+            node.width - 1,
+            self.name(n)
+        )
+    }
+    fn term(&mut self, t: &Term, w: u32) -> String {
+        let e = self.ext(t.src, w);
+        if t.shift == 0 {
+            e
+        } else if t.shift >= w {
+            slit(0, w)
+        } else {
+            format!("({e} <<< {})", t.shift)
+        }
+    }
+
+    fn node(&mut self, n: NodeId) {
+        let dp = self.dp;
+        let node = &dp.graph[n];
+        let w = node.width;
+        let nm = self.name(n);
+        let d = self.decl(n);
+        match &node.op {
+            Op::Input { elem } => {
+                let wi = dp.in_fmt.bits;
+                self.lines.push(format!(
+                    "wire {d} = in_data[{}:{}];",
+                    elem * wi as usize + wi as usize - 1,
+                    elem * wi as usize
+                ));
+            }
+            Op::Const { value } => {
+                self.lines.push(format!(
+                    "wire {d} = {};",
+                    if node.signed {
+                        slit(*value, w)
+                    } else {
+                        lit(*value, w)
+                    }
+                ));
+            }
+            Op::Add { terms } => {
+                let mut s = String::new();
+                for (i, t) in terms.iter().enumerate() {
+                    let e = self.term(t, w);
+                    match (i, t.neg) {
+                        (0, false) => s.push_str(&e),
+                        (0, true) => write!(s, "-{e}").unwrap(),
+                        (_, false) => write!(s, " + {e}").unwrap(),
+                        (_, true) => write!(s, " - {e}").unwrap(),
+                    }
+                }
+                self.lines.push(format!("wire {d} = {s};"));
+            }
+            Op::Mul { a, b } => {
+                let (ea, eb) = (self.ext(*a, w), self.ext(*b, w));
+                self.lines.push(format!("wire {d} = {ea} * {eb};"));
+            }
+            Op::Cast {
+                src,
+                from_frac,
+                fmt,
+            } => self.cast(n, *src, *from_frac, fmt),
+            Op::Clamp { src, lo, hi } => {
+                let sw = dp.graph[*src].width + 1;
+                let bw = [lo, hi]
+                    .iter()
+                    .filter_map(|v| v.map(|v| crate::quant::signed_width(v, v)))
+                    .max()
+                    .unwrap_or(1);
+                let cw = sw.max(bw).max(w);
+                let x = self.ext(*src, cw);
+                let mut e = x.clone();
+                if let Some(h) = hi {
+                    e = format!("(({x} > {}) ? {} : {e})", slit(*h, cw), slit(*h, cw));
+                }
+                if let Some(l) = lo {
+                    e = format!("(({x} < {}) ? {} : {e})", slit(*l, cw), slit(*l, cw));
+                }
+                self.lines
+                    .push(format!("wire signed [{}:0] {nm}_c = {e};", cw - 1));
+                self.lines.push(format!("wire {d} = {nm}_c[{}:0];", w - 1));
+                self.read_sink(&format!("{nm}_c"), cw, w);
+            }
+            Op::TableIndex { src, shift, size } => {
+                let sw = dp.graph[*src].width + (!dp.graph[*src].signed) as u32;
+                let half = (*size / 2) as i128;
+                let log2n = size.trailing_zeros();
+                // t = trunc_toward_zero(x · 2^shift)
+                let (t, tw) = if *shift >= 0 {
+                    let tw = sw + *shift as u32;
+                    let x = self.ext(*src, tw);
+                    let e = if *shift == 0 {
+                        x
+                    } else {
+                        format!("({x} <<< {shift})")
+                    };
+                    self.lines
+                        .push(format!("wire signed [{}:0] {nm}_t = {e};", tw - 1));
+                    (format!("{nm}_t"), tw)
+                } else {
+                    let dsh = (-*shift) as u32;
+                    if dsh >= sw {
+                        self.lines
+                            .push(format!("wire signed [1:0] {nm}_t = {};", slit(0, 2)));
+                        (format!("{nm}_t"), 2)
+                    } else {
+                        let x = self.ext(*src, sw);
+                        self.lines
+                            .push(format!("wire signed [{}:0] {nm}_x = {x};", sw - 1));
+                        let tw = sw - dsh + 1;
+                        let nz = format!("(|{nm}_x[{}:0])", dsh - 1);
+                        self.lines.push(format!(
+                            "wire signed [{}:0] {nm}_t = $signed({{{nm}_x[{}], {nm}_x[{}:{dsh}]}}) + $signed({{{}'d0, {nm}_x[{}] & {nz}}});",
+                            tw - 1,
+                            sw - 1,
+                            sw - 1,
+                            tw - 1,
+                            sw - 1
+                        ));
+                        (format!("{nm}_t"), tw)
+                    }
+                };
+                let cw = tw.max(log2n + 2) + 1;
+                self.lines.push(format!(
+                    "wire signed [{}:0] {nm}_w = {};",
+                    cw - 1,
+                    ext_expr(&t, tw, cw)
+                ));
+                self.lines.push(format!(
+                    "wire signed [{}:0] {nm}_i = ({nm}_w < {}) ? {} : ({nm}_w > {}) ? {} : {nm}_w + {};",
+                    cw - 1,
+                    slit(-half, cw),
+                    slit(0, cw),
+                    slit(half - 1, cw),
+                    slit(*size as i128 - 1, cw),
+                    slit(half, cw)
+                ));
+                self.lines.push(format!("wire {d} = {nm}_i[{}:0];", w - 1));
+                self.read_sink(&format!("{nm}_i"), cw, w);
+            }
+            Op::RangeIndex { src, lo, hi } => {
+                let sw = dp.graph[*src].width + 1;
+                let cw = sw
+                    .max(crate::quant::signed_width(*lo, *hi))
+                    .max(crate::quant::signed_width(0, hi - lo))
+                    + 1;
+                let x = self.ext(*src, cw);
+                self.lines
+                    .push(format!("wire signed [{}:0] {nm}_x = {x};", cw - 1));
+                self.lines.push(format!(
+                    "wire signed [{}:0] {nm}_i = ({nm}_x < {}) ? {} : ({nm}_x > {}) ? {} : {nm}_x - {};",
+                    cw - 1,
+                    slit(*lo, cw),
+                    slit(0, cw),
+                    slit(*hi, cw),
+                    slit(hi - lo, cw),
+                    slit(*lo, cw)
+                ));
+                self.lines.push(format!("wire {d} = {nm}_i[{}:0];", w - 1));
+                self.read_sink(&format!("{nm}_i"), cw, w);
+            }
+            Op::Mux { cases, default } => {
+                let mut parts = Vec::new();
+                for (ts, s) in cases {
+                    let e = self.ext(*s, w);
+                    parts.push(format!("({{{w}{{{}}}}} & {e})", self.taps(ts)));
+                }
+                if let Some(dflt) = default {
+                    let all: Vec<u32> = cases.iter().flat_map(|c| c.0.iter().copied()).collect();
+                    let e = self.ext(*dflt, w);
+                    parts.push(format!("({{{w}{{~{}}}}} & {e})", self.taps(&all)));
+                }
+                self.lines
+                    .push(format!("wire {d} = {};", parts.join(" | ")));
+            }
+            Op::Rom {
+                addr,
+                data,
+                en,
+                style,
+            } => {
+                let module = self.rom_module(data, w, *style);
+                let aw = dp.graph[*addr].width;
+                self.mark(*addr, mask(aw));
+                let en = en
+                    .as_ref()
+                    .map(|t| self.taps(t))
+                    .unwrap_or_else(|| "1'b1".into());
+                self.lines.push(format!("wire {d};"));
+                self.lines.push(format!(
+                    "{module} u_{nm} (.clk(clk), .en({en}), .addr({}), .q({nm}));",
+                    self.name(*addr)
+                ));
+            }
+            Op::Reg { src, en } => {
+                let e = self.ext(*src, w);
+                self.lines.push(format!("reg {d};"));
+                match en {
+                    Some(t) => self.lines.push(format!(
+                        "always @(posedge clk) if ({}) {nm} <= {e};",
+                        self.taps(t)
+                    )),
+                    None => self
+                        .lines
+                        .push(format!("always @(posedge clk) {nm} <= {e};")),
+                }
+            }
+        }
+    }
+
+    /// Sink for the high bits [width-1:used] of a helper wire that are not read.
+    fn read_sink(&mut self, wire: &str, width: u32, used: u32) {
+        if used < width {
+            self.sink(wire, width - 1, used);
+        }
+    }
+    fn sink(&mut self, wire: &str, hi: u32, lo: u32) {
+        self.lines.push(format!(
+            "wire {wire}_unused = &{{1'b0, {wire}[{hi}:{lo}]}};"
+        ));
+    }
+
+    /// cast_fmt of src (a code with `from_frac` fractional bits) in logic.
+    fn cast(&mut self, n: NodeId, src: NodeId, from_frac: i32, fmt: &Format) {
+        let dp = self.dp;
+        let nm = self.name(n);
+        let d = self.decl(n);
+        let s = &dp.graph[src];
+        let wx = s.width + (!s.signed) as u32; // signed view
+        let dsh = from_frac - fmt.frac();
+        let b = fmt.bits;
+        // step 1: q = round(x) on fmt's grid, signed, width wq
+        let wq;
+        if dsh <= 0 {
+            let sh = (-dsh) as u32;
+            wq = wx + sh;
+            let x = self.ext(src, wq);
+            self.lines.push(format!(
+                "wire signed [{}:0] {nm}_q = {};",
+                wq - 1,
+                if sh == 0 { x } else { format!("{x} <<< {sh}") }
+            ));
+        } else {
+            let dd = dsh as u32;
+            let wxe = wx.max(dd + 1);
+            let x = self.ext(src, wxe);
+            self.lines
+                .push(format!("wire signed [{}:0] {nm}_x = {x};", wxe - 1));
+            let fl = format!("{nm}_x[{}:{dd}]", wxe - 1);
+            let half = format!("{nm}_x[{}]", dd - 1);
+            let rest = if dd >= 2 {
+                format!("(|{nm}_x[{}:0])", dd - 2)
+            } else {
+                "1'b0".into()
+            };
+            let neg = format!("{nm}_x[{}]", wxe - 1);
+            let lsb = format!("{nm}_x[{dd}]");
+            let inc = match fmt.rounding {
+                Rounding::Trn => None,
+                Rounding::TrnZero => Some(format!("{neg} & ({half} | {rest})")),
+                Rounding::Rnd => Some(half.clone()),
+                Rounding::RndZero => Some(format!("{half} & ({rest} | {neg})")),
+                Rounding::RndInf => Some(format!("{half} & ({rest} | ~{neg})")),
+                Rounding::RndMinInf => Some(format!("{half} & {rest}")),
+                Rounding::RndConv => Some(format!("{half} & ({rest} | {lsb})")),
+            };
+            let wfl = wxe - dd;
+            match inc {
+                None => {
+                    wq = wfl;
+                    self.lines.push(format!(
+                        "wire signed [{}:0] {nm}_q = $signed({fl});",
+                        wq - 1
+                    ));
+                    self.sink(&format!("{nm}_x"), dd - 1, 0);
+                }
+                Some(inc) => {
+                    if fmt.rounding == Rounding::Rnd && dd >= 2 {
+                        self.sink(&format!("{nm}_x"), dd - 2, 0);
+                    }
+                    wq = wfl + 1;
+                    self.lines.push(format!(
+                        "wire signed [{}:0] {nm}_q = $signed({{{neg}, {fl}}}) + $signed({{{}'d0, {inc}}});",
+                        wq - 1,
+                        wq - 1
+                    ));
+                }
+            }
+        }
+        // step 2: fit into fmt's range
+        let low = if wq >= b {
+            format!("{nm}_q[{}:0]", b - 1)
+        } else {
+            ext_expr(&format!("{nm}_q"), wq, b)
+        };
+        let qneg = format!("{nm}_q[{}]", wq - 1);
+        let ovf: Option<String> = if fmt.signed {
+            if wq > b {
+                Some(format!(
+                    "~((&{nm}_q[{}:{}]) | ~(|{nm}_q[{}:{}]))",
+                    wq - 1,
+                    b - 1,
+                    wq - 1,
+                    b - 1
+                ))
+            } else {
+                None
+            }
+        } else if wq > b {
+            Some(format!("(|{nm}_q[{}:{b}])", wq - 1))
+        } else {
+            Some(qneg.clone())
+        };
+        let (mn, mx) = (fmt.min_raw(), fmt.max_raw());
+        let lv = |v: i128| lit(v, b);
+        let expr = match (ovf, fmt.overflow) {
+            (None, Overflow::SatSym) if fmt.signed && b >= 2 => {
+                format!("({low} == {}) ? {} : {low}", lv(mn), lv(-mx))
+            }
+            (None, _) => low.clone(),
+            (Some(_), Overflow::Wrap) => low.clone(),
+            (Some(o), Overflow::Sat) => {
+                format!("({o}) ? ({qneg} ? {} : {}) : {low}", lv(mn), lv(mx))
+            }
+            (Some(o), Overflow::SatZero) => format!("({o}) ? {} : {low}", lv(0)),
+            (Some(o), Overflow::SatSym) => {
+                if fmt.signed && b >= 2 {
+                    format!(
+                        "({o}) ? ({qneg} ? {} : {}) : (({low} == {}) ? {} : {low})",
+                        lv(-mx),
+                        lv(mx),
+                        lv(mn),
+                        lv(-mx)
+                    )
+                } else {
+                    format!("({o}) ? ({qneg} ? {} : {}) : {low}", lv(mn), lv(mx))
+                }
+            }
+        };
+        self.lines.push(format!("wire {d} = {expr};"));
+        // with wrap, the bits above the format are dropped unread
+        if fmt.overflow == Overflow::Wrap && wq > b {
+            self.read_sink(&format!("{nm}_q"), wq, b);
+        }
+    }
+
+    fn rom_module(&mut self, data: &[i128], w: u32, style: RomStyle) -> String {
+        let key = (data.to_vec(), w, style == RomStyle::Block);
+        if let Some(m) = self.roms.get(&key) {
+            return m.clone();
+        }
+        let name = format!("{}_rom{}", self.dp.name, self.roms.len());
+        let entries = data.len();
+        let addr_bits = (usize::BITS - (entries.max(2) - 1).leading_zeros()).max(1);
+        let mut ctx = tera::Context::new();
+        ctx.insert("banner", &self.banner);
+        ctx.insert("name", &name);
+        ctx.insert("entries", &entries);
+        ctx.insert("width", &w);
+        ctx.insert("addr_bits", &addr_bits);
+        ctx.insert(
+            "style",
+            if style == RomStyle::Block {
+                "block"
+            } else {
+                "distributed"
+            },
+        );
+        ctx.insert("purpose", "activation table");
+        let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
+        ctx.insert("data", &d);
+        let text = super::render("rom.v", include_str!("../../templates/rom.v.tera"), &ctx);
+        self.rom_files.push(VerilogFile {
+            name: format!("{name}.v"),
+            text,
+        });
+        self.roms.insert(key, name.clone());
+        name
+    }
+}
+
+/// Sign-extends (or truncates) a signed expression of width `from` to `to` bits.
+fn ext_expr(e: &str, from: u32, to: u32) -> String {
+    if to == from {
+        e.to_string()
+    } else if to < from {
+        format!("$signed({e}[{}:0])", to - 1)
+    } else {
+        format!("$signed({{{{{}{{{e}[{}]}}}}, {e}}})", to - from, from - 1)
+    }
+}
+
+/// Emits the top module and the ROM modules.
+pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogFile> {
+    let mut e = E {
+        dp,
+        read: vec![0; dp.graph.node_count()],
+        lines: vec![],
+        roms: BTreeMap::new(),
+        rom_files: vec![],
+        banner: banner.to_string(),
+    };
+    // nodes in index order (the builder adds them in dataflow order; Verilog does not care)
+    for n in dp.graph.node_indices() {
+        e.node(n);
+    }
+    let w_out = dp.out_fmt.bits;
+    let mut outs = Vec::new();
+    for &o in dp.outputs.iter().rev() {
+        e.mark(o, mask(w_out));
+        outs.push(e.name(o));
+    }
+    let out_concat = if outs.len() == 1 {
+        outs[0].clone()
+    } else {
+        format!("{{{}}}", outs.join(", "))
+    };
+    // unused sinks for node bits nobody reads
+    let mut sinks = Vec::new();
+    for n in dp.graph.node_indices() {
+        let w = dp.graph[n].width;
+        let unread = !e.read[n.index()] & mask(w);
+        if unread != 0 {
+            let bits: Vec<String> = (0..w)
+                .rev()
+                .filter(|b| unread >> b & 1 == 1)
+                .map(|b| format!("{}[{b}]", e.name(n)))
+                .collect();
+            sinks.push(format!(
+                "wire {}_unused = &{{1'b0, {}}};",
+                e.name(n),
+                bits.join(", ")
+            ));
+        }
+    }
+    // input bits that no node reads (inputs nobody uses)
+    let wi = dp.in_fmt.bits as usize;
+    let read_inputs: Vec<usize> = dp
+        .graph
+        .node_weights()
+        .filter_map(|n| {
+            if let Op::Input { elem } = n.op {
+                Some(elem)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let unused_in: Vec<String> = (0..dp.n_in)
+        .filter(|i| !read_inputs.contains(i))
+        .map(|i| format!("in_data[{}:{}]", i * wi + wi - 1, i * wi))
+        .collect();
+    if !unused_in.is_empty() {
+        sinks.push(format!(
+            "wire in_data_unused = &{{1'b0, {}}};",
+            unused_in.join(", ")
+        ));
+    }
+    let mut lines = std::mem::take(&mut e.lines);
+    lines.extend(sinks);
+    // valid pipe
+    let lat = dp.latency;
+    let vp_len = used_vp_len(dp)
+        .max(lat.saturating_sub(1))
+        .max(dp.ii.saturating_sub(1));
+    let vp_shift = if vp_len == 1 {
+        "accept".to_string()
+    } else {
+        format!("{{vp[{}:1], accept}}", vp_len - 1)
+    };
+    let in_ready = if dp.ii <= 1 {
+        "~rst".to_string()
+    } else {
+        format!("~rst & ~(|vp[{}:1])", dp.ii - 1)
+    };
+    let out_valid_src = if lat == 1 {
+        "accept".to_string()
+    } else {
+        format!("vp[{}]", lat - 1)
+    };
+    let mut ctx = tera::Context::new();
+    ctx.insert("banner", banner);
+    ctx.insert("model", &dp.name);
+    ctx.insert("hash", hash);
+    ctx.insert("part", part);
+    ctx.insert("clock_mhz", &format!("{}", dp.clock_mhz));
+    ctx.insert("latency", &lat);
+    ctx.insert("ii", &dp.ii);
+    ctx.insert("n_in", &dp.n_in);
+    ctx.insert("w_in", &dp.in_fmt.bits);
+    ctx.insert("in_fmt", &dp.in_fmt.to_string());
+    ctx.insert("n_out", &dp.n_out);
+    ctx.insert("w_out", &w_out);
+    ctx.insert("out_fmt", &dp.out_fmt.to_string());
+    ctx.insert("name", &dp.name);
+    ctx.insert("vp_len", &vp_len);
+    ctx.insert("vp_shift", &vp_shift);
+    ctx.insert("in_ready", &in_ready);
+    ctx.insert("out_valid_src", &out_valid_src);
+    ctx.insert("lines", &lines);
+    ctx.insert("out_concat", &out_concat);
+    let top = super::render("top.v", include_str!("../../templates/top.v.tera"), &ctx);
+    let mut files = vec![VerilogFile {
+        name: format!("{}.v", dp.name),
+        text: top,
+    }];
+    files.extend(e.rom_files);
+    files
+}
+
+/// Highest valid-pipe tap any node reads.
+fn used_vp_len(dp: &Datapath) -> u32 {
+    dp.graph
+        .node_weights()
+        .flat_map(|n| n.op.taps())
+        .max()
+        .unwrap_or(0)
+}
