@@ -47,6 +47,8 @@ pub enum Command {
     Sim(SimArgs),
     /// List the target devices and their capacities.
     Targets,
+    /// List the compiler's passes in the order they run.
+    Passes,
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -83,6 +85,9 @@ pub struct HwArgs {
     /// Output folder (default rtl-out/<name>).
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+    /// With --objective area: the largest latency allowed, in ns.
+    #[arg(long)]
+    pub max_latency_ns: Option<f64>,
     /// Overwrite an output folder that holds files mlp2rtl did not generate.
     #[arg(long)]
     pub force: bool,
@@ -130,6 +135,12 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Check { model, load: l }) => cmd_check(&load(&model, &l)?),
         Some(Command::Sim(a)) => cmd_sim(&a),
         Some(Command::Targets) => cmd_targets(),
+        Some(Command::Passes) => {
+            for p in crate::passes::PASSES {
+                println!("{:<10} {}", p.name, p.description);
+            }
+            Ok(())
+        }
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)

@@ -118,6 +118,9 @@ impl<'a> Sim<'a> {
                     table_index(self.val[src.index()], *shift, *size) as i128
                 }
                 Op::RangeIndex { src, lo, hi } => self.val[src.index()].clamp(*lo, *hi) - lo,
+                Op::Phase { base, n } => {
+                    (0..*n).find(|p| self.tap(base + p, accept)).unwrap_or(0) as i128
+                }
                 Op::Mux { cases, default } => {
                     let hit = cases.iter().find(|c| self.any(&c.0, accept));
                     match (hit, default) {

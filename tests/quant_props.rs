@@ -803,72 +803,79 @@ enum Encl {
     Open(BigRational, BigRational),
 }
 
-fn floor_to(v: &BigRational, p: u32) -> BigRational {
-    BigRational::new((v * rat_int(pow2(p))).floor().to_integer(), pow2(p))
+/// An interval [lo, hi]·2^-w of non-negative fixed-point numbers.
+#[derive(Clone)]
+struct Iv {
+    lo: BigInt,
+    hi: BigInt,
 }
 
-fn ceil_to(v: &BigRational, p: u32) -> BigRational {
-    BigRational::new((v * rat_int(pow2(p))).ceil().to_integer(), pow2(p))
-}
-
-/// [lo, hi] ∋ e^{-r} for 0 ≤ r ≤ 1: consecutive partial sums of the alternating Taylor series
-/// (terms r^k/k! non-increasing) bracket the limit. Rounded outward to p bits.
-fn exp_neg_unit(r: &BigRational, p: u32) -> (BigRational, BigRational) {
-    if r.is_zero() {
-        return (BigRational::one(), BigRational::one());
-    }
-    let eps = pow2_rat(-(p as i64) - 8);
-    let mut sum = BigRational::one();
-    let mut term = BigRational::one();
-    let mut k = 0u32;
+/// [lo, hi] ∋ e^{-r}·2^w for a rational 0 ≤ r ≤ 1 whose denominator divides 2^w.
+///
+/// Taylor terms c_k = ⌊c_{k-1}·r/k⌋ (c_0 = 2^w) undershoot the exact t_k·2^w by less than k
+/// units each (induction: e_k < e_{k-1}·r/k + 1); the series alternates with non-increasing
+/// terms, so once c_n = 0 the tail is below t_n·2^w < n units. Total error < n² + n units.
+fn exp_neg_unit(r: &BigRational, w: u32) -> Iv {
+    let scale = pow2(w);
+    let rr = r * rat_int(scale.clone());
+    assert!(rr.is_integer(), "r must lie on the 2^-w grid");
+    let rr = rr.to_integer();
+    let mut sum = scale.clone();
+    let mut term = scale;
+    let mut n = 0u32;
     loop {
-        k += 1;
-        term = term * r / rat_int(BigInt::from(k));
-        let next = if k % 2 == 1 {
-            &sum - &term
-        } else {
-            &sum + &term
-        };
-        if term < eps {
-            let (lo, hi) = if next < sum { (next, sum) } else { (sum, next) };
-            return (floor_to(&lo, p), ceil_to(&hi, p));
+        n += 1;
+        term = (&term * &rr >> (w as usize)) / BigInt::from(n);
+        if term.is_zero() {
+            break;
         }
-        sum = next;
+        if n % 2 == 1 {
+            sum -= &term;
+        } else {
+            sum += &term;
+        }
+    }
+    let err = BigInt::from((n as u64 + 1) * (n as u64 + 1));
+    Iv {
+        lo: &sum - &err,
+        hi: sum + err,
     }
 }
 
-/// Interval product of non-negative intervals, rounded outward to p bits.
-fn mul_iv(
-    a: &(BigRational, BigRational),
-    b: &(BigRational, BigRational),
-    p: u32,
-) -> (BigRational, BigRational) {
-    (floor_to(&(&a.0 * &b.0), p), ceil_to(&(&a.1 * &b.1), p))
+/// Interval product of non-negative intervals at scale 2^w, rounded outward.
+fn mul_iv(a: &Iv, b: &Iv, w: u32) -> Iv {
+    let lo = (&a.lo * &b.lo) >> (w as usize); // floor
+    let hi_exact = &a.hi * &b.hi;
+    let hi = (&hi_exact >> (w as usize)) + 1; // ≥ ceil
+    Iv {
+        lo: lo.max(BigInt::zero()),
+        hi,
+    }
 }
 
-/// [lo, hi] ∋ e^{-b} for a rational b ≥ 0: e^{-⌊b⌋} by square-and-multiply of an enclosure of
-/// e^{-1}, times e^{-(b-⌊b⌋)}.
-fn exp_neg(b: &BigRational, p: u32) -> (BigRational, BigRational) {
+/// [lo, hi]·2^-w ∋ e^{-b} for a rational b ≥ 0 on the 2^-w grid: e^{-⌊b⌋} by square-and-multiply
+/// of an enclosure of e^{-1}, times e^{-(b-⌊b⌋)}.
+fn exp_neg(b: &BigRational, w: u32) -> Iv {
     let m = b.floor().to_integer().to_u64().expect("moderate argument");
     let r = b - b.floor();
-    let mut acc = exp_neg_unit(&r, p);
-    let mut base = exp_neg_unit(&BigRational::one(), p);
+    let mut acc = exp_neg_unit(&r, w);
+    let mut base = exp_neg_unit(&BigRational::one(), w);
     let mut e = m;
     while e > 0 {
         if e & 1 == 1 {
-            acc = mul_iv(&acc, &base, p);
+            acc = mul_iv(&acc, &base, w);
         }
         e >>= 1;
         if e > 0 {
-            base = mul_iv(&base, &base, p);
+            base = mul_iv(&base, &base, w);
         }
     }
     acc
 }
 
-/// Encloses tanh(x) or sigmoid(x) for x = raw·2^-frac; `p` is the working precision (bits),
-/// `None` asks for the cheap analytic tail bounds only.
-fn act_enclosure(kind: ActKind, raw: i128, frac: i32, p: Option<u32>) -> Option<Encl> {
+/// Encloses tanh(x) or sigmoid(x) for x = raw·2^-frac. `p = None` asks for the analytic tail
+/// bounds only (tightened to 2^-cap at most); `Some(w)` computes with w-bit fixed point.
+fn act_enclosure(kind: ActKind, raw: i128, frac: i32, p: Option<u32>, cap: u64) -> Option<Encl> {
     let x = value_of(raw, frac);
     if raw == 0 {
         return Some(Encl::Exact(match kind {
@@ -886,30 +893,27 @@ fn act_enclosure(kind: ActKind, raw: i128, frac: i32, p: Option<u32>) -> Option<
     let one = BigRational::one();
     let (lo, hi) = match p {
         None => {
-            // e^{-b} < 2^{-b} ≤ 2^{-⌊b⌋} =: w (e > 2). Then
-            //   tanh(a) = (1-u)/(1+u) ∈ (1 - 2w, 1),  σ(a) = 1/(1+u) ∈ (1 - w, 1),
-            //   σ(-a) = u/(1+u) ∈ (0, w).
-            let fb = b
-                .floor()
-                .to_integer()
-                .to_u64()
-                .unwrap_or(u64::MAX)
-                .min(20_000);
+            // e^{-b} < 2^{-b} ≤ 2^{-⌊b⌋} ≤ 2^{-fb} =: v (e > 2). Then
+            //   tanh(a) = (1-u)/(1+u) ∈ (1 - 2v, 1),  σ(a) = 1/(1+u) ∈ (1 - v, 1),
+            //   σ(-a) = u/(1+u) ∈ (0, v).
+            let fb = b.floor().to_integer().to_u64().unwrap_or(u64::MAX).min(cap);
             if fb < 2 {
                 return None;
             }
-            let w = pow2_rat(-(fb as i64));
+            let v = pow2_rat(-(fb as i64));
             match (kind, neg) {
-                (ActKind::Tanh, _) => (&one - &w * rat_int(BigInt::from(2)), one.clone()),
-                (ActKind::Sigmoid, false) => (&one - &w, one.clone()),
-                (ActKind::Sigmoid, true) => (BigRational::zero(), w),
+                (ActKind::Tanh, _) => (&one - &v * rat_int(BigInt::from(2)), one.clone()),
+                (ActKind::Sigmoid, false) => (&one - &v, one.clone()),
+                (ActKind::Sigmoid, true) => (BigRational::zero(), v),
             }
         }
-        Some(p) => {
+        Some(w) => {
             if b > rat_int(BigInt::from(200)) {
                 return None;
             }
-            let (ul, uh) = exp_neg(&b, p);
+            let u = exp_neg(&b, w);
+            let s = rat_int(pow2(w));
+            let (ul, uh) = (rat_int(u.lo) / &s, rat_int(u.hi) / &s);
             match (kind, neg) {
                 // (1-u)/(1+u) is decreasing in u
                 (ActKind::Tanh, _) => ((&one - &uh) / (&one + &uh), (&one - &ul) / (&one + &ul)),
@@ -950,8 +954,12 @@ fn decide(lo: &BigRational, hi: &BigRational, f: &Format) -> Option<BigInt> {
 
 /// The correctly rounded cast_F(f(x)), or None when the oracle cannot settle it.
 fn act_oracle(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Option<BigInt> {
-    for p in [None, Some(192), Some(600)] {
-        match act_enclosure(kind, raw, frac, p) {
+    // the tail bounds only need to be tighter than a quarter step
+    let cap = (f.frac().max(0) as u64) + 8;
+    // fixed point fine enough for the input grid (b has at most frac fractional bits)
+    let w0 = (frac.max(0) as u32) + 192;
+    for p in [None, Some(w0), Some(w0 + 512)] {
+        match act_enclosure(kind, raw, frac, p, cap) {
             Some(Encl::Exact(v)) => return Some(oracle_cast_value(&v, f)),
             Some(Encl::Open(lo, hi)) => {
                 if let Some(k) = decide(&lo, &hi, f) {
@@ -1019,20 +1027,32 @@ fn act_format() -> impl Strategy<Value = Format> {
 }
 
 fn check_act(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Result<i128, TestCaseError> {
-    let t0 = std::time::Instant::now();
     let got = exact_act_cast(kind, raw, frac, f);
-    let t1 = t0.elapsed();
-    let t0 = std::time::Instant::now();
-    let o = act_oracle(kind, raw, frac, f);
-    let t2 = t0.elapsed();
-    if t1.as_millis() > 20 || t2.as_millis() > 20 {
-        eprintln!("SLOW {kind:?} {raw} {frac} {f}: impl {t1:?} oracle {t2:?}");
+    let exact = act_oracle(kind, raw, frac, f);
+    let approx = act_f64_check(kind, raw, frac, f);
+    // the two references must agree wherever the double is conclusive
+    if let (Some(e), Some(a)) = (&exact, &approx) {
+        prop_assert_eq!(
+            e,
+            a,
+            "oracle and f64 disagree on {:?}({}·2^-{}) in {}",
+            kind,
+            raw,
+            frac,
+            f
+        );
     }
-    if std::env::var("NOCHECK").is_ok() {
-        let _ = o;
-        return Ok(got);
-    }
-    if let Some(want) = act_oracle(kind, raw, frac, f) {
+    // the enclosure is rigorous and tight: only a value within ~2^-190 of a rounding boundary
+    // could leave it undecided
+    prop_assert!(
+        exact.is_some(),
+        "oracle could not settle {:?}({}·2^-{}) in {}",
+        kind,
+        raw,
+        frac,
+        f
+    );
+    if let Some(want) = exact {
         prop_assert_eq!(
             big(got),
             want,
@@ -1046,7 +1066,7 @@ fn check_act(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Result<i128, Te
             f.signed
         );
     }
-    if let Some(want) = act_f64_check(kind, raw, frac, f) {
+    if let Some(want) = approx {
         prop_assert_eq!(
             big(got),
             want,
@@ -1176,4 +1196,53 @@ fn act_oracle_sanity() {
         act_oracle(ActKind::Tanh, 1 << 20, 0, &z),
         Some(BigInt::from(1023))
     );
+}
+
+#[test]
+fn zz_explore() {
+    use Rounding::*;
+    for (kind, r) in [
+        (ActKind::Tanh, Trn),
+        (ActKind::Tanh, TrnZero),
+        (ActKind::Sigmoid, Trn),
+        (ActKind::Tanh, Rnd),
+        (ActKind::Sigmoid, TrnZero),
+    ] {
+        for sign in [-1i128, 1] {
+            let f = Format::q(16, 4).with_modes(r, Overflow::Wrap);
+            // binary search-ish scan
+            let mut first = None;
+            for n in (1..=20000i128).step_by(1) {
+                let raw = sign * n;
+                let got = exact_act_cast(kind, raw, 0, &f);
+                let want = act_oracle(kind, raw, 0, &f).unwrap();
+                if big(got) != want {
+                    first = Some((raw, got, want));
+                    break;
+                }
+            }
+            eprintln!("{kind:?} {r:?} sign {sign}: first mismatch {first:?}");
+        }
+    }
+    for (raw, frac) in [
+        (-1048576i128, 7),
+        (-1048576, 8),
+        (-600000, 7),
+        (-2176, 0),
+        (-4000, 0),
+        (-4251, 0),
+        (-8600, 0),
+        (-8500, 0),
+    ] {
+        for kind in [ActKind::Tanh, ActKind::Sigmoid] {
+            for r in [Rounding::Trn, Rounding::TrnZero] {
+                let f = Format::q(16, 4).with_modes(r, Overflow::Wrap);
+                eprintln!(
+                    "{kind:?} {raw} {frac} {f}: got {} want {:?}",
+                    exact_act_cast(kind, raw, frac, &f),
+                    act_oracle(kind, raw, frac, &f)
+                );
+            }
+        }
+    }
 }

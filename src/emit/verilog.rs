@@ -250,6 +250,24 @@ impl<'a> E<'a> {
                 self.lines.push(format!("wire {d} = {nm}_i[{}:0];", w - 1));
                 self.read_sink(&format!("{nm}_i"), cw, w);
             }
+            Op::Phase { base, n } => {
+                let bits: Vec<String> = (0..w)
+                    .rev()
+                    .map(|b| {
+                        let ts: Vec<u32> = (0..*n)
+                            .filter(|p| p >> b & 1 == 1)
+                            .map(|p| base + p)
+                            .collect();
+                        if ts.is_empty() {
+                            "1'b0".to_string()
+                        } else {
+                            self.taps(&ts)
+                        }
+                    })
+                    .collect();
+                self.lines
+                    .push(format!("wire {d} = {{{}}};", bits.join(", ")));
+            }
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
                 for (ts, s) in cases {

@@ -31,6 +31,8 @@ type Iv = (i128, i128);
 
 struct Builder<'a> {
     g: DiGraph<Node, ()>,
+    /// identical pure nodes are built once (e.g. the input mux every DSP of a layer shares)
+    memo: std::collections::HashMap<String, NodeId>,
     iv: Vec<Iv>,
     dev: &'a Device,
     /// Combinational time available per cycle (ns).
@@ -61,6 +63,26 @@ impl<'a> Builder<'a> {
     }
     #[allow(clippy::too_many_arguments)]
     fn add_w(
+        &mut self,
+        op: Op,
+        iv: Iv,
+        width: u32,
+        signed: bool,
+        layer: Option<usize>,
+        cycle: u32,
+        label: String,
+    ) -> NodeId {
+        let key = format!("{op:?}|{width}|{signed}|{cycle}");
+        if let Some(&id) = self.memo.get(&key) {
+            return id;
+        }
+        let id = self.add_unique(op, iv, width, signed, layer, cycle, label);
+        self.memo.insert(key, id);
+        id
+    }
+    /// Adds a node that must not be shared with an identical one (it is patched after creation).
+    #[allow(clippy::too_many_arguments)]
+    fn add_unique(
         &mut self,
         op: Op,
         iv: Iv,
@@ -160,6 +182,7 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let period = 1000.0 / clock_mhz;
     let mut b = Builder {
         g: DiGraph::new(),
+        memo: Default::default(),
         iv: vec![],
         dev,
         avail: (period - dev.t_reg).max(0.2),
@@ -611,24 +634,37 @@ fn dense_dsp(
             o,
             format!("{label}_xm"),
         );
-        let wcases: Vec<(Taps, NodeId)> = wcases
-            .into_iter()
-            .map(|(t, w)| (t, b.konst(w, Some(li), format!("{label}_w"))))
-            .collect();
-        let wiv = (d.w_fmt.min_raw().min(0), d.w_fmt.max_raw().max(0));
-        let wm = b.add(
-            Op::Mux {
-                cases: wcases,
-                default: None,
+        let _ = wcases;
+        // the weights come from a small ROM addressed by the phase (one LUT per bit up to 64 phases)
+        let phase = b.add(
+            Op::Phase {
+                base: o,
+                n: prog.len() as u32,
+            },
+            (0, prog.len() as i128 - 1),
+            false,
+            Some(li),
+            o,
+            format!("{}_phase", l.name),
+        );
+        let wdata: Vec<i128> = prog.iter().map(|p| p.2).collect();
+        let wiv = wdata
+            .iter()
+            .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
+        let wr = b.add(
+            Op::Rom {
+                addr: phase,
+                data: wdata,
+                en: None,
+                style: RomStyle::Distributed,
             },
             wiv,
             true,
             Some(li),
-            o,
-            format!("{label}_wm"),
+            o + 1,
+            format!("{label}_wr"),
         );
         let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
-        let wr = b.reg(wm, None, o + 1, format!("{label}_wr"));
         let piv = {
             let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
             (*c.iter().min().unwrap(), *c.iter().max().unwrap())
@@ -696,7 +732,7 @@ fn dense_dsp(
                 None => bcases.push((vec![o + ph + 1], c)),
             }
         }
-        let fb = b.add_w(
+        let fb = b.add_unique(
             Op::Mux {
                 cases: bcases,
                 default: None,
@@ -708,7 +744,7 @@ fn dense_dsp(
             o + 1,
             format!("{label}_fb"),
         );
-        let sum = b.add_w(
+        let sum = b.add_unique(
             Op::Add {
                 terms: vec![
                     addend,
@@ -726,7 +762,7 @@ fn dense_dsp(
             o + 1,
             format!("{label}_s"),
         );
-        let acc = b.add_w(
+        let acc = b.add_unique(
             Op::Reg { src: sum, en: None },
             acc_iv,
             acc_w,

@@ -59,6 +59,9 @@ pub enum Op {
     },
     /// addr = clamp(src, lo, hi) − lo (index of a function ROM over [lo, hi]).
     RangeIndex { src: NodeId, lo: i128, hi: i128 },
+    /// The phase of a time-shared unit as a binary number: p when tap `base + p` is high
+    /// (0 ≤ p < n), else 0.
+    Phase { base: u32, n: u32 },
     /// One-hot mux: the source whose taps are high, else `default` (or 0 when None).
     Mux {
         cases: Vec<(Taps, NodeId)>,
@@ -85,7 +88,7 @@ impl Op {
     /// The nodes this one reads.
     pub fn sources(&self) -> Vec<NodeId> {
         match self {
-            Op::Input { .. } | Op::Const { .. } => vec![],
+            Op::Input { .. } | Op::Const { .. } | Op::Phase { .. } => vec![],
             Op::Add { terms } => terms.iter().map(|t| t.src).collect(),
             Op::Mul { a, b } => vec![*a, *b],
             Op::Cast { src, .. }
@@ -108,6 +111,7 @@ impl Op {
     pub fn taps(&self) -> Vec<u32> {
         match self {
             Op::Mux { cases, .. } => cases.iter().flat_map(|c| c.0.iter().copied()).collect(),
+            Op::Phase { base, n } => (*base..*base + *n).collect(),
             Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => t.clone(),
             _ => vec![],
         }

@@ -1,0 +1,376 @@
+//! Budgeted scheduling and binding: per layer, the binding (LUT shift-add or DSP MAC with a reuse
+//! factor; ROM lanes in block or distributed RAM) that minimises latency (or area under a latency
+//! bound) while the whole design fits the budget.
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::estimate::{Resources, estimate, pct};
+use crate::hw::Datapath;
+use crate::hw::build::{LayerChoice, Plan, build};
+use crate::model::{ActFunc, LayerKind, Network};
+use crate::target::Device;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Objective {
+    Latency,
+    Area,
+}
+
+/// Resource limits in absolute counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    pub lut: u64,
+    pub ff: u64,
+    pub dsp: u64,
+    pub bram18: u64,
+}
+
+impl Budget {
+    /// Parses `lut=70%,dsp=100%,bram=100%,ff=100%` (percent of the device or absolute counts;
+    /// `bram` counts BRAM18 when absolute). Keys not given keep the defaults.
+    pub fn parse(text: Option<&str>, dev: &Device) -> Result<Budget> {
+        let mut b = Budget {
+            lut: dev.lut * 70 / 100,
+            ff: dev.ff,
+            dsp: dev.dsp,
+            bram18: dev.bram18(),
+        };
+        let Some(text) = text else { return Ok(b) };
+        for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let bad = || {
+                Error::new(
+                    ErrorKind::Usage,
+                    format!(
+                        "--budget: `{part}` is not KEY=VALUE with KEY one of lut, ff, dsp, bram and VALUE a count or a percentage (e.g. lut=70%)"
+                    ),
+                )
+            };
+            let (k, v) = part.split_once('=').ok_or_else(bad)?;
+            let cap = match k.trim().to_ascii_lowercase().as_str() {
+                "lut" => dev.lut,
+                "ff" => dev.ff,
+                "dsp" => dev.dsp,
+                "bram" | "bram18" => dev.bram18(),
+                _ => return Err(bad()),
+            };
+            let v = v.trim();
+            let val = if let Some(p) = v.strip_suffix('%') {
+                let p: f64 = p.trim().parse().map_err(|_| bad())?;
+                if !(0.0..=100.0).contains(&p) {
+                    return Err(Error::new(
+                        ErrorKind::Usage,
+                        format!("--budget: {part}: a percentage is between 0% and 100%"),
+                    ));
+                }
+                (cap as f64 * p / 100.0).floor() as u64
+            } else {
+                v.parse::<u64>().map_err(|_| bad())?
+            };
+            match k.trim().to_ascii_lowercase().as_str() {
+                "lut" => b.lut = val,
+                "ff" => b.ff = val,
+                "dsp" => b.dsp = val,
+                _ => b.bram18 = val,
+            }
+        }
+        Ok(b)
+    }
+    fn fits(&self, r: &Resources) -> bool {
+        r.lut <= self.lut && r.ff <= self.ff && r.dsp <= self.dsp && r.bram18 <= self.bram18
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub clock_mhz: f64,
+    pub objective: Objective,
+    pub budget: Budget,
+    /// Upper bound on latency for the area objective (ns).
+    pub max_latency_ns: Option<f64>,
+}
+
+/// One evaluated option for one layer.
+#[derive(Debug, Clone)]
+struct Cand {
+    choice: LayerChoice,
+    res: Resources,
+    latency: u32,
+    reuse: u32,
+    desc: String,
+}
+
+pub struct Scheduled {
+    pub dp: Datapath,
+    pub plan: Plan,
+    /// Why each layer got its binding.
+    pub reasons: Vec<String>,
+}
+
+fn describe(c: &LayerChoice, reuse: u32) -> String {
+    match c {
+        LayerChoice::Lut => "LUT shift-add".into(),
+        LayerChoice::Dsp { dsps } => format!("{dsps} DSP MAC(s), R={reuse}"),
+        LayerChoice::Act { lanes, block } => format!(
+            "{lanes} lane(s), {} ROM, R={reuse}",
+            if *block { "block" } else { "distributed" }
+        ),
+    }
+}
+
+fn choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoice> {
+    let l = &net.layers[k];
+    let mut v = Vec::new();
+    match &l.kind {
+        LayerKind::Dense(d) => {
+            v.push(LayerChoice::Lut);
+            let working = (0..d.units())
+                .filter(|&j| d.w.iter().any(|r| r[j] != 0))
+                .count();
+            let fits_dsp = l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_a
+                && d.w_fmt.bits <= dev.dsp_b
+                || l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_b
+                    && d.w_fmt.bits <= dev.dsp_a;
+            if working > 0 && fits_dsp && dev.t_dsp + dev.t_reg + dev.t_lut <= period {
+                let mut p = working;
+                loop {
+                    v.push(LayerChoice::Dsp { dsps: p });
+                    if p == 1 {
+                        break;
+                    }
+                    p = p.div_ceil(2);
+                }
+            }
+        }
+        LayerKind::Act(a) => {
+            let rom = matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_));
+            if !rom {
+                v.push(LayerChoice::Act {
+                    lanes: l.n_in,
+                    block: false,
+                });
+            } else {
+                let mut lanes = l.n_in;
+                loop {
+                    v.push(LayerChoice::Act {
+                        lanes,
+                        block: false,
+                    });
+                    if dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period {
+                        v.push(LayerChoice::Act { lanes, block: true });
+                    }
+                    if lanes == 1 {
+                        break;
+                    }
+                    lanes = lanes.div_ceil(2);
+                }
+            }
+        }
+    }
+    v
+}
+
+fn base_plan(net: &Network) -> Plan {
+    Plan {
+        layers: net
+            .layers
+            .iter()
+            .map(|l| match &l.kind {
+                LayerKind::Dense(_) => LayerChoice::Lut,
+                LayerKind::Act(_) => LayerChoice::Act {
+                    lanes: l.n_in,
+                    block: false,
+                },
+            })
+            .collect(),
+    }
+}
+
+/// Chooses the plan and builds its datapath.
+pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled> {
+    let period = 1000.0 / opts.clock_mhz;
+    let nl = net.layers.len();
+    // evaluate every option of every layer once, with the other layers at the base plan
+    let base = base_plan(net);
+    let mut cands: Vec<Vec<Cand>> = Vec::with_capacity(nl);
+    let mut top = Resources::default();
+    for k in 0..nl {
+        let mut v = Vec::new();
+        for c in choices(net, k, dev, period) {
+            let mut p = base.clone();
+            p.layers[k] = c;
+            let dp = build(net, &p, dev, opts.clock_mhz)?;
+            let (_, per) = estimate(&dp, dev);
+            top = per[nl];
+            let lp = &dp.layers[k];
+            v.push(Cand {
+                choice: c,
+                res: per[k],
+                latency: lp.latency,
+                reuse: lp.reuse,
+                desc: describe(&c, lp.reuse),
+            });
+        }
+        cands.push(v);
+    }
+    // search: exhaustive with branch and bound
+    let lat_bound = opts.max_latency_ns.map(|ns| (ns / period).floor() as u32);
+    let mut best: Option<(f64, Vec<usize>)> = None;
+    let mut pick = vec![0usize; nl];
+    let mut smallest: Option<(f64, Resources)> = None;
+    search(
+        &cands,
+        0,
+        &mut pick,
+        top,
+        0,
+        &opts.budget,
+        opts.objective,
+        lat_bound,
+        &mut best,
+        &mut smallest,
+    );
+    let Some((_, sel)) = best else {
+        let s = smallest.map(|s| s.1).unwrap_or_default();
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            format!(
+                "{}: no design fits the budget (lut={}, ff={}, dsp={}, bram18={}){}. The smallest design found needs lut={} ({:.0}%), ff={} ({:.0}%), dsp={} ({:.0}%), bram18={} ({:.0}%): use at least --budget lut={},ff={},dsp={},bram={}",
+                net.source,
+                opts.budget.lut,
+                opts.budget.ff,
+                opts.budget.dsp,
+                opts.budget.bram18,
+                lat_bound
+                    .map(|l| format!(" within {l} cycles"))
+                    .unwrap_or_default(),
+                s.lut,
+                pct(s.lut, dev.lut),
+                s.ff,
+                pct(s.ff, dev.ff),
+                s.dsp,
+                pct(s.dsp, dev.dsp),
+                s.bram18,
+                pct(s.bram18, dev.bram18()),
+                s.lut,
+                s.ff,
+                s.dsp,
+                s.bram18
+            ),
+        ));
+    };
+    let plan = Plan {
+        layers: sel
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| cands[k][i].choice)
+            .collect(),
+    };
+    let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
+    let mut reasons = Vec::new();
+    for (k, &i) in sel.iter().enumerate() {
+        let c = &cands[k][i];
+        let fastest = cands[k]
+            .iter()
+            .min_by_key(|c| (c.latency, c.res.lut + c.res.ff))
+            .unwrap();
+        let cheapest = cands[k]
+            .iter()
+            .min_by_key(|c| c.res.lut + 60 * c.res.dsp + 100 * c.res.bram18)
+            .unwrap();
+        let why = if cands[k].len() == 1 {
+            "the only binding for this layer".to_string()
+        } else if std::ptr::eq(c, fastest) {
+            format!(
+                "fastest option ({} cycles) and it fits the budget",
+                c.latency
+            )
+        } else if opts.objective == Objective::Area && std::ptr::eq(c, cheapest) {
+            "smallest option".to_string()
+        } else {
+            format!(
+                "the faster {} ({} cycles, {} LUT, {} DSP) does not fit the budget together with the other layers",
+                fastest.desc, fastest.latency, fastest.res.lut, fastest.res.dsp
+            )
+        };
+        let r = format!(
+            "{}: {} — {} cycles, {} LUT, {} DSP, {} BRAM18: {}",
+            net.layers[k].name, c.desc, c.latency, c.res.lut, c.res.dsp, c.res.bram18, why
+        );
+        dp.layers[k].reason = why.clone();
+        reasons.push(r);
+    }
+    Ok(Scheduled { dp, plan, reasons })
+}
+
+fn area_score(r: &Resources) -> f64 {
+    r.lut as f64 + 0.5 * r.ff as f64 + 60.0 * r.dsp as f64 + 100.0 * r.bram18 as f64
+}
+
+#[allow(clippy::too_many_arguments)]
+fn search(
+    c: &[Vec<Cand>],
+    k: usize,
+    pick: &mut Vec<usize>,
+    acc: Resources,
+    lat: u32,
+    budget: &Budget,
+    obj: Objective,
+    lat_bound: Option<u32>,
+    best: &mut Option<(f64, Vec<usize>)>,
+    smallest: &mut Option<(f64, Resources)>,
+) {
+    if k == c.len() {
+        let a = area_score(&acc);
+        if smallest.as_ref().map(|s| a < s.0).unwrap_or(true) {
+            *smallest = Some((a, acc));
+        }
+        if !budget.fits(&acc) || lat_bound.map(|b| lat > b).unwrap_or(false) {
+            return;
+        }
+        let ii = pick
+            .iter()
+            .enumerate()
+            .map(|(i, &j)| c[i][j].reuse)
+            .max()
+            .unwrap_or(1) as f64;
+        let score = match obj {
+            Objective::Latency => lat as f64 * 1e9 + ii * 1e6 + a,
+            Objective::Area => a * 1e3 + lat as f64,
+        };
+        if best.as_ref().map(|b| score < b.0).unwrap_or(true) {
+            *best = Some((score, pick.clone()));
+        }
+        return;
+    }
+    for (i, cand) in c[k].iter().enumerate() {
+        let mut r = acc;
+        r.add(&cand.res);
+        // prune: over budget already (resources only grow), or cannot beat the best latency
+        if !budget.fits(&r) {
+            let a = area_score(&r);
+            // still track the smallest design for the error message
+            if smallest.as_ref().map(|s| a >= s.0).unwrap_or(false) {
+                continue;
+            }
+        }
+        if obj == Objective::Latency && budget.fits(&r) {
+            if let Some((s, _)) = best {
+                if ((lat + cand.latency) as f64) * 1e9 > *s {
+                    continue;
+                }
+            }
+        }
+        pick[k] = i;
+        search(
+            c,
+            k + 1,
+            pick,
+            r,
+            lat + cand.latency,
+            budget,
+            obj,
+            lat_bound,
+            best,
+            smallest,
+        );
+    }
+}
