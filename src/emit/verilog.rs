@@ -475,7 +475,8 @@ impl<'a> E<'a> {
                 "distributed"
             },
         );
-        ctx.insert("purpose", "activation table");
+        ctx.insert("yosys_style", if style == RomStyle::Block { "block" } else { "logic" });
+        ctx.insert("purpose", if data.len() <= 64 { "constants" } else { "activation table" });
         let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
         ctx.insert("data", &d);
         let text = super::render("rom.v", include_str!("../../templates/rom.v.tera"), &ctx);

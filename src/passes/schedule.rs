@@ -142,6 +142,11 @@ fn choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoic
         }
         LayerKind::Act(a) => {
             let rom = matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_));
+            // block RAM only pays for tables of at least 2 Kbit
+            let big = match &a.func {
+                ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
+                _ => true,
+            };
             if !rom {
                 v.push(LayerChoice::Act {
                     lanes: l.n_in,
@@ -154,7 +159,7 @@ fn choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoic
                         lanes,
                         block: false,
                     });
-                    if dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period {
+                    if big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period {
                         v.push(LayerChoice::Act { lanes, block: true });
                     }
                     if lanes == 1 {

@@ -1,0 +1,227 @@
+//! Runs the cycle-accurate interpreter on the stream (chunk by chunk, on worker threads) and the
+//! reference evaluator on every vector that gives a result.
+
+use super::schedule::{CTL_INDEX, CTL_RST, CTL_VALID, CTL_ACCEPT, Schedule};
+use super::vectors::VectorSet;
+use crate::hw::Datapath;
+use crate::model::Network;
+use crate::reference::Reference;
+use crate::sim::{Drive, Sim};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+
+/// Results in stream order: one row of `n_out` raw codes per output.
+#[derive(Default)]
+pub struct Outputs {
+    pub cycles: Vec<u64>,
+    pub data: Vec<i128>,
+}
+
+impl Outputs {
+    pub fn len(&self) -> usize {
+        self.cycles.len()
+    }
+    pub fn row(&self, i: usize, n_out: usize) -> &[i128] {
+        &self.data[i * n_out..(i + 1) * n_out]
+    }
+}
+
+/// What the interpreter and the reference produced for the whole stream.
+pub struct InterpRun {
+    pub outputs: Outputs,
+    /// Cycles where in_valid was high and in_ready differed from the schedule: (cycle, in_ready).
+    pub ready_errors: Vec<(u64, bool)>,
+    /// Reference outputs of the expected instances, in order (n_out codes each).
+    pub reference: Vec<i128>,
+}
+
+struct ChunkResult {
+    outputs: Outputs,
+    ready_errors: Vec<(u64, bool)>,
+    reference: Vec<i128>,
+}
+
+/// Runs every chunk; `progress` counts simulated cycles.
+pub fn run(
+    net: &Network,
+    dp: &Datapath,
+    set: &VectorSet,
+    sched: &Schedule,
+    threads: usize,
+    progress: &AtomicU64,
+) -> InterpRun {
+    let n = sched.chunks.len();
+    let results: Vec<Mutex<Option<ChunkResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1).min(n.max(1)) {
+            s.spawn(|| {
+                let reference = Reference::new(net);
+                loop {
+                    let c = next.fetch_add(1, Ordering::Relaxed);
+                    if c >= n {
+                        break;
+                    }
+                    let r = run_chunk(dp, &reference, set, sched, c, progress);
+                    *results[c].lock().unwrap() = Some(r);
+                }
+            });
+        }
+    });
+    let mut all = InterpRun {
+        outputs: Outputs::default(),
+        ready_errors: vec![],
+        reference: vec![],
+    };
+    for r in results {
+        let r = r.into_inner().unwrap().expect("every chunk ran");
+        all.outputs.cycles.extend(r.outputs.cycles);
+        all.outputs.data.extend(r.outputs.data);
+        all.ready_errors.extend(r.ready_errors);
+        all.reference.extend(r.reference);
+    }
+    all
+}
+
+fn run_chunk(
+    dp: &Datapath,
+    reference: &Reference,
+    set: &VectorSet,
+    sched: &Schedule,
+    c: usize,
+    progress: &AtomicU64,
+) -> ChunkResult {
+    let chunk = &sched.chunks[c];
+    let mut sim = Sim::new(dp);
+    let mut drive = Drive {
+        rst: false,
+        in_valid: false,
+        in_data: vec![0; dp.n_in],
+    };
+    let zeros = vec![0i128; dp.n_in];
+    let mut cur: Option<usize> = None;
+    let mut outputs = Outputs::default();
+    let mut ready_errors = Vec::new();
+    let mut pending = 0u64;
+    for cyc in chunk.cycles.clone() {
+        let w = sched.ctl[cyc as usize];
+        drive.rst = w & CTL_RST != 0;
+        drive.in_valid = w & CTL_VALID != 0;
+        let want = if drive.in_valid {
+            Some((w & CTL_INDEX) as usize)
+        } else {
+            None
+        };
+        if want != cur {
+            match want {
+                Some(k) => set.fill(k, &mut drive.in_data),
+                None => drive.in_data.copy_from_slice(&zeros),
+            }
+            cur = want;
+        }
+        let o = sim.step(&drive);
+        if o.out_valid {
+            outputs.cycles.push(cyc);
+            outputs.data.extend_from_slice(&o.out_data);
+        }
+        if drive.in_valid && o.in_ready != (w & CTL_ACCEPT != 0) {
+            ready_errors.push((cyc, o.in_ready));
+        }
+        pending += 1;
+        if pending == 4096 {
+            progress.fetch_add(pending, Ordering::Relaxed);
+            pending = 0;
+        }
+    }
+    progress.fetch_add(pending, Ordering::Relaxed);
+    let mut refs = Vec::new();
+    let mut x = vec![0i128; dp.n_in];
+    for inst in &sched.instances[chunk.instances.clone()] {
+        if inst.due.is_some() {
+            set.fill(inst.vec, &mut x);
+            refs.extend(reference.eval(&x));
+        }
+    }
+    ChunkResult {
+        outputs,
+        ready_errors,
+        reference: refs,
+    }
+}
+
+/// The interpreter on one vector alone (reset, accept at cycle 1): the value of every layer's
+/// output registers at the cycle the layer's result is valid, and the outputs at 1 + LATENCY.
+pub fn trace_alone(dp: &Datapath, x: &[i128]) -> (Vec<Vec<i128>>, Vec<i128>) {
+    let probes = layer_probes(dp, 1);
+    let last = probes
+        .iter()
+        .map(|p| p.cycle + 1)
+        .chain([1 + dp.latency as u64 + 1])
+        .max()
+        .unwrap_or(2);
+    let mut sim = Sim::new(dp);
+    let mut layers: Vec<Vec<i128>> = dp
+        .layer_outputs
+        .iter()
+        .map(|l| vec![0; l.len()])
+        .collect();
+    let idle = Drive {
+        rst: false,
+        in_valid: false,
+        in_data: vec![0; dp.n_in],
+    };
+    let mut outs = vec![];
+    for cyc in 0..=last {
+        // registers: their state during `cyc` is the state before this step
+        for p in probes.iter().filter(|p| p.cycle == cyc && p.sequential) {
+            layers[p.layer][p.elem] = sim.value(p.node);
+        }
+        let d = match cyc {
+            0 => Drive {
+                rst: true,
+                ..idle.clone()
+            },
+            1 => Drive {
+                rst: false,
+                in_valid: true,
+                in_data: x.to_vec(),
+            },
+            _ => idle.clone(),
+        };
+        let o = sim.step(&d);
+        for p in probes.iter().filter(|p| p.cycle == cyc && !p.sequential) {
+            layers[p.layer][p.elem] = sim.value(p.node);
+        }
+        if cyc == 1 + dp.latency as u64 {
+            outs = o.out_data;
+        }
+    }
+    (layers, outs)
+}
+
+/// Where and when each layer output can be read for a vector accepted at `accept`.
+pub struct Probe {
+    pub layer: usize,
+    pub elem: usize,
+    pub node: crate::hw::NodeId,
+    pub cycle: u64,
+    pub sequential: bool,
+}
+
+pub fn layer_probes(dp: &Datapath, accept: u64) -> Vec<Probe> {
+    let mut v = Vec::new();
+    for (k, nodes) in dp.layer_outputs.iter().enumerate() {
+        let Some(lp) = dp.layers.get(k) else { continue };
+        let cycle = accept + lp.start_cycle as u64 + lp.latency as u64;
+        for (j, &node) in nodes.iter().enumerate() {
+            v.push(Probe {
+                layer: k,
+                elem: j,
+                node,
+                cycle,
+                sequential: dp.graph[node].op.is_sequential(),
+            });
+        }
+    }
+    v
+}
