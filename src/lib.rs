@@ -12,3 +12,4 @@ pub mod reference;
 pub mod sim;
 pub mod target;
 pub mod vectors;
+pub mod verif;

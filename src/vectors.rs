@@ -34,7 +34,7 @@ pub fn parse_csv(
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != n {
             return Err(verr(format!(
-                "{source}: line {}: {} values, but the model's input has {n}",
+                "{source}: line {}: {} value(s), but the model's input has {n}",
                 ln + 1,
                 fields.len()
             )));

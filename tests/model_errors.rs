@@ -772,12 +772,12 @@ fn bad_layer_name(file: &str, name_json: &str, shown: &str, words: &[&str]) {
 
 #[test]
 fn duplicate_layer_names_ignoring_case() {
-    bad_layer_name("dup.json", r#""FC1""#, "FC1", &["earlier", "case"]);
+    bad_layer_name("dup.json", r#""FC1""#, "FC1", &["already used by layer 0 (`fc1`)", "case"]);
     bad_layer_name(
         "dup2.json",
         r#""Fc1_Tanh""#,
         "Fc1_Tanh",
-        &["earlier", "case"],
+        &["already used by layer 1 (`fc1_tanh`)", "case"],
     );
 }
 
@@ -903,7 +903,7 @@ fn csv_vector_of_wrong_length_names_the_line() {
         "1.0, 2.0\r\n\r\n0.5\r\n1.0,1.0\r\n",
         &["line 3", "1 values", "2"],
     );
-    csv_refused("long.csv", "1.0,2.0,3.0\n", &["line 1", "3 values", "2"]);
+    csv_refused("long.csv", "1.0,2.0,3.0\n", &["line 1", "3 value(s)", "2"]);
 }
 
 #[test]

@@ -91,23 +91,19 @@ impl LayerDoc {
     }
 }
 
+/// A schema error: where (the JSON path, e.g. `layers[2].unitz`) and what serde said.
+pub struct ParseError {
+    pub path: String,
+    pub message: String,
+    pub syntax: bool,
+}
+
 /// Parses the text of a model file. Errors carry line and column, and the path of the field.
-pub fn parse(text: &str) -> Result<ModelDoc, String> {
+pub fn parse(text: &str) -> Result<ModelDoc, ParseError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    match serde_path_to_error::deserialize::<_, ModelDoc>(de) {
-        Ok(doc) => Ok(doc),
-        Err(e) => {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            let what = inner.to_string();
-            // serde_json appends " at line L column C"; keep it, and say which field
-            if inner.is_syntax() || inner.is_eof() {
-                Err(format!("invalid JSON: {what}"))
-            } else if path.is_empty() || path == "." {
-                Err(format!("{what}"))
-            } else {
-                Err(format!("in `{path}`: {what}"))
-            }
-        }
-    }
+    serde_path_to_error::deserialize::<_, ModelDoc>(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        ParseError { path, syntax: inner.is_syntax() || inner.is_eof(), message: inner.to_string() }
+    })
 }

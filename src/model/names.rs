@@ -346,7 +346,8 @@ pub fn check_name(name: &str) -> Result<(), String> {
         return Err("the name is empty".into());
     }
     if name.len() > 64 {
-        return Err(format!("\"{shown}…\" is longer than 64 characters"));
+        let cut = if name.chars().count() > 80 { "…" } else { "" };
+        return Err(format!("\"{shown}{cut}\" is longer than 64 characters ({})", name.chars().count()));
     }
     let mut chars = name.chars();
     let first = chars.next().unwrap();

@@ -34,7 +34,7 @@ pub fn load_file(path: &Path, opts: &LoadOptions) -> Result<Network> {
 
 /// Validates the text of a model file; `source` names it in messages.
 pub fn load_str(text: &str, source: &str, opts: &LoadOptions) -> Result<Network> {
-    let doc = json::parse(text).map_err(|m| Error::model(format!("{source}: {m}")))?;
+    let doc = json::parse(text).map_err(|e| Error::model(format!("{source}: {}", describe_parse_error(text, &e))))?;
     let mut v = Validator {
         src: source.to_string(),
         opts: opts.clone(),
@@ -51,12 +51,46 @@ pub fn load_str(text: &str, source: &str, opts: &LoadOptions) -> Result<Network>
     Ok(net)
 }
 
+/// Names the layer (index and name) when a schema error sits inside one.
+fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
+    if e.syntax {
+        return format!("invalid JSON: {}", e.message);
+    }
+    let layer = e.path.strip_prefix("layers[").and_then(|r| r.split_once(']')).and_then(|(i, rest)| Some((i.parse::<usize>().ok()?, rest)));
+    if let Some((i, rest)) = layer {
+        let loose: Option<Value> = serde_json::from_str(text).ok();
+        let l = loose.as_ref().and_then(|v| v.get("layers")).and_then(|v| v.get(i));
+        let name = l.and_then(|l| l.get("name")).and_then(|n| n.as_str()).unwrap_or("unnamed").escape_debug().to_string();
+        let kind = l.and_then(|l| l.get("type")).and_then(|n| n.as_str()).unwrap_or("");
+        let field = rest.trim_start_matches('.');
+        let msg = if e.message.starts_with("unknown field") {
+            let bad = e.message.split('`').nth(1).unwrap_or(field);
+            let fields = match kind {
+                "dense" => "type, name, units, weight_quant, bias_quant, accum_quant, result_quant, kernel, kernel_raw, bias, bias_raw, use_bias",
+                "tanh" | "sigmoid" => "type, name, quant, table",
+                _ => "type, name, quant",
+            };
+            let at = e.message.rfind(" at line ").map(|p| &e.message[p..]).unwrap_or("");
+            format!("unknown field `{bad}` (a {} layer has: {fields}){at}", if kind.is_empty() { "model" } else { kind })
+        } else {
+            e.message.clone()
+        };
+        let f = if field.is_empty() || e.message.starts_with("unknown field") { e.message.split('`').nth(1).unwrap_or(field) } else { field };
+        return format!("layer {i} (`{name}`), field `{f}`: {msg}");
+    }
+    if e.path.is_empty() || e.path == "." {
+        e.message.clone()
+    } else {
+        format!("field `{}`: {}", e.path, e.message)
+    }
+}
+
 struct Validator {
     src: String,
     opts: LoadOptions,
     warnings: Vec<String>,
-    /// (largest |change| as f64 text, where)
-    max_change: Option<(String, String)>,
+    /// (largest |change|, where)
+    max_change: Option<(quant::DecimalText, String)>,
 }
 
 /// Where a message points.
@@ -120,7 +154,7 @@ impl Validator {
             ));
         }
         let mut layers: Vec<Layer> = Vec::new();
-        let mut seen: HashSet<String> = HashSet::new();
+        let mut seen: std::collections::HashMap<String, (usize, String)> = Default::default();
         let mut cur_fmt = in_fmt.plain();
         let mut cur_n = size;
         for (index, ld) in doc.layers.into_iter().enumerate() {
@@ -143,9 +177,13 @@ impl Validator {
                 layer: Some((index, name.clone())),
                 field: "name".into(),
             };
-            if !seen.insert(name.to_ascii_lowercase()) {
-                return Err(self.err(&at, format!("the name \"{name}\" is used by an earlier layer (names are unique ignoring case)")));
+            if let Some((i, other)) = seen.get(&name.to_ascii_lowercase()) {
+                return Err(self.err(
+                    &at,
+                    format!("the name \"{name}\" is already used by layer {i} (`{other}`); layer names are unique ignoring case"),
+                ));
             }
+            seen.insert(name.to_ascii_lowercase(), (index, name.clone()));
             let layer = self.layer(ld, index, name, cur_fmt, cur_n)?;
             cur_fmt = layer.out_fmt;
             cur_n = layer.n_out;
@@ -399,7 +437,7 @@ impl Validator {
                             if !n.is_power_of_two() || !(2..=65536).contains(&n) {
                                 return Err(self.err(
                                     &at.sub("table.size"),
-                                    format!("{n} is not a power of two from 2 to 65536"),
+                                    format!("is {n}; it must be a power of two from 2 to 65536"),
                                 ));
                             }
                             size = n;
@@ -689,7 +727,7 @@ impl Validator {
             } else {
                 ""
             };
-            return Err(self.err(at, format!("has {} rows but the layer has {rows} inputs; expected shape [{rows}][{cols}] (inputs × units){hint}", outer.len())));
+            return Err(self.err(at, format!("has {} row(s) but the layer has {rows} inputs; expected shape [{rows}][{cols}] (inputs × units){hint}", outer.len())));
         }
         let mut m = Vec::with_capacity(rows);
         for i in 0..rows {
@@ -775,16 +813,13 @@ impl Validator {
         let clampb = |b: BigInt| big_to_i128_sat(&b).clamp(lo, hi);
         if self.opts.quantize_weights {
             let q = clampb(d.round_conv_raw(f));
-            let change = (text.parse::<f64>().unwrap_or(0.0) - fmt.to_f64(q)).abs();
+            let change = d.abs_diff(q, f);
             let better = match &self.max_change {
                 None => true,
-                Some((c, _)) => change > c.parse::<f64>().unwrap_or(0.0),
+                Some((c, _)) => change.cmp_abs(c) == std::cmp::Ordering::Greater,
             };
             if better {
-                self.max_change = Some((
-                    format!("{change:e}"),
-                    format!("{} {pos} ({text} → {})", at.describe(), fmt.decimal(q)),
-                ));
+                self.max_change = Some((change, format!("{}: {pos} ({text} → {})", at.describe(), fmt.decimal(q))));
             }
             return Ok(q);
         }

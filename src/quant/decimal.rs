@@ -44,7 +44,7 @@ pub fn parse_decimal(text: &str) -> Option<DecimalText> {
                 b'+' => (false, &x[1..]),
                 _ => (false, x),
             };
-            if digits.is_empty() || digits.len() > 7 || !digits.bytes().all(|b| b.is_ascii_digit())
+            if digits.is_empty() || digits.len() > 18 || !digits.bytes().all(|b| b.is_ascii_digit())
             {
                 return None;
             }
@@ -65,9 +65,12 @@ pub fn parse_decimal(text: &str) -> Option<DecimalText> {
         mant /= &ten;
         e += 1;
     }
-    if e.abs() > MAX_EXP10 || digits.len() as i64 > MAX_EXP10 {
+    if digits.len() as i64 > MAX_EXP10 {
         return None;
     }
+    // a value beyond 10^±MAX_EXP10 is outside (or far below the step of) every supported format;
+    // clamping the exponent keeps that true and the arithmetic small
+    e = e.clamp(-MAX_EXP10, MAX_EXP10);
     if neg {
         mant = -mant;
     }
@@ -118,6 +121,53 @@ impl DecimalText {
     }
     pub fn is_negative(&self) -> bool {
         self.mant.is_negative()
+    }
+}
+
+impl DecimalText {
+    /// |self − raw·2^-frac| as an exact decimal.
+    pub fn abs_diff(&self, raw: i128, frac: i32) -> DecimalText {
+        // both as integers at a common power of ten: v = m·10^e, g = raw·5^f·10^-f (f ≥ 0)
+        let (gm, ge) = if frac >= 0 {
+            (BigInt::from(raw) * num_traits::pow(BigInt::from(5), frac as usize), -(frac as i64))
+        } else {
+            (BigInt::from(raw) << ((-frac) as usize), 0)
+        };
+        let e = self.exp10.min(ge);
+        let a = &self.mant * num_traits::pow(BigInt::from(10), (self.exp10 - e) as usize);
+        let b = gm * num_traits::pow(BigInt::from(10), (ge - e) as usize);
+        DecimalText { mant: (a - b).abs(), exp10: e }
+    }
+    /// Compares magnitudes exactly.
+    pub fn cmp_abs(&self, o: &DecimalText) -> std::cmp::Ordering {
+        let e = self.exp10.min(o.exp10);
+        let a = self.mant.abs() * num_traits::pow(BigInt::from(10), (self.exp10 - e) as usize);
+        let b = o.mant.abs() * num_traits::pow(BigInt::from(10), (o.exp10 - e) as usize);
+        a.cmp(&b)
+    }
+}
+
+impl std::fmt::Display for DecimalText {
+    /// Exact decimal, no exponent.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.mant.is_zero() {
+            return f.write_str("0.0");
+        }
+        let neg = self.mant.is_negative();
+        let digits = self.mant.abs().to_string();
+        let s = if self.exp10 >= 0 {
+            format!("{}{}.0", digits, "0".repeat(self.exp10 as usize))
+        } else {
+            let k = (-self.exp10) as usize;
+            let (ip, fp) = if digits.len() > k {
+                (digits[..digits.len() - k].to_string(), digits[digits.len() - k..].to_string())
+            } else {
+                ("0".to_string(), format!("{}{}", "0".repeat(k - digits.len()), digits))
+            };
+            let fp = fp.trim_end_matches('0');
+            format!("{ip}.{}", if fp.is_empty() { "0" } else { fp })
+        };
+        write!(f, "{}{s}", if neg { "-" } else { "" })
     }
 }
 

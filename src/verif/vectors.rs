@@ -181,7 +181,7 @@ fn edge_vectors(n: usize, fmt: &Format) -> Vec<Vec<i128>> {
     vals.dedup();
     let base = 0i128.clamp(lo, hi);
     let mut out: Vec<Vec<i128>> = Vec::new();
-    let mut push = |v: Vec<i128>, out: &mut Vec<Vec<i128>>| {
+    let push = |v: Vec<i128>, out: &mut Vec<Vec<i128>>| {
         if !out.contains(&v) {
             out.push(v);
         }

@@ -1,0 +1,548 @@
+//! The RTL side: testbenches (C++ for Verilator, Verilog for Icarus), their builds (cached by a
+//! hash of everything that goes into them), the stimulus files and the result files.
+
+use super::schedule::{CTL_ACCEPT, CTL_INDEX, CTL_RST, CTL_VALID, Schedule};
+use super::vectors::VectorSet;
+use crate::emit::verilog::VerilogFile;
+use crate::error::{Error, ErrorKind, Result};
+use crate::hw::Datapath;
+use sha2::{Digest, Sha256};
+use std::io::{BufRead, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+const TB_CPP: &str = include_str!("../../verif/tb.cpp.tera");
+const TB_ICARUS: &str = include_str!("../../verif/tb_icarus.v.tera");
+
+/// Verilator options for the design (the RTL is linted with -Wall; warnings stay fatal).
+const VERILATOR_FLAGS: &[&str] = &[
+    "--cc",
+    "--exe",
+    "--build",
+    "-O3",
+    "-Wall",
+    "--x-assign",
+    "fast",
+    "--x-initial",
+    "unique",
+    "--output-split",
+    "20000",
+    "--output-split-cfuncs",
+    "20000",
+    "--prefix",
+    "Vdut",
+    "-j",
+    "2",
+];
+const CXX_FLAGS: &str = "-O2";
+
+pub fn tool_error(msg: impl Into<String>) -> Error {
+    Error::new(ErrorKind::Tool, msg)
+}
+
+fn io_err(p: &Path, e: std::io::Error) -> Error {
+    Error::io(p, e)
+}
+
+/// An executable: `$var` if set, else the first `name` on PATH.
+pub fn find_tool(name: &str, var: &str) -> Option<PathBuf> {
+    if let Some(v) = std::env::var_os(var) {
+        let p = PathBuf::from(v);
+        if p.is_file() {
+            return Some(p);
+        }
+        return None;
+    }
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+pub fn find_verilator() -> Result<PathBuf> {
+    match find_tool("verilator", "VERILATOR") {
+        Some(p) => Ok(p),
+        None => Err(tool_error(match std::env::var_os("VERILATOR") {
+            Some(v) => format!(
+                "Verilator not found: $VERILATOR is set to `{}`, which is not a file; install Verilator 5 (`apt-get install verilator`) or point $VERILATOR at the `verilator` program",
+                PathBuf::from(v).display()
+            ),
+            None => "Verilator not found on PATH (nor in $VERILATOR): install Verilator 5 with `apt-get install verilator`, or set $VERILATOR to the `verilator` program".to_string(),
+        })),
+    }
+}
+
+pub fn find_iverilog() -> Result<PathBuf> {
+    find_tool("iverilog", "IVERILOG").ok_or_else(|| {
+        tool_error(
+            "Icarus Verilog not found on PATH (nor in $IVERILOG): install it with `apt-get install iverilog`, or set $IVERILOG to the `iverilog` program",
+        )
+    })
+}
+
+fn vvp_for(iverilog: &Path) -> PathBuf {
+    let beside = iverilog.with_file_name("vvp");
+    if beside.is_file() {
+        beside
+    } else {
+        find_tool("vvp", "VVP").unwrap_or(beside)
+    }
+}
+
+fn hash_hex(parts: &[&[u8]]) -> String {
+    let mut h = Sha256::new();
+    for p in parts {
+        h.update((p.len() as u64).to_le_bytes());
+        h.update(p);
+    }
+    h.finalize()
+        .iter()
+        .take(10)
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+fn words(bits: u32) -> usize {
+    (bits as usize).div_ceil(32).max(1)
+}
+
+/// The C++ testbench for this datapath.
+pub fn tb_cpp(dp: &Datapath) -> String {
+    let in_bits = dp.n_in as u32 * dp.in_fmt.bits;
+    let out_bits = dp.n_out as u32 * dp.out_fmt.bits;
+    let mut ctx = tera::Context::new();
+    ctx.insert("name", &dp.name);
+    ctx.insert("in_bits", &in_bits);
+    ctx.insert("out_bits", &out_bits);
+    ctx.insert("in_words", &words(in_bits));
+    ctx.insert("out_words", &words(out_bits));
+    ctx.insert("n_out", &dp.n_out);
+    ctx.insert("w_out", &dp.out_fmt.bits);
+    ctx.insert("out_signed", if dp.out_fmt.signed { "true" } else { "false" });
+    ctx.insert("rand_seed", &12345);
+    crate::emit::render("tb.cpp", TB_CPP, &ctx)
+}
+
+#[derive(serde::Serialize)]
+pub struct IcarusProbe {
+    pub cycle: u64,
+    pub layer: usize,
+    pub elem: usize,
+    pub signal: String,
+}
+
+/// The Icarus testbench; `probes` adds prints of internal signals.
+pub fn tb_icarus(dp: &Datapath, probes: &[IcarusProbe]) -> String {
+    let in_bits = dp.n_in as u32 * dp.in_fmt.bits;
+    let out_bits = dp.n_out as u32 * dp.out_fmt.bits;
+    let w = dp.out_fmt.bits;
+    let elems: Vec<String> = (0..dp.n_out as u32)
+        .map(|e| {
+            let s = format!("out_data[{}:{}]", e * w + w - 1, e * w);
+            if dp.out_fmt.signed {
+                format!("$signed({s})")
+            } else {
+                s
+            }
+        })
+        .collect();
+    let mut ctx = tera::Context::new();
+    ctx.insert("name", &dp.name);
+    ctx.insert("in_bits", &in_bits);
+    ctx.insert("out_bits", &out_bits);
+    ctx.insert("out_elems", &elems);
+    ctx.insert("probes", probes);
+    crate::emit::render("tb_icarus.v", TB_ICARUS, &ctx)
+}
+
+/// Packs a vector of codes into 32-bit words, element 0 in the low bits.
+pub fn pack(x: &[i128], bits: u32, out: &mut [u32]) {
+    out.iter_mut().for_each(|w| *w = 0);
+    let m: u128 = if bits >= 128 {
+        u128::MAX
+    } else {
+        (1u128 << bits) - 1
+    };
+    for (e, &c) in x.iter().enumerate() {
+        let v = (c as u128) & m;
+        let pos = e * bits as usize;
+        let (wi, sh) = (pos / 32, (pos % 32) as u32);
+        // bits ≤ 64, so the value spans at most 3 words
+        let lo = v << sh;
+        for t in 0..3 {
+            if wi + t < out.len() {
+                out[wi + t] |= (lo >> (32 * t)) as u32;
+            }
+        }
+    }
+}
+
+/// Writes the binary stimulus of the Verilator testbench.
+pub fn write_stimulus_bin(path: &Path, dp: &Datapath, set: &VectorSet, sched: &Schedule) -> Result<()> {
+    let f = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
+    let mut w = BufWriter::with_capacity(1 << 20, f);
+    let bits = dp.in_fmt.bits;
+    let nw = words(dp.n_in as u32 * bits);
+    let mut buf = vec![0u32; nw];
+    let mut x = vec![0i128; dp.n_in];
+    let mut bytes: Vec<u8> = Vec::with_capacity(nw * 4);
+    let res: std::io::Result<()> = (|| {
+        w.write_all(b"MLPSTIM1")?;
+        w.write_all(&(nw as u32).to_le_bytes())?;
+        w.write_all(&0u32.to_le_bytes())?;
+        w.write_all(&(set.len() as u64).to_le_bytes())?;
+        w.write_all(&sched.cycles().to_le_bytes())?;
+        for k in 0..set.len() {
+            set.fill(k, &mut x);
+            pack(&x, bits, &mut buf);
+            bytes.clear();
+            for v in &buf {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+            w.write_all(&bytes)?;
+        }
+        let mut cb: Vec<u8> = Vec::with_capacity(4 * 4096);
+        for ch in sched.ctl.chunks(4096) {
+            cb.clear();
+            for v in ch {
+                cb.extend_from_slice(&v.to_le_bytes());
+            }
+            w.write_all(&cb)?;
+        }
+        w.flush()
+    })();
+    res.map_err(|e| io_err(path, e))
+}
+
+/// Writes the text stimulus of the Icarus testbench.
+pub fn write_stimulus_hex(path: &Path, dp: &Datapath, set: &VectorSet, ctl: &[u32]) -> Result<()> {
+    let f = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
+    let mut w = BufWriter::with_capacity(1 << 20, f);
+    let bits = dp.in_fmt.bits;
+    let total = dp.n_in as u32 * bits;
+    let nw = words(total);
+    let digits = (total as usize).div_ceil(4);
+    let mut buf = vec![0u32; nw];
+    let mut x = vec![0i128; dp.n_in];
+    let mut line = String::new();
+    let mut cur: Option<u32> = None;
+    let mut hex = "0".repeat(digits);
+    let res: std::io::Result<()> = (|| {
+        for &c in ctl {
+            let flags = ((c & CTL_RST != 0) as u32) << 2
+                | ((c & CTL_VALID != 0) as u32) << 1
+                | (c & CTL_ACCEPT != 0) as u32;
+            let want = if c & CTL_VALID != 0 {
+                Some(c & CTL_INDEX)
+            } else {
+                None
+            };
+            if want != cur {
+                match want {
+                    Some(k) => {
+                        set.fill(k as usize, &mut x);
+                        pack(&x, bits, &mut buf);
+                        hex = words_hex(&buf, digits);
+                    }
+                    None => hex = "0".repeat(digits),
+                }
+                cur = want;
+            }
+            line.clear();
+            line.push_str(&format!("{flags:x} {hex}\n"));
+            w.write_all(line.as_bytes())?;
+        }
+        w.flush()
+    })();
+    res.map_err(|e| io_err(path, e))
+}
+
+fn words_hex(buf: &[u32], digits: usize) -> String {
+    let mut s = String::with_capacity(buf.len() * 8);
+    for w in buf.iter().rev() {
+        s.push_str(&format!("{w:08x}"));
+    }
+    s[s.len() - digits..].to_string()
+}
+
+/// One line of a result file.
+#[derive(Default)]
+pub struct RtlRun {
+    pub cycles: Vec<u64>,
+    /// n_out codes per output (None: the simulator printed an unknown value, x or z).
+    pub data: Vec<Option<i128>>,
+    pub ready_errors: Vec<(u64, bool)>,
+    /// Cycles where out_valid was unknown (Icarus only).
+    pub unknown_valid: Vec<u64>,
+    pub end: Option<u64>,
+    pub build_seconds: f64,
+    pub run_seconds: f64,
+    pub cached: bool,
+}
+
+pub fn parse_results(text: &str, n_out: usize, into: &mut RtlRun) -> Result<()> {
+    for line in text.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f.first() {
+            None => continue,
+            Some(&"R") if f.len() == 3 => {
+                let c = f[1].parse::<u64>().ok();
+                let v = f[2] == "1";
+                if let Some(c) = c {
+                    into.ready_errors.push((c, v));
+                }
+            }
+            Some(&"X") if f.len() == 2 => {
+                if let Ok(c) = f[1].parse::<u64>() {
+                    into.unknown_valid.push(c);
+                }
+            }
+            Some(&"E") if f.len() == 2 => into.end = f[1].parse().ok(),
+            Some(&"L") => {}
+            Some(c) if f.len() == n_out + 1 => {
+                let Ok(c) = c.parse::<u64>() else {
+                    return Err(tool_error(format!("testbench output: bad line `{line}`")));
+                };
+                into.cycles.push(c);
+                into.data
+                    .extend(f[1..].iter().map(|v| v.parse::<i128>().ok()));
+            }
+            _ => return Err(tool_error(format!("testbench output: bad line `{line}`"))),
+        }
+    }
+    Ok(())
+}
+
+fn tail(s: &[u8], lines: usize) -> String {
+    let t = String::from_utf8_lossy(s);
+    let v: Vec<&str> = t.lines().collect();
+    v[v.len().saturating_sub(lines)..].join("\n")
+}
+
+fn run_capture(cmd: &mut Command, what: &str) -> Result<std::process::Output> {
+    let out = cmd
+        .output()
+        .map_err(|e| tool_error(format!("{what}: cannot run {:?}: {e}", cmd.get_program())))?;
+    if !out.status.success() {
+        let mut msg = format!("{what} failed ({})", out.status);
+        let e = tail(&out.stderr, 40);
+        let o = tail(&out.stdout, 20);
+        if !e.is_empty() {
+            msg.push_str(&format!(":\n{e}"));
+        }
+        if !o.is_empty() {
+            msg.push_str(&format!("\n{o}"));
+        }
+        return Err(tool_error(msg));
+    }
+    Ok(out)
+}
+
+static UNIQUE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// A directory name unique to this process and call.
+pub fn unique_name(prefix: &str) -> String {
+    let n = UNIQUE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    format!("{prefix}-{}-{n}-{t:x}", std::process::id())
+}
+
+fn write_sources(dir: &Path, files: &[VerilogFile]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    let mut v = Vec::new();
+    for f in files {
+        let p = dir.join(&f.name);
+        std::fs::write(&p, &f.text).map_err(|e| io_err(&p, e))?;
+        v.push(p);
+    }
+    Ok(v)
+}
+
+/// Moves a finished build directory into its cache slot (another process may have won the race:
+/// then its copy is used).
+fn publish(tmp: &Path, fin: &Path) -> Result<()> {
+    match std::fs::rename(tmp, fin) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(tmp);
+            if fin.join("ok").is_file() {
+                Ok(())
+            } else {
+                Err(io_err(fin, e))
+            }
+        }
+    }
+}
+
+/// Verilator version text (part of the cache key).
+fn tool_version(p: &Path) -> String {
+    Command::new(p)
+        .arg("--version")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
+/// Builds (or finds in the cache) the Verilator simulation; returns (executable, cached).
+pub fn build_verilator(
+    dp: &Datapath,
+    files: &[VerilogFile],
+    cache_dir: &Path,
+) -> Result<(PathBuf, bool)> {
+    let verilator = find_verilator()?;
+    let tb = tb_cpp(dp);
+    let version = tool_version(&verilator);
+    let mut parts: Vec<&[u8]> = vec![b"verilator", version.as_bytes(), tb.as_bytes(), CXX_FLAGS.as_bytes()];
+    let flags = VERILATOR_FLAGS.join(" ");
+    parts.push(flags.as_bytes());
+    for f in files {
+        parts.push(f.name.as_bytes());
+        parts.push(f.text.as_bytes());
+    }
+    let key = hash_hex(&parts);
+    let fin = cache_dir.join(format!("verilator-{}-{key}", dp.name));
+    let exe = fin.join("obj").join("sim");
+    if fin.join("ok").is_file() && exe.is_file() {
+        return Ok((exe, true));
+    }
+    std::fs::create_dir_all(cache_dir).map_err(|e| io_err(cache_dir, e))?;
+    let tmp = cache_dir.join(unique_name(&format!(".build-{}", dp.name)));
+    let srcs = write_sources(&tmp.join("rtl"), files)?;
+    let tbp = tmp.join("tb.cpp");
+    std::fs::write(&tbp, &tb).map_err(|e| io_err(&tbp, e))?;
+    let mut cmd = Command::new(&verilator);
+    cmd.args(VERILATOR_FLAGS)
+        .arg("--top-module")
+        .arg(&dp.name)
+        .arg("--Mdir")
+        .arg(tmp.join("obj"))
+        .arg("-o")
+        .arg("sim")
+        .arg("-CFLAGS")
+        .arg(CXX_FLAGS)
+        .arg("-MAKEFLAGS")
+        .arg(format!("OPT_FAST={CXX_FLAGS} OPT_SLOW=-O1 OPT_GLOBAL=-O1"))
+        .args(&srcs)
+        .arg(&tbp)
+        .stdin(Stdio::null());
+    let r = run_capture(&mut cmd, "Verilator build of the generated RTL");
+    if let Err(e) = r {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let okp = tmp.join("ok");
+    std::fs::write(&okp, b"").map_err(|e| io_err(&okp, e))?;
+    // only the executable is needed from now on
+    if let Ok(rd) = std::fs::read_dir(tmp.join("obj")) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.file_name().map(|n| n != "sim").unwrap_or(false) && p.is_file() {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+    }
+    publish(&tmp, &fin)?;
+    Ok((exe, false))
+}
+
+/// Runs the Verilator simulation; `progress(cycle)` is called as it goes.
+pub fn run_verilator(
+    exe: &Path,
+    stim: &Path,
+    out: &Path,
+    n_out: usize,
+    mut progress: impl FnMut(u64),
+) -> Result<RtlRun> {
+    let mut child = Command::new(exe)
+        .arg(stim)
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| tool_error(format!("cannot run the testbench {}: {e}", exe.display())))?;
+    let stdout = child.stdout.take().expect("piped");
+    let stderr = child.stderr.take().expect("piped");
+    let err_thread = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let mut r = std::io::BufReader::new(stderr);
+        let _ = std::io::Read::read_to_end(&mut r, &mut s);
+        s
+    });
+    for line in std::io::BufReader::new(stdout).lines().map_while(|l| l.ok()) {
+        if let Some(c) = line.strip_prefix("P ").and_then(|c| c.trim().parse().ok()) {
+            progress(c);
+        }
+    }
+    let status = child
+        .wait()
+        .map_err(|e| tool_error(format!("testbench {}: {e}", exe.display())))?;
+    let err = err_thread.join().unwrap_or_default();
+    if !status.success() {
+        return Err(tool_error(format!(
+            "the Verilator testbench failed ({status}):\n{}",
+            tail(&err, 30)
+        )));
+    }
+    let text = std::fs::read_to_string(out).map_err(|e| io_err(out, e))?;
+    let mut run = RtlRun::default();
+    parse_results(&text, n_out, &mut run)?;
+    Ok(run)
+}
+
+/// Compiles the design with Icarus and a testbench; returns the vvp file.
+pub fn build_icarus(
+    dp: &Datapath,
+    files: &[VerilogFile],
+    dir: &Path,
+    probes: &[IcarusProbe],
+) -> Result<PathBuf> {
+    let iverilog = find_iverilog()?;
+    let srcs = write_sources(&dir.join("rtl"), files)?;
+    let tbp = dir.join("tb.v");
+    std::fs::write(&tbp, tb_icarus(dp, probes)).map_err(|e| io_err(&tbp, e))?;
+    let vvp = dir.join("sim.vvp");
+    let mut cmd = Command::new(&iverilog);
+    cmd.arg("-g2005")
+        .arg("-o")
+        .arg(&vvp)
+        .arg("-s")
+        .arg("mlp2rtl_tb")
+        .arg(&tbp)
+        .args(&srcs)
+        .stdin(Stdio::null());
+    run_capture(&mut cmd, "Icarus Verilog compile of the generated RTL")?;
+    Ok(vvp)
+}
+
+pub fn run_icarus(vvp: &Path, stim: &Path, out: &Path, n_out: usize) -> Result<RtlRun> {
+    let iverilog = find_iverilog()?;
+    let mut cmd = Command::new(vvp_for(&iverilog));
+    cmd.arg("-n")
+        .arg(vvp)
+        .arg(format!("+stim={}", stim.display()))
+        .arg(format!("+out={}", out.display()))
+        .stdin(Stdio::null());
+    run_capture(&mut cmd, "Icarus Verilog simulation")?;
+    let text = std::fs::read_to_string(out).map_err(|e| io_err(out, e))?;
+    let mut run = RtlRun::default();
+    parse_results(&text, n_out, &mut run)?;
+    Ok(run)
+}
+
+/// Lines "L CYCLE LAYER ELEMENT VALUE" of a probe run: (layer, element, value or None if unknown).
+pub fn parse_probes(text: &str) -> Vec<(usize, usize, Option<i128>)> {
+    text.lines()
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            if f.len() == 5 && f[0] == "L" {
+                Some((f[2].parse().ok()?, f[3].parse().ok()?, f[4].parse().ok()))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
