@@ -901,7 +901,7 @@ fn csv_vector_of_wrong_length_names_the_line() {
     csv_refused(
         "short.csv",
         "1.0, 2.0\r\n\r\n0.5\r\n1.0,1.0\r\n",
-        &["line 3", "1 values", "2"],
+        &["line 3", "1 value(s)", "2"],
     );
     csv_refused("long.csv", "1.0,2.0,3.0\n", &["line 1", "3 value(s)", "2"]);
 }
