@@ -73,7 +73,8 @@ pub struct HwArgs {
     /// Target device (see `mlp2rtl targets`), e.g. zynq7020.
     #[arg(long, short = 't')]
     pub target: Option<String>,
-    /// Resource budget: lut=70%,dsp=100%,bram=100%,ff=100% (percent of the device or absolute counts).
+    /// Resource budget, percent of the device or absolute counts (bram in BRAM18 blocks).
+    /// Default lut=50%,ff=50%,dsp=20%,bram=10%: the rest of the chip stays for the system.
     #[arg(long)]
     pub budget: Option<String>,
     /// Clock frequency the design is scheduled for, in MHz.

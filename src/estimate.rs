@@ -61,6 +61,7 @@ pub fn rom_luts(n: usize, w: u32) -> u64 {
 pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
     let nl = dp.layers.len();
     let mut per = vec![Resources::default(); nl + 1];
+    let mut seen_groups = std::collections::HashSet::new();
     for n in dp.graph.node_indices() {
         let node = &dp.graph[n];
         let r = &mut per[node.layer.unwrap_or(nl)];
@@ -134,8 +135,13 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
                     r.lut += w;
                 }
             }
-            Op::Rom { data, style, .. } => {
+            Op::Rom {
+                data, style, group, ..
+            } => {
+                // the two read ports of one block RAM count once (the second port is free)
+                let second_port = group.is_some_and(|g| !seen_groups.insert(g));
                 match style {
+                    RomStyle::Block if second_port => {}
                     RomStyle::Block => r.bram18 += bram18_for(data.len(), node.width),
                     RomStyle::Distributed => r.lut += rom_luts(data.len(), node.width),
                 }

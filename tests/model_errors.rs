@@ -772,7 +772,12 @@ fn bad_layer_name(file: &str, name_json: &str, shown: &str, words: &[&str]) {
 
 #[test]
 fn duplicate_layer_names_ignoring_case() {
-    bad_layer_name("dup.json", r#""FC1""#, "FC1", &["already used by layer 0 (`fc1`)", "case"]);
+    bad_layer_name(
+        "dup.json",
+        r#""FC1""#,
+        "FC1",
+        &["already used by layer 0 (`fc1`)", "case"],
+    );
     bad_layer_name(
         "dup2.json",
         r#""Fc1_Tanh""#,

@@ -159,7 +159,13 @@ fn oracle_cast_value(v: &BigRational, f: &Format) -> BigInt {
 
 fn oracle_cast(raw: i128, from_frac: i32, f: &Format) -> BigInt {
     // the value raw·2^-from_frac in units of F's step 2^-frac, as one rational
-    let scaled = rat_int(big(raw)) * pow2_rat(f.frac() as i64 - from_frac as i64);
+    let e = f.frac() as i64 - from_frac as i64;
+    let scaled = if e >= 0 {
+        rat_int(big(raw) << (e as usize))
+    } else {
+        // not reduced: round_rat only needs a positive denominator
+        BigRational::new_raw(big(raw), pow2((-e) as u32))
+    };
     fit(round_rat(&scaled, f.rounding), f)
 }
 
@@ -231,7 +237,7 @@ fn source_for(f: Format) -> impl Strategy<Value = (i128, i32)> {
                 // arbitrary code of arbitrary magnitude
                 0 => r >> sh,
                 // small code
-                1 => (r % 5000) as i128,
+                1 => r % 5000,
                 // exact tie between two codes of the target: odd multiple of 2^(d-1)
                 2 => {
                     if (1..=127).contains(&d) {
@@ -911,15 +917,16 @@ fn act_enclosure(kind: ActKind, raw: i128, frac: i32, p: Option<u32>, cap: u64) 
             if b > rat_int(BigInt::from(200)) {
                 return None;
             }
-            let u = exp_neg(&b, w);
-            let s = rat_int(pow2(w));
-            let (ul, uh) = (rat_int(u.lo) / &s, rat_int(u.hi) / &s);
+            // u = U/S with S = 2^w; the rationals are left unreduced
+            let Iv { lo: ul, hi: uh } = exp_neg(&b, w);
+            let s = pow2(w);
+            let q = |n: BigInt, d: BigInt| BigRational::new_raw(n, d);
             match (kind, neg) {
-                // (1-u)/(1+u) is decreasing in u
-                (ActKind::Tanh, _) => ((&one - &uh) / (&one + &uh), (&one - &ul) / (&one + &ul)),
-                // 1/(1+u) decreasing, u/(1+u) increasing
-                (ActKind::Sigmoid, false) => (&one / (&one + &uh), &one / (&one + &ul)),
-                (ActKind::Sigmoid, true) => (&ul / (&one + &ul), &uh / (&one + &uh)),
+                // (1-u)/(1+u) = (S-U)/(S+U) is decreasing in u
+                (ActKind::Tanh, _) => (q(&s - &uh, &s + &uh), q(&s - &ul, &s + &ul)),
+                // 1/(1+u) = S/(S+U) decreasing, u/(1+u) = U/(S+U) increasing
+                (ActKind::Sigmoid, false) => (q(s.clone(), &s + &uh), q(s.clone(), &s + &ul)),
+                (ActKind::Sigmoid, true) => (q(ul.clone(), &s + &ul), q(uh.clone(), &s + &uh)),
             }
         }
     };
@@ -933,23 +940,54 @@ fn is_nearest(r: Rounding) -> bool {
     !matches!(r, Rounding::Trn | Rounding::TrnZero)
 }
 
-/// cast_F of every value in (lo, hi), if they all give the same code. tanh and sigmoid are
-/// irrational at rational x ≠ 0, so the true value is never an endpoint.
-fn decide(lo: &BigRational, hi: &BigRational, f: &Format) -> Option<BigInt> {
-    let s = pow2_rat(f.frac() as i64);
-    let (a, b) = (lo * &s, hi * &s);
-    // boundaries: integers (directed modes) or integers + 1/2 (nearest modes)
-    let (a2, b2) = if is_nearest(f.rounding) {
-        (&a - half(), &b - half())
+/// (n·2^e) / d as an integer pair with a positive denominator (no reduction).
+fn scale_frac(v: &BigRational, e: i32) -> (BigInt, BigInt) {
+    let (n, d) = (v.numer().clone(), v.denom().clone());
+    let (n, d) = if d.is_negative() { (-n, -d) } else { (n, d) };
+    if e >= 0 {
+        (n << (e as usize), d)
     } else {
-        (a.clone(), b.clone())
-    };
-    let first_boundary_above = rat_int(a2.floor().to_integer() + 1);
-    if first_boundary_above < b2 {
-        return None;
+        (n, d << ((-e) as usize))
     }
-    let mid = (a + b) * half();
-    Some(fit(round_rat(&mid, f.rounding), f))
+}
+
+/// cast_F of every value in the open interval (lo, hi), if they all give the same code.
+/// tanh and sigmoid are irrational at rational x ≠ 0, so the true value is never an endpoint.
+///
+/// In units of F's step, with A = lo·2^frac and B = hi·2^frac: for directed modes the
+/// boundaries are the integers; none lies strictly inside iff ⌊A⌋ + 1 ≥ B, and then every
+/// point of the interval lies in (⌊A⌋, ⌊A⌋ + 1). For round-to-nearest modes the boundaries are
+/// the half-integers: with k = ⌊A - 1/2⌋, none inside iff k + 3/2 ≥ B, and then the nearest
+/// integer is k + 1 (never a tie).
+fn decide(lo: &BigRational, hi: &BigRational, f: &Format) -> Option<BigInt> {
+    let (an, ad) = scale_frac(lo, f.frac());
+    let (bn, bd) = scale_frac(hi, f.frac());
+    let k = if is_nearest(f.rounding) {
+        // ⌊A - 1/2⌋ = ⌊(2an - ad) / (2ad)⌋; need (k + 3/2)·bd ≥ bn, i.e. (2k + 3)·bd ≥ 2·bn
+        let k = (&an * 2u32 - &ad).div_floor(&(&ad * 2u32));
+        if (&k * 2u32 + 3u32) * &bd < &bn * 2u32 {
+            return None;
+        }
+        k + 1u32
+    } else {
+        let k = an.div_floor(&ad);
+        if (&k + 1u32) * &bd < bn {
+            return None;
+        }
+        match f.rounding {
+            Rounding::Trn => k,
+            // the points are in (k, k+1): toward zero is k+1 when k+1 ≤ 0
+            Rounding::TrnZero => {
+                if k.is_negative() {
+                    k + 1u32
+                } else {
+                    k
+                }
+            }
+            _ => unreachable!(),
+        }
+    };
+    Some(fit(k, f))
 }
 
 /// The correctly rounded cast_F(f(x)), or None when the oracle cannot settle it.
@@ -1088,6 +1126,12 @@ proptest! {
         let got = check_act(kind, raw, frac, &f)?;
         prop_assert!(got >= f.min_raw() && got <= f.max_raw());
     }
+}
+
+// Each of these evaluates the activation twice per case, and inputs far out in the tails take
+// the crate's slow path: fewer cases keep the file fast in debug builds.
+proptest! {
+    #![proptest_config(config(1000))]
 
     /// Non-decreasing in x for saturating formats.
     #[test]
@@ -1198,51 +1242,61 @@ fn act_oracle_sanity() {
     );
 }
 
+/// The high-precision oracle, the double-precision check and the crate agree on a dense grid
+/// around zero, where every rounding mode matters; the double is conclusive almost everywhere.
 #[test]
-fn zz_explore() {
-    use Rounding::*;
-    for (kind, r) in [
-        (ActKind::Tanh, Trn),
-        (ActKind::Tanh, TrnZero),
-        (ActKind::Sigmoid, Trn),
-        (ActKind::Tanh, Rnd),
-        (ActKind::Sigmoid, TrnZero),
-    ] {
-        for sign in [-1i128, 1] {
-            let f = Format::q(16, 4).with_modes(r, Overflow::Wrap);
-            // binary search-ish scan
-            let mut first = None;
-            for n in (1..=20000i128).step_by(1) {
-                let raw = sign * n;
-                let got = exact_act_cast(kind, raw, 0, &f);
-                let want = act_oracle(kind, raw, 0, &f).unwrap();
-                if big(got) != want {
-                    first = Some((raw, got, want));
-                    break;
+fn act_grid_near_zero_agrees_with_f64() {
+    let mut conclusive = 0u32;
+    let mut total = 0u32;
+    for kind in [ActKind::Tanh, ActKind::Sigmoid] {
+        for r in Rounding::ALL {
+            let f = Format::q(16, 4).with_modes(r, Overflow::Sat); // step 2^-12
+            for raw in (-600i128..=600).step_by(7) {
+                let frac = 6;
+                let got = big(exact_act_cast(kind, raw, frac, &f));
+                let exact = act_oracle(kind, raw, frac, &f).expect("settled");
+                assert_eq!(got, exact, "{kind:?}({raw}·2^-{frac}) in {f}");
+                if let Some(a) = act_f64_check(kind, raw, frac, &f) {
+                    assert_eq!(a, exact, "f64 check of {kind:?}({raw}·2^-{frac}) in {f}");
+                    conclusive += 1;
                 }
-            }
-            eprintln!("{kind:?} {r:?} sign {sign}: first mismatch {first:?}");
-        }
-    }
-    for (raw, frac) in [
-        (-1048576i128, 7),
-        (-1048576, 8),
-        (-600000, 7),
-        (-2176, 0),
-        (-4000, 0),
-        (-4251, 0),
-        (-8600, 0),
-        (-8500, 0),
-    ] {
-        for kind in [ActKind::Tanh, ActKind::Sigmoid] {
-            for r in [Rounding::Trn, Rounding::TrnZero] {
-                let f = Format::q(16, 4).with_modes(r, Overflow::Wrap);
-                eprintln!(
-                    "{kind:?} {raw} {frac} {f}: got {} want {:?}",
-                    exact_act_cast(kind, raw, frac, &f),
-                    act_oracle(kind, raw, frac, &f)
-                );
+                total += 1;
             }
         }
     }
+    assert!(
+        conclusive * 10 >= total * 9,
+        "f64 conclusive on {conclusive} of {total}"
+    );
+}
+
+/// Far in the negative tails tanh(x) lies in (-1, -1 + 2^-8000) and sigmoid(x) in (0, 2^-8000):
+/// truncating modes must give -1 (trn), -1 + step (trn_zero) and 0 (trn).
+#[test]
+fn act_negative_tails_with_truncating_modes() {
+    let f = Format::q(16, 4); // frac 12: -1.0 is code -4096
+    let z = f.with_modes(Rounding::TrnZero, Overflow::Wrap);
+    let mut bad = Vec::new();
+    for raw in [-19i128, -100, -4000, -4250, -4251, -8192, -8501, -(1 << 20)] {
+        let cases = [
+            (ActKind::Tanh, f, -4096i128),
+            (ActKind::Tanh, z, -4095),
+            (ActKind::Sigmoid, f, 0),
+            (ActKind::Sigmoid, z, 0),
+        ];
+        for (kind, fmt, want) in cases {
+            assert_eq!(act_oracle(kind, raw, 0, &fmt), Some(big(want)));
+            let got = exact_act_cast(kind, raw, 0, &fmt);
+            if got != want {
+                bad.push(format!(
+                    "exact_act_cast({kind:?}, {raw}, 0, {fmt}) = {got}, expected {want}"
+                ));
+            }
+        }
+        // and the positive tails, for comparison
+        assert_eq!(exact_act_cast(ActKind::Tanh, -raw, 0, &f), 4095);
+        assert_eq!(exact_act_cast(ActKind::Tanh, -raw, 0, &z), 4095);
+        assert_eq!(exact_act_cast(ActKind::Sigmoid, -raw, 0, &f), 4095);
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

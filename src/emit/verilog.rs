@@ -20,6 +20,8 @@ struct E<'a> {
     roms: BTreeMap<(Vec<i128>, u32, bool), String>,
     rom_files: Vec<VerilogFile>,
     banner: String,
+    /// block-RAM group → its read ports (ROM nodes)
+    groups: BTreeMap<u32, Vec<NodeId>>,
 }
 
 fn mask(w: u32) -> u128 {
@@ -282,24 +284,64 @@ impl<'a> E<'a> {
                 self.lines
                     .push(format!("wire {d} = {};", parts.join(" | ")));
             }
+            Op::Rom { group: Some(g), .. } => {
+                let ports: Vec<NodeId> = self.groups.get(g).cloned().unwrap_or_default();
+                self.lines.push(format!("wire {d};"));
+                if ports.len() == 2 && ports[0] == n {
+                    let (a, b2) = (ports[0], ports[1]);
+                    let (
+                        Op::Rom {
+                            addr: aa,
+                            data,
+                            en: ea,
+                            ..
+                        },
+                        Op::Rom {
+                            addr: ab, en: eb, ..
+                        },
+                    ) = (&dp.graph[a].op, &dp.graph[b2].op)
+                    else {
+                        unreachable!()
+                    };
+                    let module = self.rom_module_dp(data, w);
+                    for ad in [*aa, *ab] {
+                        let aw = dp.graph[ad].width;
+                        self.mark(ad, mask(aw));
+                    }
+                    let tp = |e: &E, t: &Option<Vec<u32>>| {
+                        t.as_ref()
+                            .map(|t| e.taps(t))
+                            .unwrap_or_else(|| "1'b1".into())
+                    };
+                    let (ena, enb) = (tp(self, ea), tp(self, eb));
+                    self.lines.push(format!(
+                        "{module} u_{nm} (.clk(clk), .en_a({ena}), .addr_a({}), .q_a({nm}), .en_b({enb}), .addr_b({}), .q_b({}));",
+                        self.name(*aa),
+                        self.name(*ab),
+                        self.name(b2)
+                    ));
+                } else if ports.len() == 1 {
+                    let Op::Rom {
+                        addr,
+                        data,
+                        en,
+                        style,
+                        ..
+                    } = &node.op
+                    else {
+                        unreachable!()
+                    };
+                    self.single_rom(n, *addr, data, en, *style, false);
+                }
+            }
             Op::Rom {
                 addr,
                 data,
                 en,
                 style,
+                group: None,
             } => {
-                let module = self.rom_module(data, w, *style);
-                let aw = dp.graph[*addr].width;
-                self.mark(*addr, mask(aw));
-                let en = en
-                    .as_ref()
-                    .map(|t| self.taps(t))
-                    .unwrap_or_else(|| "1'b1".into());
-                self.lines.push(format!("wire {d};"));
-                self.lines.push(format!(
-                    "{module} u_{nm} (.clk(clk), .en({en}), .addr({}), .q({nm}));",
-                    self.name(*addr)
-                ));
+                self.single_rom(n, *addr, data, en, *style, true);
             }
             Op::Reg { src, en } => {
                 let e = self.ext(*src, w);
@@ -315,6 +357,35 @@ impl<'a> E<'a> {
                 }
             }
         }
+    }
+
+    fn single_rom(
+        &mut self,
+        n: NodeId,
+        addr: NodeId,
+        data: &[i128],
+        en: &Option<Vec<u32>>,
+        style: RomStyle,
+        declare: bool,
+    ) {
+        let dp = self.dp;
+        let w = dp.graph[n].width;
+        let nm = self.name(n);
+        let d = self.decl(n);
+        let module = self.rom_module(data, w, style);
+        let aw = dp.graph[addr].width;
+        self.mark(addr, mask(aw));
+        let en = en
+            .as_ref()
+            .map(|t| self.taps(t))
+            .unwrap_or_else(|| "1'b1".into());
+        if declare {
+            self.lines.push(format!("wire {d};"));
+        }
+        self.lines.push(format!(
+            "{module} u_{nm} (.clk(clk), .en({en}), .addr({}), .q({nm}));",
+            self.name(addr)
+        ));
     }
 
     /// Sink for the high bits [width-1:used] of a helper wire that are not read.
@@ -453,6 +524,36 @@ impl<'a> E<'a> {
         }
     }
 
+    fn rom_module_dp(&mut self, data: &[i128], w: u32) -> String {
+        let key = (data.to_vec(), w + 1000, true);
+        if let Some(m) = self.roms.get(&key) {
+            return m.clone();
+        }
+        let name = format!("{}_rom{}_dp", self.dp.name, self.roms.len());
+        let entries = data.len();
+        let addr_bits = (usize::BITS - (entries.max(2) - 1).leading_zeros()).max(1);
+        let mut ctx = tera::Context::new();
+        ctx.insert("banner", &self.banner);
+        ctx.insert("name", &name);
+        ctx.insert("entries", &entries);
+        ctx.insert("width", &w);
+        ctx.insert("addr_bits", &addr_bits);
+        ctx.insert("purpose", "activation table");
+        let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
+        ctx.insert("data", &d);
+        let text = super::render(
+            "rom_dp.v",
+            include_str!("../../templates/rom_dp.v.tera"),
+            &ctx,
+        );
+        self.rom_files.push(VerilogFile {
+            name: format!("{name}.v"),
+            text,
+        });
+        self.roms.insert(key, name.clone());
+        name
+    }
+
     fn rom_module(&mut self, data: &[i128], w: u32, style: RomStyle) -> String {
         let key = (data.to_vec(), w, style == RomStyle::Block);
         if let Some(m) = self.roms.get(&key) {
@@ -475,8 +576,22 @@ impl<'a> E<'a> {
                 "distributed"
             },
         );
-        ctx.insert("yosys_style", if style == RomStyle::Block { "block" } else { "logic" });
-        ctx.insert("purpose", if data.len() <= 64 { "constants" } else { "activation table" });
+        ctx.insert(
+            "yosys_style",
+            if style == RomStyle::Block {
+                "block"
+            } else {
+                "logic"
+            },
+        );
+        ctx.insert(
+            "purpose",
+            if data.len() <= 64 {
+                "constants"
+            } else {
+                "activation table"
+            },
+        );
         let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
         ctx.insert("data", &d);
         let text = super::render("rom.v", include_str!("../../templates/rom.v.tera"), &ctx);
@@ -509,7 +624,13 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         roms: BTreeMap::new(),
         rom_files: vec![],
         banner: banner.to_string(),
+        groups: BTreeMap::new(),
     };
+    for n in dp.graph.node_indices() {
+        if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {
+            e.groups.entry(*g).or_default().push(n);
+        }
+    }
     // nodes in index order (the builder adds them in dataflow order; Verilog does not care)
     for n in dp.graph.node_indices() {
         e.node(n);

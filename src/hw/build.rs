@@ -32,7 +32,9 @@ type Iv = (i128, i128);
 struct Builder<'a> {
     g: DiGraph<Node, ()>,
     /// identical pure nodes are built once (e.g. the input mux every DSP of a layer shares)
-    memo: std::collections::HashMap<String, NodeId>,
+    memo: std::collections::HashMap<(Op, u32, bool, u32), NodeId>,
+    /// next free block-RAM group number
+    rom_groups: u32,
     iv: Vec<Iv>,
     dev: &'a Device,
     /// Combinational time available per cycle (ns).
@@ -72,11 +74,11 @@ impl<'a> Builder<'a> {
         cycle: u32,
         label: String,
     ) -> NodeId {
-        let key = format!("{op:?}|{width}|{signed}|{cycle}");
+        let key = (op, width, signed, cycle);
         if let Some(&id) = self.memo.get(&key) {
             return id;
         }
-        let id = self.add_unique(op, iv, width, signed, layer, cycle, label);
+        let id = self.add_unique(key.0.clone(), iv, width, signed, layer, cycle, label);
         self.memo.insert(key, id);
         id
     }
@@ -183,6 +185,7 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let mut b = Builder {
         g: DiGraph::new(),
         memo: Default::default(),
+        rom_groups: 0,
         iv: vec![],
         dev,
         avail: (period - dev.t_reg).max(0.2),
@@ -559,7 +562,9 @@ fn dense_dsp(
     let li = l.index;
     let pf = l.in_fmt.frac() + d.w_fmt.frac();
     let units = d.units();
-    // units with work, heaviest first, spread over the DSPs (longest-processing-time first)
+    // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
+    // a unit that does not fit the rest of a DSP's share continues on the next one, and its
+    // partial sums are added when all DSPs are done.
     let ops: Vec<Vec<(usize, i128)>> = (0..units)
         .map(|j| {
             d.w.iter()
@@ -571,21 +576,58 @@ fn dense_dsp(
         .collect();
     let mut order: Vec<usize> = (0..units).filter(|&j| !ops[j].is_empty()).collect();
     order.sort_by_key(|&j| (std::cmp::Reverse(ops[j].len()), j));
+    let total: usize = order.iter().map(|&j| ops[j].len()).sum();
     let p = dsps.clamp(1, order.len().max(1));
-    let mut bins: Vec<Vec<usize>> = vec![vec![]; p];
-    let mut load = vec![0usize; p];
-    for j in order {
-        let k = (0..p).min_by_key(|&k| (load[k], k)).unwrap();
-        load[k] += ops[j].len();
-        bins[k].push(j);
+    let share = total.div_ceil(p).max(1);
+    // segments per DSP: (unit, first op, op count)
+    let mut bins: Vec<Vec<(usize, usize, usize)>> = vec![vec![]];
+    let mut room = share;
+    for &j in &order {
+        let mut at = 0;
+        while at < ops[j].len() {
+            if room == 0 {
+                bins.push(vec![]);
+                room = share;
+            }
+            let n = (ops[j].len() - at).min(room);
+            bins.last_mut().unwrap().push((j, at, n));
+            at += n;
+            room -= n;
+        }
     }
-    for bin in bins.iter_mut() {
-        bin.sort();
+    let mut segs_of: Vec<usize> = vec![0; units];
+    for bin in &bins {
+        for &(j, _, _) in bin {
+            segs_of[j] += 1;
+        }
     }
-    let r = load.iter().copied().max().unwrap_or(0).max(1) as u32;
+    let r = bins
+        .iter()
+        .map(|b| b.iter().map(|s| s.2).sum::<usize>())
+        .max()
+        .unwrap_or(0)
+        .max(1) as u32;
     let mut outs: Vec<Option<NodeId>> = vec![None; units];
     let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
-    let (xw, ww) = (l.in_fmt.bits + (!l.in_fmt.signed) as u32, d.w_fmt.bits);
+    // exact interval of unit j's full sum, and of a segment's partial sum
+    let seg_iv = |b: &Builder, j: usize, from: usize, n: usize, with_bias: bool| -> Iv {
+        let bv = if !with_bias {
+            0
+        } else if d.acc_auto {
+            quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
+        } else {
+            quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
+        };
+        let (mut lo, mut hi) = (bv, bv);
+        for &(i, w) in &ops[j][from..from + n] {
+            let v = b.ivl(x[i]);
+            let (p0, p1) = ((w * v.0) << ua.prod_shift, (w * v.1) << ua.prod_shift);
+            lo += p0.min(p1);
+            hi += p0.max(p1);
+        }
+        (lo, hi)
+    };
+    let mut partials: Vec<Vec<NodeId>> = vec![vec![]; units];
     let mut used_dsps = 0u32;
     for (k, bin) in bins.iter().enumerate() {
         if bin.is_empty() {
@@ -595,11 +637,11 @@ fn dense_dsp(
         let label = format!("{}_d{k}", l.name);
         // the phase program: (unit, input, weight) in order
         let mut prog: Vec<(usize, usize, i128)> = Vec::new();
-        let mut first: Vec<(usize, u32)> = Vec::new(); // (unit, first phase)
+        let mut first: Vec<(usize, u32, bool)> = Vec::new(); // (unit, first phase, carries the bias)
         let mut last: Vec<(usize, u32)> = Vec::new();
-        for &j in bin {
-            first.push((j, prog.len() as u32));
-            for &(i, w) in &ops[j] {
+        for &(j, from, n) in bin {
+            first.push((j, prog.len() as u32, from == 0));
+            for &(i, w) in &ops[j][from..from + n] {
                 prog.push((j, i, w));
             }
             last.push((j, prog.len() as u32 - 1));
@@ -634,7 +676,6 @@ fn dense_dsp(
             o,
             format!("{label}_xm"),
         );
-        let _ = wcases;
         // the weights come from a small ROM addressed by the phase (one LUT per bit up to 64 phases)
         let phase = b.add(
             Op::Phase {
@@ -657,6 +698,7 @@ fn dense_dsp(
                 data: wdata,
                 en: None,
                 style: RomStyle::Distributed,
+                group: None,
             },
             wiv,
             true,
@@ -669,7 +711,6 @@ fn dense_dsp(
             let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
             (*c.iter().min().unwrap(), *c.iter().max().unwrap())
         };
-        let _ = (xw, ww);
         let prod = b.add(
             Op::Mul { a: xr, b: wr },
             piv,
@@ -683,17 +724,16 @@ fn dense_dsp(
         let (acc_iv, acc_w, addend) = if d.acc_auto {
             let mut lo = 0i128;
             let mut hi = 0i128;
-            for &j in bin {
-                let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
-                let (mut a, mut c) = (bv, bv);
-                for &(i, w) in &ops[j] {
-                    let v = b.ivl(x[i]);
-                    let (p0, p1) = ((w * v.0) << ua.prod_shift, (w * v.1) << ua.prod_shift);
-                    a += p0.min(p1);
-                    c += p0.max(p1);
-                }
+            for &(j, from, n) in bin {
+                // the partial sum itself, and (for a split unit) the full sum the partials make
+                let (a, c) = seg_iv(b, j, from, n, from == 0);
                 lo = lo.min(a);
                 hi = hi.max(c);
+                if segs_of[j] > 1 {
+                    let (a, c) = seg_iv(b, j, 0, ops[j].len(), true);
+                    lo = lo.min(a);
+                    hi = hi.max(c);
+                }
             }
             let w = signed_width(lo, hi);
             (
@@ -720,8 +760,10 @@ fn dense_dsp(
         };
         // feedback: the bias at a unit's first phase, else the running sum
         let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
-        for &(j, ph) in &first {
-            let bv = if d.acc_auto {
+        for &(j, ph, with_bias) in &first {
+            let bv = if !with_bias {
+                0
+            } else if d.acc_auto {
                 quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
             } else {
                 quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
@@ -779,6 +821,21 @@ fn dense_dsp(
         let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));
         for &(j, ph) in &last {
             let is_last = ph + 1 == prog.len() as u32;
+            if segs_of[j] > 1 {
+                // a partial sum: raw, added to the unit's other partials at the end
+                let src = if is_last {
+                    acc
+                } else {
+                    b.reg(
+                        acc,
+                        Some(vec![o + ph + 2]),
+                        o + ph + 3,
+                        format!("{}_u{j}_ps", l.name),
+                    )
+                };
+                partials[j].push(src);
+                continue;
+            }
             let src = if is_last {
                 cast
             } else {
@@ -790,6 +847,41 @@ fn dense_dsp(
                 )
             };
             outs[j] = Some(b.reg(src, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
+        }
+    }
+    // split units: the partial sums add up to the exact sum
+    for j in 0..units {
+        if partials[j].len() > 1 {
+            let iv = seg_iv(b, j, 0, ops[j].len(), true);
+            let w = if d.acc_auto {
+                signed_width(iv.0, iv.1)
+            } else {
+                d.acc.bits
+            };
+            let iv = if d.acc_auto {
+                iv
+            } else {
+                (quant::min_signed(w), quant::max_signed(w))
+            };
+            let terms = partials[j]
+                .iter()
+                .map(|&s| Term {
+                    src: s,
+                    shift: 0,
+                    neg: false,
+                })
+                .collect();
+            let sum = b.add_w(
+                Op::Add { terms },
+                iv,
+                w,
+                true,
+                Some(li),
+                cap,
+                format!("{}_u{j}_sum", l.name),
+            );
+            let c = b.cast(sum, ua.f, d.result, li, format!("{}_u{j}_r", l.name));
+            outs[j] = Some(b.reg(c, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
         }
     }
     // units without weights: constant cast_R(bias)
@@ -1056,6 +1148,12 @@ fn act(
                 data: data.clone(),
                 en: Some(en),
                 style,
+                // block RAMs have two read ports: lanes 2g and 2g+1 share one
+                group: if block {
+                    Some(b.rom_groups + (lane / 2) as u32)
+                } else {
+                    None
+                },
             },
             oiv,
             out.bits,
@@ -1083,6 +1181,7 @@ fn act(
             outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
         }
     }
+    b.rom_groups += lanes.div_ceil(2) as u32;
     let latency = if m == 1 { 1 } else { m + 1 };
     Ok((
         outs.into_iter().map(|o| o.unwrap()).collect(),

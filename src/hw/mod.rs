@@ -22,14 +22,14 @@ pub type NodeId = NodeIndex<u32>;
 pub type Taps = Vec<u32>;
 
 /// One addend of an `Add`: `±(src << shift)`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Term {
     pub src: NodeId,
     pub shift: u32,
     pub neg: bool,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum Op {
     /// Element `elem` of `in_data` (combinational, valid at the accept cycle).
     Input { elem: usize },
@@ -68,17 +68,19 @@ pub enum Op {
         default: Option<NodeId>,
     },
     /// Registered ROM read: q ← data[addr] at each clock edge where `en` (None: every edge).
+    /// ROMs with the same `group` are the two read ports of one block RAM.
     Rom {
         addr: NodeId,
         data: Vec<i128>,
         en: Option<Taps>,
         style: RomStyle,
+        group: Option<u32>,
     },
     /// D flip-flop: q ← src at each clock edge where `en` (None: every edge).
     Reg { src: NodeId, en: Option<Taps> },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RomStyle {
     Block,
     Distributed,

@@ -104,6 +104,10 @@ pub fn parse(text: &str) -> Result<ModelDoc, ParseError> {
     serde_path_to_error::deserialize::<_, ModelDoc>(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        ParseError { path, syntax: inner.is_syntax() || inner.is_eof(), message: inner.to_string() }
+        ParseError {
+            path,
+            syntax: inner.is_syntax() || inner.is_eof(),
+            message: inner.to_string(),
+        }
     })
 }

@@ -347,7 +347,10 @@ pub fn check_name(name: &str) -> Result<(), String> {
     }
     if name.len() > 64 {
         let cut = if name.chars().count() > 80 { "…" } else { "" };
-        return Err(format!("\"{shown}{cut}\" is longer than 64 characters ({})", name.chars().count()));
+        return Err(format!(
+            "\"{shown}{cut}\" is longer than 64 characters ({})",
+            name.chars().count()
+        ));
     }
     let mut chars = name.chars();
     let first = chars.next().unwrap();

@@ -34,7 +34,8 @@ pub fn load_file(path: &Path, opts: &LoadOptions) -> Result<Network> {
 
 /// Validates the text of a model file; `source` names it in messages.
 pub fn load_str(text: &str, source: &str, opts: &LoadOptions) -> Result<Network> {
-    let doc = json::parse(text).map_err(|e| Error::model(format!("{source}: {}", describe_parse_error(text, &e))))?;
+    let doc = json::parse(text)
+        .map_err(|e| Error::model(format!("{source}: {}", describe_parse_error(text, &e))))?;
     let mut v = Validator {
         src: source.to_string(),
         opts: opts.clone(),
@@ -56,26 +57,54 @@ fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
     if e.syntax {
         return format!("invalid JSON: {}", e.message);
     }
-    let layer = e.path.strip_prefix("layers[").and_then(|r| r.split_once(']')).and_then(|(i, rest)| Some((i.parse::<usize>().ok()?, rest)));
+    let layer = e
+        .path
+        .strip_prefix("layers[")
+        .and_then(|r| r.split_once(']'))
+        .and_then(|(i, rest)| Some((i.parse::<usize>().ok()?, rest)));
     if let Some((i, rest)) = layer {
         let loose: Option<Value> = serde_json::from_str(text).ok();
-        let l = loose.as_ref().and_then(|v| v.get("layers")).and_then(|v| v.get(i));
-        let name = l.and_then(|l| l.get("name")).and_then(|n| n.as_str()).unwrap_or("unnamed").escape_debug().to_string();
-        let kind = l.and_then(|l| l.get("type")).and_then(|n| n.as_str()).unwrap_or("");
+        let l = loose
+            .as_ref()
+            .and_then(|v| v.get("layers"))
+            .and_then(|v| v.get(i));
+        let name = l
+            .and_then(|l| l.get("name"))
+            .and_then(|n| n.as_str())
+            .unwrap_or("unnamed")
+            .escape_debug()
+            .to_string();
+        let kind = l
+            .and_then(|l| l.get("type"))
+            .and_then(|n| n.as_str())
+            .unwrap_or("");
         let field = rest.trim_start_matches('.');
         let msg = if e.message.starts_with("unknown field") {
             let bad = e.message.split('`').nth(1).unwrap_or(field);
             let fields = match kind {
-                "dense" => "type, name, units, weight_quant, bias_quant, accum_quant, result_quant, kernel, kernel_raw, bias, bias_raw, use_bias",
+                "dense" => {
+                    "type, name, units, weight_quant, bias_quant, accum_quant, result_quant, kernel, kernel_raw, bias, bias_raw, use_bias"
+                }
                 "tanh" | "sigmoid" => "type, name, quant, table",
                 _ => "type, name, quant",
             };
-            let at = e.message.rfind(" at line ").map(|p| &e.message[p..]).unwrap_or("");
-            format!("unknown field `{bad}` (a {} layer has: {fields}){at}", if kind.is_empty() { "model" } else { kind })
+            let at = e
+                .message
+                .rfind(" at line ")
+                .map(|p| &e.message[p..])
+                .unwrap_or("");
+            format!(
+                "unknown field `{bad}` (a {} layer has: {fields}){at}",
+                if kind.is_empty() { "model" } else { kind }
+            )
         } else {
             e.message.clone()
         };
-        let f = if field.is_empty() || e.message.starts_with("unknown field") { e.message.split('`').nth(1).unwrap_or(field) } else { field };
+        let f = if field.is_empty() || e.message.starts_with("unknown field") {
+            e.message.split('`').nth(1).unwrap_or(field)
+        } else {
+            field
+        };
         return format!("layer {i} (`{name}`), field `{f}`: {msg}");
     }
     if e.path.is_empty() || e.path == "." {
@@ -819,7 +848,10 @@ impl Validator {
                 Some((c, _)) => change.cmp_abs(c) == std::cmp::Ordering::Greater,
             };
             if better {
-                self.max_change = Some((change, format!("{}: {pos} ({text} → {})", at.describe(), fmt.decimal(q))));
+                self.max_change = Some((
+                    change,
+                    format!("{}: {pos} ({text} → {})", at.describe(), fmt.decimal(q)),
+                ));
             }
             return Ok(q);
         }

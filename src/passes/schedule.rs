@@ -28,11 +28,13 @@ impl Budget {
     /// Parses `lut=70%,dsp=100%,bram=100%,ff=100%` (percent of the device or absolute counts;
     /// `bram` counts BRAM18 when absolute). Keys not given keep the defaults.
     pub fn parse(text: Option<&str>, dev: &Device) -> Result<Budget> {
+        // by default the core may take half the LUTs and flip-flops, a fifth of the DSP slices and
+        // a tenth of the block RAM: the rest stays for the system around it (DMA, AXI, PS logic)
         let mut b = Budget {
-            lut: dev.lut * 70 / 100,
-            ff: dev.ff,
-            dsp: dev.dsp,
-            bram18: dev.bram18(),
+            lut: dev.lut / 2,
+            ff: dev.ff / 2,
+            dsp: dev.dsp / 5,
+            bram18: dev.bram18() / 10,
         };
         let Some(text) = text else { return Ok(b) };
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
@@ -116,12 +118,29 @@ fn describe(c: &LayerChoice, reuse: u32) -> String {
     }
 }
 
-fn choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoice> {
+fn choices(
+    net: &Network,
+    k: usize,
+    dev: &Device,
+    period: f64,
+    budget: &Budget,
+) -> Vec<LayerChoice> {
     let l = &net.layers[k];
     let mut v = Vec::new();
     match &l.kind {
         LayerKind::Dense(d) => {
-            v.push(LayerChoice::Lut);
+            // shift-add trees: every adder is at least as wide as the input, and an adder tree
+            // has one adder fewer than it has terms; skip the option when even that cannot fit
+            let terms: usize =
+                d.w.iter()
+                    .flatten()
+                    .filter(|w| **w != 0)
+                    .map(|&w| crate::hw::csd::csd(w).len())
+                    .sum();
+            let lower = terms.saturating_sub(d.units()) as u64 * l.in_fmt.bits as u64;
+            if lower <= budget.lut {
+                v.push(LayerChoice::Lut);
+            }
             let working = (0..d.units())
                 .filter(|&j| d.w.iter().any(|r| r[j] != 0))
                 .count();
@@ -130,13 +149,14 @@ fn choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoic
                 || l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_b
                     && d.w_fmt.bits <= dev.dsp_a;
             if working > 0 && fits_dsp && dev.t_dsp + dev.t_reg + dev.t_lut <= period {
+                // DSP counts in steps of about 20%: fine enough to use a DSP budget well
                 let mut p = working;
                 loop {
                     v.push(LayerChoice::Dsp { dsps: p });
                     if p == 1 {
                         break;
                     }
-                    p = p.div_ceil(2);
+                    p = ((p as f64 / 1.2).floor() as usize).min(p - 1).max(1);
                 }
             }
         }
@@ -199,7 +219,7 @@ pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled
     let mut top = Resources::default();
     for k in 0..nl {
         let mut v = Vec::new();
-        for c in choices(net, k, dev, period) {
+        for c in choices(net, k, dev, period, &opts.budget) {
             let mut p = base.clone();
             p.layers[k] = c;
             let dp = build(net, &p, dev, opts.clock_mhz)?;

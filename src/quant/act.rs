@@ -78,8 +78,15 @@ pub fn exact_act_cast(kind: ActKind, raw: i128, frac: i32, to: &Format) -> i128 
     let mut p: u32 = (to.frac().max(0) as u32 + 128).max(192);
     loop {
         let (v, err) = big_eval(kind, raw, frac, p);
-        let lo = &v - &err;
-        let hi = &v + &err;
+        // the true value lies strictly inside the function's range: (−1, 1) or (0, 1)
+        let one = BigInt::one() << p as usize;
+        let floor = match kind {
+            ActKind::Tanh => -&one + BigInt::one(),
+            ActKind::Sigmoid => BigInt::one(),
+        };
+        let ceil: BigInt = &one - 1;
+        let lo = (&v - &err).max(floor.clone()).min(ceil.clone());
+        let hi = (&v + &err).min(ceil).max(floor);
         let ql = grid_of_big(&lo, p, to);
         let qh = grid_of_big(&hi, p, to);
         if ql == qh || p > 8192 {

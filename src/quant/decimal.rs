@@ -129,14 +129,20 @@ impl DecimalText {
     pub fn abs_diff(&self, raw: i128, frac: i32) -> DecimalText {
         // both as integers at a common power of ten: v = m·10^e, g = raw·5^f·10^-f (f ≥ 0)
         let (gm, ge) = if frac >= 0 {
-            (BigInt::from(raw) * num_traits::pow(BigInt::from(5), frac as usize), -(frac as i64))
+            (
+                BigInt::from(raw) * num_traits::pow(BigInt::from(5), frac as usize),
+                -(frac as i64),
+            )
         } else {
             (BigInt::from(raw) << ((-frac) as usize), 0)
         };
         let e = self.exp10.min(ge);
         let a = &self.mant * num_traits::pow(BigInt::from(10), (self.exp10 - e) as usize);
         let b = gm * num_traits::pow(BigInt::from(10), (ge - e) as usize);
-        DecimalText { mant: (a - b).abs(), exp10: e }
+        DecimalText {
+            mant: (a - b).abs(),
+            exp10: e,
+        }
     }
     /// Compares magnitudes exactly.
     pub fn cmp_abs(&self, o: &DecimalText) -> std::cmp::Ordering {
@@ -160,9 +166,15 @@ impl std::fmt::Display for DecimalText {
         } else {
             let k = (-self.exp10) as usize;
             let (ip, fp) = if digits.len() > k {
-                (digits[..digits.len() - k].to_string(), digits[digits.len() - k..].to_string())
+                (
+                    digits[..digits.len() - k].to_string(),
+                    digits[digits.len() - k..].to_string(),
+                )
             } else {
-                ("0".to_string(), format!("{}{}", "0".repeat(k - digits.len()), digits))
+                (
+                    "0".to_string(),
+                    format!("{}{}", "0".repeat(k - digits.len()), digits),
+                )
             };
             let fp = fp.trim_end_matches('0');
             format!("{ip}.{}", if fp.is_empty() { "0" } else { fp })
@@ -239,7 +251,10 @@ mod tests {
             (BigInt::from(-2), BigInt::from(-1))
         );
         assert!(parse_decimal("nan").is_none());
-        assert!(parse_decimal("1e99999999").is_none());
+        // huge exponents are kept (clamped): far outside every format, never on a grid of a tiny one
+        assert!(
+            parse_decimal("1e99999999").unwrap().exact_raw(0).unwrap() > BigInt::from(i128::MAX)
+        );
         assert!(parse_decimal("1.2.3").is_none());
         assert!(parse_decimal("").is_none());
         assert_eq!(

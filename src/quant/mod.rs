@@ -438,7 +438,7 @@ pub fn cast(raw: i128, from_frac: i32, to: &Format) -> i128 {
         let s = (-d) as u32;
         if raw == 0 {
             (Some(0), 0)
-        } else if s <= 126 && (raw << s) >> s == raw {
+        } else if s <= 127 && (raw << s) >> s == raw {
             (Some(raw << s), raw << s)
         } else {
             (None, if s < 128 { raw.wrapping_shl(s) } else { 0 })

@@ -1,7 +1,7 @@
 //! Runs the cycle-accurate interpreter on the stream (chunk by chunk, on worker threads) and the
 //! reference evaluator on every vector that gives a result.
 
-use super::schedule::{CTL_INDEX, CTL_RST, CTL_VALID, CTL_ACCEPT, Schedule};
+use super::schedule::{CTL_ACCEPT, CTL_INDEX, CTL_RST, CTL_VALID, Schedule};
 use super::vectors::VectorSet;
 use crate::hw::Datapath;
 use crate::model::Network;
@@ -160,11 +160,7 @@ pub fn trace_alone(dp: &Datapath, x: &[i128]) -> (Vec<Vec<i128>>, Vec<i128>) {
         .max()
         .unwrap_or(2);
     let mut sim = Sim::new(dp);
-    let mut layers: Vec<Vec<i128>> = dp
-        .layer_outputs
-        .iter()
-        .map(|l| vec![0; l.len()])
-        .collect();
+    let mut layers: Vec<Vec<i128>> = dp.layer_outputs.iter().map(|l| vec![0; l.len()]).collect();
     let idle = Drive {
         rst: false,
         in_valid: false,

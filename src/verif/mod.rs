@@ -434,8 +434,7 @@ impl Compare<'_> {
                     let refr = &self.interp.reference[e * n_out..(e + 1) * n_out];
                     let ir = self.interp.outputs.row(i, n_out);
                     let rr = &self.rtl.data[r * n_out..(r + 1) * n_out];
-                    if let Some(el) =
-                        (0..n_out).find(|&k| refr[k] != ir[k] || rr[k] != Some(ir[k]))
+                    if let Some(el) = (0..n_out).find(|&k| refr[k] != ir[k] || rr[k] != Some(ir[k]))
                     {
                         problems.push((d, Problem::Data { exp: e, elem: el }));
                     }
@@ -444,17 +443,43 @@ impl Compare<'_> {
         }
         for j in iextra {
             let c = self.interp.outputs.cycles[j];
-            problems.push((c, Problem::Extra { cycle: c, rtl: false }));
+            problems.push((
+                c,
+                Problem::Extra {
+                    cycle: c,
+                    rtl: false,
+                },
+            ));
         }
         for j in rextra {
             let c = self.rtl.cycles[j];
-            problems.push((c, Problem::Extra { cycle: c, rtl: true }));
+            problems.push((
+                c,
+                Problem::Extra {
+                    cycle: c,
+                    rtl: true,
+                },
+            ));
         }
         for &(c, g) in &self.interp.ready_errors {
-            problems.push((c, Problem::Ready { cycle: c, got: g, rtl: false }));
+            problems.push((
+                c,
+                Problem::Ready {
+                    cycle: c,
+                    got: g,
+                    rtl: false,
+                },
+            ));
         }
         for &(c, g) in &self.rtl.ready_errors {
-            problems.push((c, Problem::Ready { cycle: c, got: g, rtl: true }));
+            problems.push((
+                c,
+                Problem::Ready {
+                    cycle: c,
+                    got: g,
+                    rtl: true,
+                },
+            ));
         }
         for &c in &self.rtl.unknown_valid {
             problems.push((c, Problem::UnknownValid { cycle: c }));
@@ -509,8 +534,9 @@ impl Compare<'_> {
         let inst = &self.sched.instances[exp[exp_e]];
         let x = self.set.get(inst.vec);
         format!(
-            "vector {} ({}), accepted at cycle {}, result due at cycle {} = {} + LATENCY {}:\n  input codes {} ({})",
+            "vector {} of {} ({}), accepted at cycle {}, result due at cycle {} = {} + LATENCY {}:\n  input codes {} ({})",
             inst.vec,
+            self.set.len(),
             self.set.origin(inst.vec).describe(),
             inst.accept,
             inst.due.unwrap_or(0),
@@ -523,9 +549,9 @@ impl Compare<'_> {
 
     /// The expected result due next after `cycle` (for messages about stray out_valid).
     fn next_due(&self, cycle: u64, exp: &[usize]) -> String {
-        let found = exp.iter().find(|&&i| {
-            self.sched.instances[i].due.is_some_and(|d| d >= cycle)
-        });
+        let found = exp
+            .iter()
+            .find(|&&i| self.sched.instances[i].due.is_some_and(|d| d >= cycle));
         match found {
             Some(&i) => {
                 let inst = &self.sched.instances[i];
@@ -594,7 +620,7 @@ impl Compare<'_> {
                     .rfind(|i| i.accept < *cycle)
                     .map(|i| {
                         format!(
-                            "; the last vector taken before it is vector {} at cycle {} ({} cycles earlier, LATENCY is {})",
+                            "; the last vector taken before it is vector {} at cycle {} ({} cycle(s) earlier; LATENCY is {})",
                             i.vec,
                             i.accept,
                             cycle - i.accept,
@@ -617,7 +643,10 @@ impl Compare<'_> {
                 let why = if w & schedule::CTL_RST != 0 {
                     "rst is high".to_string()
                 } else if *got {
-                    format!("a vector was taken fewer than II = {} cycles before", self.dp.ii)
+                    format!(
+                        "a vector was taken fewer than II = {} cycles before",
+                        self.dp.ii
+                    )
                 } else {
                     format!(
                         "no vector was taken in the last II − 1 = {} cycles and rst is low",
@@ -626,8 +655,7 @@ impl Compare<'_> {
                 };
                 format!(
                     "{head}{who} shows in_ready = {} at cycle {cycle} with in_valid high, but it must be {} there ({why})",
-                    *got as u8,
-                    !*got as u8
+                    *got as u8, !*got as u8
                 )
             }
             Problem::UnknownValid { cycle } => format!(
@@ -690,9 +718,8 @@ impl Compare<'_> {
                 let l = &self.net.layers[k];
                 let f = l.out_fmt;
                 return format!(
-                    "first layer whose values differ between the reference and the interpreter: {} ({}), element {j} ({}): reference {} ({}), interpreter {} ({}) at cycle {} after the accept",
-                    l.label(),
-                    l.type_name(),
+                    "first layer whose values differ between the reference and the interpreter: {}, element {j} ({}): reference {} ({}), interpreter {} ({}) at cycle {} after the accept",
+                    layer_name(l),
                     self.node_desc(k, j),
                     w[j],
                     f.decimal(w[j]),
@@ -744,7 +771,10 @@ impl Compare<'_> {
                 .max(1 + self.dp.latency as u64)
                 + 2;
             let set = VectorSet::new(x.len(), self.net.input.fmt, 0, 0, vec![x.to_vec()]);
-            let mut ctl = vec![schedule::CTL_RST, schedule::CTL_VALID | schedule::CTL_ACCEPT];
+            let mut ctl = vec![
+                schedule::CTL_RST,
+                schedule::CTL_VALID | schedule::CTL_ACCEPT,
+            ];
             ctl.resize(last as usize + 1, 0);
             let stim = dir.join("probe.hex");
             rtl::write_stimulus_hex(&stim, self.dp, &set, &ctl)?;
@@ -773,9 +803,8 @@ impl Compare<'_> {
                         None => "unknown (x/z)".into(),
                     };
                     return Ok(Some(format!(
-                        "probed alone with Icarus, the first RTL layer that differs is {} ({}), element {j} ({}): interpreter {want} ({}), RTL {g}",
-                        l.label(),
-                        l.type_name(),
+                        "probed alone with Icarus, the first RTL layer that differs is {}, element {j} ({}): interpreter {want} ({}), RTL {g}",
+                        layer_name(l),
                         self.node_desc(k, j),
                         f.decimal(want)
                     )));
@@ -784,6 +813,11 @@ impl Compare<'_> {
         }
         Ok(None)
     }
+}
+
+/// "layer 2 (`fc2`, dense)".
+fn layer_name(l: &crate::model::Layer) -> String {
+    format!("layer {} (`{}`, {})", l.index, l.name, l.type_name())
 }
 
 /// The Verilog name the emitter gives a node.

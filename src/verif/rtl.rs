@@ -15,10 +15,11 @@ const TB_CPP: &str = include_str!("../../verif/tb.cpp.tera");
 const TB_ICARUS: &str = include_str!("../../verif/tb_icarus.v.tera");
 
 /// Verilator options for the design (the RTL is linted with -Wall; warnings stay fatal).
+/// The build is `verilator --cc --exe` then `make` (what `--build` does), so that Verilator's
+/// runtime objects can be compiled once and shared by every design (see `runtime_dir`).
 const VERILATOR_FLAGS: &[&str] = &[
     "--cc",
     "--exe",
-    "--build",
     "-O3",
     "-Wall",
     "--x-assign",
@@ -31,10 +32,12 @@ const VERILATOR_FLAGS: &[&str] = &[
     "20000",
     "--prefix",
     "Vdut",
-    "-j",
-    "2",
 ];
 const CXX_FLAGS: &str = "-O2";
+/// make variables: the model and the testbench at -O2, the rarely run parts lower.
+const MAKE_VARS: &[&str] = &["OPT_FAST=-O2", "OPT_SLOW=-O1", "OPT_GLOBAL=-O1"];
+/// Parallel compile jobs.
+const MAKE_JOBS: &str = "2";
 
 pub fn tool_error(msg: impl Into<String>) -> Error {
     Error::new(ErrorKind::Tool, msg)
@@ -118,7 +121,10 @@ pub fn tb_cpp(dp: &Datapath) -> String {
     ctx.insert("out_words", &words(out_bits));
     ctx.insert("n_out", &dp.n_out);
     ctx.insert("w_out", &dp.out_fmt.bits);
-    ctx.insert("out_signed", if dp.out_fmt.signed { "true" } else { "false" });
+    ctx.insert(
+        "out_signed",
+        if dp.out_fmt.signed { "true" } else { "false" },
+    );
     ctx.insert("rand_seed", &12345);
     crate::emit::render("tb.cpp", TB_CPP, &ctx)
 }
@@ -178,7 +184,12 @@ pub fn pack(x: &[i128], bits: u32, out: &mut [u32]) {
 }
 
 /// Writes the binary stimulus of the Verilator testbench.
-pub fn write_stimulus_bin(path: &Path, dp: &Datapath, set: &VectorSet, sched: &Schedule) -> Result<()> {
+pub fn write_stimulus_bin(
+    path: &Path,
+    dp: &Datapath,
+    set: &VectorSet,
+    sched: &Schedule,
+) -> Result<()> {
     let f = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
     let mut w = BufWriter::with_capacity(1 << 20, f);
     let bits = dp.in_fmt.bits;
@@ -377,6 +388,26 @@ fn publish(tmp: &Path, fin: &Path) -> Result<()> {
     }
 }
 
+/// Where Verilator's runtime objects (verilated.o, ...) compiled with our flags are kept.
+fn runtime_dir(cache_dir: &Path, version: &str) -> PathBuf {
+    let flags = format!("{CXX_FLAGS} {}", MAKE_VARS.join(" "));
+    let key = hash_hex(&[b"runtime", version.as_bytes(), flags.as_bytes()]);
+    cache_dir.join(format!("verilator-runtime-{key}"))
+}
+
+/// Copies the runtime objects `verilated*.o` from one directory to another.
+fn copy_objects(from: &Path, to: &Path) -> Result<()> {
+    let rd = std::fs::read_dir(from).map_err(|e| io_err(from, e))?;
+    for e in rd.flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        if n.starts_with("verilated") && n.ends_with(".o") {
+            let d = to.join(&n);
+            std::fs::copy(e.path(), &d).map_err(|e| io_err(&d, e))?;
+        }
+    }
+    Ok(())
+}
+
 /// Verilator version text (part of the cache key).
 fn tool_version(p: &Path) -> String {
     Command::new(p)
@@ -395,7 +426,12 @@ pub fn build_verilator(
     let verilator = find_verilator()?;
     let tb = tb_cpp(dp);
     let version = tool_version(&verilator);
-    let mut parts: Vec<&[u8]> = vec![b"verilator", version.as_bytes(), tb.as_bytes(), CXX_FLAGS.as_bytes()];
+    let mut parts: Vec<&[u8]> = vec![
+        b"verilator",
+        version.as_bytes(),
+        tb.as_bytes(),
+        CXX_FLAGS.as_bytes(),
+    ];
     let flags = VERILATOR_FLAGS.join(" ");
     parts.push(flags.as_bytes());
     for f in files {
@@ -413,22 +449,53 @@ pub fn build_verilator(
     let srcs = write_sources(&tmp.join("rtl"), files)?;
     let tbp = tmp.join("tb.cpp");
     std::fs::write(&tbp, &tb).map_err(|e| io_err(&tbp, e))?;
+    let obj = tmp.join("obj");
     let mut cmd = Command::new(&verilator);
     cmd.args(VERILATOR_FLAGS)
         .arg("--top-module")
         .arg(&dp.name)
         .arg("--Mdir")
-        .arg(tmp.join("obj"))
+        .arg(&obj)
         .arg("-o")
         .arg("sim")
         .arg("-CFLAGS")
         .arg(CXX_FLAGS)
-        .arg("-MAKEFLAGS")
-        .arg(format!("OPT_FAST={CXX_FLAGS} OPT_SLOW=-O1 OPT_GLOBAL=-O1"))
         .args(&srcs)
         .arg(&tbp)
         .stdin(Stdio::null());
-    let r = run_capture(&mut cmd, "Verilator build of the generated RTL");
+    let r = run_capture(
+        &mut cmd,
+        "Verilator (lint -Wall and C++ generation) of the generated RTL",
+    )
+    .and_then(|_| {
+        let rt = runtime_dir(cache_dir, &version);
+        let have_rt = rt.join("ok").is_file();
+        if have_rt {
+            // copied after generation, so make finds them newer than Vdut.mk
+            copy_objects(&rt, &obj)?;
+        }
+        let mut mk = Command::new("make");
+        mk.arg("-s")
+            .arg("-C")
+            .arg(&obj)
+            .arg("-f")
+            .arg("Vdut.mk")
+            .arg("-j")
+            .arg(MAKE_JOBS)
+            .args(MAKE_VARS)
+            .stdin(Stdio::null());
+        run_capture(&mut mk, "C++ build of the Verilator model")?;
+        if !have_rt {
+            let t = cache_dir.join(unique_name(".runtime"));
+            if std::fs::create_dir_all(&t).is_ok() && copy_objects(&obj, &t).is_ok() {
+                let _ = std::fs::write(t.join("ok"), b"");
+                let _ = publish(&t, &rt);
+            } else {
+                let _ = std::fs::remove_dir_all(&t);
+            }
+        }
+        Ok(())
+    });
     if let Err(e) = r {
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
@@ -472,7 +539,10 @@ pub fn run_verilator(
         let _ = std::io::Read::read_to_end(&mut r, &mut s);
         s
     });
-    for line in std::io::BufReader::new(stdout).lines().map_while(|l| l.ok()) {
+    for line in std::io::BufReader::new(stdout)
+        .lines()
+        .map_while(|l| l.ok())
+    {
         if let Some(c) = line.strip_prefix("P ").and_then(|c| c.trim().parse().ok()) {
             progress(c);
         }

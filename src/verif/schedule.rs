@@ -170,13 +170,19 @@ mod tests {
         assert_eq!(s.resets.len(), 1);
         // accepts are II apart within a chunk, and marked in the control words
         for w in s.instances.windows(2) {
-            if s.resets.iter().all(|&r| !(w[0].accept < r && r < w[1].accept)) {
+            if s.resets
+                .iter()
+                .all(|&r| !(w[0].accept < r && r < w[1].accept))
+            {
                 assert!(w[1].accept >= w[0].accept + 3 || w[1].accept > w[0].accept + 9);
             }
         }
         for i in &s.instances {
             let c = s.ctl[i.accept as usize];
-            assert_eq!(c & (CTL_VALID | CTL_ACCEPT | CTL_RST), CTL_VALID | CTL_ACCEPT);
+            assert_eq!(
+                c & (CTL_VALID | CTL_ACCEPT | CTL_RST),
+                CTL_VALID | CTL_ACCEPT
+            );
             assert_eq!((c & CTL_INDEX) as usize, i.vec);
         }
         let r = s.resets[0] as usize;

@@ -189,8 +189,14 @@ fn edge_vectors(n: usize, fmt: &Format) -> Vec<Vec<i128>> {
     for &c in &vals {
         push(vec![c; n], &mut out);
     }
-    push((0..n).map(|i| if i % 2 == 0 { lo } else { hi }).collect(), &mut out);
-    push((0..n).map(|i| if i % 2 == 0 { hi } else { lo }).collect(), &mut out);
+    push(
+        (0..n).map(|i| if i % 2 == 0 { lo } else { hi }).collect(),
+        &mut out,
+    );
+    push(
+        (0..n).map(|i| if i % 2 == 0 { hi } else { lo }).collect(),
+        &mut out,
+    );
     if n > 1 {
         for e in 0..n {
             for &c in &vals {
