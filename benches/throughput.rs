@@ -1,1 +1,93 @@
-fn main() {}
+//! Benchmarks (not tests): prints the figures the project's targets are stated in.
+//!   cargo bench --bench throughput
+//! - parse + validate of models/f1tenth.json (target < 20 ms)
+//! - reference throughput on f1tenth, one core (target ≥ 200k vectors/s)
+//! - end-to-end compile of f1tenth.json for zynq7020 at default options (target < 1 s)
+//! - cycle-accurate interpreter throughput on cartpole
+
+use mlp2rtl::cli::HwArgs;
+use mlp2rtl::model::{LoadOptions, load_str};
+use mlp2rtl::reference::Reference;
+use std::time::Instant;
+
+fn main() {
+    let text = std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
+    let opts = LoadOptions::default();
+    // parse + validate
+    let n = 20;
+    let t = Instant::now();
+    for _ in 0..n {
+        std::hint::black_box(load_str(&text, "models/f1tenth.json", &opts).unwrap());
+    }
+    let per = t.elapsed().as_secs_f64() / n as f64;
+    println!("parse+validate f1tenth.json: {:.2} ms (target < 20 ms)", per * 1e3);
+
+    // reference throughput
+    let net = load_str(&text, "models/f1tenth.json", &opts).unwrap();
+    let r = Reference::new(&net);
+    let f = net.input.fmt;
+    let mut state = 0x9e3779b97f4a7c15u64;
+    let vectors: Vec<Vec<i128>> = (0..4096)
+        .map(|_| {
+            (0..net.input.size)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    f.min_raw() + (state as i128).rem_euclid(f.max_raw() - f.min_raw() + 1)
+                })
+                .collect()
+        })
+        .collect();
+    let reps = 100;
+    let t = Instant::now();
+    let mut sink = 0i128;
+    for _ in 0..reps {
+        for x in &vectors {
+            sink ^= r.eval(x)[0];
+        }
+    }
+    let secs = t.elapsed().as_secs_f64();
+    std::hint::black_box(sink);
+    println!(
+        "reference throughput on f1tenth: {:.0} vectors/s on one core (target ≥ 200000)",
+        (reps * vectors.len()) as f64 / secs
+    );
+
+    // compile (schedule + build + estimate + emit, in memory)
+    let hw = HwArgs { target: Some("zynq7020".into()), clock_mhz: 200.0, objective: "latency".into(), ..Default::default() };
+    let t = Instant::now();
+    let a = mlp2rtl::cmd::build_artifacts(&net, &hw).unwrap();
+    println!(
+        "compile f1tenth.json (zynq7020, defaults): {:.3} s (target < 1 s), {} files, latency {} cycles",
+        t.elapsed().as_secs_f64(),
+        a.files.len(),
+        a.sched.dp.latency
+    );
+    println!("peak memory so far: {} MB (target < 200 MB)", peak_rss_mb());
+
+    // interpreter throughput on cartpole
+    let ctext = std::fs::read_to_string("models/cartpole.json").unwrap();
+    let cnet = load_str(&ctext, "models/cartpole.json", &opts).unwrap();
+    let ca = mlp2rtl::cmd::build_artifacts(&cnet, &hw).unwrap();
+    let dp = &ca.sched.dp;
+    let events: Vec<mlp2rtl::sim::Event> =
+        (0..2000).map(|k| mlp2rtl::sim::Event::Vector { gap: 0, data: vec![(k % 1000) as i128 - 500; cnet.input.size] }).collect();
+    let t = Instant::now();
+    let outs = mlp2rtl::sim::run_stream(dp, &events, |_, _| {});
+    let secs = t.elapsed().as_secs_f64();
+    println!(
+        "interpreter on cartpole: {:.0} vectors/s, {:.0} cycles/s ({} outputs)",
+        outs.len() as f64 / secs,
+        (outs.len() as f64 * dp.ii as f64) / secs,
+        outs.len()
+    );
+}
+
+fn peak_rss_mb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<u64>().unwrap_or(0)))
+        .unwrap_or(0)
+        / 1024
+}
