@@ -11,7 +11,8 @@ use mlp2rtl::reference::Reference;
 use std::time::Instant;
 
 fn main() {
-    let text = std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
+    let text =
+        std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
     let opts = LoadOptions::default();
     // parse + validate
     let n = 20;
@@ -20,7 +21,10 @@ fn main() {
         std::hint::black_box(load_str(&text, "models/f1tenth.json", &opts).unwrap());
     }
     let per = t.elapsed().as_secs_f64() / n as f64;
-    println!("parse+validate f1tenth.json: {:.2} ms (target < 20 ms)", per * 1e3);
+    println!(
+        "parse+validate f1tenth.json: {:.2} ms (target < 20 ms)",
+        per * 1e3
+    );
 
     // reference throughput
     let net = load_str(&text, "models/f1tenth.json", &opts).unwrap();
@@ -55,7 +59,12 @@ fn main() {
     );
 
     // compile (schedule + build + estimate + emit, in memory)
-    let hw = HwArgs { target: Some("zynq7020".into()), clock_mhz: 200.0, objective: "latency".into(), ..Default::default() };
+    let hw = HwArgs {
+        target: Some("zynq7020".into()),
+        clock_mhz: 200.0,
+        objective: "latency".into(),
+        ..Default::default()
+    };
     let t = Instant::now();
     let a = mlp2rtl::cmd::build_artifacts(&net, &hw).unwrap();
     println!(
@@ -71,8 +80,12 @@ fn main() {
     let cnet = load_str(&ctext, "models/cartpole.json", &opts).unwrap();
     let ca = mlp2rtl::cmd::build_artifacts(&cnet, &hw).unwrap();
     let dp = &ca.sched.dp;
-    let events: Vec<mlp2rtl::sim::Event> =
-        (0..2000).map(|k| mlp2rtl::sim::Event::Vector { gap: 0, data: vec![(k % 1000) as i128 - 500; cnet.input.size] }).collect();
+    let events: Vec<mlp2rtl::sim::Event> = (0..2000)
+        .map(|k| mlp2rtl::sim::Event::Vector {
+            gap: 0,
+            data: vec![(k % 1000) as i128 - 500; cnet.input.size],
+        })
+        .collect();
     let t = Instant::now();
     let outs = mlp2rtl::sim::run_stream(dp, &events, |_, _| {});
     let secs = t.elapsed().as_secs_f64();
@@ -87,7 +100,15 @@ fn main() {
 fn peak_rss_mb() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<u64>().unwrap_or(0)))
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .unwrap_or("0")
+                    .parse::<u64>()
+                    .unwrap_or(0)
+            })
+        })
         .unwrap_or(0)
         / 1024
 }

@@ -340,17 +340,22 @@ fn wrong_latency_is_caught() {
     }
 }
 
-/// A million vectors through f1tenth at II = 1 (and cartpole): the throughput figure.
+/// A million vectors (or $MLP2RTL_HEAVY_VECTORS) through f1tenth and cartpole at II = 1: the
+/// throughput figure.
 #[test]
 #[ignore]
 fn heavy_million_vectors() {
     if !have(Simulator::Verilator) {
         return;
     }
+    let n: usize = std::env::var("MLP2RTL_HEAVY_VECTORS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_000);
     for m in ["f1tenth", "cartpole"] {
         let net = load(&format!("models/{m}.json"));
         let dp = datapath(&net, &plan(&net, None, None));
-        let mut o = opts(1_000_000, Simulator::Verilator);
+        let mut o = opts(n, Simulator::Verilator);
         o.quiet = false;
         let t = Instant::now();
         let s = run_ok(&net, &dp, &o, &format!("{m} lut, 1M"));

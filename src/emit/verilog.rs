@@ -73,9 +73,9 @@ impl<'a> E<'a> {
     }
     fn tap(&self, t: u32) -> String {
         if t == 0 {
-            "accept".into()
+            "n_accept".into()
         } else {
-            format!("vp[{t}]")
+            format!("n_vp[{t}]")
         }
     }
     fn taps(&self, ts: &[u32]) -> String {
@@ -96,11 +96,13 @@ impl<'a> E<'a> {
         )
     }
     fn term(&mut self, t: &Term, w: u32) -> String {
+        if t.shift >= w {
+            // shifted out of the adder entirely: contributes 0 modulo 2^w, reads nothing
+            return slit(0, w);
+        }
         let e = self.ext(t.src, w);
         if t.shift == 0 {
             e
-        } else if t.shift >= w {
-            slit(0, w)
         } else {
             format!("({e} <<< {})", t.shift)
         }
@@ -683,7 +685,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         .collect();
     if !unused_in.is_empty() {
         sinks.push(format!(
-            "wire in_data_unused = &{{1'b0, {}}};",
+            "wire n_in_data_unused = &{{1'b0, {}}};",
             unused_in.join(", ")
         ));
     }
@@ -695,19 +697,19 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         .max(lat.saturating_sub(1))
         .max(dp.ii.saturating_sub(1));
     let vp_shift = if vp_len == 1 {
-        "accept".to_string()
+        "n_accept".to_string()
     } else {
-        format!("{{vp[{}:1], accept}}", vp_len - 1)
+        format!("{{n_vp[{}:1], n_accept}}", vp_len - 1)
     };
     let in_ready = if dp.ii <= 1 {
         "~rst".to_string()
     } else {
-        format!("~rst & ~(|vp[{}:1])", dp.ii - 1)
+        format!("~rst & ~(|n_vp[{}:1])", dp.ii - 1)
     };
     let out_valid_src = if lat == 1 {
-        "accept".to_string()
+        "n_accept".to_string()
     } else {
-        format!("vp[{}]", lat - 1)
+        format!("n_vp[{}]", lat - 1)
     };
     let mut ctx = tera::Context::new();
     ctx.insert("banner", banner);

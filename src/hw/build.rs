@@ -190,8 +190,10 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         dev,
         avail: (period - dev.t_reg).max(0.2),
     };
+    // prune: which values anybody needs, from the outputs back to the inputs
+    let needed = needed_values(net);
     // input capture: one register per used input, enabled by the accept (tap 0)
-    let used: Vec<bool> = input_use(net);
+    let used: Vec<bool> = needed[0].clone();
     let fmt = net.input.fmt;
     let mut cur: Vec<NodeId> = Vec::with_capacity(net.input.size);
     for e in 0..net.input.size {
@@ -215,14 +217,15 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let mut start = 1u32;
     let mut plans = Vec::new();
     let mut layer_outputs = Vec::new();
-    for (l, choice) in net.layers.iter().zip(&plan.layers) {
+    for (k, (l, choice)) in net.layers.iter().zip(&plan.layers).enumerate() {
+        let need = &needed[k + 1];
         let (out, lp) = match (&l.kind, choice) {
-            (LayerKind::Dense(d), LayerChoice::Lut) => dense_lut(&mut b, l, d, &cur, start)?,
+            (LayerKind::Dense(d), LayerChoice::Lut) => dense_lut(&mut b, l, d, &cur, start, need)?,
             (LayerKind::Dense(d), LayerChoice::Dsp { dsps }) => {
-                dense_dsp(&mut b, l, d, &cur, start, *dsps)?
+                dense_dsp(&mut b, l, d, &cur, start, *dsps, need)?
             }
             (LayerKind::Act(_), LayerChoice::Act { lanes, block }) => {
-                act(&mut b, l, &cur, start, *lanes, *block)?
+                act(&mut b, l, &cur, start, *lanes, *block, need)?
             }
             _ => {
                 return Err(Error::new(
@@ -247,6 +250,7 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         n_out: net.output_size(),
         outputs: cur,
         layer_outputs,
+        layer_live: needed[1..].to_vec(),
         latency,
         ii,
         layers: plans,
@@ -255,13 +259,30 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     Ok(dp)
 }
 
-/// Which inputs some unit of the first dense layer reads (all of them if the first layer is not
-/// dense).
-fn input_use(net: &Network) -> Vec<bool> {
-    match net.layers.first().map(|l| &l.kind) {
-        Some(LayerKind::Dense(d)) => d.w.iter().map(|row| row.iter().any(|&w| w != 0)).collect(),
-        _ => vec![true; net.input.size],
+/// `needed[k][e]`: whether element e of layer k's input (k = layers: the network output) is read
+/// by anything that reaches an output. A dense unit nobody reads and the activations feeding only
+/// zero weights produce no hardware.
+fn needed_values(net: &Network) -> Vec<Vec<bool>> {
+    let nl = net.layers.len();
+    let mut needed = vec![Vec::new(); nl + 1];
+    needed[nl] = vec![true; net.output_size()];
+    for k in (0..nl).rev() {
+        let l = &net.layers[k];
+        needed[k] = match &l.kind {
+            LayerKind::Dense(d) => {
+                d.w.iter()
+                    .map(|row| row.iter().zip(&needed[k + 1]).any(|(&w, &n)| n && w != 0))
+                    .collect()
+            }
+            LayerKind::Act(_) => needed[k + 1].clone(),
+        };
     }
+    needed
+}
+
+/// The stand-in for a value nobody reads (no hardware; named so lint knows it is unused).
+fn unused(b: &mut Builder, layer: usize, label: String) -> NodeId {
+    b.konst(0, Some(layer), format!("{label}_unused"))
 }
 
 /// For unit j: the accumulator frac F, the shift applied to products, the aligned bias.
@@ -379,6 +400,7 @@ fn dense_lut(
     d: &Dense,
     x: &[NodeId],
     start: u32,
+    need: &[bool],
 ) -> Result<(Vec<NodeId>, LayerPlan)> {
     let ua = unit_arith(l, d);
     let li = l.index;
@@ -387,6 +409,11 @@ fn dense_lut(
     let mut mults = 0u32;
     for j in 0..d.units() {
         let label = format!("{}_u{j}", l.name);
+        if !need[j] {
+            let u = unused(b, li, label);
+            sums.push((u, u32::MAX, 0.0));
+            continue;
+        }
         let bias = d.bias_raw(j);
         let mut leaves: Vec<(Term, f64)> = Vec::new();
         if d.acc_auto {
@@ -475,25 +502,39 @@ fn dense_lut(
         sums.push((sum, 0, arr));
     }
     // cast to R, registering first when the cast would not fit the cycle
-    let mut casts = Vec::new();
-    for (j, (s, _, arr)) in sums.iter().enumerate() {
+    let mut casts: Vec<Option<NodeId>> = Vec::new();
+    for (j, (s, tag, arr)) in sums.iter().enumerate() {
+        if *tag == u32::MAX {
+            casts.push(None);
+            continue;
+        }
         let mut s = *s;
         let w = b.g[s].width;
         if *arr + b.t_cast(w) > b.avail {
             let c = b.cycle(s) + 1;
             s = b.reg(s, None, c, format!("{}_u{j}_pc", l.name));
         }
-        casts.push(b.cast(s, ua.f, d.result, li, format!("{}_u{j}_r", l.name)));
+        casts.push(Some(b.cast(
+            s,
+            ua.f,
+            d.result,
+            li,
+            format!("{}_u{j}_r", l.name),
+        )));
     }
     let done = casts
         .iter()
+        .flatten()
         .map(|&c| b.cycle(c))
         .max()
         .unwrap_or(start)
         .max(start);
     let mut outs = Vec::new();
     for (j, c) in casts.into_iter().enumerate() {
-        let mut c = c;
+        let Some(mut c) = c else {
+            outs.push(sums[j].0);
+            continue;
+        };
         while b.cycle(c) < done {
             let cy = b.cycle(c) + 1;
             c = b.reg(c, None, cy, format!("{}_u{j}_d", l.name));
@@ -557,6 +598,7 @@ fn dense_dsp(
     x: &[NodeId],
     o: u32,
     dsps: usize,
+    need: &[bool],
 ) -> Result<(Vec<NodeId>, LayerPlan)> {
     let ua = unit_arith(l, d);
     let li = l.index;
@@ -574,7 +616,9 @@ fn dense_dsp(
                 .collect()
         })
         .collect();
-    let mut order: Vec<usize> = (0..units).filter(|&j| !ops[j].is_empty()).collect();
+    let mut order: Vec<usize> = (0..units)
+        .filter(|&j| need[j] && !ops[j].is_empty())
+        .collect();
     order.sort_by_key(|&j| (std::cmp::Reverse(ops[j].len()), j));
     let total: usize = order.iter().map(|&j| ops[j].len()).sum();
     let p = dsps.clamp(1, order.len().max(1));
@@ -884,8 +928,11 @@ fn dense_dsp(
             outs[j] = Some(b.reg(c, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
         }
     }
-    // units without weights: constant cast_R(bias)
+    // units nobody reads, and units without weights: constant cast_R(bias)
     for j in 0..units {
+        if outs[j].is_none() && !need[j] {
+            outs[j] = Some(unused(b, li, format!("{}_y{j}", l.name)));
+        }
         if outs[j].is_none() {
             let v = if d.acc_auto {
                 let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
@@ -934,6 +981,7 @@ fn act(
     o: u32,
     lanes: usize,
     block: bool,
+    need: &[bool],
 ) -> Result<(Vec<NodeId>, LayerPlan)> {
     let LayerKind::Act(a) = &l.kind else {
         unreachable!()
@@ -967,10 +1015,14 @@ fn act(
         }
         ActFunc::Exact(kind) => {
             // a function ROM over the inputs that can occur, clipped where the result is constant
-            let (ilo, ihi) = x.iter().fold((i128::MAX, i128::MIN), |acc, &e| {
-                let v = b.ivl(e);
-                (acc.0.min(v.0), acc.1.max(v.1))
-            });
+            let (ilo, ihi) = x.iter().zip(need).filter(|(_, n)| **n).fold(
+                (i128::MAX, i128::MIN),
+                |acc, (&e, _)| {
+                    let v = b.ivl(e);
+                    (acc.0.min(v.0), acc.1.max(v.1))
+                },
+            );
+            let (ilo, ihi) = if ilo > ihi { (0, 0) } else { (ilo, ihi) };
             let fo = out.frac().max(0) as f64;
             let xsat = match kind {
                 quant::ActKind::Tanh => ((fo + 6.0) * std::f64::consts::LN_2) / 2.0 + 1.0,
@@ -1019,6 +1071,10 @@ fn act(
     let Some((data, index)) = rom_data else {
         let mut outs = Vec::new();
         for (e, &s) in x.iter().enumerate() {
+            if !need[e] {
+                outs.push(unused(b, li, format!("{}_y{e}", l.name)));
+                continue;
+            }
             let (v, f) = match &a.func {
                 ActFunc::Relu => {
                     let iv = b.ivl(s);
@@ -1099,8 +1155,10 @@ fn act(
             },
         ));
     };
-    let lanes = lanes.clamp(1, n);
-    let m = n.div_ceil(lanes) as u32; // phases per lane
+    // only the elements somebody reads get a lane slot
+    let live: Vec<usize> = (0..n).filter(|&e| need[e]).collect();
+    let lanes = lanes.clamp(1, live.len().max(1));
+    let m = live.len().div_ceil(lanes).max(1) as u32; // phases per lane
     let style = if block {
         RomStyle::Block
     } else {
@@ -1112,7 +1170,7 @@ fn act(
     let mut outs: Vec<Option<NodeId>> = vec![None; n];
     let cap = o + m; // common copy into the hold registers
     for lane in 0..lanes {
-        let elems: Vec<usize> = (lane..n).step_by(lanes).collect();
+        let elems: Vec<usize> = live.iter().copied().skip(lane).step_by(lanes).collect();
         if elems.is_empty() {
             continue;
         }
@@ -1184,7 +1242,10 @@ fn act(
     b.rom_groups += lanes.div_ceil(2) as u32;
     let latency = if m == 1 { 1 } else { m + 1 };
     Ok((
-        outs.into_iter().map(|o| o.unwrap()).collect(),
+        outs.into_iter()
+            .enumerate()
+            .map(|(e, o)| o.unwrap_or_else(|| unused(b, li, format!("{}_y{e}", l.name))))
+            .collect(),
         LayerPlan {
             index: li,
             name: l.name.clone(),

@@ -167,6 +167,9 @@ pub struct Datapath {
     pub outputs: Vec<NodeId>,
     /// The registers holding every layer's output vector (k = layer k), for diagnostics.
     pub layer_outputs: Vec<Vec<NodeId>>,
+    /// `layer_live[k][e]`: element e of layer k's output reaches an output (pruned ones are
+    /// constant stand-ins and carry no value).
+    pub layer_live: Vec<Vec<bool>>,
     pub latency: u32,
     pub ii: u32,
     pub layers: Vec<LayerPlan>,

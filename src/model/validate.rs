@@ -24,6 +24,17 @@ pub struct LoadOptions {
 
 pub const FORMAT_TAG: &str = "mlp2rtl.model/1";
 
+/// Ports of the generated module (the RTL contract); the module itself carries the model's name.
+const PORTS: &[&str] = &[
+    "clk",
+    "rst",
+    "in_valid",
+    "in_ready",
+    "in_data",
+    "out_valid",
+    "out_data",
+];
+
 /// Reads and validates a model file.
 pub fn load_file(path: &Path, opts: &LoadOptions) -> Result<Network> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
@@ -166,6 +177,21 @@ impl Validator {
             ));
         }
         check_name(&doc.name).map_err(|m| self.err(&At::top("name"), m))?;
+        let reserved = doc.name.starts_with("n_")
+            || (doc.name.starts_with('n')
+                && doc.name[1..].starts_with(|c: char| c.is_ascii_digit()));
+        if reserved {
+            return Err(self.err(
+                &At::top("name"),
+                format!("\"{}\" starts with `n_` or `n` and a digit, the prefixes of the generated module's internal signals; the model name becomes the module name, so choose another", doc.name),
+            ));
+        }
+        if PORTS.contains(&doc.name.as_str()) {
+            return Err(self.err(
+                &At::top("name"),
+                format!("\"{}\" is the name of a port of the generated module ({}); the model name becomes the module name, so choose another", doc.name, PORTS.join(", ")),
+            ));
+        }
 
         let size = self.positive_int(&doc.input.size, &At::top("input.size"))?;
         let in_fmt = self.format(&doc.input.quant, &At::top("input.quant"))?;

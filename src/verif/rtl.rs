@@ -35,7 +35,7 @@ const VERILATOR_FLAGS: &[&str] = &[
 ];
 const CXX_FLAGS: &str = "-O2";
 /// make variables: the model and the testbench at -O2, the rarely run parts lower.
-const MAKE_VARS: &[&str] = &["OPT_FAST=-O2", "OPT_SLOW=-O1", "OPT_GLOBAL=-O1"];
+const MAKE_VARS: &[&str] = &["OPT_FAST=-O2", "OPT_SLOW=-O0", "OPT_GLOBAL=-O1"];
 /// Parallel compile jobs.
 const MAKE_JOBS: &str = "2";
 
@@ -388,6 +388,28 @@ fn publish(tmp: &Path, fin: &Path) -> Result<()> {
     }
 }
 
+/// Verilator configuration: modules other than the top (the ROMs) are kept as modules of their
+/// own instead of being inlined into every instance, so a table's contents are initialised by one
+/// C++ function shared by all its lanes (inlined, 64 lanes of a 1024-entry table make a 65536-line
+/// initialisation function that takes the C++ compiler minutes).
+fn build_config(dp: &Datapath, files: &[VerilogFile]) -> String {
+    let mut s = String::from("`verilator_config\n");
+    for f in files {
+        for line in f.text.lines() {
+            if let Some(rest) = line.trim_start().strip_prefix("module ") {
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect();
+                if !name.is_empty() && name != dp.name {
+                    s.push_str(&format!("no_inline -module \"{name}\"\n"));
+                }
+            }
+        }
+    }
+    s
+}
+
 /// Where Verilator's runtime objects (verilated.o, ...) compiled with our flags are kept.
 fn runtime_dir(cache_dir: &Path, version: &str) -> PathBuf {
     let flags = format!("{CXX_FLAGS} {}", MAKE_VARS.join(" "));
@@ -432,7 +454,11 @@ pub fn build_verilator(
         tb.as_bytes(),
         CXX_FLAGS.as_bytes(),
     ];
-    let flags = VERILATOR_FLAGS.join(" ");
+    let flags = format!(
+        "{} {} -j{MAKE_JOBS}",
+        VERILATOR_FLAGS.join(" "),
+        MAKE_VARS.join(" ")
+    );
     parts.push(flags.as_bytes());
     for f in files {
         parts.push(f.name.as_bytes());
@@ -449,6 +475,8 @@ pub fn build_verilator(
     let srcs = write_sources(&tmp.join("rtl"), files)?;
     let tbp = tmp.join("tb.cpp");
     std::fs::write(&tbp, &tb).map_err(|e| io_err(&tbp, e))?;
+    let vlt = tmp.join("build.vlt");
+    std::fs::write(&vlt, build_config(dp, files)).map_err(|e| io_err(&vlt, e))?;
     let obj = tmp.join("obj");
     let mut cmd = Command::new(&verilator);
     cmd.args(VERILATOR_FLAGS)
@@ -460,6 +488,7 @@ pub fn build_verilator(
         .arg("sim")
         .arg("-CFLAGS")
         .arg(CXX_FLAGS)
+        .arg(&vlt)
         .args(&srcs)
         .arg(&tbp)
         .stdin(Stdio::null());

@@ -1,0 +1,159 @@
+//! Shared test helpers: a seeded generator and random models of format v1.
+#![allow(dead_code)]
+
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        // splitmix64
+        self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+        z ^ (z >> 31)
+    }
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next() % n.max(1)
+    }
+    pub fn range(&mut self, lo: i64, hi: i64) -> i64 {
+        lo + self.below((hi - lo + 1) as u64) as i64
+    }
+    pub fn pick<'a, T>(&mut self, v: &'a [T]) -> &'a T {
+        &v[self.below(v.len() as u64) as usize]
+    }
+}
+
+const ROUND: &[&str] = &[
+    "TRN",
+    "TRN_ZERO",
+    "RND",
+    "RND_ZERO",
+    "RND_INF",
+    "RND_MIN_INF",
+    "RND_CONV",
+];
+const OVF: &[&str] = &["WRAP", "SAT", "SAT_ZERO", "SAT_SYM"];
+
+fn fmt(
+    rng: &mut Rng,
+    bits: (i64, i64),
+    int: (i64, i64),
+    modes: bool,
+    unsigned_ok: bool,
+) -> (String, i64, i64, bool) {
+    let b = rng.range(bits.0, bits.1);
+    let i = rng.range(int.0, int.1);
+    let unsigned = unsigned_ok && rng.below(5) == 0;
+    let name = if unsigned { "ap_ufixed" } else { "ap_fixed" };
+    let s = if modes {
+        let mut o = *rng.pick(OVF);
+        if o == "SAT_SYM" && b < 2 {
+            o = "SAT";
+        }
+        format!("{name}<{b},{i},AP_{},AP_{}>", rng.pick(ROUND), o)
+    } else {
+        format!("{name}<{b},{i}>")
+    };
+    (s, b, i, unsigned)
+}
+
+/// A random model: shapes up to `max_width` wide, 1–3 dense layers with relu/tanh/linear/
+/// hard_tanh/sigmoid between them, random formats and modes, sparsity 0–95%, sometimes an
+/// explicit narrow accumulator that wraps. Weights are given as raw codes.
+pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
+    let mut rng = Rng(seed);
+    let n_in = rng.range(1, max_width);
+    let (in_q, _, _, _) = fmt(&mut rng, (2, max_in_bits), (-1, 5), false, true);
+    let mut layers = Vec::new();
+    let dense_count = rng.range(1, 3);
+    let mut width = n_in;
+    for k in 0..dense_count {
+        let units = if k + 1 == dense_count {
+            rng.range(1, 4.min(max_width))
+        } else {
+            rng.range(1, max_width)
+        };
+        let (wq, wb, _, wu) = fmt(&mut rng, (2, 10), (-2, 4), false, false);
+        let (bq, bb, _, _) = fmt(&mut rng, (2, 12), (-2, 6), false, false);
+        let sparsity = rng.below(96);
+        let mut kernel = Vec::new();
+        for _ in 0..width {
+            let row: Vec<String> = (0..units)
+                .map(|_| {
+                    if (rng.below(100)) < sparsity {
+                        "0".to_string()
+                    } else {
+                        let lo = if wu { 0 } else { -(1i64 << (wb - 1)) };
+                        let hi = if wu {
+                            (1i64 << wb) - 1
+                        } else {
+                            (1i64 << (wb - 1)) - 1
+                        };
+                        rng.range(lo, hi).to_string()
+                    }
+                })
+                .collect();
+            kernel.push(format!("[{}]", row.join(",")));
+        }
+        let use_bias = rng.below(4) != 0;
+        let bias: Vec<String> = (0..units)
+            .map(|_| {
+                rng.range(-(1i64 << (bb - 1)), (1i64 << (bb - 1)) - 1)
+                    .to_string()
+            })
+            .collect();
+        let acc = if rng.below(4) == 0 {
+            let (a, _, _, _) = fmt(&mut rng, (4, 14), (1, 8), false, false);
+            format!("\"{a}\"")
+        } else {
+            "\"auto\"".to_string()
+        };
+        let (rq, _, _, _) = fmt(&mut rng, (3, 16), (1, 8), true, false);
+        let mut l = format!(
+            "{{\"type\":\"dense\",\"name\":\"d{k}\",\"units\":{units},\"weight_quant\":\"{wq}\",\"accum_quant\":{acc},\"result_quant\":\"{rq}\",\"kernel_raw\":[{}]",
+            kernel.join(",")
+        );
+        if use_bias {
+            l.push_str(&format!(
+                ",\"bias_quant\":\"{bq}\",\"bias_raw\":[{}]",
+                bias.join(",")
+            ));
+        }
+        l.push('}');
+        layers.push(l);
+        width = units;
+        if k + 1 < dense_count || rng.below(3) == 0 {
+            let act = *rng.pick(&[
+                "relu",
+                "tanh",
+                "linear",
+                "hard_tanh",
+                "sigmoid",
+                "tanh_exact",
+            ]);
+            let (q, _, _, _) = fmt(
+                &mut rng,
+                (3, 12),
+                (1, 4),
+                true,
+                act == "relu" || act == "sigmoid",
+            );
+            let l = match act {
+                "tanh" => format!(
+                    "{{\"type\":\"tanh\",\"name\":\"a{k}\",\"quant\":\"{q}\",\"table\":{{\"size\":{},\"range\":{}}}}}",
+                    1 << rng.range(3, 8),
+                    *rng.pick(&["2.0", "4.0", "1.0"])
+                ),
+                "tanh_exact" => {
+                    format!("{{\"type\":\"tanh\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}")
+                }
+                "relu" if rng.below(2) == 0 => format!("{{\"type\":\"relu\",\"name\":\"a{k}\"}}"),
+                _ => format!("{{\"type\":\"{act}\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}"),
+            };
+            layers.push(l);
+        }
+    }
+    format!(
+        "{{\"format\":\"mlp2rtl.model/1\",\"name\":\"rnd{seed}\",\"input\":{{\"size\":{n_in},\"quant\":\"{in_q}\"}},\"layers\":[{}]}}",
+        layers.join(",")
+    )
+}

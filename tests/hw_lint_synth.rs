@@ -1,0 +1,295 @@
+//! Every emitted design passes `verilator --lint-only -Wall` (no waivers), has no latches and
+//! synthesizes with Yosys `synth_xilinx`; the interpreter equals the reference on random models;
+//! nasty legal names never break the generated text.
+
+mod common;
+use mlp2rtl::cli::HwArgs;
+use mlp2rtl::model::{LoadOptions, Network, load_file, load_str};
+use std::path::Path;
+use std::process::Command;
+
+fn tool(name: &str) -> bool {
+    let ok = Command::new(name)
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{name} is missing; in CI that is a failure"
+        );
+        eprintln!("note: {name} not found, skipping (install it with apt-get install {name})");
+    }
+    ok
+}
+
+fn hw(budget: Option<&str>) -> HwArgs {
+    HwArgs {
+        target: Some("zynq7020".into()),
+        clock_mhz: 200.0,
+        objective: "latency".into(),
+        budget: budget.map(String::from),
+        ..Default::default()
+    }
+}
+
+fn emit(net: &Network, budget: Option<&str>, dir: &Path) -> mlp2rtl::cmd::Artifacts {
+    let a = mlp2rtl::cmd::build_artifacts(net, &hw(budget))
+        .unwrap_or_else(|e| panic!("{}: {e}", net.name));
+    mlp2rtl::cmd::write_dir(dir, &a.files, true).unwrap();
+    a
+}
+
+fn lint(dir: &Path, top: &str) {
+    let files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path().display().to_string())
+        .filter(|p| p.ends_with(".v"))
+        .collect();
+    let out = Command::new("verilator")
+        .args(["--lint-only", "-Wall", "--top-module", top])
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "verilator -Wall on {top}:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn synth(dir: &Path, top: &str) -> String {
+    let files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path().display().to_string())
+        .filter(|p| p.ends_with(".v"))
+        .collect();
+    let script = format!(
+        "read_verilog {}; synth_xilinx -family xc7 -top {top} -flatten -noiopad; select -assert-none t:$dlatch t:LDCE t:LDPE; stat",
+        files.join(" ")
+    );
+    let out = Command::new("yosys")
+        .args(["-q", "-p", &script])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "yosys on {top}:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+#[test]
+fn models_lint_clean_under_all_bindings() {
+    if !tool("verilator") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let mut paths: Vec<String> = std::fs::read_dir("models/small")
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path().display().to_string())
+        .filter(|p| p.ends_with(".json"))
+        .collect();
+    paths.sort();
+    paths.push("models/cartpole.json".into());
+    paths.push("models/f1tenth.json".into());
+    for p in paths {
+        let net = load_file(Path::new(&p), &LoadOptions::default()).unwrap();
+        for budget in [None, Some("dsp=0"), Some("lut=5%,bram=0")] {
+            let dir = tmp.path().join(format!(
+                "{}-{}",
+                net.name,
+                budget.unwrap_or("default").replace(['=', '%', ','], "_")
+            ));
+            match mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) {
+                Ok(a) => {
+                    mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+                    lint(&dir, &net.name);
+                }
+                // a budget the model cannot meet must say so, naming the smallest that fits
+                Err(e) => assert!(e.message.contains("smallest design"), "{p} {budget:?}: {e}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn random_models_lint_and_match_the_reference() {
+    let lint_ok = tool("verilator");
+    let tmp = tempfile::tempdir().unwrap();
+    for seed in 1..=24u64 {
+        let text = common::random_model(seed, 12, 8);
+        let net = match load_str(
+            &text,
+            &format!("random model (seed {seed})"),
+            &LoadOptions::default(),
+        ) {
+            Ok(n) => n,
+            // some random draws are illegal (e.g. an auto accumulator result wider than 64 bits)
+            Err(e) => {
+                assert!(!e.message.contains("panicked"), "seed {seed}: {e}");
+                continue;
+            }
+        };
+        for budget in [None, Some("dsp=0"), Some("lut=1%")] {
+            let a = match mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) {
+                Ok(a) => a,
+                Err(e) => {
+                    assert!(
+                        e.message.contains("smallest design") || e.message.contains("ROM of"),
+                        "seed {seed} {budget:?}: {e}"
+                    );
+                    continue;
+                }
+            };
+            // interpreter = reference on random vectors, with gaps
+            let dp = &a.sched.dp;
+            let r = mlp2rtl::reference::Reference::new(&net);
+            let mut rng = common::Rng(seed * 77 + 1);
+            let f = net.input.fmt;
+            let xs: Vec<Vec<i128>> = (0..60)
+                .map(|_| {
+                    (0..net.input.size)
+                        .map(|_| {
+                            f.min_raw() + rng.below((f.max_raw() - f.min_raw() + 1) as u64) as i128
+                        })
+                        .collect()
+                })
+                .collect();
+            let ev: Vec<_> = xs
+                .iter()
+                .map(|x| mlp2rtl::sim::Event::Vector {
+                    gap: rng.below(3) as u32,
+                    data: x.clone(),
+                })
+                .collect();
+            let outs = mlp2rtl::sim::run_stream(dp, &ev, |_, _| {});
+            assert_eq!(outs.len(), xs.len(), "seed {seed} {budget:?}");
+            for (k, o) in outs.iter().enumerate() {
+                assert_eq!(
+                    o.data,
+                    r.eval(&xs[k]),
+                    "seed {seed} {budget:?} vector {k}: model {text}"
+                );
+            }
+            if lint_ok {
+                let dir = tmp.path().join(format!(
+                    "s{seed}-{}",
+                    budget.unwrap_or("d").replace(['=', '%', ','], "_")
+                ));
+                mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+                lint(&dir, &net.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn small_models_synthesize_without_latches() {
+    if !tool("yosys") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    for m in [
+        "tiny_2_2_1",
+        "tiny_tanh",
+        "tiny_wrap",
+        "sparse_4_8_2",
+        "tiny_sigmoid_exact",
+    ] {
+        let net = load_file(
+            Path::new(&format!("models/small/{m}.json")),
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        for budget in [None, Some("dsp=0"), Some("lut=1%")] {
+            let Ok(a) = mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) else {
+                continue;
+            };
+            let dir = tmp.path().join(format!(
+                "{m}-{}",
+                budget.unwrap_or("d").replace(['=', '%', ','], "_")
+            ));
+            mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+            let stat = synth(&dir, &net.name);
+            assert!(
+                stat.contains("Number of cells") || stat.is_empty() || stat.contains("cells"),
+                "{m}: {stat}"
+            );
+        }
+    }
+}
+
+#[test]
+fn nasty_legal_names_stay_inside_identifiers() {
+    // legal per the spec, but close to ports, TCL and C: they must come out as plain identifiers
+    let refused = load_str(r#"{"format":"mlp2rtl.model/1","name":"clk","input":{"size":1,"quant":"Q4.2"},"layers":[{"type":"linear"}]}"#, "clk.json", &LoadOptions::default()).unwrap_err();
+    assert!(
+        refused.message.contains("port of the generated module"),
+        "{refused}"
+    );
+    let text = r#"{"format":"mlp2rtl.model/1","name":"accept","input":{"size":2,"quant":"Q6.3","names":["rst","in_data"]},
+      "layers":[{"type":"dense","name":"out_valid","units":2,"weight_quant":"Q6.3","kernel":[[0.5,-1],[0.25,0]]},
+                {"type":"relu","name":"accept"},
+                {"type":"dense","name":"vp","units":1,"weight_quant":"Q6.3","kernel":[[1],[-0.5]]}],
+      "output":{"names":["puts"]}}"#;
+    let net = load_str(text, "names.json", &LoadOptions::default()).unwrap();
+    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
+    for (name, body) in &a.files {
+        for bad in ["$(", "`rm", "exec ", "puts puts"] {
+            assert!(!body.contains(bad), "{name} contains {bad}");
+        }
+    }
+    if tool("verilator") {
+        let tmp = tempfile::tempdir().unwrap();
+        mlp2rtl::cmd::write_dir(tmp.path(), &a.files, true).unwrap();
+        lint(tmp.path(), "accept");
+    }
+}
+
+#[test]
+fn output_is_byte_identical_and_atomic() {
+    let net = load_file(
+        Path::new("models/small/tiny_tanh.json"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
+    let b = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
+    assert_eq!(a.files, b.files);
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("out");
+    mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap();
+    // a rerun replaces our own folder
+    mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap();
+    // a folder with a foreign file is kept unless forced
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let e = mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap_err();
+    assert!(
+        e.message.contains("notes.txt") && e.message.contains("--force"),
+        "{e}"
+    );
+    assert!(dir.join("notes.txt").exists());
+    mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+    assert!(!dir.join("notes.txt").exists());
+    // nothing temporary is left beside it
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+}
+
+#[test]
+#[ignore]
+fn dump_random_model() {
+    let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
+    println!("{}", common::random_model(seed, 12, 8));
+}
