@@ -111,6 +111,26 @@ pub struct SimArgs {
     /// Write the outputs here instead of standard output.
     #[arg(long, short = 'o')]
     pub output: Option<PathBuf>,
+    /// Run the cycle-accurate interpreter of the generated hardware instead of the reference:
+    /// vectors go in back to back at II, and each output line starts with the cycle out_valid
+    /// was high. Needs --target (and takes the compile options).
+    #[arg(long)]
+    pub cycle: bool,
+    /// With --cycle: write a VCD trace of the ports and of every layer's output registers.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// With --cycle: target device.
+    #[arg(long, short = 't')]
+    pub target: Option<String>,
+    /// With --cycle: resource budget (as for compile).
+    #[arg(long)]
+    pub budget: Option<String>,
+    /// With --cycle: clock in MHz (as for compile).
+    #[arg(long, default_value_t = 200.0)]
+    pub clock_mhz: f64,
+    /// With --cycle: latency or area (as for compile).
+    #[arg(long, default_value = "latency")]
+    pub objective: String,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -249,9 +269,50 @@ fn cmd_sim(a: &SimArgs) -> Result<()> {
             quantize: a.quantize_inputs,
         },
     )?;
-    let r = Reference::new(&net);
-    let ys: Vec<Vec<i128>> = xs.iter().map(|x| r.eval(x)).collect();
-    let out = vectors::format_csv(&ys, &net.output_fmt(), a.raw);
+    let out = if a.cycle {
+        let hw = HwArgs {
+            target: a.target.clone(),
+            budget: a.budget.clone(),
+            clock_mhz: a.clock_mhz,
+            objective: a.objective.clone(),
+            load: a.load.clone(),
+            ..Default::default()
+        };
+        let art = crate::cmd::build_artifacts(&net, &hw)?;
+        let dp = &art.sched.dp;
+        let (outs, vcd) = crate::sim::run_traced(dp, &xs, a.trace.is_some());
+        if let (Some(p), Some(v)) = (&a.trace, vcd) {
+            vectors::write_atomic(p, v.as_bytes())?;
+        }
+        eprintln!(
+            "cycle-accurate: LATENCY {} cycles, II {}, {} vectors, last result at cycle {}",
+            dp.latency,
+            dp.ii,
+            outs.len(),
+            outs.last().map(|o| o.cycle).unwrap_or(0)
+        );
+        let f = net.output_fmt();
+        let mut s = String::new();
+        for o in &outs {
+            let vals: Vec<String> = o
+                .data
+                .iter()
+                .map(|&v| if a.raw { v.to_string() } else { f.decimal(v) })
+                .collect();
+            s.push_str(&format!("{},{}\n", o.cycle, vals.join(",")));
+        }
+        s
+    } else {
+        if a.trace.is_some() {
+            return Err(Error::new(
+                ErrorKind::Usage,
+                "--trace needs --cycle (the trace is of the hardware's cycles)",
+            ));
+        }
+        let r = Reference::new(&net);
+        let ys: Vec<Vec<i128>> = xs.iter().map(|x| r.eval(x)).collect();
+        vectors::format_csv(&ys, &net.output_fmt(), a.raw)
+    };
     match &a.output {
         Some(p) => vectors::write_atomic(p, out.as_bytes()),
         None => {

@@ -271,3 +271,147 @@ pub fn run_stream(
     }
     outs
 }
+
+/// Streams `xs` back to back (in_valid held high) after one reset cycle; returns the outputs and,
+/// when asked, a VCD of the ports and every layer's output registers.
+pub fn run_traced(dp: &Datapath, xs: &[Vec<i128>], vcd: bool) -> (Vec<Output>, Option<String>) {
+    let mut sim = Sim::new(dp);
+    let mut outs = Vec::new();
+    let mut trace = vcd.then(|| Vcd::new(dp));
+    let mut k = 0usize;
+    let total_cycles = 1 + xs.len() as u64 * dp.ii as u64 + dp.latency as u64 + 2;
+    for c in 0..total_cycles {
+        let d = if c == 0 {
+            Drive {
+                rst: true,
+                in_valid: false,
+                in_data: vec![0; dp.n_in],
+            }
+        } else if k < xs.len() {
+            Drive {
+                rst: false,
+                in_valid: true,
+                in_data: xs[k].clone(),
+            }
+        } else {
+            Drive {
+                rst: false,
+                in_valid: false,
+                in_data: vec![0; dp.n_in],
+            }
+        };
+        let o = sim.step(&d);
+        if let Some(t) = trace.as_mut() {
+            t.sample(&sim, &d, &o, c);
+        }
+        if d.in_valid && o.in_ready {
+            k += 1;
+        }
+        if o.out_valid {
+            outs.push(Output {
+                cycle: c,
+                data: o.out_data,
+            });
+        }
+    }
+    (outs, trace.map(|t| t.text))
+}
+
+struct Vcd {
+    text: String,
+    /// (identifier, width, node) for the layer registers
+    regs: Vec<(String, u32, NodeId)>,
+    n_out: usize,
+    w_out: u32,
+}
+
+fn vcd_id(k: usize) -> String {
+    let mut k = k;
+    let mut s = String::new();
+    loop {
+        s.push((b'!' + (k % 90) as u8) as char);
+        k /= 90;
+        if k == 0 {
+            break;
+        }
+    }
+    s
+}
+
+fn bin(v: i128, w: u32) -> String {
+    (0..w)
+        .rev()
+        .map(|b| if (v >> b) & 1 == 1 { '1' } else { '0' })
+        .collect()
+}
+
+impl Vcd {
+    fn new(dp: &Datapath) -> Vcd {
+        let mut text = String::from("$timescale 1ns $end\n");
+        text.push_str(&format!("$scope module {} $end\n", dp.name));
+        for (i, (n, w)) in [
+            ("rst", 1),
+            ("in_valid", 1),
+            ("in_ready", 1),
+            ("out_valid", 1),
+        ]
+        .iter()
+        .enumerate()
+        {
+            text.push_str(&format!("$var wire {w} {} {n} $end\n", vcd_id(i)));
+        }
+        let mut next = 4;
+        for e in 0..dp.n_out {
+            text.push_str(&format!(
+                "$var wire {} {} out_data_{e} $end\n",
+                dp.out_fmt.bits,
+                vcd_id(next)
+            ));
+            next += 1;
+        }
+        let mut regs = Vec::new();
+        for (k, layer) in dp.layer_outputs.iter().enumerate() {
+            for (e, &n) in layer.iter().enumerate() {
+                if !dp.layer_live[k][e] {
+                    continue;
+                }
+                let node = &dp.graph[n];
+                let id = vcd_id(next);
+                next += 1;
+                text.push_str(&format!(
+                    "$var reg {} {id} {}_y{e} $end\n",
+                    node.width, dp.layers[k].name
+                ));
+                regs.push((id, node.width, n));
+            }
+        }
+        text.push_str("$upscope $end\n$enddefinitions $end\n");
+        Vcd {
+            text,
+            regs,
+            n_out: dp.n_out,
+            w_out: dp.out_fmt.bits,
+        }
+    }
+    fn sample(&mut self, sim: &Sim, d: &Drive, o: &Observe, cycle: u64) {
+        use std::fmt::Write;
+        let _ = writeln!(self.text, "#{}", cycle * 10);
+        for (i, v) in [d.rst, d.in_valid, o.in_ready, o.out_valid]
+            .iter()
+            .enumerate()
+        {
+            let _ = writeln!(self.text, "{}{}", *v as u8, vcd_id(i));
+        }
+        for e in 0..self.n_out {
+            let _ = writeln!(
+                self.text,
+                "b{} {}",
+                bin(o.out_data[e], self.w_out),
+                vcd_id(4 + e)
+            );
+        }
+        for (id, w, n) in &self.regs {
+            let _ = writeln!(self.text, "b{} {id}", bin(sim.value(*n), *w));
+        }
+    }
+}
