@@ -29,6 +29,16 @@ pub struct Sim<'a> {
     /// vp[k] for k = 1..=max_tap (index 0 unused: tap 0 is the accept of this cycle)
     vp: Vec<bool>,
     pub cycle: u64,
+    /// event-driven evaluation: a combinational node is recomputed only when something it reads
+    /// changed (its value is then the same as a full evaluation would give)
+    dirty: Vec<bool>,
+    /// combinational readers of each node
+    users: Vec<Vec<u32>>,
+    /// combinational nodes that read tap k (muxes, phase encoders)
+    tap_users: Vec<Vec<u32>>,
+    prev_taps: Vec<bool>,
+    prev_in: Vec<i128>,
+    inputs: Vec<u32>,
 }
 
 impl<'a> Sim<'a> {
@@ -44,13 +54,39 @@ impl<'a> Sim<'a> {
             .filter(|&n| dp.graph[n].op.is_sequential())
             .collect();
         let taps = dp.max_tap() as usize;
+        let n = dp.graph.node_count();
+        let mut users = vec![Vec::new(); n];
+        let mut tap_users = vec![Vec::new(); taps + 1];
+        for id in dp.graph.node_indices() {
+            let op = &dp.graph[id].op;
+            if op.is_sequential() {
+                continue;
+            }
+            for s in op.sources() {
+                users[s.index()].push(id.index() as u32);
+            }
+            for t in op.taps() {
+                tap_users[t as usize].push(id.index() as u32);
+            }
+        }
         Sim {
             dp,
             order,
             seq,
-            val: vec![0; dp.graph.node_count()],
+            val: vec![0; n],
             vp: vec![false; taps + 1],
             cycle: 0,
+            dirty: vec![true; n],
+            users,
+            tap_users,
+            prev_taps: vec![false; taps + 1],
+            prev_in: Vec::new(),
+            inputs: dp
+                .graph
+                .node_indices()
+                .filter(|&i| matches!(dp.graph[i].op, Op::Input { .. }))
+                .map(|i| i.index() as u32)
+                .collect(),
         }
     }
 
@@ -77,7 +113,27 @@ impl<'a> Sim<'a> {
         let in_ready = self.in_ready() && !d.rst;
         let accept = d.in_valid && in_ready && !d.rst;
         let dp = self.dp;
-        for &n in &self.order {
+        // what changed since the last cycle: the inputs and the taps
+        if d.in_data != self.prev_in {
+            for &i in &self.inputs {
+                self.dirty[i as usize] = true;
+            }
+            self.prev_in.clone_from(&d.in_data);
+        }
+        for t in 0..self.prev_taps.len() {
+            let now = self.tap(t as u32, accept);
+            if now != self.prev_taps[t] {
+                self.prev_taps[t] = now;
+                for &u in &self.tap_users[t] {
+                    self.dirty[u as usize] = true;
+                }
+            }
+        }
+        for i in 0..self.order.len() {
+            let n = self.order[i];
+            if !std::mem::replace(&mut self.dirty[n.index()], false) {
+                continue;
+            }
             let node = &dp.graph[n];
             let v = match &node.op {
                 Op::Input { elem } => d.in_data.get(*elem).copied().unwrap_or(0),
@@ -131,7 +187,12 @@ impl<'a> Sim<'a> {
                 }
                 Op::Rom { .. } | Op::Reg { .. } => unreachable!(),
             };
-            self.val[n.index()] = v;
+            if self.val[n.index()] != v {
+                self.val[n.index()] = v;
+                for &u in &self.users[n.index()] {
+                    self.dirty[u as usize] = true;
+                }
+            }
         }
         let out_valid = self.vp[dp.latency as usize];
         let obs = Observe {
@@ -163,7 +224,12 @@ impl<'a> Sim<'a> {
             }
         }
         for (i, v) in next {
-            self.val[i] = v;
+            if self.val[i] != v {
+                self.val[i] = v;
+                for &u in &self.users[i] {
+                    self.dirty[u as usize] = true;
+                }
+            }
         }
         if d.rst {
             self.vp.iter_mut().for_each(|b| *b = false);
