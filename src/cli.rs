@@ -49,6 +49,11 @@ pub enum Command {
     Targets,
     /// List the compiler's passes in the order they run.
     Passes,
+    /// Compile, then prove the hardware: Verilator (or Icarus) on the emitted RTL = the
+    /// cycle-accurate interpreter = the reference, bit for bit and cycle for cycle, over random,
+    /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
+    /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
+    Verify(VerifyArgs),
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -94,6 +99,31 @@ pub struct HwArgs {
     pub force: bool,
     #[command(flatten)]
     pub load: LoadArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub hw: HwArgs,
+    /// Random vectors to run (at least; edges, given vectors and exhaustive sets come on top).
+    #[arg(long, default_value_t = 10_000)]
+    pub vectors: usize,
+    /// Seed of the random vectors and the stream's gaps.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Extra vectors (CSV of real values, or raw codes with --raw), run first.
+    #[arg(long, short = 'i')]
+    pub input: Option<PathBuf>,
+    /// The --input CSV holds raw codes.
+    #[arg(long)]
+    pub raw: bool,
+    /// RTL simulator: verilator (default) or icarus.
+    #[arg(long, default_value = "verilator")]
+    pub simulator: String,
+    /// No progress bars, only the summary line (or the error).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -162,6 +192,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Some(Command::Verify(a)) => cmd_verify(&a),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)
@@ -321,6 +352,66 @@ fn cmd_sim(a: &SimArgs) -> Result<()> {
             Ok(())
         }
     }
+}
+
+fn cmd_verify(a: &VerifyArgs) -> Result<()> {
+    let net = load(&a.model, &a.hw.load)?;
+    let simulator = crate::verif::Simulator::parse(&a.simulator).ok_or_else(|| {
+        Error::new(
+            ErrorKind::Usage,
+            format!(
+                "--simulator `{}`: expected verilator or icarus",
+                a.simulator
+            ),
+        )
+    })?;
+    let extra = match &a.input {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+            vectors::parse_csv(
+                &text,
+                &p.display().to_string(),
+                net.input.size,
+                &net.input.fmt,
+                CsvOptions {
+                    raw: a.raw,
+                    quantize: false,
+                },
+            )?
+        }
+        None => vec![],
+    };
+    let art = crate::cmd::build_artifacts(&net, &a.hw)?;
+    let opts = crate::verif::VerifyOptions {
+        vectors: a.vectors,
+        seed: a.seed,
+        extra,
+        quiet: a.quiet,
+        cache_dir: std::env::current_dir()
+            .unwrap_or_default()
+            .join("rtl-out")
+            .join(".cache"),
+        simulator,
+    };
+    let s = crate::verif::verify(&net, &art.sched.dp, &art.verilog, &opts)?;
+    let ns = 1000.0 / a.hw.clock_mhz;
+    println!(
+        "verify {}: {} vectors, {} mismatches, latency {} cycles ({:.1} ns), II {} ({:.2} M vectors/s at {} MHz); {} {}, {:.1} s build{}, {:.1} s run",
+        net.name,
+        s.vectors,
+        s.mismatches,
+        s.latency,
+        s.latency as f64 * ns,
+        s.ii,
+        a.hw.clock_mhz / s.ii as f64,
+        a.hw.clock_mhz,
+        simulator.name(),
+        if s.cached { "(cached build)" } else { "" },
+        s.build_seconds,
+        if s.cached { " (cached)" } else { "" },
+        s.run_seconds
+    );
+    Ok(())
 }
 
 fn cmd_targets() -> Result<()> {
