@@ -246,7 +246,7 @@ pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled
         0,
         &mut pick,
         top,
-        0,
+        1, // the input capture register: layer 0 starts at cycle 1
         &opts.budget,
         opts.objective,
         lat_bound,

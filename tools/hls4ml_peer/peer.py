@@ -1,0 +1,544 @@
+#!/usr/bin/env python3
+"""Run an mlp2rtl model (model.json v1) through hls4ml's bit-accurate C simulation.
+
+    peer.py MODEL.json VECTORS.csv OUT.csv [options]
+
+VECTORS.csv holds raw input codes (one vector per line, as `mlp2rtl sim --raw`
+reads them); OUT.csv receives the raw output codes of the model's output format
+(as `mlp2rtl sim --raw` writes them).
+
+What it does:
+  1. builds a Keras model (Input, then one Dense per dense layer and one
+     Activation per activation layer) whose weights are exactly the model's
+     weights (checked: every value must survive the float conversion);
+  2. builds an hls4ml config (io_parallel, Latency strategy, Vitis backend by
+     default) with every type given explicitly, per layer, as an ap_fixed
+     string: input result_t; dense weight_t, bias_t, accum_t (the spec's exact
+     `auto` accumulator, computed here from the weights and the input range),
+     result_t; activation result_t, table_t, table_size;
+  3. compiles it with hls4ml (g++), feeds the inputs converted exactly to
+     real values (float64), and converts the outputs back to raw codes
+     (refusing any value that is not exactly on the output grid).
+
+With --reference REF.csv (the raw outputs of `mlp2rtl sim --raw`) it also
+compares, prints the number of mismatching vectors, and for the first one
+shows every layer's values from hls4ml (hls4ml's trace) next to mlp2rtl's
+(prefix models run with --mlp2rtl BIN) and names the first layer that differs.
+The exit status is then 1 on any mismatch.
+
+Needs the venv made by setup.sh (hls4ml 1.3.0, keras 3, jax); run as
+    $(tools/hls4ml_peer/setup.sh) tools/hls4ml_peer/peer.py ...
+"""
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from fractions import Fraction
+
+os.environ.setdefault("KERAS_BACKEND", "jax")
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+os.environ.setdefault("JAX_ENABLE_X64", "1")  # float64 Keras weights stay float64
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+ROUNDING = {
+    "trn": "AP_TRN", "trn_zero": "AP_TRN_ZERO", "rnd": "AP_RND", "rnd_zero": "AP_RND_ZERO",
+    "rnd_inf": "AP_RND_INF", "rnd_min_inf": "AP_RND_MIN_INF", "rnd_conv": "AP_RND_CONV",
+}
+OVERFLOW = {"wrap": "AP_WRAP", "sat": "AP_SAT", "sat_zero": "AP_SAT_ZERO", "sat_sym": "AP_SAT_SYM"}
+
+# The ranges hls4ml 1.3.0's nnet::tanh / nnet::sigmoid tables are built for.
+HLS4ML_TABLE_RANGE = {"tanh": Fraction(4), "sigmoid": Fraction(8)}
+HLS4ML_DEFAULT_TABLE = {"size": 1024, "quant": "Q18.8"}
+# hls4ml computes table entries with tanhf/expf: agrees with the exact entries
+# of the spec only up to this many fractional bits of the table format.
+FLOAT32_SAFE_TABLE_FRAC = 15
+
+
+class PeerError(Exception):
+    pass
+
+
+# --------------------------------------------------------------------------
+# fixed-point formats (the spellings of the spec)
+# --------------------------------------------------------------------------
+
+class Fmt:
+    def __init__(self, bits, integer, signed=True, rounding="trn", overflow="wrap"):
+        self.bits, self.integer, self.signed = int(bits), int(integer), bool(signed)
+        self.rounding, self.overflow = rounding, overflow
+
+    @property
+    def frac(self):
+        return self.bits - self.integer
+
+    @property
+    def min_code(self):
+        return -(1 << (self.bits - 1)) if self.signed else 0
+
+    @property
+    def max_code(self):
+        return (1 << (self.bits - 1)) - 1 if self.signed else (1 << self.bits) - 1
+
+    def value(self, code):
+        return Fraction(code) / (Fraction(2) ** self.frac)
+
+    def code_of(self, value, where):
+        """The raw code of an exact value on this format's grid (else an error)."""
+        c = Fraction(value) * (Fraction(2) ** self.frac)
+        if c.denominator != 1 or not self.min_code <= c.numerator <= self.max_code:
+            raise PeerError("%s: %s is not a value of %s" % (where, value, self.ap()))
+        return c.numerator
+
+    def ap(self, modes=True):
+        """The ap_fixed spelling hls4ml parses (always with explicit modes)."""
+        kind = "ap_fixed" if self.signed else "ap_ufixed"
+        if not modes:
+            return "%s<%d,%d>" % (kind, self.bits, self.integer)
+        return "%s<%d,%d,%s,%s>" % (kind, self.bits, self.integer,
+                                    ROUNDING[self.rounding], OVERFLOW[self.overflow])
+
+    def plain(self):
+        """The same width with trn/wrap (modes of weights/inputs have no effect)."""
+        return Fmt(self.bits, self.integer, self.signed)
+
+    def __repr__(self):
+        return self.ap()
+
+
+_Q_RE = re.compile(r"^(U?)Q(\d+)\.(-?\d+)$")
+_AP_RE = re.compile(r"^(ap_fixed|ap_ufixed|fixed|ufixed)\s*<\s*(\d+)\s*,\s*(-?\d+)\s*((?:,\s*[A-Za-z_0-9]+\s*)*)>$")
+
+
+def _mode(word, table, what):
+    w = word.strip().lower()
+    if w.startswith("ap_"):
+        w = w[3:]
+    if w not in table:
+        raise PeerError("unknown %s mode %r" % (what, word))
+    return w
+
+
+def parse_fmt(spec, where):
+    if isinstance(spec, dict):
+        return Fmt(spec["bits"], spec["integer"], spec.get("signed", True),
+                   spec.get("rounding", "trn"), spec.get("overflow", "wrap"))
+    if not isinstance(spec, str):
+        raise PeerError("%s: cannot read format %r" % (where, spec))
+    s = spec.strip()
+    m = _Q_RE.match(s)
+    if m:
+        return Fmt(int(m.group(2)), int(m.group(3)), m.group(1) != "U")
+    m = _AP_RE.match(s)
+    if not m:
+        raise PeerError("%s: cannot read format %r" % (where, spec))
+    extra = [p for p in m.group(4).split(",") if p.strip()]
+    rounding = _mode(extra[0], ROUNDING, "rounding") if len(extra) > 0 else "trn"
+    overflow = _mode(extra[1], OVERFLOW, "overflow") if len(extra) > 1 else "wrap"
+    return Fmt(int(m.group(2)), int(m.group(3)), "ufixed" not in m.group(1), rounding, overflow)
+
+
+# --------------------------------------------------------------------------
+# the model file
+# --------------------------------------------------------------------------
+
+def exact(v, where):
+    """A JSON number (parsed as its decimal text) as an exact fraction."""
+    if isinstance(v, bool) or v is None:
+        raise PeerError("%s: not a number: %r" % (where, v))
+    return Fraction(str(v).strip())
+
+
+class Layer:
+    pass
+
+
+def load_model(path):
+    with open(path) as f:
+        doc = json.load(f, parse_float=str, parse_int=str)
+    if doc.get("format") != "mlp2rtl.model/1":
+        raise PeerError("%s: not an mlp2rtl.model/1 file" % path)
+    in_fmt = parse_fmt(doc["input"]["quant"], "input.quant")
+    n_in = int(doc["input"]["size"])
+    layers = []
+    cur_fmt, width = in_fmt, n_in
+    for li, d in enumerate(doc["layers"]):
+        L = Layer()
+        L.type, L.name = d["type"], d["name"]
+        L.in_fmt, L.n_in = cur_fmt, width
+        L.table = None
+        where = "layer %d (%s)" % (li, L.name)
+        if L.type == "dense":
+            L.units = int(d["units"])
+            L.w_fmt = parse_fmt(d["weight_quant"], where + " weight_quant")
+            if "kernel_raw" in d:
+                L.kernel = [[L.w_fmt.value(int(c)) for c in row] for row in d["kernel_raw"]]
+            else:
+                L.kernel = [[exact(v, where) for v in row] for row in d["kernel"]]
+            use_bias = d.get("use_bias", True) and ("bias" in d or "bias_raw" in d)
+            L.b_fmt = parse_fmt(d["bias_quant"], where + " bias_quant") if use_bias else None
+            if not use_bias:
+                L.bias = None
+            elif "bias_raw" in d:
+                L.bias = [L.b_fmt.value(int(c)) for c in d["bias_raw"]]
+            else:
+                L.bias = [exact(v, where) for v in d["bias"]]
+            for i, row in enumerate(L.kernel):
+                for j, v in enumerate(row):
+                    L.w_fmt.code_of(v, "%s kernel[%d][%d]" % (where, i, j))
+            for j, v in enumerate(L.bias or []):
+                L.b_fmt.code_of(v, "%s bias[%d]" % (where, j))
+            acc = d.get("accum_quant", "auto")
+            L.acc_auto = acc == "auto"
+            L.acc_fmt = auto_accumulator(L) if L.acc_auto else parse_fmt(acc, where + " accum_quant")
+            rq = d.get("result_quant")
+            L.out_fmt = parse_fmt(rq, where + " result_quant") if rq is not None else L.acc_fmt
+            width = L.units
+        elif L.type in ("tanh", "sigmoid", "relu", "linear", "quantize", "hard_tanh"):
+            q = d.get("quant")
+            if q is None and L.type in ("tanh", "sigmoid", "hard_tanh"):
+                raise PeerError("%s: quant is required" % where)
+            L.out_fmt = parse_fmt(q, where + " quant") if q is not None else cur_fmt
+            L.table = None
+            if L.type in ("tanh", "sigmoid"):
+                t = d.get("table")
+                if t is None:
+                    raise PeerError("%s: exact %s (no table) has no hls4ml counterpart; "
+                                    "give \"table\"" % (where, L.type))
+                if t == "hls4ml":
+                    t = {}
+                t = dict(t)
+                size = int(t.get("size", HLS4ML_DEFAULT_TABLE["size"]))
+                rng = exact(t.get("range", HLS4ML_TABLE_RANGE[L.type]), where + " table.range")
+                tq = parse_fmt(t.get("quant", HLS4ML_DEFAULT_TABLE["quant"]), where + " table.quant")
+                if rng != HLS4ML_TABLE_RANGE[L.type]:
+                    raise PeerError("%s: table range %s: hls4ml's %s table has range %s only"
+                                    % (where, rng, L.type, HLS4ML_TABLE_RANGE[L.type]))
+                if tq.frac > FLOAT32_SAFE_TABLE_FRAC:
+                    print("peer.py: warning: %s: table format %s has %d fractional bits; hls4ml "
+                          "computes entries in float32 and may differ from the spec above %d"
+                          % (where, tq.ap(), tq.frac, FLOAT32_SAFE_TABLE_FRAC), file=sys.stderr)
+                L.table = (size, rng, tq)
+        else:
+            raise PeerError("%s: layer type %r is not supported by the peer" % (where, L.type))
+        cur_fmt = L.out_fmt
+        layers.append(L)
+    return doc, in_fmt, n_in, layers
+
+
+def auto_accumulator(L):
+    """The spec's exact accumulator: F = max(frac x + frac w, frac b); the fewest
+    integer bits holding every value any unit can reach (from the actual weights
+    and the input format's range), at least one bit in all."""
+    F = L.in_fmt.frac + L.w_fmt.frac
+    if L.bias is not None:
+        F = max(F, L.b_fmt.frac)
+    xlo, xhi = L.in_fmt.value(L.in_fmt.min_code), L.in_fmt.value(L.in_fmt.max_code)
+    scale = Fraction(2) ** F
+    lo_all, hi_all = 0, 0
+    for j in range(L.units):
+        lo = hi = L.bias[j] if L.bias is not None else Fraction(0)
+        for i in range(L.n_in):
+            w = L.kernel[i][j]
+            a, b = w * xlo, w * xhi
+            lo += min(a, b)
+            hi += max(a, b)
+        lo_all, hi_all = min(lo_all, lo * scale), max(hi_all, hi * scale)
+    assert lo_all.denominator == 1 and hi_all.denominator == 1
+    lo_c, hi_c = lo_all.numerator, hi_all.numerator
+    W = 1
+    while not (-(1 << (W - 1)) <= lo_c and hi_c <= (1 << (W - 1)) - 1):
+        W += 1
+    return Fmt(W, W - F, True)
+
+
+# --------------------------------------------------------------------------
+# Keras model and hls4ml config
+# --------------------------------------------------------------------------
+
+KERAS_ACT = {"tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu", "linear": "linear",
+             "quantize": "linear", "hard_tanh": "hard_tanh"}
+
+
+def build_keras(n_in, layers):
+    import numpy as np
+    import keras
+
+    x = inp = keras.Input(shape=(n_in,), name="x_in", dtype="float64")
+    dense_weights = []
+    for L in layers:
+        if L.type == "dense":
+            lay = keras.layers.Dense(L.units, use_bias=L.bias is not None, name=L.name,
+                                     dtype="float64")
+            x = lay(x)
+            k = np.array([[float(v) for v in row] for row in L.kernel], dtype=np.float64)
+            ws = [k]
+            if L.bias is not None:
+                ws.append(np.array([float(v) for v in L.bias], dtype=np.float64))
+            dense_weights.append((lay, ws, L))
+        else:
+            x = keras.layers.Activation(KERAS_ACT[L.type], name=L.name, dtype="float64")(x)
+    model = keras.Model(inp, x)
+    for lay, ws, L in dense_weights:
+        lay.set_weights(ws)
+        got = lay.get_weights()
+        for i, row in enumerate(L.kernel):
+            for j, v in enumerate(row):
+                if Fraction(float(got[0][i][j])) != v:
+                    raise PeerError("layer %s: kernel[%d][%d] = %s is not exact in the Keras model"
+                                    % (L.name, i, j, v))
+        for j, v in enumerate(L.bias or []):
+            if Fraction(float(got[1][j])) != v:
+                raise PeerError("layer %s: bias[%d] = %s is not exact in the Keras model"
+                                % (L.name, j, v))
+    return model
+
+
+def hls_config(in_fmt, layers, backend):
+    cfg = {"Model": {"Precision": "ap_fixed<16,6>", "ReuseFactor": 1, "Strategy": "Latency"},
+           "LayerName": {}}
+    names = cfg["LayerName"]
+    names["x_in"] = {"Precision": {"result": in_fmt.plain().ap()}, "Trace": True}
+    for L in layers:
+        if L.type == "dense":
+            p = {"weight": L.w_fmt.plain().ap(), "accum": L.acc_fmt.plain().ap(),
+                 "result": L.out_fmt.ap()}
+            if L.bias is not None:
+                p["bias"] = L.b_fmt.plain().ap()
+            names[L.name] = {"Precision": p, "ReuseFactor": 1, "Strategy": "Latency", "Trace": True}
+            # hls4ml splits Keras Dense into dense + a linear activation when
+            # activation is None; the linear one is removed by its optimizer
+            # when the types agree (they do: both are result_t).
+            names[L.name + "_linear"] = {"Precision": {"result": L.out_fmt.ap()}, "Trace": True}
+        else:
+            c = {"Precision": {"result": L.out_fmt.ap()}, "Trace": True}
+            if L.table is not None:
+                size, _rng, tq = L.table
+                # hls4ml 1.3.0 takes the table type from the layer key table_t
+                # (a "table" entry under Precision is ignored for activations).
+                c["table_t"] = tq.ap()
+                c["table_size"] = size
+            names[L.name] = c
+    return cfg
+
+
+# --------------------------------------------------------------------------
+# vectors
+# --------------------------------------------------------------------------
+
+def read_codes(path, width, where):
+    rows = []
+    with open(path) as f:
+        for ln, line in enumerate(f, 1):
+            s = line.strip()
+            if not s:
+                continue
+            vals = [int(t.strip()) for t in s.split(",")]
+            if len(vals) != width:
+                raise PeerError("%s line %d: %d values, expected %d" % (where, ln, len(vals), width))
+            rows.append(vals)
+    return rows
+
+
+def to_codes(arr, fmt, n_rows, width, where):
+    import numpy as np
+    a = np.asarray(arr, dtype=np.float64).reshape(n_rows, width)
+    out = []
+    for r in range(n_rows):
+        out.append([fmt.code_of(Fraction(float(v)), "%s row %d" % (where, r + 1)) for v in a[r]])
+    return out
+
+
+# --------------------------------------------------------------------------
+# main
+# --------------------------------------------------------------------------
+
+def compile_hls(model_path, workdir, backend):
+    doc, in_fmt, n_in, layers = load_model(model_path)
+    for L in layers:
+        if L.type == "dense":
+            if max(L.w_fmt.bits, L.b_fmt.bits if L.b_fmt else 0) > 53:
+                raise PeerError("layer %s: formats wider than 53 bits do not pass through "
+                                "Keras' float64 weights" % L.name)
+        if L.out_fmt.bits > 53 or in_fmt.bits > 53:
+            raise PeerError("formats wider than 53 bits do not pass through float64 values")
+    import numpy as np  # noqa: F401
+    import hls4ml
+
+    kmodel = build_keras(n_in, layers)
+    cfg = hls_config(in_fmt, layers, backend)
+    t0 = time.time()
+    hmodel = hls4ml.converters.convert_from_keras_model(
+        kmodel, hls_config=cfg, output_dir=workdir, backend=backend, io_type="io_parallel",
+        project_name="peer")
+    check_types(hmodel, in_fmt, layers)
+    hmodel.compile()
+    t_compile = time.time() - t0
+    return doc, in_fmt, n_in, layers, hmodel, t_compile
+
+
+def check_types(hmodel, in_fmt, layers):
+    """Make sure hls4ml kept every type we gave (no optimizer pass rewrote one)."""
+    by_name = {L.name: L for L in layers}
+    seen = set()
+    for hl in hmodel.get_layers():
+        L = by_name.get(hl.name)
+        if L is None:
+            continue
+        seen.add(hl.name)
+        want = {"result_t": L.out_fmt.ap()}
+        if L.type == "dense":
+            want.update({"weight_t": L.w_fmt.plain().ap(), "accum_t": L.acc_fmt.plain().ap()})
+            if L.bias is not None:
+                want["bias_t"] = L.b_fmt.plain().ap()
+        if L.table is not None:
+            want["table_t"] = L.table[2].ap()
+            if int(hl.get_attr("table_size")) != L.table[0]:
+                raise PeerError("hls4ml layer %s: table_size %s, wanted %d"
+                                % (hl.name, hl.get_attr("table_size"), L.table[0]))
+        for key, w in want.items():
+            t = hl.get_attr(key) if key != "result_t" else hl.get_output_variable().type
+            if t is None:
+                raise PeerError("hls4ml layer %s has no %s" % (hl.name, key))
+            prec = t.precision if hasattr(t, "precision") else t
+            got = ap_of_precision(prec)
+            if got != w:
+                raise PeerError("hls4ml layer %s: %s is %s, wanted %s" % (hl.name, key, got, w))
+    missing = set(by_name) - seen
+    if missing:
+        raise PeerError("layers missing from the hls4ml model: %s" % sorted(missing))
+
+
+def ap_of_precision(p):
+    kind = "ap_fixed" if p.signed else "ap_ufixed"
+    r = "AP_" + str(p.rounding_mode) if p.rounding_mode is not None else "AP_TRN"
+    s = "AP_" + str(p.saturation_mode) if p.saturation_mode is not None else "AP_WRAP"
+    return "%s<%d,%d,%s,%s>" % (kind, p.width, p.integer, r, s)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("model")
+    ap.add_argument("vectors", help="raw input codes, CSV")
+    ap.add_argument("out", help="raw output codes, CSV (- for stdout)")
+    ap.add_argument("--backend", default="Vitis", choices=["Vitis", "Vivado"])
+    ap.add_argument("--workdir", help="hls4ml project folder (default: a temporary one, removed)")
+    ap.add_argument("--reference", help="raw outputs of `mlp2rtl sim --raw` to compare against")
+    ap.add_argument("--mlp2rtl", help="mlp2rtl binary (for the per-layer diagnosis of a mismatch)")
+    ap.add_argument("--print-types", action="store_true", help="print the hls4ml types per layer")
+    args = ap.parse_args(argv)
+
+    workdir = args.workdir or tempfile.mkdtemp(prefix="mlp2rtl-hls4ml-")
+    try:
+        t0 = time.time()
+        doc, in_fmt, n_in, layers, hmodel, t_compile = compile_hls(args.model, workdir, args.backend)
+        if args.print_types:
+            for hl in hmodel.get_layers():
+                print("  %-16s %-12s %s" % (hl.name, hl.class_name, ", ".join(
+                    "%s=%s" % (k, ap_of_precision(v.precision)) for k, v in sorted(hl.types.items())
+                    if hasattr(v, "precision") and hasattr(v.precision, "width"))), file=sys.stderr)
+        import numpy as np
+        rows = read_codes(args.vectors, n_in, args.vectors)
+        X = np.array([[float(in_fmt.value(c)) for c in r] for r in rows], dtype=np.float64)
+        for r, xr in zip(rows, X):  # exactness of the real inputs
+            for c, v in zip(r, xr):
+                if in_fmt.code_of(Fraction(float(v)), "input") != c:
+                    raise PeerError("input code %d out of range of %s" % (c, in_fmt.ap()))
+        t1 = time.time()
+        Y = hmodel.predict(np.ascontiguousarray(X))
+        out_fmt = layers[-1].out_fmt
+        n_out = layers[-1].units if layers[-1].type == "dense" else layers[-1].n_in
+        codes = to_codes(Y, out_fmt, len(rows), n_out, "hls4ml output")
+        t_pred = time.time() - t1
+        text = "".join(",".join(str(c) for c in r) + "\n" for r in codes)
+        if args.out == "-":
+            sys.stdout.write(text)
+        else:
+            with open(args.out, "w") as f:
+                f.write(text)
+        print("peer.py: %s: %d vectors, hls4ml %s compile %.1f s, predict %.1f s, total %.1f s"
+              % (doc.get("name"), len(rows), args.backend, t_compile, t_pred, time.time() - t0),
+              file=sys.stderr)
+        if args.reference:
+            ref = read_codes(args.reference, n_out, args.reference)
+            if len(ref) != len(codes):
+                raise PeerError("reference has %d rows, hls4ml gave %d" % (len(ref), len(codes)))
+            bad = [i for i in range(len(ref)) if ref[i] != codes[i]]
+            print("peer.py: %s: %d of %d vectors differ from the reference"
+                  % (doc.get("name"), len(bad), len(ref)), file=sys.stderr)
+            if bad:
+                diagnose(args.model, hmodel, in_fmt, layers, rows[bad[0]], bad[0], ref[bad[0]],
+                         codes[bad[0]], args.mlp2rtl, workdir)
+                return 1
+        return 0
+    except PeerError as e:
+        print("peer.py: error: %s" % e, file=sys.stderr)
+        return 2
+    finally:
+        if not args.workdir:
+            shutil.rmtree(workdir, ignore_errors=True)
+
+
+def diagnose(model_path, hmodel, in_fmt, layers, vec, index, ref_out, hls_out, mlp2rtl, workdir):
+    """Print one mismatching vector layer by layer: hls4ml's trace next to
+    mlp2rtl's reference on each prefix of the model."""
+    import numpy as np
+    p = sys.stderr
+    print("first mismatch: vector %d (line %d), input codes %s" % (index, index + 1, vec), file=p)
+    print("  input values %s" % [str(in_fmt.value(c)) for c in vec], file=p)
+    print("  mlp2rtl sim --raw: %s" % ref_out, file=p)
+    print("  hls4ml:            %s" % hls_out, file=p)
+    X = np.array([[float(in_fmt.value(c)) for c in vec]], dtype=np.float64)
+    try:
+        _, trace = hmodel.trace(X)
+    except Exception as e:  # trace is a diagnosis aid only
+        print("  (hls4ml trace failed: %s)" % e, file=p)
+        return
+    with open(model_path) as f:
+        doc = json.load(f, parse_float=str, parse_int=str)
+    vec_file = os.path.join(workdir, "diag-vec.csv")
+    with open(vec_file, "w") as f:
+        f.write(",".join(str(c) for c in vec) + "\n")
+    for k, L in enumerate(layers):
+        t = trace.get(L.name)
+        width = L.units if L.type == "dense" else L.n_in
+        hls_codes = None
+        if t is not None:
+            try:
+                hls_codes = to_codes(t, L.out_fmt, 1, width, "trace %s" % L.name)[0]
+            except PeerError as e:
+                hls_codes = "not on the grid of %s: %s" % (L.out_fmt.ap(), e)
+        ref_codes = None
+        if mlp2rtl:
+            sub = json.loads(json.dumps(doc))
+            sub["layers"] = sub["layers"][: k + 1]
+            sub.pop("output", None)
+            sub_file = os.path.join(workdir, "diag-prefix-%d.json" % k)
+            with open(sub_file, "w") as f:
+                json.dump(sub, f)
+            r = subprocess.run([mlp2rtl, "sim", sub_file, "--input", vec_file, "--raw"],
+                               capture_output=True, text=True)
+            ref_codes = ([int(v) for v in r.stdout.strip().split(",")] if r.returncode == 0
+                         else "mlp2rtl failed: " + r.stderr.strip())
+        same = hls_codes == ref_codes
+        print("  layer %d %-12s %-9s %s" % (k, L.name, L.type, L.out_fmt.ap()), file=p)
+        print("    mlp2rtl: %s" % (ref_codes,), file=p)
+        print("    hls4ml:  %s%s" % (hls_codes, "" if same or ref_codes is None else "   <-- differs"),
+              file=p)
+        if not same and ref_codes is not None:
+            diff = [j for j in range(width) if isinstance(hls_codes, list)
+                    and isinstance(ref_codes, list) and hls_codes[j] != ref_codes[j]]
+            print("  first differing layer: %s (units %s)" % (L.name, diff), file=p)
+            if L.type == "dense":
+                print("    accumulator %s%s" % (L.acc_fmt.plain().ap(), " (auto)" if L.acc_auto else ""),
+                      file=p)
+            break
+
+
+if __name__ == "__main__":
+    sys.exit(main())

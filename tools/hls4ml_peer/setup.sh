@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Create (once) the Python virtual environment the hls4ml peer check runs in.
+#
+#   tools/hls4ml_peer/setup.sh        prints the venv's python on its last line
+#
+# The venv lives at ${MLP2RTL_PEER_VENV:-$HOME/.cache/mlp2rtl/hls4ml-venv} and
+# holds exactly the pinned packages below. A venv is reused when its stamp
+# file names the same pins; otherwise it is rebuilt. PYTHON picks the
+# interpreter that creates it (default python3, 3.10+).
+set -euo pipefail
+
+VENV="${MLP2RTL_PEER_VENV:-$HOME/.cache/mlp2rtl/hls4ml-venv}"
+PYTHON="${PYTHON:-python3}"
+PINS=(hls4ml==1.3.0 keras==3.15.1 quantizers==1.2.2 "jax[cpu]" numpy)
+STAMP_TEXT="pins: ${PINS[*]}"
+STAMP="$VENV/.mlp2rtl-peer-stamp"
+
+if [[ -f "$STAMP" && "$(cat "$STAMP")" == "$STAMP_TEXT" && -x "$VENV/bin/python" ]]; then
+    echo "$VENV/bin/python"
+    exit 0
+fi
+
+command -v "$PYTHON" >/dev/null || { echo "setup.sh: $PYTHON not found" >&2; exit 3; }
+command -v g++ >/dev/null || { echo "setup.sh: g++ not found (hls4ml's C simulation needs it)" >&2; exit 3; }
+
+echo "setup.sh: creating $VENV (${PINS[*]})" >&2
+rm -rf "$VENV"
+mkdir -p "$(dirname "$VENV")"
+"$PYTHON" -m venv "$VENV"
+"$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
+"$VENV/bin/python" -m pip install --quiet "${PINS[@]}" >&2
+KERAS_BACKEND=jax "$VENV/bin/python" -c 'import hls4ml, keras, numpy' >&2
+echo "$STAMP_TEXT" > "$STAMP"
+echo "$VENV/bin/python"
