@@ -690,18 +690,13 @@ fn dense_dsp(
             }
             last.push((j, prog.len() as u32 - 1));
         }
-        // operand muxes, grouped by source
+        // the input mux, cases grouped by source
         let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
-        let mut wcases: Vec<(Taps, i128)> = Vec::new();
-        for (ph, &(_, i, w)) in prog.iter().enumerate() {
+        for (ph, &(_, i, _)) in prog.iter().enumerate() {
             let t = o + ph as u32;
             match xcases.iter_mut().find(|c| c.1 == x[i]) {
                 Some(c) => c.0.push(t),
                 None => xcases.push((vec![t], x[i])),
-            }
-            match wcases.iter_mut().find(|c| c.1 == w) {
-                Some(c) => c.0.push(t),
-                None => wcases.push((vec![t], w)),
             }
         }
         let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
