@@ -395,8 +395,9 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
     };
     let s = crate::verif::verify(&net, &art.sched.dp, &art.verilog, &opts)?;
     let ns = 1000.0 / a.hw.clock_mhz;
+    let build = if s.cached { "build cached".to_string() } else { format!("{:.1} s build", s.build_seconds) };
     println!(
-        "verify {}: {} vectors, {} mismatches, latency {} cycles ({:.1} ns), II {} ({:.2} M vectors/s at {} MHz); {} {}, {:.1} s build{}, {:.1} s run",
+        "verify {}: {} vectors, {} mismatches, latency {} cycles ({:.1} ns), II {} ({:.2} M vectors/s at {} MHz); {}, {}, {:.1} s run",
         net.name,
         s.vectors,
         s.mismatches,
@@ -406,9 +407,7 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
         a.hw.clock_mhz / s.ii as f64,
         a.hw.clock_mhz,
         simulator.name(),
-        if s.cached { "(cached build)" } else { "" },
-        s.build_seconds,
-        if s.cached { " (cached)" } else { "" },
+        build,
         s.run_seconds
     );
     Ok(())

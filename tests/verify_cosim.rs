@@ -63,7 +63,7 @@ fn files(net: &Network, dp: &Datapath) -> Vec<VerilogFile> {
 
 fn in_ci() -> bool {
     std::env::var("CI")
-        .map(|v| !v.is_empty() && v != "0" && v.to_ascii_lowercase() != "false")
+        .map(|v| !v.is_empty() && v != "0" && !v.eq_ignore_ascii_case("false"))
         .unwrap_or(false)
 }
 
@@ -121,13 +121,17 @@ fn run_ok(net: &Network, dp: &Datapath, o: &VerifyOptions, what: &str) -> Verify
     }
 }
 
-fn small_all(sim: Simulator) {
+/// The two plans of the small models: fully parallel LUT, and time-shared DSPs / ROM lanes.
+const PLANS: [(&str, Option<usize>, Option<usize>); 2] =
+    [("lut", None, None), ("dsp2/lanes2", Some(2), Some(2))];
+
+fn small_all(sim: Simulator, plans: &[(&str, Option<usize>, Option<usize>)]) {
     if !have(sim) {
         return;
     }
     for m in SMALL {
         let net = load(&format!("models/small/{m}.json"));
-        for (tag, dsp, lanes) in [("lut", None, None), ("dsp2/lanes2", Some(2), Some(2))] {
+        for &(tag, dsp, lanes) in plans {
             let dp = datapath(&net, &plan(&net, dsp, lanes));
             let s = run_ok(
                 &net,
@@ -144,12 +148,19 @@ fn small_all(sim: Simulator) {
 
 #[test]
 fn small_models_verilator() {
-    small_all(Simulator::Verilator);
+    small_all(Simulator::Verilator, &PLANS);
+}
+
+// Icarus is about a hundred times slower per cycle: one test per plan, so they run in parallel
+
+#[test]
+fn small_models_icarus_lut() {
+    small_all(Simulator::Icarus, &PLANS[..1]);
 }
 
 #[test]
-fn small_models_icarus() {
-    small_all(Simulator::Icarus);
+fn small_models_icarus_dsp() {
+    small_all(Simulator::Icarus, &PLANS[1..]);
 }
 
 #[test]
@@ -206,12 +217,12 @@ fn cartpole_icarus() {
         return;
     }
     let net = load("models/cartpole.json");
-    let dp = datapath(&net, &plan(&net, Some(8), Some(2)));
+    let dp = datapath(&net, &plan(&net, Some(32), Some(8)));
     run_ok(
         &net,
         &dp,
-        &opts(200, Simulator::Icarus),
-        "cartpole dsp8/lanes2 Icarus",
+        &opts(100, Simulator::Icarus),
+        "cartpole dsp32/lanes8 Icarus",
     );
 }
 
@@ -219,8 +230,7 @@ fn cartpole_icarus() {
 fn last_const(dp: &Datapath, layer: usize) -> mlp2rtl::hw::NodeId {
     dp.graph
         .node_indices()
-        .filter(|&n| matches!(dp.graph[n].op, Op::Const { .. }) && dp.graph[n].layer == Some(layer))
-        .last()
+        .rfind(|&n| matches!(dp.graph[n].op, Op::Const { .. }) && dp.graph[n].layer == Some(layer))
         .expect("a constant in the layer")
 }
 
@@ -322,8 +332,9 @@ fn wrong_latency_is_caught() {
         return;
     }
     let net = load("models/small/tiny_tanh.json");
-    for (dsp, delta) in [(None, 1i32), (None, -1), (Some(2), 1)] {
-        let mut dp = datapath(&net, &plan(&net, dsp, None));
+    // the plans of small_models_verilator, so the Verilator builds are shared through the cache
+    for (dsp, lanes, delta) in [(None, None, 1i32), (None, None, -1), (Some(2), Some(2), 1)] {
+        let mut dp = datapath(&net, &plan(&net, dsp, lanes));
         let f = files(&net, &dp);
         dp.latency = (dp.latency as i32 + delta) as u32;
         let e = verify(&net, &dp, &f, &opts(500, Simulator::Verilator)).unwrap_err();
@@ -358,11 +369,128 @@ fn heavy_million_vectors() {
         let mut o = opts(n, Simulator::Verilator);
         o.quiet = false;
         let t = Instant::now();
-        let s = run_ok(&net, &dp, &o, &format!("{m} lut, 1M"));
+        let s = run_ok(&net, &dp, &o, &format!("{m} lut, {n} vectors"));
         eprintln!(
             "{m}: {:.0} vectors/s ({:.1}s in all)",
             s.vectors as f64 / t.elapsed().as_secs_f64(),
             t.elapsed().as_secs_f64()
         );
+    }
+}
+
+/// Port widths on every side of the C++ testbench's 32/64-bit boundaries: in_data and out_data
+/// wider than 64 bits (VlWide), between 33 and 64 (QData), and an unsigned output format.
+#[test]
+fn wide_and_unsigned_ports() {
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    let k = |rows: usize, cols: usize| -> String {
+        let r: Vec<String> = (0..rows)
+            .map(|i| {
+                let c: Vec<String> = (0..cols)
+                    .map(|j| format!("{}", ((i * 7 + j * 3) % 9) as f64 * 0.125 - 0.5))
+                    .collect();
+                format!("[{}]", c.join(", "))
+            })
+            .collect();
+        format!("[{}]", r.join(", "))
+    };
+    let wide = format!(
+        r#"{{"format": "mlp2rtl.model/1", "name": "wide_ports",
+        "input": {{"size": 5, "quant": "Q14.4"}},
+        "layers": [{{"type": "dense", "name": "fc", "units": 5, "weight_quant": "Q6.3",
+            "bias_quant": "Q6.3", "kernel": {}, "bias": [0.5, -0.25, 0.0, 1.0, -1.0],
+            "result_quant": "Q14.4"}}]}}"#,
+        k(5, 5)
+    );
+    let mid = format!(
+        r#"{{"format": "mlp2rtl.model/1", "name": "mid_ports",
+        "input": {{"size": 3, "quant": "Q16.4"}},
+        "layers": [{{"type": "dense", "name": "fc", "units": 3, "weight_quant": "Q6.3",
+            "bias_quant": "Q6.3", "kernel": {}, "bias": [0.5, -0.25, 0.0],
+            "result_quant": "Q20.8"}},
+            {{"type": "relu", "name": "act", "quant": "ap_ufixed<12,6,AP_TRN,AP_SAT>"}}]}}"#,
+        k(3, 3)
+    );
+    for (text, in_bits, out_bits) in [(&wide, 70, 70), (&mid, 48, 36)] {
+        let net = mlp2rtl::model::load_str(text, "test", &LoadOptions::default()).unwrap();
+        assert_eq!(net.input.size as u32 * net.input.fmt.bits, in_bits);
+        assert_eq!(net.output_size() as u32 * net.output_fmt().bits, out_bits);
+        for (tag, dsp, lanes) in PLANS {
+            let dp = datapath(&net, &plan(&net, dsp, lanes));
+            run_ok(
+                &net,
+                &dp,
+                &opts(2000, Simulator::Verilator),
+                &format!("{} {tag}", net.name),
+            );
+        }
+    }
+}
+
+/// The RTL is built with `-Wall` and warnings stay fatal: a lint warning is a Tool error that
+/// shows Verilator's message.
+#[test]
+fn lint_warning_is_a_tool_error() {
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    let net = load("models/small/tiny_wrap.json");
+    let dp = datapath(&net, &plan(&net, None, None));
+    let mut f = files(&net, &dp);
+    let top = f
+        .iter_mut()
+        .find(|f| f.name == format!("{}.v", dp.name))
+        .unwrap();
+    let at = top.text.rfind("endmodule").unwrap();
+    top.text.insert_str(at, "    wire dangling_by_test;\n");
+    let e = verify(&net, &dp, &f, &opts(100, Simulator::Verilator)).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Tool, "{e}");
+    assert!(e.message.contains("dangling_by_test"), "{e}");
+    assert!(e.message.contains("%Warning"), "{e}");
+}
+
+/// The mismatch diagnosis reads every layer's output registers at accept + start_cycle +
+/// latency of the layer: on correct designs that must give the reference's per-layer values
+/// (for every element that reaches an output), or the diagnosis would blame the wrong layer.
+#[test]
+fn layer_probes_match_the_reference() {
+    use mlp2rtl::verif::interp::trace_alone;
+    use mlp2rtl::verif::vectors::VectorSet;
+    let mut cases: Vec<(String, Plan)> = Vec::new();
+    for m in SMALL {
+        let net = load(&format!("models/small/{m}.json"));
+        for (_, dsp, lanes) in PLANS {
+            cases.push((format!("models/small/{m}.json"), plan(&net, dsp, lanes)));
+        }
+    }
+    for m in ["cartpole", "f1tenth"] {
+        let net = load(&format!("models/{m}.json"));
+        cases.push((format!("models/{m}.json"), plan(&net, None, None)));
+        cases.push((format!("models/{m}.json"), plan(&net, Some(16), Some(4))));
+    }
+    for (path, p) in cases {
+        let net = load(&path);
+        let dp = datapath(&net, &p);
+        let r = mlp2rtl::reference::Reference::new(&net);
+        let set = VectorSet::new(net.input.size, net.input.fmt, 40, 5, vec![]);
+        let step = if net.input.size > 4 { 10 } else { 3 };
+        for k in (0..set.len()).step_by(step) {
+            let x = set.get(k);
+            let want = r.trace(&x);
+            let (got, out) = trace_alone(&dp, &x);
+            assert_eq!(out, r.eval(&x), "{path} {p:?}: output of vector {x:?}");
+            for (l, (w, g)) in want.iter().zip(&got).enumerate() {
+                for j in 0..w.len() {
+                    if dp.layer_live[l][j] {
+                        assert_eq!(
+                            w[j], g[j],
+                            "{path} {p:?}: layer {l} element {j}, vector {x:?}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -8,7 +8,7 @@ use crate::model::Network;
 use crate::reference::Reference;
 use crate::sim::{Drive, Sim};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 /// Results in stream order: one row of `n_out` raw codes per output.
 #[derive(Default)]
@@ -20,6 +20,9 @@ pub struct Outputs {
 impl Outputs {
     pub fn len(&self) -> usize {
         self.cycles.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.cycles.is_empty()
     }
     pub fn row(&self, i: usize, n_out: usize) -> &[i128] {
         &self.data[i * n_out..(i + 1) * n_out]
@@ -49,6 +52,7 @@ pub fn run(
     sched: &Schedule,
     threads: usize,
     progress: &AtomicU64,
+    abort: &AtomicBool,
 ) -> InterpRun {
     let n = sched.chunks.len();
     let results: Vec<Mutex<Option<ChunkResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
@@ -59,10 +63,10 @@ pub fn run(
                 let reference = Reference::new(net);
                 loop {
                     let c = next.fetch_add(1, Ordering::Relaxed);
-                    if c >= n {
+                    if c >= n || abort.load(Ordering::Relaxed) {
                         break;
                     }
-                    let r = run_chunk(dp, &reference, set, sched, c, progress);
+                    let r = run_chunk(dp, &reference, set, sched, c, progress, abort);
                     *results[c].lock().unwrap() = Some(r);
                 }
             });
@@ -74,7 +78,10 @@ pub fn run(
         reference: vec![],
     };
     for r in results {
-        let r = r.into_inner().unwrap().expect("every chunk ran");
+        // chunks are missing only when the run was abandoned
+        let Some(r) = r.into_inner().unwrap() else {
+            continue;
+        };
         all.outputs.cycles.extend(r.outputs.cycles);
         all.outputs.data.extend(r.outputs.data);
         all.ready_errors.extend(r.ready_errors);
@@ -90,6 +97,7 @@ fn run_chunk(
     sched: &Schedule,
     c: usize,
     progress: &AtomicU64,
+    abort: &AtomicBool,
 ) -> ChunkResult {
     let chunk = &sched.chunks[c];
     let mut sim = Sim::new(dp);
@@ -131,6 +139,9 @@ fn run_chunk(
         if pending == 4096 {
             progress.fetch_add(pending, Ordering::Relaxed);
             pending = 0;
+            if abort.load(Ordering::Relaxed) {
+                break;
+            }
         }
     }
     progress.fetch_add(pending, Ordering::Relaxed);

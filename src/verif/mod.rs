@@ -15,6 +15,9 @@
 //!   LATENCY in both simulations; the first difference is an error of kind `Mismatch` that names
 //!   the vector, its input codes, the output element, the three values, and the first layer that
 //!   differs.
+//!
+//! The run files (stimulus, results) go to a fresh folder under `cache_dir`, removed at the end
+//! unless the environment variable `MLP2RTL_VERIFY_KEEP` is set.
 
 pub mod interp;
 pub mod rtl;
@@ -202,8 +205,18 @@ pub fn verify(
         .clamp(1, 2);
     let interp_progress = AtomicU64::new(0);
     let interp_done = AtomicBool::new(false);
+    let abort = AtomicBool::new(false);
     let (rtl_res, interp_run) = std::thread::scope(|s| {
-        let rtl_h = s.spawn(|| run_rtl(dp, files, &set, &sched, opts, &run_dir, &mp));
+        let abort = &abort;
+        let (set_r, sched_r, dir_r, mp_r) = (&set, &sched, &run_dir, &mp);
+        let rtl_h = s.spawn(move || {
+            let r = run_rtl(dp, files, set_r, sched_r, opts, dir_r, mp_r);
+            if r.is_err() {
+                // no use finishing the interpreter's run
+                abort.store(true, Ordering::Relaxed);
+            }
+            r
+        });
         let bar = mp.add(cycle_bar(sched.cycles(), "interpreter"));
         let (done, prog) = (&interp_done, &interp_progress);
         let ticker = s.spawn(move || {
@@ -214,7 +227,7 @@ pub fn verify(
             bar.set_position(prog.load(Ordering::Relaxed));
             bar.finish();
         });
-        let ir = interp::run(net, dp, &set, &sched, threads, &interp_progress);
+        let ir = interp::run(net, dp, &set, &sched, threads, &interp_progress, abort);
         interp_done.store(true, Ordering::Relaxed);
         let _ = ticker.join();
         let rr = rtl_h
@@ -222,9 +235,10 @@ pub fn verify(
             .unwrap_or_else(|_| Err(rtl::tool_error("the RTL simulation thread panicked")));
         (rr, ir)
     });
-    let _ = std::fs::remove_dir_all(&run_dir);
+    if std::env::var_os("MLP2RTL_VERIFY_KEEP").is_none() {
+        let _ = std::fs::remove_dir_all(&run_dir);
+    }
     let rtl_run = rtl_res?;
-    let total = t0.elapsed().as_secs_f64();
     let cmp = Compare {
         net,
         dp,
@@ -237,6 +251,7 @@ pub fn verify(
         cache_dir: &opts.cache_dir,
     };
     cmp.check()?;
+    let total = t0.elapsed().as_secs_f64();
     Ok(VerifySummary {
         vectors: set.len(),
         mismatches: 0,
@@ -714,7 +729,9 @@ impl Compare<'_> {
         let want = r.trace(x);
         let (got, _) = interp::trace_alone(self.dp, x);
         for (k, (w, g)) in want.iter().zip(&got).enumerate() {
-            if let Some(j) = (0..w.len().min(g.len())).find(|&j| w[j] != g[j]) {
+            if let Some(j) =
+                (0..w.len().min(g.len())).find(|&j| live(self.dp, k, j) && w[j] != g[j])
+            {
                 let l = &self.net.layers[k];
                 let f = l.out_fmt;
                 return format!(
@@ -750,7 +767,10 @@ impl Compare<'_> {
 
     /// Runs the vector alone through the RTL under Icarus and reads every layer's output signals.
     fn probe_rtl(&self, x: &[i128], interp: &[Vec<i128>]) -> Result<Option<String>> {
-        let probes = interp::layer_probes(self.dp, 1);
+        let probes: Vec<interp::Probe> = interp::layer_probes(self.dp, 1)
+            .into_iter()
+            .filter(|p| live(self.dp, p.layer, p.elem))
+            .collect();
         let ip: Vec<rtl::IcarusProbe> = probes
             .iter()
             .map(|p| rtl::IcarusProbe {
@@ -794,6 +814,9 @@ impl Compare<'_> {
         }
         for (k, layer) in interp.iter().enumerate() {
             for (j, &want) in layer.iter().enumerate() {
+                if !live(self.dp, k, j) {
+                    continue;
+                }
                 let got = grid[k][j].flatten();
                 if got != Some(want) {
                     let l = &self.net.layers[k];
@@ -813,6 +836,16 @@ impl Compare<'_> {
         }
         Ok(None)
     }
+}
+
+/// Whether element `j` of layer `k`'s output reaches an output (pruned elements are constant
+/// stand-ins that carry no value).
+fn live(dp: &Datapath, k: usize, j: usize) -> bool {
+    dp.layer_live
+        .get(k)
+        .and_then(|l| l.get(j))
+        .copied()
+        .unwrap_or(true)
 }
 
 /// "layer 2 (`fc2`, dense)".

@@ -89,9 +89,7 @@ pub fn build(n: usize, ii: u32, latency: u32, drain: u32, seed: u64) -> Schedule
                 0
             };
             after_reset = false;
-            for _ in 0..gap {
-                ctl.push(0);
-            }
+            ctl.resize(ctl.len() + gap as usize, 0);
             let now = ctl.len() as u64;
             let accept = match last_accept {
                 Some(a) => now.max(a + ii),
@@ -110,9 +108,7 @@ pub fn build(n: usize, ii: u32, latency: u32, drain: u32, seed: u64) -> Schedule
             if v == mid && resets.is_empty() && lat >= 1 {
                 // reset while vectors are in flight
                 let idle = rng.below(lat.max(1));
-                for _ in 0..idle {
-                    ctl.push(0);
-                }
+                ctl.resize(ctl.len() + idle as usize, 0);
                 let r = ctl.len() as u64;
                 resets.push(r);
                 let mut redo = Vec::new();
@@ -134,9 +130,7 @@ pub fn build(n: usize, ii: u32, latency: u32, drain: u32, seed: u64) -> Schedule
                 after_reset = true;
             }
         }
-        for _ in 0..drain {
-            ctl.push(0);
-        }
+        ctl.resize(ctl.len() + drain as usize, 0);
         chunks.push(Chunk {
             cycles: c0..ctl.len() as u64,
             instances: i0..instances.len(),
