@@ -2,7 +2,7 @@
 //! with no notion of time. It is the executable form of the model format's arithmetic.
 
 use crate::model::{ActFunc, Dense, Layer, LayerKind, Network};
-use crate::quant::{self, Format, cast, exact_act_cast, wrap_bits};
+use crate::quant::{self, Format, Overflow, Rounding, cast, exact_act_cast, wrap_bits};
 
 /// A network prepared for fast evaluation (sparse weights, precomputed shifts).
 pub struct Reference<'a> {
@@ -143,7 +143,16 @@ fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
                 for &(i, w) in ws {
                     acc = acc.wrapping_add((x[i] as i64).wrapping_mul(w).wrapping_shl(*prod_shift));
                 }
-                cast(acc as i128, *acc_frac, result)
+                let drop = *acc_frac - result.frac();
+                if result.rounding == Rounding::Trn
+                    && result.overflow == Overflow::Wrap
+                    && (0..63).contains(&drop)
+                {
+                    // the common trn/wrap result: a shift and a wrap (what `cast` computes, faster)
+                    wrap_bits((acc >> drop) as i128, result.bits, result.signed)
+                } else {
+                    cast(acc as i128, *acc_frac, result)
+                }
             })
             .collect(),
         Prepared::Auto128 {
