@@ -526,42 +526,31 @@ impl<'a> E<'a> {
         }
     }
 
+    /// A dual-port block ROM module (two read ports of one block RAM).
     fn rom_module_dp(&mut self, data: &[i128], w: u32) -> String {
-        let key = (data.to_vec(), w + 1000, true);
-        if let Some(m) = self.roms.get(&key) {
-            return m.clone();
-        }
-        let name = format!("{}_rom{}_dp", self.dp.name, self.roms.len());
-        let entries = data.len();
-        let addr_bits = (usize::BITS - (entries.max(2) - 1).leading_zeros()).max(1);
-        let mut ctx = tera::Context::new();
-        ctx.insert("banner", &self.banner);
-        ctx.insert("name", &name);
-        ctx.insert("entries", &entries);
-        ctx.insert("width", &w);
-        ctx.insert("addr_bits", &addr_bits);
-        ctx.insert("purpose", "activation table");
-        let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
-        ctx.insert("data", &d);
-        let text = super::render(
-            "rom_dp.v",
-            include_str!("../../templates/rom_dp.v.tera"),
-            &ctx,
-        );
-        self.rom_files.push(VerilogFile {
-            name: format!("{name}.v"),
-            text,
-        });
-        self.roms.insert(key, name.clone());
-        name
+        self.rom_file(data, w, RomStyle::Block, true)
     }
 
     fn rom_module(&mut self, data: &[i128], w: u32, style: RomStyle) -> String {
-        let key = (data.to_vec(), w, style == RomStyle::Block);
+        self.rom_file(data, w, style, false)
+    }
+
+    /// Writes (once per distinct content) the module of a ROM and returns its name.
+    fn rom_file(&mut self, data: &[i128], w: u32, style: RomStyle, dual: bool) -> String {
+        let key = (
+            data.to_vec(),
+            w + if dual { 1000 } else { 0 },
+            style == RomStyle::Block,
+        );
         if let Some(m) = self.roms.get(&key) {
             return m.clone();
         }
-        let name = format!("{}_rom{}", self.dp.name, self.roms.len());
+        let name = format!(
+            "{}_rom{}{}",
+            self.dp.name,
+            self.roms.len(),
+            if dual { "_dp" } else { "" }
+        );
         let entries = data.len();
         let addr_bits = (usize::BITS - (entries.max(2) - 1).leading_zeros()).max(1);
         let mut ctx = tera::Context::new();
@@ -596,7 +585,15 @@ impl<'a> E<'a> {
         );
         let d: Vec<String> = data.iter().map(|&v| lit(v, w)).collect();
         ctx.insert("data", &d);
-        let text = super::render("rom.v", include_str!("../../templates/rom.v.tera"), &ctx);
+        let text = if dual {
+            super::render(
+                "rom_dp.v",
+                include_str!("../../templates/rom_dp.v.tera"),
+                &ctx,
+            )
+        } else {
+            super::render("rom.v", include_str!("../../templates/rom.v.tera"), &ctx)
+        };
         self.rom_files.push(VerilogFile {
             name: format!("{name}.v"),
             text,
