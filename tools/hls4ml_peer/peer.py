@@ -24,7 +24,12 @@ With --reference REF.csv (the raw outputs of `mlp2rtl sim --raw`) it also
 compares, prints the number of mismatching vectors, and for the first one
 shows every layer's values from hls4ml (hls4ml's trace) next to mlp2rtl's
 (prefix models run with --mlp2rtl BIN) and names the first layer that differs.
-The exit status is then 1 on any mismatch.
+The exit status is then 1 on any mismatch (2 on an error).
+
+Before compiling it warns when the model lies outside the domain where hls4ml
+and the spec agree (a table whose float32 entries differ from the exact ones,
+a coarse table index; docs/hls4ml.md) and refuses what hls4ml cannot run:
+exact tanh/sigmoid, other table ranges, hard_tanh, casts that abort ap_fixed.
 
 Needs the venv made by setup.sh (hls4ml 1.3.0, keras 3, jax); run as
     $(tools/hls4ml_peer/setup.sh) tools/hls4ml_peer/peer.py ...
@@ -55,13 +60,18 @@ OVERFLOW = {"wrap": "AP_WRAP", "sat": "AP_SAT", "sat_zero": "AP_SAT_ZERO", "sat_
 # The ranges hls4ml 1.3.0's nnet::tanh / nnet::sigmoid tables are built for.
 HLS4ML_TABLE_RANGE = {"tanh": Fraction(4), "sigmoid": Fraction(8)}
 HLS4ML_DEFAULT_TABLE = {"size": 1024, "quant": "Q18.8"}
-# hls4ml computes table entries with tanhf/expf: agrees with the exact entries
-# of the spec only up to this many fractional bits of the table format.
-FLOAT32_SAFE_TABLE_FRAC = 15
 
 
 class PeerError(Exception):
     pass
+
+
+WARNINGS = []  # ways the model leaves the domain where hls4ml and the spec agree
+
+
+def warn(msg):
+    WARNINGS.append(msg)
+    print("peer.py: warning: " + msg, file=sys.stderr)
 
 
 # --------------------------------------------------------------------------
@@ -102,6 +112,10 @@ class Fmt:
             return "%s<%d,%d>" % (kind, self.bits, self.integer)
         return "%s<%d,%d,%s,%s>" % (kind, self.bits, self.integer,
                                     ROUNDING[self.rounding], OVERFLOW[self.overflow])
+
+    def q(self):
+        """The QM.N spelling (UQM.N unsigned), without modes."""
+        return "%sQ%d.%d" % ("" if self.signed else "U", self.bits, self.integer)
 
     def plain(self):
         """The same width with trn/wrap (modes of weights/inputs have no effect)."""
@@ -149,18 +163,56 @@ def parse_fmt(spec, where):
 
 def exact(v, where):
     """A JSON number (parsed as its decimal text) as an exact fraction."""
-    if isinstance(v, bool) or v is None:
+    if isinstance(v, Fraction):
+        return v
+    if not isinstance(v, Num):
         raise PeerError("%s: not a number: %r" % (where, v))
-    return Fraction(str(v).strip())
+    return Fraction(str(v))
 
 
 class Layer:
     pass
 
 
-def load_model(path):
+def decimal_text(q):
+    """The exact decimal expansion of a dyadic fraction."""
+    q = Fraction(q)
+    sign = "-" if q < 0 else ""
+    q = abs(q)
+    n = 0
+    while q.denominator != 1 and n < 200:
+        q *= 10
+        n += 1
+    digits = str(q.numerator).rjust(n + 1, "0")
+    return sign + (digits[:-n] + "." + digits[-n:] if n else digits + ".0")
+
+
+class Num(str):
+    """A JSON number kept as its decimal text (written back unquoted)."""
+
+
+def dump_json(obj):
+    """JSON text in which every number is written back exactly as it was read."""
+    if isinstance(obj, Num):
+        return str(obj)
+    if isinstance(obj, str):
+        return json.dumps(obj)
+    if isinstance(obj, bool) or obj is None:
+        return json.dumps(obj)
+    if isinstance(obj, (int, float)):
+        return repr(obj)
+    if isinstance(obj, dict):
+        return "{" + ", ".join("%s: %s" % (json.dumps(k), dump_json(v)) for k, v in obj.items()) + "}"
+    return "[" + ", ".join(dump_json(v) for v in obj) + "]"
+
+
+def read_json(path):
     with open(path) as f:
-        doc = json.load(f, parse_float=str, parse_int=str)
+        return json.load(f, parse_float=Num, parse_int=Num)
+
+
+def load_model(path):
+    doc = read_json(path)
     if doc.get("format") != "mlp2rtl.model/1":
         raise PeerError("%s: not an mlp2rtl.model/1 file" % path)
     in_fmt = parse_fmt(doc["input"]["quant"], "input.quant")
@@ -219,16 +271,45 @@ def load_model(path):
                 if rng != HLS4ML_TABLE_RANGE[L.type]:
                     raise PeerError("%s: table range %s: hls4ml's %s table has range %s only"
                                     % (where, rng, L.type, HLS4ML_TABLE_RANGE[L.type]))
-                if tq.frac > FLOAT32_SAFE_TABLE_FRAC:
-                    print("peer.py: warning: %s: table format %s has %d fractional bits; hls4ml "
-                          "computes entries in float32 and may differ from the spec above %d"
-                          % (where, tq.ap(), tq.frac, FLOAT32_SAFE_TABLE_FRAC), file=sys.stderr)
+                if L.in_fmt.frac < 0 and size < 2 * rng:
+                    # nnet::tanh computes data * N / 8 in ap_fixed: the quotient keeps the
+                    # input's fractional bits (here negative), so it is truncated toward
+                    # zero to a multiple of 2^-frac before the int conversion
+                    warn("%s: input %s has %d fractional bits and the table has %d < %s "
+                         "entries: hls4ml truncates x*N/(2R) to a multiple of %d before "
+                         "indexing, the spec does not"
+                         % (where, L.in_fmt.q(), L.in_fmt.frac, size, 2 * rng,
+                            2 ** -L.in_fmt.frac))
+                diff = table_differences(L.type, size, tq)
+                if diff:
+                    k, x, a, b = diff[0]
+                    warn("%s: hls4ml's %d-entry %s table in %s differs from the spec's in %d "
+                         "entries (it computes them in float32), e.g. entry %d (x = %s): spec "
+                         "code %d, hls4ml code %d"
+                         % (where, size, L.type, tq.ap(), len(diff), k, x, a, b))
                 L.table = (size, rng, tq)
         else:
             raise PeerError("%s: layer type %r is not supported by the peer" % (where, L.type))
+        if L.type == "hard_tanh":
+            # hls4ml 1.3.0's Keras 3 front end turns Activation('hard_tanh') into a
+            # plain Activation whose C++ config lacks slope/shift: g++ fails.
+            raise PeerError("%s: hard_tanh has no working hls4ml 1.3.0 Keras 3 counterpart" % where)
+        if L.name.lower() == INPUT_NAME:
+            raise PeerError("%s: the name %s is the peer's own input layer" % (where, INPUT_NAME))
         cur_fmt = L.out_fmt
         layers.append(L)
     return doc, in_fmt, n_in, layers
+
+
+def table_differences(fn, size, tq):
+    """The entries where hls4ml's float32 table differs from the spec's
+    (table_agreement.py); [] when the C library's tanhf/expf cannot be loaded."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import table_agreement
+    try:
+        return table_agreement.differences(fn, size, tq.frac, tq.rounding)
+    except OSError:
+        return []
 
 
 def auto_accumulator(L):
@@ -261,6 +342,8 @@ def auto_accumulator(L):
 # Keras model and hls4ml config
 # --------------------------------------------------------------------------
 
+INPUT_NAME = "mlp2rtl_peer_input"  # the Keras input layer (not a name the model may use)
+
 KERAS_ACT = {"tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu", "linear": "linear",
              "quantize": "linear", "hard_tanh": "hard_tanh"}
 
@@ -269,7 +352,7 @@ def build_keras(n_in, layers):
     import numpy as np
     import keras
 
-    x = inp = keras.Input(shape=(n_in,), name="x_in", dtype="float64")
+    x = inp = keras.Input(shape=(n_in,), name=INPUT_NAME, dtype="float64")
     dense_weights = []
     for L in layers:
         if L.type == "dense":
@@ -303,18 +386,15 @@ def hls_config(in_fmt, layers, backend):
     cfg = {"Model": {"Precision": "ap_fixed<16,6>", "ReuseFactor": 1, "Strategy": "Latency"},
            "LayerName": {}}
     names = cfg["LayerName"]
-    names["x_in"] = {"Precision": {"result": in_fmt.plain().ap()}, "Trace": True}
+    assign_hls_names(layers)
+    names[INPUT_NAME] = {"Precision": {"result": in_fmt.plain().ap()}, "Trace": True}
     for L in layers:
         if L.type == "dense":
             p = {"weight": L.w_fmt.plain().ap(), "accum": L.acc_fmt.plain().ap(),
                  "result": L.out_fmt.ap()}
             if L.bias is not None:
                 p["bias"] = L.b_fmt.plain().ap()
-            names[L.name] = {"Precision": p, "ReuseFactor": 1, "Strategy": "Latency", "Trace": True}
-            # hls4ml splits Keras Dense into dense + a linear activation when
-            # activation is None; the linear one is removed by its optimizer
-            # when the types agree (they do: both are result_t).
-            names[L.name + "_linear"] = {"Precision": {"result": L.out_fmt.ap()}, "Trace": True}
+            names[L.hls_name] = {"Precision": p, "ReuseFactor": 1, "Strategy": "Latency", "Trace": True}
         else:
             c = {"Precision": {"result": L.out_fmt.ap()}, "Trace": True}
             if L.table is not None:
@@ -323,8 +403,29 @@ def hls_config(in_fmt, layers, backend):
                 # (a "table" entry under Precision is ignored for activations).
                 c["table_t"] = tq.ap()
                 c["table_size"] = size
-            names[L.name] = c
+            names[L.hls_name] = c
     return cfg
+
+
+def assign_hls_names(layers):
+    """The names hls4ml 1.3.0's Keras 3 front end gives the layers (its UniqueName:
+    a name already used gets _0, _1, ...; it starts from set('input'), i.e. the
+    letters i, n, p, u, t, so a layer named `t` becomes `t_0`). The config must
+    use these names, or hls4ml silently falls back to its default types."""
+    used = set("input")
+
+    def next_name(name):
+        if name in used:
+            i = 0
+            while "%s_%d" % (name, i) in used:
+                i += 1
+            name = "%s_%d" % (name, i)
+        used.add(name)
+        return name
+
+    next_name(INPUT_NAME)
+    for L in layers:
+        L.hls_name = next_name(L.name)
 
 
 # --------------------------------------------------------------------------
@@ -346,20 +447,64 @@ def read_codes(path, width, where):
 
 
 def to_codes(arr, fmt, n_rows, width, where):
+    """Real values (float64) to raw codes of fmt, refusing any value off its grid."""
     import numpy as np
     a = np.asarray(arr, dtype=np.float64).reshape(n_rows, width)
-    out = []
-    for r in range(n_rows):
-        out.append([fmt.code_of(Fraction(float(v)), "%s row %d" % (where, r + 1)) for v in a[r]])
-    return out
+    scaled = np.ldexp(a, fmt.frac)  # exact: a power-of-two scaling
+    ok = np.isfinite(scaled) & (scaled == np.round(scaled)) & (np.abs(scaled) < 2.0 ** 63)
+    if not ok.all():
+        r, c = [int(v) for v in np.argwhere(~ok)[0]]
+        raise PeerError("%s row %d column %d: %r is not a value of %s"
+                        % (where, r + 1, c, float(a[r, c]), fmt.ap()))
+    codes = [[int(v) for v in row] for row in scaled.astype(np.int64)]
+    for r, row in enumerate(codes):
+        for c, v in enumerate(row):
+            if not fmt.min_code <= v <= fmt.max_code:
+                raise PeerError("%s row %d column %d: code %d out of range of %s"
+                                % (where, r + 1, c, v, fmt.ap()))
+    return codes
+
+
+def to_values(rows, fmt, where):
+    """Raw codes to exact real values (float64)."""
+    import numpy as np
+    for r, row in enumerate(rows):
+        for c, v in enumerate(row):
+            if not fmt.min_code <= v <= fmt.max_code:
+                raise PeerError("%s line %d: code %d out of range of %s" % (where, r + 1, v, fmt.ap()))
+    if fmt.bits > 53:
+        raise PeerError("input format %s is wider than a double" % fmt.ap())
+    return np.ldexp(np.array(rows, dtype=np.float64).reshape(len(rows), -1), -fmt.frac)
 
 
 # --------------------------------------------------------------------------
 # main
 # --------------------------------------------------------------------------
 
+def aborting_casts(layers):
+    """The casts hls4ml's ap_fixed cannot do: a rounding mode other than TRN when
+    every bit of the source lies below the destination's LSB (ap_fixed reads the
+    rounding bit above the source's MSB and its C simulation aborts)."""
+    out = []
+    for L in layers:
+        if L.type == "dense":
+            src = L.acc_fmt
+        elif L.table is not None:
+            src = L.table[2]
+        else:
+            src = L.in_fmt
+        dst = L.out_fmt
+        if dst.rounding != "trn" and dst.frac <= -src.integer:
+            out.append("layer %s: %s -> %s" % (L.name, src.q(), dst.ap()))
+    return out
+
+
 def compile_hls(model_path, workdir, backend):
     doc, in_fmt, n_in, layers = load_model(model_path)
+    bad = aborting_casts(layers)
+    if bad:
+        raise PeerError("hls4ml's C simulation would abort on these casts (every source bit "
+                        "below the destination's LSB, rounding other than TRN): " + "; ".join(bad))
     for L in layers:
         if L.type == "dense":
             if max(L.w_fmt.bits, L.b_fmt.bits if L.b_fmt else 0) > 53:
@@ -377,14 +522,21 @@ def compile_hls(model_path, workdir, backend):
         kmodel, hls_config=cfg, output_dir=workdir, backend=backend, io_type="io_parallel",
         project_name="peer")
     check_types(hmodel, in_fmt, layers)
-    hmodel.compile()
+    for L in layers:
+        if L.type == "dense":
+            print("peer.py: accumulator %s %s%s" % (L.name, L.acc_fmt.q(), " (auto)" if L.acc_auto else ""),
+                  file=sys.stderr)
+    try:
+        hmodel.compile()
+    except Exception as e:
+        raise PeerError("hls4ml could not compile the model (%s); the g++ messages are above" % e)
     t_compile = time.time() - t0
     return doc, in_fmt, n_in, layers, hmodel, t_compile
 
 
 def check_types(hmodel, in_fmt, layers):
     """Make sure hls4ml kept every type we gave (no optimizer pass rewrote one)."""
-    by_name = {L.name: L for L in layers}
+    by_name = {L.hls_name: L for L in layers}
     seen = set()
     for hl in hmodel.get_layers():
         L = by_name.get(hl.name)
@@ -424,14 +576,34 @@ def ap_of_precision(p):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("model")
-    ap.add_argument("vectors", help="raw input codes, CSV")
-    ap.add_argument("out", help="raw output codes, CSV (- for stdout)")
+    ap.add_argument("vectors", nargs="?", help="raw input codes, CSV")
+    ap.add_argument("out", nargs="?", help="raw output codes, CSV (- for stdout)")
+    ap.add_argument("--check-domain", action="store_true",
+                    help="only say whether the model lies where hls4ml and the spec agree "
+                         "(exit 0) or not (exit 3, reasons on stderr); needs no hls4ml")
     ap.add_argument("--backend", default="Vitis", choices=["Vitis", "Vivado"])
     ap.add_argument("--workdir", help="hls4ml project folder (default: a temporary one, removed)")
     ap.add_argument("--reference", help="raw outputs of `mlp2rtl sim --raw` to compare against")
     ap.add_argument("--mlp2rtl", help="mlp2rtl binary (for the per-layer diagnosis of a mismatch)")
     ap.add_argument("--print-types", action="store_true", help="print the hls4ml types per layer")
     args = ap.parse_args(argv)
+    if args.check_domain:
+        try:
+            _, _, _, layers = load_model(args.model)
+        except PeerError as e:
+            print("peer.py: outside: %s" % e, file=sys.stderr)
+            return 3
+        bad = aborting_casts(layers)
+        for b in bad:
+            print("peer.py: outside: cast that aborts ap_fixed: %s" % b, file=sys.stderr)
+        return 3 if bad or WARNINGS else 0
+    if args.vectors is None or args.out is None:
+        ap.error("VECTORS and OUT are required")
+    # hls4ml and g++ talk on standard output: send all of that to stderr and
+    # keep the real standard output for the codes (OUT = -).
+    sys.stdout.flush()
+    real_out = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
 
     workdir = args.workdir or tempfile.mkdtemp(prefix="mlp2rtl-hls4ml-")
     try:
@@ -444,11 +616,7 @@ def main(argv=None):
                     if hasattr(v, "precision") and hasattr(v.precision, "width"))), file=sys.stderr)
         import numpy as np
         rows = read_codes(args.vectors, n_in, args.vectors)
-        X = np.array([[float(in_fmt.value(c)) for c in r] for r in rows], dtype=np.float64)
-        for r, xr in zip(rows, X):  # exactness of the real inputs
-            for c, v in zip(r, xr):
-                if in_fmt.code_of(Fraction(float(v)), "input") != c:
-                    raise PeerError("input code %d out of range of %s" % (c, in_fmt.ap()))
+        X = to_values(rows, in_fmt, args.vectors)
         t1 = time.time()
         Y = hmodel.predict(np.ascontiguousarray(X))
         out_fmt = layers[-1].out_fmt
@@ -457,7 +625,8 @@ def main(argv=None):
         t_pred = time.time() - t1
         text = "".join(",".join(str(c) for c in r) + "\n" for r in codes)
         if args.out == "-":
-            sys.stdout.write(text)
+            real_out.write(text)
+            real_out.flush()
         else:
             with open(args.out, "w") as f:
                 f.write(text)
@@ -490,22 +659,21 @@ def diagnose(model_path, hmodel, in_fmt, layers, vec, index, ref_out, hls_out, m
     import numpy as np
     p = sys.stderr
     print("first mismatch: vector %d (line %d), input codes %s" % (index, index + 1, vec), file=p)
-    print("  input values %s" % [str(in_fmt.value(c)) for c in vec], file=p)
+    print("  input values [%s]" % ", ".join(decimal_text(in_fmt.value(c)) for c in vec), file=p)
     print("  mlp2rtl sim --raw: %s" % ref_out, file=p)
     print("  hls4ml:            %s" % hls_out, file=p)
-    X = np.array([[float(in_fmt.value(c)) for c in vec]], dtype=np.float64)
+    X = to_values([vec], in_fmt, "vector")
     try:
         _, trace = hmodel.trace(X)
     except Exception as e:  # trace is a diagnosis aid only
         print("  (hls4ml trace failed: %s)" % e, file=p)
         return
-    with open(model_path) as f:
-        doc = json.load(f, parse_float=str, parse_int=str)
+    doc = read_json(model_path)
     vec_file = os.path.join(workdir, "diag-vec.csv")
     with open(vec_file, "w") as f:
         f.write(",".join(str(c) for c in vec) + "\n")
     for k, L in enumerate(layers):
-        t = trace.get(L.name)
+        t = trace.get(L.hls_name)
         width = L.units if L.type == "dense" else L.n_in
         hls_codes = None
         if t is not None:
@@ -515,12 +683,12 @@ def diagnose(model_path, hmodel, in_fmt, layers, vec, index, ref_out, hls_out, m
                 hls_codes = "not on the grid of %s: %s" % (L.out_fmt.ap(), e)
         ref_codes = None
         if mlp2rtl:
-            sub = json.loads(json.dumps(doc))
-            sub["layers"] = sub["layers"][: k + 1]
+            sub = dict(doc)
+            sub["layers"] = doc["layers"][: k + 1]
             sub.pop("output", None)
             sub_file = os.path.join(workdir, "diag-prefix-%d.json" % k)
             with open(sub_file, "w") as f:
-                json.dump(sub, f)
+                f.write(dump_json(sub))
             r = subprocess.run([mlp2rtl, "sim", sub_file, "--input", vec_file, "--raw"],
                                capture_output=True, text=True)
             ref_codes = ([int(v) for v in r.stdout.strip().split(",")] if r.returncode == 0
@@ -538,6 +706,9 @@ def diagnose(model_path, hmodel, in_fmt, layers, vec, index, ref_out, hls_out, m
                 print("    accumulator %s%s" % (L.acc_fmt.plain().ap(), " (auto)" if L.acc_auto else ""),
                       file=p)
             break
+    else:
+        if ref_codes is not None:
+            print("  every layer agrees on this vector when run alone", file=p)
 
 
 if __name__ == "__main__":

@@ -4,16 +4,23 @@
 #   tools/hls4ml_peer/setup.sh        prints the venv's python on its last line
 #
 # The venv lives at ${MLP2RTL_PEER_VENV:-$HOME/.cache/mlp2rtl/hls4ml-venv} and
-# holds exactly the pinned packages below. A venv is reused when its stamp
-# file names the same pins; otherwise it is rebuilt. PYTHON picks the
-# interpreter that creates it (default python3, 3.10+).
+# holds the pinned packages below (hls4ml 1.3.0 with Keras 3 on JAX, CPU only).
+# A venv is reused when its stamp file names the same pins; otherwise it is
+# rebuilt. PYTHON picks the interpreter that creates it (default python3,
+# 3.10+). Concurrent runs wait for each other (flock, when available).
 set -euo pipefail
 
 VENV="${MLP2RTL_PEER_VENV:-$HOME/.cache/mlp2rtl/hls4ml-venv}"
 PYTHON="${PYTHON:-python3}"
-PINS=(hls4ml==1.3.0 keras==3.15.1 quantizers==1.2.2 "jax[cpu]" numpy)
+PINS=(hls4ml==1.3.0 keras==3.15.1 quantizers==1.2.2 "jax[cpu]==0.10.2" numpy==2.4.6)
 STAMP_TEXT="pins: ${PINS[*]}"
 STAMP="$VENV/.mlp2rtl-peer-stamp"
+
+mkdir -p "$(dirname "$VENV")"
+if command -v flock >/dev/null; then
+    exec 9>"$VENV.lock"
+    flock 9
+fi
 
 if [[ -f "$STAMP" && "$(cat "$STAMP")" == "$STAMP_TEXT" && -x "$VENV/bin/python" ]]; then
     echo "$VENV/bin/python"
@@ -26,7 +33,18 @@ command -v g++ >/dev/null || { echo "setup.sh: g++ not found (hls4ml's C simulat
 echo "setup.sh: creating $VENV (${PINS[*]})" >&2
 rm -rf "$VENV"
 mkdir -p "$(dirname "$VENV")"
-"$PYTHON" -m venv "$VENV"
+if ! "$PYTHON" -m venv "$VENV" >&2; then
+    # Debian's python3 keeps venv in a package of its own
+    if [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null; then
+        echo "setup.sh: installing python3-venv" >&2
+        rm -rf "$VENV"
+        apt-get update -qq >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >&2
+        "$PYTHON" -m venv "$VENV" >&2
+    else
+        echo "setup.sh: $PYTHON cannot make a venv (on Debian: apt-get install python3-venv)" >&2
+        exit 3
+    fi
+fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
 "$VENV/bin/python" -m pip install --quiet "${PINS[@]}" >&2
 KERAS_BACKEND=jax "$VENV/bin/python" -c 'import hls4ml, keras, numpy' >&2
