@@ -395,7 +395,11 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
     };
     let s = crate::verif::verify(&net, &art.sched.dp, &art.verilog, &opts)?;
     let ns = 1000.0 / a.hw.clock_mhz;
-    let build = if s.cached { "build cached".to_string() } else { format!("{:.1} s build", s.build_seconds) };
+    let build = if s.cached {
+        "build cached".to_string()
+    } else {
+        format!("{:.1} s build", s.build_seconds)
+    };
     println!(
         "verify {}: {} vectors, {} mismatches, latency {} cycles ({:.1} ns), II {} ({:.2} M vectors/s at {} MHz); {}, {}, {:.1} s run",
         net.name,
