@@ -14,10 +14,7 @@ fn have(tool: &str, arg: &str) -> bool {
         .unwrap_or(false)
 }
 
-// Ignored for now: the committed cost model is outside ±15% on flip-flops for the paper models
-// (DSP-packed registers) and on several small cases; run it with `cargo test -- --ignored`.
 #[test]
-#[ignore]
 fn estimate_matches_yosys_on_quick_cases() {
     let in_ci = std::env::var("CI").map(|v| v == "true").unwrap_or(false);
     for (tool, arg) in [("yosys", "-V"), ("python3", "--version")] {
