@@ -11,6 +11,23 @@ use mlp2rtl::reference::Reference;
 use std::time::Instant;
 
 fn main() {
+    // MLP2RTL_BENCH=interp runs only the interpreter figures (for profiling)
+    let only_interp = std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp");
+    let opts = LoadOptions::default();
+    let mut state = 0x9e3779b97f4a7c15u64;
+    let hw = HwArgs {
+        target: Some("zynq7020".into()),
+        clock_mhz: 200.0,
+        objective: "latency".into(),
+        ..Default::default()
+    };
+    if !only_interp {
+        others(&opts, &hw, &mut state);
+    }
+    interpreter(&opts, &hw, &mut state);
+}
+
+fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
     let text =
         std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
     let opts = LoadOptions::default();
@@ -30,43 +47,36 @@ fn main() {
     let net = load_str(&text, "models/f1tenth.json", &opts).unwrap();
     let r = Reference::new(&net);
     let f = net.input.fmt;
-    let mut state = 0x9e3779b97f4a7c15u64;
     let vectors: Vec<Vec<i128>> = (0..4096)
         .map(|_| {
             (0..net.input.size)
                 .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    f.min_raw() + (state as i128).rem_euclid(f.max_raw() - f.min_raw() + 1)
+                    *state ^= *state << 13;
+                    *state ^= *state >> 7;
+                    *state ^= *state << 17;
+                    f.min_raw() + (*state as i128).rem_euclid(f.max_raw() - f.min_raw() + 1)
                 })
                 .collect()
         })
         .collect();
     let reps = 100;
-    let t = Instant::now();
+    let t = thread_cpu_seconds();
     let mut sink = 0i128;
     for _ in 0..reps {
         for x in &vectors {
             sink ^= r.eval(x)[0];
         }
     }
-    let secs = t.elapsed().as_secs_f64();
+    let secs = thread_cpu_seconds() - t;
     std::hint::black_box(sink);
     println!(
-        "reference throughput on f1tenth: {:.0} vectors/s on one core (target ≥ 200000)",
+        "reference throughput on f1tenth: {:.0} vectors per second of CPU time, one core (target ≥ 200000)",
         (reps * vectors.len()) as f64 / secs
     );
 
     // compile (schedule + build + estimate + emit, in memory)
-    let hw = HwArgs {
-        target: Some("zynq7020".into()),
-        clock_mhz: 200.0,
-        objective: "latency".into(),
-        ..Default::default()
-    };
     let t = Instant::now();
-    let a = mlp2rtl::cmd::build_artifacts(&net, &hw).unwrap();
+    let a = mlp2rtl::cmd::build_artifacts(&net, hw).unwrap();
     println!(
         "compile f1tenth.json (zynq7020, defaults): {:.3} s (target < 1 s), {} files, latency {} cycles",
         t.elapsed().as_secs_f64(),
@@ -74,27 +84,59 @@ fn main() {
         a.sched.dp.latency
     );
     println!("peak memory so far: {} MB (target < 200 MB)", peak_rss_mb());
+}
 
-    // interpreter throughput on cartpole
-    let ctext = std::fs::read_to_string("models/cartpole.json").unwrap();
-    let cnet = load_str(&ctext, "models/cartpole.json", &opts).unwrap();
-    let ca = mlp2rtl::cmd::build_artifacts(&cnet, &hw).unwrap();
-    let dp = &ca.sched.dp;
-    let events: Vec<mlp2rtl::sim::Event> = (0..2000)
-        .map(|k| mlp2rtl::sim::Event::Vector {
-            gap: 0,
-            data: vec![(k % 1000) as i128 - 500; cnet.input.size],
-        })
-        .collect();
-    let t = Instant::now();
-    let outs = mlp2rtl::sim::run_stream(dp, &events, |_, _| {});
-    let secs = t.elapsed().as_secs_f64();
-    println!(
-        "interpreter on cartpole: {:.0} vectors/s, {:.0} cycles/s ({} outputs)",
-        outs.len() as f64 / secs,
-        (outs.len() as f64 * dp.ii as f64) / secs,
-        outs.len()
-    );
+fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
+    let scale: usize = std::env::var("MLP2RTL_BENCH_SCALE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+
+    // interpreter throughput (one core, vectors back to back)
+    for (path, nvec) in [
+        ("models/cartpole.json", 400 * scale),
+        ("models/f1tenth.json", 2000 * scale),
+    ] {
+        let text = std::fs::read_to_string(path).unwrap();
+        let net = load_str(&text, path, opts).unwrap();
+        let a = mlp2rtl::cmd::build_artifacts(&net, hw).unwrap();
+        let dp = &a.sched.dp;
+        let f = net.input.fmt;
+        let events: Vec<mlp2rtl::sim::Event> = (0..nvec)
+            .map(|_| mlp2rtl::sim::Event::Vector {
+                gap: 0,
+                data: (0..net.input.size)
+                    .map(|_| {
+                        *state ^= *state << 13;
+                        *state ^= *state >> 7;
+                        *state ^= *state << 17;
+                        f.min_raw() + (*state as i128).rem_euclid(f.max_raw() - f.min_raw() + 1)
+                    })
+                    .collect(),
+            })
+            .collect();
+        let cpu0 = thread_cpu_seconds();
+        let outs = mlp2rtl::sim::run_stream(dp, &events, |_, _| {});
+        let secs = thread_cpu_seconds() - cpu0;
+        println!(
+            "interpreter on {}: {:.0} vectors/s, {:.0} cycles/s per second of CPU time (II {}, {} nodes, {} outputs)",
+            net.name,
+            outs.len() as f64 / secs,
+            (outs.len() as f64 * dp.ii as f64) / secs,
+            dp.ii,
+            dp.graph.node_count(),
+            outs.len()
+        );
+    }
+}
+
+/// CPU time of the calling thread (so the figure does not depend on what else the machine runs).
+fn thread_cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map(|ns| ns * 1e-9)
+        .unwrap_or(0.0)
 }
 
 fn peak_rss_mb() -> u64 {

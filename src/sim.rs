@@ -3,7 +3,7 @@
 //! every output bit and the cycle at which out_valid rises.
 
 use crate::hw::{Datapath, NodeId, Op};
-use crate::quant::{cast, table_index, wrap_bits};
+use crate::quant::{Format, cast, table_index};
 
 /// What drives the module in one cycle.
 #[derive(Clone, Debug, Default)]
@@ -21,216 +21,711 @@ pub struct Observe {
     pub out_data: Vec<i128>,
 }
 
-pub struct Sim<'a> {
+/// The machine word the interpreter computes in: i64 when every value of the datapath fits
+/// (almost always), i128 otherwise. Adders and multipliers wrap modulo 2^BITS and are then
+/// sign- or zero-extended from the node's width, which equals wrapping at the node's width.
+pub trait Word: Copy + Eq + Ord + Default + std::fmt::Debug + 'static {
+    const BITS: u32;
+    const MIN: Self;
+    const MAX: Self;
+    fn of(v: i128) -> Self;
+    fn wide(self) -> i128;
+    fn wadd(self, o: Self) -> Self;
+    fn wsub(self, o: Self) -> Self;
+    fn wmul(self, o: Self) -> Self;
+    /// self << s, or 0 when s ≥ BITS (all bits shifted out modulo 2^BITS)
+    fn shl(self, s: u32) -> Self;
+    /// arithmetic right shift by 0 < d < BITS
+    fn sar(self, d: u32) -> Self;
+    /// keeps the low BITS − ext bits and extends them
+    fn ext(self, ext: u32, signed: bool) -> Self;
+}
+
+macro_rules! word {
+    ($t:ty, $u:ty) => {
+        impl Word for $t {
+            const BITS: u32 = <$t>::BITS;
+            const MIN: Self = <$t>::MIN;
+            const MAX: Self = <$t>::MAX;
+            #[inline(always)]
+            fn of(v: i128) -> Self {
+                v as $t
+            }
+            #[inline(always)]
+            fn wide(self) -> i128 {
+                self as i128
+            }
+            #[inline(always)]
+            fn wadd(self, o: Self) -> Self {
+                self.wrapping_add(o)
+            }
+            #[inline(always)]
+            fn wsub(self, o: Self) -> Self {
+                self.wrapping_sub(o)
+            }
+            #[inline(always)]
+            fn wmul(self, o: Self) -> Self {
+                self.wrapping_mul(o)
+            }
+            #[inline(always)]
+            fn shl(self, s: u32) -> Self {
+                if s >= <$t>::BITS { 0 } else { self << s }
+            }
+            #[inline(always)]
+            fn sar(self, d: u32) -> Self {
+                self >> d
+            }
+            #[inline(always)]
+            fn ext(self, ext: u32, signed: bool) -> Self {
+                if ext == 0 {
+                    self
+                } else if signed {
+                    (self << ext) >> ext
+                } else {
+                    ((self as $u) << ext >> ext) as $t
+                }
+            }
+        }
+    };
+}
+word!(i64, u64);
+word!(i128, u128);
+
+/// One combinational operation of the flattened datapath, in evaluation order. Operand lists
+/// (adder terms, mux cases, taps) live in shared flat arrays, so a cycle is one pass over plain
+/// data with no allocation.
+#[derive(Clone, Debug)]
+enum K<W> {
+    Input(u32),
+    Const(W),
+    /// terms[t0..t1]
+    Add(u32, u32),
+    Mul(u32, u32),
+    /// (src, index into `casts`): the general cast of the spec
+    Cast(u32, u32),
+    /// (src, index into `fast`): a cast that is a floor or round-half-up shift, then wrap or
+    /// saturate, with no intermediate overflow in the word
+    CastFast(u32, u32),
+    Clamp(u32, W, W),
+    TableIndex(u32, i32, usize),
+    RangeIndex(u32, W, W),
+    /// (first tap, count)
+    Phase(u32, u32),
+    /// first case in `cases`, default (u32::MAX: none), offset of its tap → case map in `muxmap`
+    Mux(u32, u32, u32),
+}
+
+#[derive(Clone, Debug)]
+struct Ins<W> {
+    k: K<W>,
+    dst: u32,
+    /// shift that sign- or zero-extends a wrapping result to the node's width (0: none)
+    ext: u32,
+    signed: bool,
+}
+
+/// (src, shift, negate)
+#[derive(Clone, Copy, Debug)]
+struct FlatTerm {
+    src: u32,
+    shift: u32,
+    neg: bool,
+}
+
+/// A cast reduced to word arithmetic: v ← (src + add) >> right << left, then in [lo, hi] or
+/// wrapped to `bits` (ext) or saturated.
+#[derive(Clone, Copy, Debug)]
+struct FastCast<W> {
+    right: u32,
+    left: u32,
+    add: W,
+    lo: W,
+    hi: W,
+    wrap: bool,
+    ext: u32,
+    signed: bool,
+}
+
+/// A sequential element: q ← src (a register) or q ← rom[src] (a ROM), when taps[t0..t1] (or
+/// always when `always`).
+#[derive(Clone, Debug)]
+struct SeqEl {
+    dst: u32,
+    src: u32,
+    always: bool,
+    t0: u32,
+    t1: u32,
+    /// index into `roms` (u32::MAX: a register)
+    rom: u32,
+}
+
+fn csr(lists: Vec<Vec<u32>>) -> (Vec<u32>, Vec<u32>) {
+    let mut off = Vec::with_capacity(lists.len() + 1);
+    let mut flat = Vec::new();
+    off.push(0);
+    for mut l in lists {
+        l.sort_unstable();
+        l.dedup();
+        flat.extend(l);
+        off.push(flat.len() as u32);
+    }
+    (off, flat)
+}
+
+/// Whether every value the datapath can hold fits in W (signed widths ≤ BITS, unsigned < BITS,
+/// constants, bounds and ROM words in range).
+fn fits<W: Word>(dp: &Datapath) -> bool {
+    let ok = |v: i128| W::of(v).wide() == v;
+    dp.graph.node_weights().all(|n| {
+        let width_ok = if n.signed {
+            n.width <= W::BITS
+        } else {
+            n.width < W::BITS
+        };
+        width_ok
+            && match &n.op {
+                Op::Const { value } => ok(*value),
+                Op::Clamp { lo, hi, .. } => lo.is_none_or(ok) && hi.is_none_or(ok),
+                Op::RangeIndex { lo, hi, .. } => ok(*lo) && ok(*hi),
+                Op::Rom { data, .. } => data.iter().all(|&d| ok(d)),
+                _ => true,
+            }
+    })
+}
+
+/// The fast form of `cast(src, from_frac, fmt)` for a source of `src_width` bits, when there is
+/// one (Trn or Rnd, Wrap or Sat, all in range of W).
+fn fast_cast<W: Word>(src_width: u32, from_frac: i32, fmt: &Format) -> Option<FastCast<W>> {
+    use crate::quant::{Overflow, Rounding};
+    if fmt.bits >= W::BITS || src_width + 2 >= W::BITS {
+        return None;
+    }
+    let wrap = match fmt.overflow {
+        Overflow::Wrap => true,
+        Overflow::Sat => false,
+        _ => return None,
+    };
+    let d = from_frac as i64 - fmt.frac() as i64;
+    let (right, left, add) = if d > 0 {
+        let d = d as u32;
+        if d >= W::BITS - 1 {
+            return None;
+        }
+        let add = match fmt.rounding {
+            Rounding::Trn => 0,
+            Rounding::Rnd => 1i128 << (d - 1),
+            _ => return None,
+        };
+        (d, 0, add)
+    } else {
+        let s = (-d) as u32;
+        if src_width + s + 2 >= W::BITS {
+            return None;
+        }
+        (0, s, 0)
+    };
+    Some(FastCast {
+        right,
+        left,
+        add: W::of(add),
+        lo: W::of(fmt.min_raw()),
+        hi: W::of(fmt.max_raw()),
+        wrap,
+        ext: W::BITS - fmt.bits,
+        signed: fmt.signed,
+    })
+}
+
+pub struct Core<'a, W: Word> {
     dp: &'a Datapath,
-    order: Vec<NodeId>,
-    seq: Vec<NodeId>,
-    val: Vec<i128>,
-    /// vp[k] for k = 1..=max_tap (index 0 unused: tap 0 is the accept of this cycle)
+    ins: Vec<Ins<W>>,
+    terms: Vec<FlatTerm>,
+    /// the source of each mux case
+    cases: Vec<u32>,
+    casts: Vec<(i32, Format)>,
+    fast: Vec<FastCast<W>>,
+    muxmap: Vec<u32>,
+    /// the taps high in this cycle (one per vector in flight)
+    high: Vec<u32>,
+    roms: Vec<Vec<W>>,
+    seq: Vec<SeqEl>,
+    /// sequential elements without an enable whose source changed since they last sampled
+    pend: Vec<u32>,
+    pend_flag: Vec<bool>,
+    /// always-enabled sequential readers of each node: su[suo[n]..suo[n+1]]
+    suo: Vec<u32>,
+    su: Vec<u32>,
+    /// sequential elements enabled by tap k: ts[tso[k]..tso[k+1]]
+    tso: Vec<u32>,
+    ts: Vec<u32>,
+    /// the cycle (+1) in which each sequential element last sampled (dedupe across its taps)
+    stamp: Vec<u64>,
+    next: Vec<(u32, W)>,
+    val: Vec<W>,
+    /// the output port as the last step showed it (before its clock edge)
+    out_buf: Vec<i128>,
+    /// vp[k] for k = 1..=max_tap (index 0: the accept of this cycle, set during a step)
     vp: Vec<bool>,
-    pub cycle: u64,
-    /// event-driven evaluation: a combinational node is recomputed only when something it reads
-    /// changed (its value is then the same as a full evaluation would give)
-    dirty: Vec<bool>,
-    /// combinational readers of each node
-    users: Vec<Vec<u32>>,
-    /// combinational nodes that read tap k (muxes, phase encoders)
-    tap_users: Vec<Vec<u32>>,
+    cycle: u64,
+    /// event-driven evaluation: an instruction runs only when something it reads changed (its
+    /// value is then the same as a full evaluation would give); one bit per instruction
+    dirty: Vec<u64>,
+    /// position in `ins` of each node (u32::MAX: not combinational)
+    pos: Vec<u32>,
+    /// combinational readers of each node, as positions in `ins`: users[uo[n]..uo[n+1]]
+    uo: Vec<u32>,
+    users: Vec<u32>,
+    /// instructions that read tap k: tu[tuo[k]..tuo[k+1]]
+    tu: Vec<u32>,
+    tuo: Vec<u32>,
     prev_taps: Vec<bool>,
     prev_in: Vec<i128>,
+    in_word: Vec<W>,
     inputs: Vec<u32>,
+    outputs: Vec<u32>,
+}
+
+/// The cycle-accurate interpreter of one datapath.
+pub enum Sim<'a> {
+    Narrow(Box<Core<'a, i64>>),
+    Wide(Box<Core<'a, i128>>),
 }
 
 impl<'a> Sim<'a> {
     pub fn new(dp: &'a Datapath) -> Sim<'a> {
-        let order: Vec<NodeId> = dp
-            .comb_order()
-            .into_iter()
-            .filter(|&n| !dp.graph[n].op.is_sequential())
-            .collect();
-        let seq: Vec<NodeId> = dp
-            .graph
-            .node_indices()
-            .filter(|&n| dp.graph[n].op.is_sequential())
-            .collect();
-        let taps = dp.max_tap() as usize;
+        if fits::<i64>(dp) {
+            Sim::Narrow(Box::new(Core::new(dp)))
+        } else {
+            Sim::Wide(Box::new(Core::new(dp)))
+        }
+    }
+    pub fn in_ready(&self) -> bool {
+        match self {
+            Sim::Narrow(c) => c.in_ready(),
+            Sim::Wide(c) => c.in_ready(),
+        }
+    }
+    /// Cycles stepped so far.
+    pub fn cycle(&self) -> u64 {
+        match self {
+            Sim::Narrow(c) => c.cycle,
+            Sim::Wide(c) => c.cycle,
+        }
+    }
+    /// Current value of a node (registers: their state; combinational nodes: as of the last step).
+    pub fn value(&self, n: NodeId) -> i128 {
+        match self {
+            Sim::Narrow(c) => c.val[n.index()].wide(),
+            Sim::Wide(c) => c.val[n.index()],
+        }
+    }
+    /// One clock cycle: evaluate the combinational logic under `d`, report what the ports show,
+    /// then apply the clock edge.
+    pub fn step(&mut self, d: &Drive) -> Observe {
+        let (in_ready, out_valid) = self.step_ports(d);
+        Observe {
+            in_ready,
+            out_valid,
+            out_data: self.out_data().collect(),
+        }
+    }
+    /// The output port's elements as of the last step.
+    pub fn out_data(&self) -> impl Iterator<Item = i128> + '_ {
+        match self {
+            Sim::Narrow(c) => c.out_buf.iter().copied(),
+            Sim::Wide(c) => c.out_buf.iter().copied(),
+        }
+    }
+    /// `step` without building an `Observe`: returns (in_ready, out_valid); the outputs are
+    /// `out_data()`.
+    pub fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
+        match self {
+            Sim::Narrow(c) => c.step_ports(d),
+            Sim::Wide(c) => c.step_ports(d),
+        }
+    }
+}
+
+impl<'a, W: Word> Core<'a, W> {
+    fn new(dp: &'a Datapath) -> Core<'a, W> {
         let n = dp.graph.node_count();
+        let max_tap = dp.max_tap() as usize;
+        let ix = |id: NodeId| id.index() as u32;
+        let mut ins = Vec::new();
+        let mut terms = Vec::new();
+        let mut cases = Vec::new();
+        let mut taps = Vec::new();
+        let mut casts = Vec::new();
+        let mut fast = Vec::new();
+        let mut muxmap: Vec<u32> = Vec::new();
+        let mut roms: Vec<Vec<W>> = Vec::new();
+        let mut seq = Vec::new();
+        let mut pos = vec![u32::MAX; n];
+        let push_taps = |taps: &mut Vec<u32>, t: &[u32]| {
+            let t0 = taps.len() as u32;
+            taps.extend_from_slice(t);
+            (t0, taps.len() as u32)
+        };
+        let bound = |b: &Option<i128>, dflt: W| b.map(W::of).unwrap_or(dflt);
+        for id in dp.comb_order() {
+            let node = &dp.graph[id];
+            let k = match &node.op {
+                Op::Input { elem } => K::Input(*elem as u32),
+                Op::Const { value } => K::Const(W::of(*value)),
+                Op::Add { terms: ts } => {
+                    let t0 = terms.len() as u32;
+                    terms.extend(ts.iter().map(|t| FlatTerm {
+                        src: ix(t.src),
+                        shift: t.shift,
+                        neg: t.neg,
+                    }));
+                    K::Add(t0, terms.len() as u32)
+                }
+                Op::Mul { a, b } => K::Mul(ix(*a), ix(*b)),
+                Op::Cast {
+                    src,
+                    from_frac,
+                    fmt,
+                } => match fast_cast::<W>(dp.graph[*src].width, *from_frac, fmt) {
+                    Some(f) => {
+                        fast.push(f);
+                        K::CastFast(ix(*src), fast.len() as u32 - 1)
+                    }
+                    None => {
+                        casts.push((*from_frac, *fmt));
+                        K::Cast(ix(*src), casts.len() as u32 - 1)
+                    }
+                },
+                Op::Clamp { src, lo, hi } => {
+                    K::Clamp(ix(*src), bound(lo, W::MIN), bound(hi, W::MAX))
+                }
+                Op::TableIndex { src, shift, size } => K::TableIndex(ix(*src), *shift, *size),
+                Op::RangeIndex { src, lo, hi } => K::RangeIndex(ix(*src), W::of(*lo), W::of(*hi)),
+                Op::Phase { base, n } => K::Phase(*base, *n),
+                Op::Mux { cases: cs, default } => {
+                    let c0 = cases.len() as u32;
+                    cases.extend(cs.iter().map(|c| ix(c.1)));
+                    let m0 = muxmap.len() as u32;
+                    muxmap.extend(std::iter::repeat_n(u32::MAX, max_tap + 1));
+                    for (c, (t, _)) in cs.iter().enumerate().rev() {
+                        for &tap in t {
+                            muxmap[m0 as usize + tap as usize] = c as u32;
+                        }
+                    }
+                    K::Mux(c0, default.map(ix).unwrap_or(u32::MAX), m0)
+                }
+                Op::Rom { .. } | Op::Reg { .. } => continue,
+            };
+            let wraps = matches!(k, K::Add(..) | K::Mul(..));
+            pos[id.index()] = ins.len() as u32;
+            ins.push(Ins {
+                k,
+                dst: ix(id),
+                ext: if wraps && node.width < W::BITS {
+                    W::BITS - node.width
+                } else {
+                    0
+                },
+                signed: node.signed,
+            });
+        }
+        for id in dp.graph.node_indices() {
+            let (src, en, rom) = match &dp.graph[id].op {
+                Op::Reg { src, en } => (*src, en, u32::MAX),
+                Op::Rom { addr, data, en, .. } => {
+                    roms.push(data.iter().map(|&d| W::of(d)).collect());
+                    (*addr, en, roms.len() as u32 - 1)
+                }
+                _ => continue,
+            };
+            let (t0, t1) = match en {
+                Some(t) => push_taps(&mut taps, t),
+                None => (0, 0),
+            };
+            seq.push(SeqEl {
+                dst: ix(id),
+                src: ix(src),
+                always: en.is_none(),
+                t0,
+                t1,
+                rom,
+            });
+        }
         let mut users = vec![Vec::new(); n];
-        let mut tap_users = vec![Vec::new(); taps + 1];
+        let mut tap_users = vec![Vec::new(); max_tap + 1];
         for id in dp.graph.node_indices() {
             let op = &dp.graph[id].op;
             if op.is_sequential() {
                 continue;
             }
+            let p = pos[id.index()];
             for s in op.sources() {
-                users[s.index()].push(id.index() as u32);
+                users[s.index()].push(p);
             }
             for t in op.taps() {
-                tap_users[t as usize].push(id.index() as u32);
+                tap_users[t as usize].push(p);
             }
         }
-        Sim {
+        let mut tap_seq = vec![Vec::new(); max_tap + 1];
+        let mut always = Vec::new();
+        let mut seq_users = vec![Vec::new(); n];
+        for (k, el) in seq.iter().enumerate() {
+            if el.always {
+                always.push(k as u32);
+                seq_users[el.src as usize].push(k as u32);
+            } else {
+                for &t in &taps[el.t0 as usize..el.t1 as usize] {
+                    tap_seq[t as usize].push(k as u32);
+                }
+            }
+        }
+        let (tso, ts) = csr(tap_seq);
+        let (suo, su) = csr(seq_users);
+        let (uo, users) = csr(users);
+        let (tuo, tu) = csr(tap_users);
+        let inputs: Vec<u32> = dp
+            .graph
+            .node_indices()
+            .filter(|&i| matches!(dp.graph[i].op, Op::Input { .. }))
+            .map(|i| i.index() as u32)
+            .collect();
+        Core {
             dp,
-            order,
-            seq,
-            val: vec![0; n],
-            vp: vec![false; taps + 1],
-            cycle: 0,
-            dirty: vec![true; n],
-            users,
-            tap_users,
-            prev_taps: vec![false; taps + 1],
-            prev_in: Vec::new(),
-            inputs: dp
-                .graph
-                .node_indices()
-                .filter(|&i| matches!(dp.graph[i].op, Op::Input { .. }))
-                .map(|i| i.index() as u32)
+            next: Vec::with_capacity(seq.len()),
+            pend_flag: vec![true; seq.len()],
+            pend: always,
+            suo,
+            su,
+            tso,
+            ts,
+            stamp: vec![0; seq.len()],
+            out_buf: vec![0; dp.outputs.len()],
+            dirty: (0..ins.len().div_ceil(64))
+                .map(|w| {
+                    let left = ins.len() - w * 64;
+                    if left >= 64 {
+                        u64::MAX
+                    } else {
+                        (1u64 << left) - 1
+                    }
+                })
                 .collect(),
+            ins,
+            terms,
+            cases,
+            casts,
+            fast,
+            muxmap,
+            high: Vec::with_capacity(max_tap + 1),
+            roms,
+            seq,
+            val: vec![W::default(); n],
+            vp: vec![false; max_tap + 1],
+            cycle: 0,
+            pos,
+            uo,
+            users,
+            tuo,
+            tu,
+            prev_taps: vec![false; max_tap + 1],
+            prev_in: Vec::new(),
+            in_word: vec![W::default(); dp.n_in],
+            inputs,
+            outputs: dp.outputs.iter().map(|&o| ix(o)).collect(),
         }
     }
 
-    fn tap(&self, t: u32, accept: bool) -> bool {
-        if t == 0 { accept } else { self.vp[t as usize] }
-    }
-
-    fn any(&self, taps: &[u32], accept: bool) -> bool {
-        taps.iter().any(|&t| self.tap(t, accept))
-    }
-
-    pub fn in_ready(&self) -> bool {
+    fn in_ready(&self) -> bool {
         (1..self.dp.ii).all(|k| !self.vp[k as usize])
     }
 
-    /// Current value of a node (registers: their state; combinational nodes: as of the last step).
-    pub fn value(&self, n: NodeId) -> i128 {
-        self.val[n.index()]
+    /// Evaluates instruction `i` and marks its readers when its value changed.
+    #[inline(always)]
+    fn eval(&mut self, i: usize) {
+        let ins = &self.ins[i];
+        let val = &self.val;
+        let v = match ins.k {
+            K::Input(e) => self.in_word.get(e as usize).copied().unwrap_or_default(),
+            K::Const(c) => c,
+            K::Add(t0, t1) => {
+                let mut s = W::default();
+                for t in &self.terms[t0 as usize..t1 as usize] {
+                    let x = val[t.src as usize].shl(t.shift);
+                    s = if t.neg { s.wsub(x) } else { s.wadd(x) };
+                }
+                s.ext(ins.ext, ins.signed)
+            }
+            K::Mul(a, b) => val[a as usize]
+                .wmul(val[b as usize])
+                .ext(ins.ext, ins.signed),
+            K::CastFast(src, c) => {
+                let f = &self.fast[c as usize];
+                let mut q = val[src as usize];
+                if f.right > 0 {
+                    q = q.wadd(f.add).sar(f.right);
+                }
+                q = q.shl(f.left);
+                if q >= f.lo && q <= f.hi {
+                    q
+                } else if f.wrap {
+                    q.ext(f.ext, f.signed)
+                } else if q < f.lo {
+                    f.lo
+                } else {
+                    f.hi
+                }
+            }
+            K::Cast(src, c) => {
+                let (ff, ref fmt) = self.casts[c as usize];
+                W::of(cast(val[src as usize].wide(), ff, fmt))
+            }
+            K::Clamp(src, lo, hi) => val[src as usize].clamp(lo, hi),
+            K::TableIndex(src, shift, size) => {
+                W::of(table_index(val[src as usize].wide(), shift, size) as i128)
+            }
+            K::RangeIndex(src, lo, hi) => val[src as usize].clamp(lo, hi).wsub(lo),
+            K::Phase(base, n) => W::of(
+                self.high
+                    .iter()
+                    .filter(|&&t| t >= base && t < base + n)
+                    .map(|&t| t - base)
+                    .min()
+                    .unwrap_or(0) as i128,
+            ),
+            K::Mux(c0, dflt, m0) => {
+                let map = &self.muxmap[m0 as usize..];
+                let hit = self
+                    .high
+                    .iter()
+                    .map(|&t| map[t as usize])
+                    .min()
+                    .unwrap_or(u32::MAX);
+                if hit != u32::MAX {
+                    val[self.cases[(c0 + hit) as usize] as usize]
+                } else if dflt != u32::MAX {
+                    val[dflt as usize]
+                } else {
+                    W::default()
+                }
+            }
+        };
+        let dst = ins.dst as usize;
+        if self.val[dst] != v {
+            self.val[dst] = v;
+            self.mark_users(dst);
+        }
     }
 
-    /// One clock cycle: evaluate the combinational logic under `d`, report what the ports show,
-    /// then apply the clock edge.
-    pub fn step(&mut self, d: &Drive) -> Observe {
+    /// What sequential element `e` takes at this clock edge.
+    #[inline(always)]
+    fn sample(&self, e: usize) -> (u32, W) {
+        let s = &self.seq[e];
+        let a = self.val[s.src as usize];
+        let v = if s.rom == u32::MAX {
+            a
+        } else {
+            usize::try_from(a.wide())
+                .ok()
+                .and_then(|a| self.roms[s.rom as usize].get(a))
+                .copied()
+                .unwrap_or_default()
+        };
+        (s.dst, v)
+    }
+
+    #[inline(always)]
+    fn mark_users(&mut self, node: usize) {
+        let (a, b) = (self.uo[node] as usize, self.uo[node + 1] as usize);
+        for &u in &self.users[a..b] {
+            let u = u as usize;
+            self.dirty[u >> 6] |= 1 << (u & 63);
+        }
+        let (a, b) = (self.suo[node] as usize, self.suo[node + 1] as usize);
+        for &e in &self.su[a..b] {
+            if !self.pend_flag[e as usize] {
+                self.pend_flag[e as usize] = true;
+                self.pend.push(e);
+            }
+        }
+    }
+
+    fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
         let in_ready = self.in_ready() && !d.rst;
         let accept = d.in_valid && in_ready && !d.rst;
-        let dp = self.dp;
+        // tap 0 is this cycle's accept
+        self.vp[0] = accept;
         // what changed since the last cycle: the inputs and the taps
         if d.in_data != self.prev_in {
-            for &i in &self.inputs {
-                self.dirty[i as usize] = true;
-            }
             self.prev_in.clone_from(&d.in_data);
+            for (k, w) in self.in_word.iter_mut().enumerate() {
+                *w = W::of(d.in_data.get(k).copied().unwrap_or(0));
+            }
+            for k in 0..self.inputs.len() {
+                let p = self.pos[self.inputs[k] as usize] as usize;
+                self.dirty[p >> 6] |= 1 << (p & 63);
+            }
         }
+        self.high.clear();
         for t in 0..self.prev_taps.len() {
-            let now = self.tap(t as u32, accept);
+            let now = self.vp[t];
+            if now {
+                self.high.push(t as u32);
+            }
             if now != self.prev_taps[t] {
                 self.prev_taps[t] = now;
-                for &u in &self.tap_users[t] {
-                    self.dirty[u as usize] = true;
+                for j in self.tuo[t] as usize..self.tuo[t + 1] as usize {
+                    let u = self.tu[j] as usize;
+                    self.dirty[u >> 6] |= 1 << (u & 63);
                 }
             }
         }
-        for i in 0..self.order.len() {
-            let n = self.order[i];
-            if !std::mem::replace(&mut self.dirty[n.index()], false) {
-                continue;
+        // instructions in order: evaluating one sets only bits of later ones (its readers come
+        // later in the order), so re-reading the word after each visits every dirty one once
+        for w in 0..self.dirty.len() {
+            loop {
+                let bits = self.dirty[w];
+                if bits == 0 {
+                    break;
+                }
+                let b = bits.trailing_zeros() as usize;
+                self.dirty[w] = bits & !(1u64 << b);
+                self.eval((w << 6) | b);
             }
-            let node = &dp.graph[n];
-            let v = match &node.op {
-                Op::Input { elem } => d.in_data.get(*elem).copied().unwrap_or(0),
-                Op::Const { value } => *value,
-                Op::Add { terms } => {
-                    let mut s: i128 = 0;
-                    for t in terms {
-                        let x = self.val[t.src.index()].wrapping_shl(t.shift);
-                        s = if t.neg {
-                            s.wrapping_sub(x)
-                        } else {
-                            s.wrapping_add(x)
-                        };
-                    }
-                    wrap_bits(s, node.width, node.signed)
-                }
-                Op::Mul { a, b } => wrap_bits(
-                    self.val[a.index()].wrapping_mul(self.val[b.index()]),
-                    node.width,
-                    node.signed,
-                ),
-                Op::Cast {
-                    src,
-                    from_frac,
-                    fmt,
-                } => cast(self.val[src.index()], *from_frac, fmt),
-                Op::Clamp { src, lo, hi } => {
-                    let mut v = self.val[src.index()];
-                    if let Some(l) = lo {
-                        v = v.max(*l);
-                    }
-                    if let Some(h) = hi {
-                        v = v.min(*h);
-                    }
-                    v
-                }
-                Op::TableIndex { src, shift, size } => {
-                    table_index(self.val[src.index()], *shift, *size) as i128
-                }
-                Op::RangeIndex { src, lo, hi } => self.val[src.index()].clamp(*lo, *hi) - lo,
-                Op::Phase { base, n } => {
-                    (0..*n).find(|p| self.tap(base + p, accept)).unwrap_or(0) as i128
-                }
-                Op::Mux { cases, default } => {
-                    let hit = cases.iter().find(|c| self.any(&c.0, accept));
-                    match (hit, default) {
-                        (Some(c), _) => self.val[c.1.index()],
-                        (None, Some(dflt)) => self.val[dflt.index()],
-                        (None, None) => 0,
-                    }
-                }
-                Op::Rom { .. } | Op::Reg { .. } => unreachable!(),
-            };
-            if self.val[n.index()] != v {
-                self.val[n.index()] = v;
-                for &u in &self.users[n.index()] {
-                    self.dirty[u as usize] = true;
+        }
+        let out_valid = self.vp[self.dp.latency as usize];
+        for k in 0..self.outputs.len() {
+            self.out_buf[k] = self.val[self.outputs[k] as usize].wide();
+        }
+        // clock edge: every sequential element that samples reads the old values, then all
+        // update at once
+        let mut next = std::mem::take(&mut self.next);
+        next.clear();
+        let mut pend = std::mem::take(&mut self.pend);
+        for &e in &pend {
+            self.pend_flag[e as usize] = false;
+            next.push(self.sample(e as usize));
+        }
+        pend.clear();
+        self.pend = pend;
+        let stamp = self.cycle + 1;
+        for h in 0..self.high.len() {
+            let t = self.high[h] as usize;
+            for j in self.tso[t] as usize..self.tso[t + 1] as usize {
+                let e = self.ts[j] as usize;
+                if self.stamp[e] != stamp {
+                    self.stamp[e] = stamp;
+                    next.push(self.sample(e));
                 }
             }
         }
-        let out_valid = self.vp[dp.latency as usize];
-        let obs = Observe {
-            in_ready,
-            out_valid,
-            out_data: dp.outputs.iter().map(|&o| self.val[o.index()]).collect(),
-        };
-        // clock edge
-        let mut next: Vec<(usize, i128)> = Vec::with_capacity(self.seq.len());
-        for &n in &self.seq {
-            match &dp.graph[n].op {
-                Op::Reg { src, en } => {
-                    if en.as_ref().map(|t| self.any(t, accept)).unwrap_or(true) {
-                        next.push((n.index(), self.val[src.index()]));
-                    }
-                }
-                Op::Rom { addr, data, en, .. } => {
-                    if en.as_ref().map(|t| self.any(t, accept)).unwrap_or(true) {
-                        let a = self.val[addr.index()];
-                        let v = usize::try_from(a)
-                            .ok()
-                            .and_then(|a| data.get(a))
-                            .copied()
-                            .unwrap_or(0);
-                        next.push((n.index(), v));
-                    }
-                }
-                _ => unreachable!(),
-            }
-        }
-        for (i, v) in next {
+        for &(i, v) in &next {
+            let i = i as usize;
             if self.val[i] != v {
                 self.val[i] = v;
-                for &u in &self.users[i] {
-                    self.dirty[u as usize] = true;
-                }
+                self.mark_users(i);
             }
         }
+        self.next = next;
         if d.rst {
             self.vp.iter_mut().for_each(|b| *b = false);
         } else {
@@ -242,7 +737,7 @@ impl<'a> Sim<'a> {
             }
         }
         self.cycle += 1;
-        obs
+        (in_ready, out_valid)
     }
 }
 
@@ -282,11 +777,11 @@ pub fn run_stream(
         in_data: vec![0; dp.n_in],
     };
     let mut vec_index = 0usize;
-    let record = |o: Observe, cyc: u64, outs: &mut Vec<Output>| {
-        if o.out_valid {
+    let record = |sim: &Sim, (_, out_valid): (bool, bool), cyc: u64, outs: &mut Vec<Output>| {
+        if out_valid {
             outs.push(Output {
                 cycle: cyc,
-                data: o.out_data,
+                data: sim.out_data().collect(),
             });
         }
     };
@@ -294,9 +789,9 @@ pub fn run_stream(
         match ev {
             Event::Vector { gap, data } => {
                 for _ in 0..*gap {
-                    let c = sim.cycle;
-                    let o = sim.step(&idle);
-                    record(o, c, &mut outs);
+                    let c = sim.cycle();
+                    let o = sim.step_ports(&idle);
+                    record(&sim, o, c, &mut outs);
                 }
                 let d = Drive {
                     rst: false,
@@ -304,10 +799,10 @@ pub fn run_stream(
                     in_data: data.clone(),
                 };
                 loop {
-                    let c = sim.cycle;
+                    let c = sim.cycle();
                     let ready = sim.in_ready();
-                    let o = sim.step(&d);
-                    record(o, c, &mut outs);
+                    let o = sim.step_ports(&d);
+                    record(&sim, o, c, &mut outs);
                     if ready {
                         on_accept(vec_index, c);
                         break;
@@ -317,23 +812,23 @@ pub fn run_stream(
             }
             Event::Reset { gap } => {
                 for _ in 0..*gap {
-                    let c = sim.cycle;
-                    let o = sim.step(&idle);
-                    record(o, c, &mut outs);
+                    let c = sim.cycle();
+                    let o = sim.step_ports(&idle);
+                    record(&sim, o, c, &mut outs);
                 }
-                let c = sim.cycle;
-                let o = sim.step(&Drive {
+                let c = sim.cycle();
+                let o = sim.step_ports(&Drive {
                     rst: true,
                     ..idle.clone()
                 });
-                record(o, c, &mut outs);
+                record(&sim, o, c, &mut outs);
             }
         }
     }
     for _ in 0..dp.latency + 2 {
-        let c = sim.cycle;
-        let o = sim.step(&idle);
-        record(o, c, &mut outs);
+        let c = sim.cycle();
+        let o = sim.step_ports(&idle);
+        record(&sim, o, c, &mut outs);
     }
     outs
 }

@@ -164,3 +164,42 @@ fn corrupted_datapath_is_caught() {
     }
     assert!(bad > 0, "a corrupted constant went unnoticed");
 }
+
+#[test]
+fn wide_values_take_the_128_bit_path() {
+    // 40-bit inputs times 30-bit weights: accumulators beyond 64 bits, so the interpreter must
+    // compute in 128-bit words; its results must still equal the reference's
+    let json = r#"{
+      "format": "mlp2rtl.model/1",
+      "name": "wide_acc",
+      "input": {"size": 3, "quant": "Q40.0"},
+      "layers": [
+        {"type": "dense", "name": "fc1", "units": 2,
+         "weight_quant": "Q30.0", "bias_quant": "Q30.0", "accum_quant": "auto",
+         "result_quant": "ap_fixed<64,64,AP_TRN,AP_WRAP>",
+         "kernel_raw": [[536870911, -536870912], [-123456789, 1], [77, 536870000]],
+         "bias_raw": [5, -7]},
+        {"type": "dense", "name": "fc2", "units": 1,
+         "weight_quant": "Q8.0", "bias_quant": "Q8.0", "accum_quant": "auto",
+         "result_quant": "ap_fixed<60,50,AP_RND,AP_SAT>",
+         "kernel_raw": [[-3], [5]], "bias_raw": [1]}
+      ]
+    }"#;
+    let net = mlp2rtl::model::load_str(json, "wide_acc.json", &LoadOptions::default()).unwrap();
+    let dev = target::find("zynq7020").unwrap();
+    for p in [plan(&net, None, None), plan(&net, Some(1), None)] {
+        let dp = build(&net, &p, dev, 200.0).unwrap();
+        assert!(
+            matches!(mlp2rtl::sim::Sim::new(&dp), mlp2rtl::sim::Sim::Wide(_)),
+            "a datapath with values beyond 64 bits must use the 128-bit interpreter"
+        );
+        check(&net, &p, 300, 11);
+    }
+    // and the usual models use the 64-bit one
+    let net = load("models/cartpole.json");
+    let dp = build(&net, &plan(&net, None, None), dev, 200.0).unwrap();
+    assert!(matches!(
+        mlp2rtl::sim::Sim::new(&dp),
+        mlp2rtl::sim::Sim::Narrow(_)
+    ));
+}

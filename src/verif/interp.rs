@@ -127,13 +127,13 @@ fn run_chunk(
             }
             cur = want;
         }
-        let o = sim.step(&drive);
-        if o.out_valid {
+        let (in_ready, out_valid) = sim.step_ports(&drive);
+        if out_valid {
             outputs.cycles.push(cyc);
-            outputs.data.extend_from_slice(&o.out_data);
+            outputs.data.extend(sim.out_data());
         }
-        if drive.in_valid && o.in_ready != (w & CTL_ACCEPT != 0) {
-            ready_errors.push((cyc, o.in_ready));
+        if drive.in_valid && in_ready != (w & CTL_ACCEPT != 0) {
+            ready_errors.push((cyc, in_ready));
         }
         pending += 1;
         if pending == 4096 {
