@@ -54,6 +54,11 @@ pub enum Command {
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
     Verify(VerifyArgs),
+    /// Run the model in closed loop with a plant (cartpole): the float network (with
+    /// --float-weights), the fixed-point reference and the Verilated generated RTL, side by side
+    /// from the same start; the RTL must equal the reference at every control step. Prints a
+    /// metrics table and writes metrics.txt, trace.csv and plot.svg (see docs/closed-loop.md).
+    ClosedLoop(crate::closed_loop::command::ClosedLoopArgs),
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -193,6 +198,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Verify(a)) => cmd_verify(&a),
+        Some(Command::ClosedLoop(a)) => crate::closed_loop::command::run(&a),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)

@@ -1,5 +1,6 @@
 //! mlp2rtl: compile trained, quantized multilayer perceptrons into bit-exact FPGA hardware.
 pub mod cli;
+pub mod closed_loop;
 pub mod cmd;
 pub mod emit;
 pub mod error;
@@ -7,6 +8,7 @@ pub mod estimate;
 pub mod hw;
 pub mod model;
 pub mod passes;
+pub mod plant;
 pub mod quant;
 pub mod reference;
 pub mod sim;

@@ -22,6 +22,7 @@
 pub mod interp;
 pub mod rtl;
 pub mod schedule;
+pub mod stepper;
 pub mod vectors;
 
 use crate::emit::verilog::VerilogFile;

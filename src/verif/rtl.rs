@@ -536,8 +536,18 @@ pub fn build_verilator(
     files: &[VerilogFile],
     cache_dir: &Path,
 ) -> Result<(PathBuf, bool)> {
+    build_verilator_with(dp, files, cache_dir, &tb_cpp(dp))
+}
+
+/// Builds (or finds in the cache) the design with the C++ testbench `tb`; returns (executable,
+/// cached). The cache key covers the testbench text, so each testbench has its own build.
+pub fn build_verilator_with(
+    dp: &Datapath,
+    files: &[VerilogFile],
+    cache_dir: &Path,
+    tb: &str,
+) -> Result<(PathBuf, bool)> {
     let verilator = find_verilator()?;
-    let tb = tb_cpp(dp);
     let version = tool_version(&verilator);
     let mut parts: Vec<&[u8]> = vec![b"verilator", version.as_bytes(), tb.as_bytes()];
     let flags = format!(
@@ -561,7 +571,7 @@ pub fn build_verilator(
     let tmp = cache_dir.join(unique_name(&format!(".build-{}", dp.name)));
     let srcs = write_sources(&tmp.join("rtl"), files)?;
     let tbp = tmp.join("tb.cpp");
-    std::fs::write(&tbp, &tb).map_err(|e| io_err(&tbp, e))?;
+    std::fs::write(&tbp, tb).map_err(|e| io_err(&tbp, e))?;
     let vlt = tmp.join("build.vlt");
     std::fs::write(&vlt, build_config(dp, files)).map_err(|e| io_err(&vlt, e))?;
     let obj = tmp.join("obj");

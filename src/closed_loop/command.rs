@@ -1,0 +1,299 @@
+//! `mlp2rtl closed-loop`: the command line of closed-loop simulation.
+
+use super::report::{self, RunInfo};
+use super::scenario::Scenario;
+use super::{Controller, FloatNet, Kind, Metrics, Timing, metrics, random_states, simulate};
+use crate::cli::{HwArgs, LoadArgs};
+use crate::error::{Error, ErrorKind, Result};
+use crate::plant::cartpole::{self, Params};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ClosedLoopArgs {
+    pub model: PathBuf,
+    /// The plant (only `cartpole`: the bundled controller's cart and pole, see
+    /// docs/closed-loop.md).
+    #[arg(long, default_value = "cartpole")]
+    pub plant: String,
+    /// Control rate in Hz: the network runs every 1/rate seconds and Q is held in between.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Length of the run in seconds (default: the scenario's, 25 s for the default scenario).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Scenario file (JSON: initial state, targets over time; see docs/closed-loop.md). Default:
+    /// start hanging, keep up, target 0 → +0.1 m at 10 s → −0.1 m at 15 s → 0 at 20 s.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// The network's float weights (float-weights.json: layers of kernel, bias, activation) to
+    /// run the float controller beside the fixed-point ones.
+    #[arg(long)]
+    pub float_weights: Option<PathBuf>,
+    /// Integration step in ms (default: the largest divisor of the control period up to 2 ms).
+    #[arg(long)]
+    pub dt_ms: Option<f64>,
+    /// Leave the RTL out (no Verilator): only the reference (and float) controllers.
+    #[arg(long)]
+    pub no_rtl: bool,
+    /// Also run this many random initial states (seeded by --seed) for 10 s each, keeping the
+    /// pole up at x = 0, with the reference (and float) controllers; report how many are up
+    /// within 6 s.
+    #[arg(long, default_value_t = 0)]
+    pub random_starts: usize,
+    /// Seed of --random-starts.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Exit with status 1 when the RTL (or, with --no-rtl, the reference) misses a pass
+    /// threshold: up within 6 s, RMS angle < 0.2° and |position error| < 1 cm at every hold, no
+    /// bounce, max |x| < 0.19 m (and every random start up within 6 s).
+    #[arg(long)]
+    pub check: bool,
+    /// Output folder for metrics.txt, trace.csv and plot.svg (default
+    /// rtl-out/<name>-closed-loop, beside the compile output rtl-out/<name>).
+    #[arg(long, short = 'o')]
+    pub out: Option<PathBuf>,
+    /// Overwrite an output folder that holds files mlp2rtl did not generate.
+    #[arg(long)]
+    pub force: bool,
+    /// Target device of the RTL (see `mlp2rtl targets`); required unless --no-rtl.
+    #[arg(long, short = 't')]
+    pub target: Option<String>,
+    /// Resource budget (as for compile).
+    #[arg(long)]
+    pub budget: Option<String>,
+    /// Clock in MHz (as for compile); the latency in µs is at this clock.
+    #[arg(long, default_value_t = 200.0)]
+    pub clock_mhz: f64,
+    /// latency or area (as for compile).
+    #[arg(long, default_value = "latency")]
+    pub objective: String,
+    /// With --objective area: the largest latency allowed, in ns.
+    #[arg(long)]
+    pub max_latency_ns: Option<f64>,
+    #[command(flatten)]
+    pub load: LoadArgs,
+}
+
+/// Duration of each random start [s].
+pub const RANDOM_START_DURATION: f64 = 10.0;
+
+/// Summary of the random starts of one controller.
+pub struct StartsSummary {
+    pub kind: Kind,
+    /// Swing-up time per start (None: not up by the end).
+    pub times: Vec<Option<f64>>,
+    pub bounces: usize,
+}
+
+impl StartsSummary {
+    pub fn up_within(&self, limit: f64) -> usize {
+        self.times
+            .iter()
+            .filter(|t| t.map(|t| t <= limit).unwrap_or(false))
+            .count()
+    }
+    pub fn line(&self) -> String {
+        let mut up: Vec<f64> = self.times.iter().flatten().copied().collect();
+        up.sort_by(f64::total_cmp);
+        let med = if up.is_empty() {
+            "-".into()
+        } else {
+            format!("{:.2}", up[up.len() / 2])
+        };
+        let max = if up.len() == self.times.len() && !up.is_empty() {
+            format!("{:.2}", up[up.len() - 1])
+        } else {
+            "never".into()
+        };
+        format!(
+            "{:<10} {}/{} up within {} s (median {} s, max {} s), {} bounce(s)",
+            self.kind.label(),
+            self.up_within(metrics::MAX_SWING_UP),
+            self.times.len(),
+            metrics::MAX_SWING_UP,
+            med,
+            max,
+            self.bounces
+        )
+    }
+}
+
+/// Runs `n` random starts (seeded) with fresh controllers made by `make`.
+pub fn random_starts<'a>(
+    params: &Params,
+    rate_hz: f64,
+    dt: Option<f64>,
+    n: usize,
+    seed: u64,
+    mut make: impl FnMut() -> Vec<Controller<'a>>,
+) -> Result<Vec<StartsSummary>> {
+    let timing = Timing::new(rate_hz, RANDOM_START_DURATION, dt)?;
+    let mut out: Vec<StartsSummary> = Vec::new();
+    for s in random_states(n, seed) {
+        let scen = Scenario::keep_up(s, RANDOM_START_DURATION);
+        let mut ctrls = make();
+        let traces = simulate(params, &timing, &scen, &mut ctrls)?;
+        if out.is_empty() {
+            out = traces
+                .iter()
+                .map(|t| StartsSummary {
+                    kind: t.kind,
+                    times: vec![],
+                    bounces: 0,
+                })
+                .collect();
+        }
+        for (o, t) in out.iter_mut().zip(&traces) {
+            let m = Metrics::of(t, &scen, timing.dt);
+            o.times.push(m.swing_up);
+            o.bounces += m.bounces;
+        }
+    }
+    Ok(out)
+}
+
+pub fn run(a: &ClosedLoopArgs) -> Result<()> {
+    if a.plant != "cartpole" {
+        return Err(Error::new(
+            ErrorKind::Usage,
+            format!("--plant `{}`: the only plant is cartpole", a.plant),
+        ));
+    }
+    let net = crate::cli::load(&a.model, &a.load)?;
+    for w in super::check_cartpole_model(&net)? {
+        eprintln!("warning: {w}");
+    }
+    let params = Params::default();
+    let mut scen = match &a.scenario {
+        Some(p) => Scenario::load(p, &params)?,
+        None => Scenario::default_cartpole(),
+    };
+    if let Some(d) = a.duration {
+        scen.duration = d;
+    }
+    let dt = a.dt_ms.map(|d| d * 1e-3);
+    let timing = Timing::new(a.rate_hz, scen.duration, dt)?;
+    let float = match &a.float_weights {
+        Some(p) => Some(FloatNet::load(p, 7, &cartpole::INPUT_SCALE)?),
+        None => None,
+    };
+    let hw = HwArgs {
+        target: a.target.clone(),
+        budget: a.budget.clone(),
+        clock_mhz: a.clock_mhz,
+        objective: a.objective.clone(),
+        max_latency_ns: a.max_latency_ns,
+        load: a.load.clone(),
+        ..Default::default()
+    };
+    let mut ctrls: Vec<Controller> = Vec::new();
+    if let Some(f) = &float {
+        ctrls.push(Controller::Float(f.clone()));
+    }
+    ctrls.push(Controller::reference(&net));
+    let mut target = None;
+    if !a.no_rtl {
+        if a.target.is_none() {
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!(
+                    "--target is required for the RTL in the loop (one of: {}), or pass --no-rtl",
+                    crate::target::names()
+                ),
+            ));
+        }
+        let art = crate::cmd::build_artifacts(&net, &hw)?;
+        let cache = std::env::current_dir()
+            .unwrap_or_default()
+            .join("rtl-out")
+            .join(".cache");
+        ctrls.push(Controller::rtl(
+            &net,
+            &art.sched.dp,
+            &art.verilog,
+            &cache,
+        )?);
+        target = Some((art.dev.name, a.clock_mhz));
+    }
+    let traces = simulate(&params, &timing, &scen, &mut ctrls)?;
+    drop(ctrls);
+    let ms: Vec<Metrics> = traces
+        .iter()
+        .map(|t| Metrics::of(t, &scen, timing.dt))
+        .collect();
+    let info = RunInfo {
+        model: &net.name,
+        model_hash: &net.hash,
+        plant: "cartpole",
+        timing: &timing,
+        scenario: &scen,
+        target,
+        float_source: float.as_ref().map(|f| f.source.as_str()),
+    };
+    let mut text = report::metrics_text(&info, &traces, &ms);
+    let mut starts_ok = true;
+    if a.random_starts > 0 {
+        let sums = random_starts(&params, a.rate_hz, dt, a.random_starts, a.seed, || {
+            let mut v = Vec::new();
+            if let Some(f) = &float {
+                v.push(Controller::Float(f.clone()));
+            }
+            v.push(Controller::reference(&net));
+            v
+        })?;
+        text.push_str(&format!(
+            "\nrandom starts ({}, seed {}; θ uniform, |θ̇| ≤ 1 rad/s, |x| ≤ 0.1 m, |ẋ| ≤ 0.2 m/s; {} s keeping up at x = 0):\n",
+            a.random_starts, a.seed, RANDOM_START_DURATION
+        ));
+        for s in &sums {
+            text.push_str(&s.line());
+            text.push('\n');
+        }
+        starts_ok = sums
+            .iter()
+            .filter(|s| s.kind == Kind::Reference)
+            .all(|s| s.up_within(metrics::MAX_SWING_UP) == s.times.len());
+    }
+    let csv = report::trace_csv(&timing, &scen, &traces);
+    let svg = report::plot_svg(&info, &traces)
+        .map_err(|e| Error::new(ErrorKind::Io, format!("drawing the plot: {e}")))?;
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("rtl-out").join(format!("{}-closed-loop", net.name)));
+    let files = vec![
+        ("metrics.txt".to_string(), text.clone()),
+        ("trace.csv".to_string(), csv),
+        ("plot.svg".to_string(), svg),
+    ];
+    crate::cmd::write_dir(&dir, &files, a.force)?;
+    print!("{text}");
+    println!(
+        "wrote metrics.txt, trace.csv, plot.svg to {}",
+        dir.display()
+    );
+    if a.check {
+        let pick = traces
+            .iter()
+            .position(|t| t.kind == Kind::Rtl)
+            .or_else(|| traces.iter().position(|t| t.kind == Kind::Reference))
+            .unwrap_or(0);
+        let mut f = ms[pick].failures();
+        if !starts_ok {
+            f.push("a random start is not up within 6 s".into());
+        }
+        if !f.is_empty() {
+            return Err(Error::new(
+                ErrorKind::Mismatch,
+                format!(
+                    "closed loop of `{}`: the {} controller misses the thresholds: {}",
+                    net.name,
+                    traces[pick].kind.label(),
+                    f.join("; ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
