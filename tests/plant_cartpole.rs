@@ -50,8 +50,14 @@ fn energy_is_conserved_without_friction() {
             "E0 {e0:.6} J: max |E − E0| over 10 s {d1:.3e} J at 1 ms, {d2:.3e} J at 0.5 ms, {d3:.3e} J at 0.1 ms"
         );
         assert!(d1 < 0.05 * scale, "error {d1} J at 1 ms (scale {scale} J)");
-        assert!(d2 < 0.6 * d1, "halving the step must about halve the error: {d1} → {d2}");
-        assert!(d3 < 0.15 * d1, "a tenth of the step, a tenth of the error: {d1} → {d3}");
+        assert!(
+            d2 < 0.6 * d1,
+            "halving the step must about halve the error: {d1} → {d2}"
+        );
+        assert!(
+            d3 < 0.15 * d1,
+            "a tenth of the step, a tenth of the error: {d1} → {d3}"
+        );
     }
     // with friction the energy only goes down (u = 0)
     let mut c = Cartpole::new(

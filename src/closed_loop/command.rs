@@ -208,12 +208,7 @@ pub fn run(a: &ClosedLoopArgs) -> Result<()> {
             .unwrap_or_default()
             .join("rtl-out")
             .join(".cache");
-        ctrls.push(Controller::rtl(
-            &net,
-            &art.sched.dp,
-            &art.verilog,
-            &cache,
-        )?);
+        ctrls.push(Controller::rtl(&net, &art.sched.dp, &art.verilog, &cache)?);
         target = Some((art.dev.name, a.clock_mhz));
     }
     let traces = simulate(&params, &timing, &scen, &mut ctrls)?;

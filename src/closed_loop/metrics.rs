@@ -90,8 +90,7 @@ impl Metrics {
                 up_ok(k) && (st[k].x - c.position).abs() <= POSITION_BAND
             });
             let w = ((ERROR_WINDOW / dt).round() as usize).clamp(1, (b - a).div_ceil(2));
-            let err: f64 =
-                st[b - w..b].iter().map(|s| s.x - c.position).sum::<f64>() / w as f64;
+            let err: f64 = st[b - w..b].iter().map(|s| s.x - c.position).sum::<f64>() / w as f64;
             let from = (a + (b - a) / 2).max(reached.unwrap_or(a)).min(b - 1);
             let ms: f64 = st[from..b]
                 .iter()

@@ -53,7 +53,9 @@ impl Timing {
             return usage(format!("--rate-hz {rate_hz}: expected 0.1 to 100000 Hz"));
         }
         if !(duration.is_finite() && duration > 0.0 && duration <= 3600.0) {
-            return usage(format!("--duration {duration}: expected more than 0 and at most 3600 s"));
+            return usage(format!(
+                "--duration {duration}: expected more than 0 and at most 3600 s"
+            ));
         }
         let period = 1.0 / rate_hz;
         let n = match dt {
@@ -153,7 +155,11 @@ impl FloatNet {
         let f: FloatFile = serde_path_to_error::deserialize(de).map_err(|e| {
             Error::new(
                 ErrorKind::Usage,
-                format!("{src}: not a float-weights file: {} (at `{}`)", e.inner(), e.path()),
+                format!(
+                    "{src}: not a float-weights file: {} (at `{}`)",
+                    e.inner(),
+                    e.path()
+                ),
             )
         })?;
         let bad = |m: String| Error::new(ErrorKind::Usage, format!("{src}: {m}"));
@@ -260,7 +266,11 @@ pub fn quantize_inputs(net: &Network, x: &[f64]) -> Vec<i128> {
     x.iter()
         .map(|&v| {
             let r = (v * scale).round_ties_even();
-            if r.is_nan() { 0 } else { r.clamp(lo, hi) as i128 }
+            if r.is_nan() {
+                0
+            } else {
+                r.clamp(lo, hi) as i128
+            }
         })
         .collect()
 }
@@ -407,7 +417,11 @@ pub fn simulate(
         let t = k as f64 * timing.dt;
         let control = k % timing.steps_per_control == 0;
         let (eq, pos) = targets[k];
-        for ((c, p), tr) in ctrls.iter_mut().zip(plants.iter_mut()).zip(traces.iter_mut()) {
+        for ((c, p), tr) in ctrls
+            .iter_mut()
+            .zip(plants.iter_mut())
+            .zip(traces.iter_mut())
+        {
             if control {
                 let x = cartpole::network_inputs(&p.state, eq, pos);
                 let (q, cyc) = c.eval(&x, k / timing.steps_per_control, t)?;
@@ -479,7 +493,13 @@ pub fn check_cartpole_model(net: &Network) -> Result<Vec<String>> {
         ));
     }
     let mut w = Vec::new();
-    for (i, (got, want)) in net.input.names.iter().zip(cartpole::INPUT_NAMES).enumerate() {
+    for (i, (got, want)) in net
+        .input
+        .names
+        .iter()
+        .zip(cartpole::INPUT_NAMES)
+        .enumerate()
+    {
         if got != want {
             w.push(format!(
                 "input {i} of model `{}` is named `{got}`; the cartpole plant feeds it `{want}`",

@@ -20,7 +20,8 @@ pub struct RunInfo<'a> {
 }
 
 fn opt_s(v: Option<f64>) -> String {
-    v.map(|t| format!("{t:.3}")).unwrap_or_else(|| "never".into())
+    v.map(|t| format!("{t:.3}"))
+        .unwrap_or_else(|| "never".into())
 }
 
 fn eq_name(e: f64) -> &'static str {
@@ -279,7 +280,14 @@ pub fn plot_svg(info: &RunInfo, traces: &[Trace]) -> Result<String, String> {
                     .label("target position")
                     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
             }
-            for tr in traces {
+            // the thick reference first, the float and the thin RTL over it
+            let mut order: Vec<&Trace> = traces.iter().collect();
+            order.sort_by_key(|t| match t.kind {
+                Kind::Reference => 0,
+                Kind::Float => 1,
+                Kind::Rtl => 2,
+            });
+            for tr in order {
                 let (c, w) = color(tr.kind);
                 let pts: Vec<(f64, f64)> = idx
                     .iter()
@@ -293,13 +301,27 @@ pub fn plot_svg(info: &RunInfo, traces: &[Trace]) -> Result<String, String> {
                         (i as f64 * timing.dt, v)
                     })
                     .collect();
-                chart
-                    .draw_series(LineSeries::new(pts, c.stroke_width(w)))
-                    .map_err(e)?
-                    .label(legend_label(tr.kind, traces))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
-                    });
+                // θ is drawn in pieces, broken where it wraps from +180° to −180°
+                let mut pieces: Vec<Vec<(f64, f64)>> = vec![vec![]];
+                for p in pts {
+                    let last = pieces.last_mut().expect("one piece");
+                    if last.last().is_some_and(|q| (p.1 - q.1).abs() > 180.0) {
+                        pieces.push(vec![p]);
+                    } else {
+                        last.push(p);
+                    }
+                }
+                for (k, piece) in pieces.into_iter().enumerate() {
+                    let s = chart
+                        .draw_series(LineSeries::new(piece, c.stroke_width(w)))
+                        .map_err(e)?;
+                    if k == 0 {
+                        s.label(legend_label(tr.kind, traces))
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
+                            });
+                    }
+                }
             }
             chart
                 .configure_series_labels()

@@ -120,10 +120,15 @@ impl Scenario {
             .map_err(|e| bad(format!("{} (at `{}`)", e.inner(), e.path())))?;
         let duration = f.duration.unwrap_or(DEFAULT_DURATION);
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(bad(format!("duration {duration}: expected a positive number of seconds")));
+            return Err(bad(format!(
+                "duration {duration}: expected a positive number of seconds"
+            )));
         }
         let i = &f.initial;
-        if ![i.theta, i.theta_d, i.x, i.x_d].iter().all(|v| v.is_finite()) {
+        if ![i.theta, i.theta_d, i.x, i.x_d]
+            .iter()
+            .all(|v| v.is_finite())
+        {
             return Err(bad("initial: every value must be a finite number".into()));
         }
         if i.x.abs() >= params.track_half_length {
@@ -144,7 +149,10 @@ impl Scenario {
             let prev = changes.last().copied();
             match prev {
                 None if t.t != 0.0 => {
-                    return Err(bad(format!("{at}: the first target must be at t = 0 (it is at {} s)", t.t)));
+                    return Err(bad(format!(
+                        "{at}: the first target must be at t = 0 (it is at {} s)",
+                        t.t
+                    )));
                 }
                 Some(p) if t.t <= p.t => {
                     return Err(bad(format!(
@@ -158,7 +166,9 @@ impl Scenario {
                 (Some(e), _) => e,
                 (None, Some(p)) => p.equilibrium,
                 (None, None) => {
-                    return Err(bad(format!("{at}: the first target needs `equilibrium` (1 = up, -1 = down)")));
+                    return Err(bad(format!(
+                        "{at}: the first target needs `equilibrium` (1 = up, -1 = down)"
+                    )));
                 }
             };
             if equilibrium != 1.0 && equilibrium != -1.0 {
