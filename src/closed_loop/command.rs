@@ -9,8 +9,23 @@ use crate::plant::cartpole::{self, Params};
 use clap::Args;
 use std::path::PathBuf;
 
+const EXAMPLES: &str = "\
+Examples:
+  mlp2rtl closed-loop models/cartpole.json --target zynq7020
+  mlp2rtl closed-loop models/cartpole.json --target zynq7020 --rate-hz 50 \\
+      --float-weights ../shared/upstream-nets/cartpole-7-32-32-1/float-weights.json
+  mlp2rtl closed-loop models/cartpole.json --no-rtl --scenario models/scenarios/cartpole-down-up.json
+  mlp2rtl closed-loop models/cartpole.json --target zynq7020 --random-starts 32 --check
+
+Exit status: 0 on success (with --check: and every threshold met), 2 for bad input, 1 when the RTL
+differs from the reference at a control step, a tool fails, or (--check) a threshold is missed.";
+
 #[derive(Args, Debug)]
+#[command(after_help = EXAMPLES)]
 pub struct ClosedLoopArgs {
+    /// Model file (model.json v1) of the controller: for the cartpole, 7 inputs [angleD,
+    /// angle_cos, angle_sin, position, positionD, target_equilibrium, target_position] and 1
+    /// output Q.
     pub model: PathBuf,
     /// The plant (only `cartpole`: the bundled controller's cart and pole, see
     /// docs/closed-loop.md).

@@ -80,6 +80,12 @@ impl Timing {
         };
         let dt = period / n;
         let steps = (duration / dt).round() as usize;
+        if steps == 0 {
+            return usage(format!(
+                "--duration {duration} s is shorter than one integration step ({} ms)",
+                dt * 1e3
+            ));
+        }
         if steps > 50_000_000 {
             return usage(format!(
                 "{steps} integration steps are too many for one run (at most 50 000 000)"
@@ -216,12 +222,11 @@ impl FloatNet {
                     "normalization: `a` and `b` must have {n_in} values (one per input)"
                 )));
             }
-            for i in 0..n_in {
-                let rel = (n.a[i] - scale[i]).abs() / scale[i].abs().max(1e-12);
-                if rel > 1e-6 || n.b[i] != 0.0 {
+            for (i, ((&a, &b), &want)) in n.a.iter().zip(&n.b).zip(scale).enumerate() {
+                let rel = (a - want).abs() / want.abs().max(1e-12);
+                if rel > 1e-6 || b != 0.0 {
                     return Err(bad(format!(
-                        "normalization of input {i}: a = {}, b = {}, but the plant normalizes it with a = {}, b = 0",
-                        n.a[i], n.b[i], scale[i]
+                        "normalization of input {i}: a = {a}, b = {b}, but the plant normalizes it with a = {want}, b = 0"
                     )));
                 }
             }
@@ -408,7 +413,7 @@ pub fn simulate(
         })
         .collect();
     let targets = scen.step_targets(timing.dt, n);
-    for k in 0..=n {
+    for (k, &(eq, pos)) in targets.iter().enumerate() {
         if k > 0 {
             for p in plants.iter_mut() {
                 p.step();
@@ -416,7 +421,6 @@ pub fn simulate(
         }
         let t = k as f64 * timing.dt;
         let control = k % timing.steps_per_control == 0;
-        let (eq, pos) = targets[k];
         for ((c, p), tr) in ctrls
             .iter_mut()
             .zip(plants.iter_mut())

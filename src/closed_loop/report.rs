@@ -192,8 +192,7 @@ pub fn trace_csv(timing: &Timing, scen: &Scenario, traces: &[Trace]) -> String {
         let _ = write!(s, ",{k}_theta,{k}_theta_d,{k}_x,{k}_x_d,{k}_q");
     }
     s.push('\n');
-    for i in 0..n {
-        let (eq, pos) = targets[i];
+    for (i, &(eq, pos)) in targets.iter().enumerate().take(n) {
         let _ = write!(s, "{:.6},{},{}", i as f64 * timing.dt, eq, pos);
         for t in traces {
             let st = &t.states[i];
