@@ -20,6 +20,7 @@ Typical use:
   mlp2rtl models/cartpole.json --target zynq7020     generate rtl-out/<name>/
   mlp2rtl estimate models/cartpole.json --target zynq7020
   mlp2rtl verify models/cartpole.json --target zynq7020
+  mlp2rtl closed-loop models/cartpole.json --target zynq7020   the RTL balancing the cartpole
 
 Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
 a mismatch or an external tool fails.";
@@ -210,7 +211,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             None => Err(Error::new(
                 ErrorKind::Usage,
-                "no model given. Usage: mlp2rtl MODEL --target T (compile), or a subcommand: check, sim, estimate, targets; see mlp2rtl --help",
+                "no model given. Usage: mlp2rtl MODEL --target T (compile), or a subcommand: check, sim, estimate, verify, closed-loop, targets; see mlp2rtl --help",
             )),
         },
     }
