@@ -350,3 +350,96 @@ fn command_line_outputs_and_errors() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("the cartpole plant needs 7 inputs"), "{err}");
 }
+
+#[test]
+fn metrics_on_a_hand_made_trace() {
+    use mlp2rtl::closed_loop::Trace;
+    use mlp2rtl::closed_loop::scenario::Change;
+    use mlp2rtl::plant::cartpole::State;
+    // 10 s at dt = 10 ms; target 0 until 5 s, then +0.1 m
+    let dt = 0.01;
+    let scen = Scenario {
+        name: "hand".into(),
+        description: String::new(),
+        duration: 10.0,
+        initial: State::default(),
+        changes: vec![
+            Change {
+                t: 0.0,
+                equilibrium: 1.0,
+                position: 0.0,
+            },
+            Change {
+                t: 5.0,
+                equilibrium: 1.0,
+                position: 0.1,
+            },
+        ],
+    };
+    let states: Vec<State> = (0..=1000)
+        .map(|k| {
+            // hanging until 1.2 s, one pass through upright at 0.5 s, up from 1.2 s with an
+            // alternating ±0.001 rad wobble; x: 0 then a step reaching 0.1 + 2 mm at 6.5 s
+            let theta = if k == 50 {
+                0.0
+            } else if k < 120 {
+                3.0
+            } else if k % 2 == 0 {
+                0.001
+            } else {
+                -0.001
+            };
+            let x = if k < 500 {
+                0.004
+            } else if k < 650 {
+                0.05
+            } else {
+                0.102
+            };
+            State {
+                theta,
+                theta_d: 0.0,
+                x,
+                x_d: 0.0,
+            }
+        })
+        .collect();
+    let n = states.len();
+    let tr = Trace {
+        kind: Kind::Reference,
+        states,
+        q: vec![0.0; n],
+        q_raw: vec![],
+        bounces: 0,
+        cycles: None,
+    };
+    let m = Metrics::of(&tr, &scen, dt);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    assert!(close(m.swing_up.unwrap(), 1.2), "{:?}", m.swing_up);
+    assert_eq!(m.holds.len(), 2);
+    let (h0, h1) = (&m.holds[0], &m.holds[1]);
+    assert!(close(h0.start, 0.0) && close(h0.end, 5.0) && close(h1.start, 5.0));
+    assert!(
+        close(h1.end, 10.0),
+        "the last hold ends at the last sample: {}",
+        h1.end
+    );
+    assert!(close(h0.reached.unwrap(), 1.2));
+    // x = 4 mm from the target: within 1 cm from the start, so it settles when the pole is up
+    assert!(close(h0.settle.unwrap(), 1.2));
+    assert!(close(h0.position_error, 0.004));
+    // second hold: x reaches the 1 cm band at 6.5 s, 1.5 s after the hold's start
+    assert!(close(h1.settle.unwrap(), 1.5), "{:?}", h1.settle);
+    assert!(close(h1.reached.unwrap(), 0.0));
+    assert!(close(h1.position_error, 0.002));
+    // the wobble: RMS 0.001 rad over the second halves
+    for h in [h0, h1] {
+        assert!(
+            (h.rms_deg - 0.001f64.to_degrees()).abs() < 1e-9,
+            "{}",
+            h.rms_deg
+        );
+    }
+    assert!(close(m.max_abs_x, 0.102));
+    assert!(m.failures().is_empty(), "{:?}", m.failures());
+}

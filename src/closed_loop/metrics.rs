@@ -99,7 +99,12 @@ impl Metrics {
                 / (b - from) as f64;
             holds.push(Hold {
                 start: a as f64 * dt,
-                end: b as f64 * dt,
+                // the next hold's start, or the last sample's time
+                end: if b == n {
+                    (n - 1) as f64 * dt
+                } else {
+                    b as f64 * dt
+                },
                 equilibrium: c.equilibrium,
                 position: c.position,
                 reached: reached.map(|s| (s - a) as f64 * dt),
