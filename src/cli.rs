@@ -20,6 +20,7 @@ Typical use:
   mlp2rtl models/cartpole.json --target zynq7020     generate rtl-out/<name>/
   mlp2rtl estimate models/cartpole.json --target zynq7020
   mlp2rtl verify models/cartpole.json --target zynq7020
+  mlp2rtl closed-loop models/cartpole.json --target zynq7020   the RTL balancing the cartpole
 
 Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
 a mismatch or an external tool fails.";
@@ -54,6 +55,11 @@ pub enum Command {
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
     Verify(VerifyArgs),
+    /// Run the model in closed loop with a plant (cartpole): the float network (with
+    /// --float-weights), the fixed-point reference and the Verilated generated RTL, side by side
+    /// from the same start; the RTL must equal the reference at every control step. Prints a
+    /// metrics table and writes metrics.txt, trace.csv and plot.svg (see docs/closed-loop.md).
+    ClosedLoop(crate::closed_loop::command::ClosedLoopArgs),
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -193,6 +199,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Verify(a)) => cmd_verify(&a),
+        Some(Command::ClosedLoop(a)) => crate::closed_loop::command::run(&a),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)
@@ -204,7 +211,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             None => Err(Error::new(
                 ErrorKind::Usage,
-                "no model given. Usage: mlp2rtl MODEL --target T (compile), or a subcommand: check, sim, estimate, targets; see mlp2rtl --help",
+                "no model given. Usage: mlp2rtl MODEL --target T (compile), or a subcommand: check, sim, estimate, verify, closed-loop, targets; see mlp2rtl --help",
             )),
         },
     }
