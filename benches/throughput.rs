@@ -3,12 +3,13 @@
 //! - parse + validate of models/f1tenth.json (target < 20 ms)
 //! - reference throughput on f1tenth, one core (target ≥ 200k vectors/s)
 //! - end-to-end compile of f1tenth.json for zynq7020 at default options (target < 1 s)
-//! - cycle-accurate interpreter throughput on cartpole
-
+//! - cycle-accurate interpreter throughput on both paper models
+//! Every figure is CPU time of the measuring thread, so it does not depend on what else the
+//! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part; MLP2RTL_BENCH_SCALE
+//! sets its size (default 10).
 use mlp2rtl::cli::HwArgs;
 use mlp2rtl::model::{LoadOptions, load_str};
 use mlp2rtl::reference::Reference;
-use std::time::Instant;
 
 fn main() {
     // MLP2RTL_BENCH=interp runs only the interpreter figures (for profiling)
@@ -30,21 +31,20 @@ fn main() {
 fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
     let text =
         std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
-    let opts = LoadOptions::default();
     // parse + validate
     let n = 20;
-    let t = Instant::now();
+    let t = thread_cpu_seconds();
     for _ in 0..n {
-        std::hint::black_box(load_str(&text, "models/f1tenth.json", &opts).unwrap());
+        std::hint::black_box(load_str(&text, "models/f1tenth.json", opts).unwrap());
     }
-    let per = t.elapsed().as_secs_f64() / n as f64;
+    let per = (thread_cpu_seconds() - t) / n as f64;
     println!(
-        "parse+validate f1tenth.json: {:.2} ms (target < 20 ms)",
+        "parse+validate f1tenth.json: {:.2} ms of CPU time (target < 20 ms)",
         per * 1e3
     );
 
     // reference throughput
-    let net = load_str(&text, "models/f1tenth.json", &opts).unwrap();
+    let net = load_str(&text, "models/f1tenth.json", opts).unwrap();
     let r = Reference::new(&net);
     let f = net.input.fmt;
     let vectors: Vec<Vec<i128>> = (0..4096)
@@ -74,12 +74,12 @@ fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
         (reps * vectors.len()) as f64 / secs
     );
 
-    // compile (schedule + build + estimate + emit, in memory)
-    let t = Instant::now();
+    // compile (schedule + build + estimate + emit, in memory; one thread)
+    let t = thread_cpu_seconds();
     let a = mlp2rtl::cmd::build_artifacts(&net, hw).unwrap();
     println!(
-        "compile f1tenth.json (zynq7020, defaults): {:.3} s (target < 1 s), {} files, latency {} cycles",
-        t.elapsed().as_secs_f64(),
+        "compile f1tenth.json (zynq7020, defaults): {:.3} s of CPU time (target < 1 s), {} files, latency {} cycles",
+        thread_cpu_seconds() - t,
         a.files.len(),
         a.sched.dp.latency
     );

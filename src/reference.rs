@@ -14,8 +14,8 @@ enum Prepared {
     /// Exact (`auto`) accumulator that fits 64 bits with 64-bit products: wrapping i64 arithmetic
     /// is exact modulo 2^64 and the true sum fits, so the result is exact.
     Auto64 {
-        units: Vec<(i64, Vec<(usize, i64)>)>,
-        prod_shift: u32,
+        /// weights pre-shifted to the accumulator's grid
+        units: Vec<(i64, Vec<u32>, Vec<i64>)>,
         acc_frac: i32,
         result: Format,
     },
@@ -92,20 +92,24 @@ fn prepare(l: &Layer) -> Prepared {
                     .expect("validated: the auto accumulator holds the bias")
             })
             .collect();
-        if d.acc.bits <= 64 && l.in_fmt.bits + d.w_fmt.bits <= 64 {
+        if d.acc.bits <= 64 && l.in_fmt.bits + d.w_fmt.bits <= 64 && prod_shift < 64 {
+            // (x·w) << s ≡ x·(w << s) modulo 2^64, and the exact sum fits: fold the shift into
+            // the weights
             let units = sparse
                 .into_iter()
                 .zip(bias)
                 .map(|(ws, b)| {
                     (
                         b as i64,
-                        ws.into_iter().map(|(i, w)| (i, w as i64)).collect(),
+                        ws.iter().map(|&(i, _)| i as u32).collect(),
+                        ws.iter()
+                            .map(|&(_, w)| (w as i64).wrapping_shl(prod_shift))
+                            .collect(),
                     )
                 })
                 .collect();
             return Prepared::Auto64 {
                 units,
-                prod_shift,
                 acc_frac: f,
                 result: d.result,
             };
@@ -133,28 +137,31 @@ fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
     match p {
         Prepared::Auto64 {
             units,
-            prod_shift,
             acc_frac,
             result,
-        } => units
-            .iter()
-            .map(|(b, ws)| {
-                let mut acc = *b;
-                for &(i, w) in ws {
-                    acc = acc.wrapping_add((x[i] as i64).wrapping_mul(w).wrapping_shl(*prod_shift));
-                }
-                let drop = *acc_frac - result.frac();
-                if result.rounding == Rounding::Trn
-                    && result.overflow == Overflow::Wrap
-                    && (0..63).contains(&drop)
-                {
-                    // the common trn/wrap result: a shift and a wrap (what `cast` computes, faster)
-                    wrap_bits((acc >> drop) as i128, result.bits, result.signed)
-                } else {
-                    cast(acc as i128, *acc_frac, result)
-                }
-            })
-            .collect(),
+        } => {
+            // the inputs fit 64 bits (validated formats); read them once as i64
+            let x64: Vec<i64> = x.iter().map(|&v| v as i64).collect();
+            let drop = *acc_frac - result.frac();
+            let trn_wrap = result.rounding == Rounding::Trn
+                && result.overflow == Overflow::Wrap
+                && (0..63).contains(&drop);
+            units
+                .iter()
+                .map(|(b, idx, ws)| {
+                    let mut acc = *b;
+                    for (&i, &w) in idx.iter().zip(ws) {
+                        acc = acc.wrapping_add(x64[i as usize].wrapping_mul(w));
+                    }
+                    if trn_wrap {
+                        // the common trn/wrap result: a shift and a wrap (what `cast` computes, faster)
+                        wrap_bits((acc >> drop) as i128, result.bits, result.signed)
+                    } else {
+                        cast(acc as i128, *acc_frac, result)
+                    }
+                })
+                .collect()
+        }
         Prepared::Auto128 {
             units,
             prod_shift,
