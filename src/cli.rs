@@ -20,6 +20,7 @@ Typical use:
   mlp2rtl models/cartpole.json --target zynq7020     generate rtl-out/<name>/
   mlp2rtl estimate models/cartpole.json --target zynq7020
   mlp2rtl verify models/cartpole.json --target zynq7020
+  mlp2rtl export-hls4ml models/cartpole.json         the same model for hls4ml (Keras + config)
 
 Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
 a mismatch or an external tool fails.";
@@ -54,6 +55,22 @@ pub enum Command {
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
     Verify(VerifyArgs),
+    /// Write the Keras model, weights and hls4ml 1.3.0 config under which hls4ml computes exactly
+    /// this model's arithmetic, plus build_hls4ml.py (builds model.keras / model.h5, converts,
+    /// runs hls4ml's C simulation on raw codes). Says so, with a warning per reason, where hls4ml
+    /// cannot express the model (exact tanh/sigmoid, other table ranges, hard_tanh, ...).
+    #[command(name = "export-hls4ml")]
+    ExportHls4ml {
+        model: PathBuf,
+        /// Output folder (default hls4ml-out/<name>).
+        #[arg(long, short = 'o')]
+        out: Option<PathBuf>,
+        /// Overwrite an output folder that holds files mlp2rtl did not generate.
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -193,6 +210,12 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Verify(a)) => cmd_verify(&a),
+        Some(Command::ExportHls4ml {
+            model,
+            out,
+            force,
+            load: l,
+        }) => crate::cmd::export_hls4ml(&model, &load(&model, &l)?, out, force),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)
