@@ -8,14 +8,17 @@ reads them); OUT.csv receives the raw output codes of the model's output format
 (as `mlp2rtl sim --raw` writes them).
 
 What it does:
-  1. builds a Keras model (Input, then one Dense per dense layer and one
-     Activation per activation layer) whose weights are exactly the model's
-     weights (checked: every value must survive the float conversion);
-  2. builds an hls4ml config (io_parallel, Latency strategy, Vitis backend by
-     default) with every type given explicitly, per layer, as an ap_fixed
-     string: input result_t; dense weight_t, bias_t, accum_t (the spec's exact
-     `auto` accumulator, computed here from the weights and the input range),
-     result_t; activation result_t, table_t, table_size;
+  1. runs `mlp2rtl export-hls4ml MODEL` (--mlp2rtl BIN): the Keras model
+     (Input, one Dense per dense layer, one Activation per activation layer)
+     with the model's exact weights, and the hls4ml config (io_parallel,
+     Latency strategy, Vitis backend by default) with every type given per
+     layer: input result_t; dense weight_t, bias_t, accum_t, result_t;
+     activation result_t, table_t, table_size;
+  2. builds and converts it with hls4ml_project.py (the export's
+     build_hls4ml.py), then checks every type hls4ml ended up with against
+     the types this script derives from the model on its own (its own
+     computation of the spec's exact `auto` accumulator, table defaults and
+     hls4ml's layer names);
   3. compiles it with hls4ml (g++), feeds the inputs converted exactly to
      real values (float64), and converts the outputs back to raw codes
      (refusing any value that is not exactly on the output grid).
@@ -46,10 +49,13 @@ import tempfile
 import time
 from fractions import Fraction
 
-os.environ.setdefault("KERAS_BACKEND", "jax")
-os.environ.setdefault("JAX_PLATFORMS", "cpu")
-os.environ.setdefault("JAX_ENABLE_X64", "1")  # float64 Keras weights stay float64
-os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+# the Keras model and hls4ml config come from `mlp2rtl export-hls4ml`; building and
+# converting them, and the code/value conversions, are shared with its build_hls4ml.py
+from hls4ml_project import (  # noqa: E402  (sets KERAS_BACKEND=jax etc. before Keras loads)
+    ProjectError, ap_of_precision, check_types as check_expected, convert, read_codes,
+    to_codes, to_values,
+)
 
 ROUNDING = {
     "trn": "AP_TRN", "trn_zero": "AP_TRN_ZERO", "rnd": "AP_RND", "rnd_zero": "AP_RND_ZERO",
@@ -112,6 +118,10 @@ class Fmt:
             return "%s<%d,%d>" % (kind, self.bits, self.integer)
         return "%s<%d,%d,%s,%s>" % (kind, self.bits, self.integer,
                                     ROUNDING[self.rounding], OVERFLOW[self.overflow])
+
+    @property
+    def text(self):
+        return self.ap()
 
     def q(self):
         """The QM.N spelling (UQM.N unsigned), without modes."""
@@ -342,69 +352,7 @@ def auto_accumulator(L):
 # Keras model and hls4ml config
 # --------------------------------------------------------------------------
 
-INPUT_NAME = "mlp2rtl_peer_input"  # the Keras input layer (not a name the model may use)
-
-KERAS_ACT = {"tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu", "linear": "linear",
-             "quantize": "linear", "hard_tanh": "hard_tanh"}
-
-
-def build_keras(n_in, layers):
-    import numpy as np
-    import keras
-
-    x = inp = keras.Input(shape=(n_in,), name=INPUT_NAME, dtype="float64")
-    dense_weights = []
-    for L in layers:
-        if L.type == "dense":
-            lay = keras.layers.Dense(L.units, use_bias=L.bias is not None, name=L.name,
-                                     dtype="float64")
-            x = lay(x)
-            k = np.array([[float(v) for v in row] for row in L.kernel], dtype=np.float64)
-            ws = [k]
-            if L.bias is not None:
-                ws.append(np.array([float(v) for v in L.bias], dtype=np.float64))
-            dense_weights.append((lay, ws, L))
-        else:
-            x = keras.layers.Activation(KERAS_ACT[L.type], name=L.name, dtype="float64")(x)
-    model = keras.Model(inp, x)
-    for lay, ws, L in dense_weights:
-        lay.set_weights(ws)
-        got = lay.get_weights()
-        for i, row in enumerate(L.kernel):
-            for j, v in enumerate(row):
-                if Fraction(float(got[0][i][j])) != v:
-                    raise PeerError("layer %s: kernel[%d][%d] = %s is not exact in the Keras model"
-                                    % (L.name, i, j, v))
-        for j, v in enumerate(L.bias or []):
-            if Fraction(float(got[1][j])) != v:
-                raise PeerError("layer %s: bias[%d] = %s is not exact in the Keras model"
-                                % (L.name, j, v))
-    return model
-
-
-def hls_config(in_fmt, layers, backend):
-    cfg = {"Model": {"Precision": "ap_fixed<16,6>", "ReuseFactor": 1, "Strategy": "Latency"},
-           "LayerName": {}}
-    names = cfg["LayerName"]
-    assign_hls_names(layers)
-    names[INPUT_NAME] = {"Precision": {"result": in_fmt.plain().ap()}, "Trace": True}
-    for L in layers:
-        if L.type == "dense":
-            p = {"weight": L.w_fmt.plain().ap(), "accum": L.acc_fmt.plain().ap(),
-                 "result": L.out_fmt.ap()}
-            if L.bias is not None:
-                p["bias"] = L.b_fmt.plain().ap()
-            names[L.hls_name] = {"Precision": p, "ReuseFactor": 1, "Strategy": "Latency", "Trace": True}
-        else:
-            c = {"Precision": {"result": L.out_fmt.ap()}, "Trace": True}
-            if L.table is not None:
-                size, _rng, tq = L.table
-                # hls4ml 1.3.0 takes the table type from the layer key table_t
-                # (a "table" entry under Precision is ignored for activations).
-                c["table_t"] = tq.ap()
-                c["table_size"] = size
-            names[L.hls_name] = c
-    return cfg
+INPUT_NAME = "mlp2rtl_input"  # the Keras input layer of `mlp2rtl export-hls4ml`
 
 
 def assign_hls_names(layers):
@@ -429,55 +377,6 @@ def assign_hls_names(layers):
 
 
 # --------------------------------------------------------------------------
-# vectors
-# --------------------------------------------------------------------------
-
-def read_codes(path, width, where):
-    rows = []
-    with open(path) as f:
-        for ln, line in enumerate(f, 1):
-            s = line.strip()
-            if not s:
-                continue
-            vals = [int(t.strip()) for t in s.split(",")]
-            if len(vals) != width:
-                raise PeerError("%s line %d: %d values, expected %d" % (where, ln, len(vals), width))
-            rows.append(vals)
-    return rows
-
-
-def to_codes(arr, fmt, n_rows, width, where):
-    """Real values (float64) to raw codes of fmt, refusing any value off its grid."""
-    import numpy as np
-    a = np.asarray(arr, dtype=np.float64).reshape(n_rows, width)
-    scaled = np.ldexp(a, fmt.frac)  # exact: a power-of-two scaling
-    ok = np.isfinite(scaled) & (scaled == np.round(scaled)) & (np.abs(scaled) < 2.0 ** 63)
-    if not ok.all():
-        r, c = [int(v) for v in np.argwhere(~ok)[0]]
-        raise PeerError("%s row %d column %d: %r is not a value of %s"
-                        % (where, r + 1, c, float(a[r, c]), fmt.ap()))
-    codes = [[int(v) for v in row] for row in scaled.astype(np.int64)]
-    for r, row in enumerate(codes):
-        for c, v in enumerate(row):
-            if not fmt.min_code <= v <= fmt.max_code:
-                raise PeerError("%s row %d column %d: code %d out of range of %s"
-                                % (where, r + 1, c, v, fmt.ap()))
-    return codes
-
-
-def to_values(rows, fmt, where):
-    """Raw codes to exact real values (float64)."""
-    import numpy as np
-    for r, row in enumerate(rows):
-        for c, v in enumerate(row):
-            if not fmt.min_code <= v <= fmt.max_code:
-                raise PeerError("%s line %d: code %d out of range of %s" % (where, r + 1, v, fmt.ap()))
-    if fmt.bits > 53:
-        raise PeerError("input format %s is wider than a double" % fmt.ap())
-    return np.ldexp(np.array(rows, dtype=np.float64).reshape(len(rows), -1), -fmt.frac)
-
-
-# --------------------------------------------------------------------------
 # main
 # --------------------------------------------------------------------------
 
@@ -499,7 +398,7 @@ def aborting_casts(layers):
     return out
 
 
-def compile_hls(model_path, workdir, backend):
+def compile_hls(model_path, workdir, backend, mlp2rtl):
     doc, in_fmt, n_in, layers = load_model(model_path)
     bad = aborting_casts(layers)
     if bad:
@@ -512,15 +411,20 @@ def compile_hls(model_path, workdir, backend):
                                 "Keras' float64 weights" % L.name)
         if L.out_fmt.bits > 53 or in_fmt.bits > 53:
             raise PeerError("formats wider than 53 bits do not pass through float64 values")
-    import numpy as np  # noqa: F401
-    import hls4ml
-
-    kmodel = build_keras(n_in, layers)
-    cfg = hls_config(in_fmt, layers, backend)
+    if not mlp2rtl:
+        raise PeerError("--mlp2rtl BIN is needed: the Keras model and hls4ml config are "
+                        "written by `mlp2rtl export-hls4ml`")
     t0 = time.time()
-    hmodel = hls4ml.converters.convert_from_keras_model(
-        kmodel, hls_config=cfg, output_dir=workdir, backend=backend, io_type="io_parallel",
-        project_name="peer")
+    export_dir = os.path.join(workdir, "export")
+    r = subprocess.run([mlp2rtl, "export-hls4ml", model_path, "-o", export_dir, "--force"],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise PeerError("mlp2rtl export-hls4ml failed: %s" % r.stderr.strip())
+    assign_hls_names(layers)
+    cfg, hmodel = convert(export_dir, output_dir=os.path.join(workdir, "prj"), backend=backend)
+    if cfg["limits"]:
+        raise PeerError("mlp2rtl export-hls4ml says hls4ml cannot express the model: %s"
+                        % "; ".join(cfg["limits"]))
     check_types(hmodel, in_fmt, layers)
     for L in layers:
         if L.type == "dense":
@@ -535,14 +439,11 @@ def compile_hls(model_path, workdir, backend):
 
 
 def check_types(hmodel, in_fmt, layers):
-    """Make sure hls4ml kept every type we gave (no optimizer pass rewrote one)."""
-    by_name = {L.hls_name: L for L in layers}
-    seen = set()
-    for hl in hmodel.get_layers():
-        L = by_name.get(hl.name)
-        if L is None:
-            continue
-        seen.add(hl.name)
+    """Every type hls4ml ends up with is the one this script derives from the model on its
+    own (its own `auto` accumulator, table defaults, names): an independent check of the
+    config `mlp2rtl export-hls4ml` wrote."""
+    expect = {INPUT_NAME: {"result_t": in_fmt.plain().ap()}}
+    for L in layers:
         want = {"result_t": L.out_fmt.ap()}
         if L.type == "dense":
             want.update({"weight_t": L.w_fmt.plain().ap(), "accum_t": L.acc_fmt.plain().ap()})
@@ -550,27 +451,9 @@ def check_types(hmodel, in_fmt, layers):
                 want["bias_t"] = L.b_fmt.plain().ap()
         if L.table is not None:
             want["table_t"] = L.table[2].ap()
-            if int(hl.get_attr("table_size")) != L.table[0]:
-                raise PeerError("hls4ml layer %s: table_size %s, wanted %d"
-                                % (hl.name, hl.get_attr("table_size"), L.table[0]))
-        for key, w in want.items():
-            t = hl.get_attr(key) if key != "result_t" else hl.get_output_variable().type
-            if t is None:
-                raise PeerError("hls4ml layer %s has no %s" % (hl.name, key))
-            prec = t.precision if hasattr(t, "precision") else t
-            got = ap_of_precision(prec)
-            if got != w:
-                raise PeerError("hls4ml layer %s: %s is %s, wanted %s" % (hl.name, key, got, w))
-    missing = set(by_name) - seen
-    if missing:
-        raise PeerError("layers missing from the hls4ml model: %s" % sorted(missing))
-
-
-def ap_of_precision(p):
-    kind = "ap_fixed" if p.signed else "ap_ufixed"
-    r = "AP_" + str(p.rounding_mode) if p.rounding_mode is not None else "AP_TRN"
-    s = "AP_" + str(p.saturation_mode) if p.saturation_mode is not None else "AP_WRAP"
-    return "%s<%d,%d,%s,%s>" % (kind, p.width, p.integer, r, s)
+            want["table_size"] = L.table[0]
+        expect[L.hls_name] = want
+    check_expected(hmodel, expect, who="peer.py")
 
 
 def main(argv=None):
@@ -584,7 +467,8 @@ def main(argv=None):
     ap.add_argument("--backend", default="Vitis", choices=["Vitis", "Vivado"])
     ap.add_argument("--workdir", help="hls4ml project folder (default: a temporary one, removed)")
     ap.add_argument("--reference", help="raw outputs of `mlp2rtl sim --raw` to compare against")
-    ap.add_argument("--mlp2rtl", help="mlp2rtl binary (for the per-layer diagnosis of a mismatch)")
+    ap.add_argument("--mlp2rtl", help="mlp2rtl binary: writes the Keras model and hls4ml config "
+                                      "(export-hls4ml) and runs the per-layer diagnosis of a mismatch")
     ap.add_argument("--print-types", action="store_true", help="print the hls4ml types per layer")
     args = ap.parse_args(argv)
     if args.check_domain:
@@ -608,7 +492,7 @@ def main(argv=None):
     workdir = args.workdir or tempfile.mkdtemp(prefix="mlp2rtl-hls4ml-")
     try:
         t0 = time.time()
-        doc, in_fmt, n_in, layers, hmodel, t_compile = compile_hls(args.model, workdir, args.backend)
+        doc, in_fmt, n_in, layers, hmodel, t_compile = compile_hls(args.model, workdir, args.backend, args.mlp2rtl)
         if args.print_types:
             for hl in hmodel.get_layers():
                 print("  %-16s %-12s %s" % (hl.name, hl.class_name, ", ".join(
@@ -645,7 +529,7 @@ def main(argv=None):
                          codes[bad[0]], args.mlp2rtl, workdir)
                 return 1
         return 0
-    except PeerError as e:
+    except (PeerError, ProjectError) as e:
         print("peer.py: error: %s" % e, file=sys.stderr)
         return 2
     finally:
@@ -679,7 +563,7 @@ def diagnose(model_path, hmodel, in_fmt, layers, vec, index, ref_out, hls_out, m
         if t is not None:
             try:
                 hls_codes = to_codes(t, L.out_fmt, 1, width, "trace %s" % L.name)[0]
-            except PeerError as e:
+            except (PeerError, ProjectError) as e:
                 hls_codes = "not on the grid of %s: %s" % (L.out_fmt.ap(), e)
         ref_codes = None
         if mlp2rtl:
