@@ -269,6 +269,8 @@ def activation_of(q, where):
         if cfg.get("negative_slope", 0) not in (0, 0.0):
             raise ExportError("%s: quantized_relu with negative_slope (leaky relu) is not "
                               "supported" % where)
+        if cfg.get("relu_upper_bound") is not None:
+            raise ExportError("%s: quantized_relu with relu_upper_bound is not supported" % where)
         if cfg.get("use_sigmoid"):
             raise ExportError("%s: quantized_relu with use_sigmoid is not supported" % where)
         return "relu", "ap_ufixed<%d,%d,AP_RND_CONV,AP_SAT>" % (b, i), None
