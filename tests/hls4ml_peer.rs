@@ -4,84 +4,25 @@
 //! spec agree (tanh/sigmoid with hls4ml's table ranges and table formats whose entries hls4ml
 //! computes exactly, relu, linear, every rounding/overflow mode, auto and narrow accumulators),
 //! 10 000 seeded random vectors go through `mlp2rtl sim --raw` and through hls4ml's
-//! bit-accurate C simulation (`tools/hls4ml_peer/peer.py`); the raw output codes must be
-//! identical. For the paper models the quantized outputs are also compared with the float
+//! bit-accurate C simulation (`tools/hls4ml_peer/peer.py`, which converts the folder written by
+//! `mlp2rtl export-hls4ml` and checks every type against its own derivation); the raw output
+//! codes must be identical. For the paper models the quantized outputs are also compared with the float
 //! networks in ../shared/upstream-nets (max and RMS error, written to the test's stderr).
 //!
-//! Needs python3 (the venv is made once by `tools/hls4ml_peer/setup.sh`) and g++. Without
-//! python3, or when the venv cannot be made, the tests are skipped with a message, except under
-//! CI=true, where that is a failure.
+//! Needs python3 with pip (the venv is made once by `tools/hls4ml_peer/setup.sh`, ~700 MB from
+//! PyPI the first time) and g++. Without them the tests are skipped with a message, except under
+//! CI=true, where that is a failure. The paper models and two random models run in the everyday
+//! suite; the larger random family and the cast probe are in tools/test-heavy.
 
 mod common;
 
-use common::Rng;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use common::{Rng, in_ci, peer_python, report, root, upstream_nets};
+use std::path::Path;
 use std::process::Command;
-use std::sync::OnceLock;
 use std::time::Instant;
 
 const BIN: &str = env!("CARGO_BIN_EXE_mlp2rtl");
 const VECTORS: usize = 10_000;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn in_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
-}
-
-/// Written to the real stderr (not captured by the test harness), so the figures show in logs.
-fn report(text: &str) {
-    let mut e = std::io::stderr().lock();
-    let _ = e.write_all(text.as_bytes());
-    let _ = e.flush();
-}
-
-/// The venv's python, made once per test process; None (after a message) when the peer cannot
-/// run here and we are not in CI.
-fn peer_python() -> Option<PathBuf> {
-    static PY: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    let r = PY.get_or_init(|| {
-        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        match Command::new(&py).arg("--version").output() {
-            Ok(o) if o.status.success() => {}
-            _ => return Err(format!("{py} is not available")),
-        }
-        match Command::new("g++").arg("--version").output() {
-            Ok(o) if o.status.success() => {}
-            _ => return Err("g++ is not available (hls4ml's C simulation needs it)".into()),
-        }
-        let t = Instant::now();
-        let o = Command::new("bash")
-            .arg(root().join("tools/hls4ml_peer/setup.sh"))
-            .output()
-            .map_err(|e| format!("cannot run setup.sh: {e}"))?;
-        if !o.status.success() {
-            return Err(format!(
-                "tools/hls4ml_peer/setup.sh failed ({}):\n{}",
-                o.status,
-                String::from_utf8_lossy(&o.stderr)
-            ));
-        }
-        let out = String::from_utf8_lossy(&o.stdout);
-        let path = out.lines().last().unwrap_or("").trim().to_string();
-        report(&format!(
-            "hls4ml peer: venv {path} ready in {:.1} s\n",
-            t.elapsed().as_secs_f64()
-        ));
-        Ok(PathBuf::from(path))
-    });
-    match r {
-        Ok(p) => Some(p.clone()),
-        Err(e) if in_ci() => panic!("hls4ml peer cannot run under CI=true: {e}"),
-        Err(e) => {
-            report(&format!("hls4ml peer: SKIPPED ({e})\n"));
-            None
-        }
-    }
-}
 
 // ---------------------------------------------------------------------------------------------
 // formats and vectors
@@ -322,9 +263,7 @@ fn paper_model(file: &str, upstream: &str, seed: u64) {
     ));
 
     // float network vs the quantized model, over the same vectors
-    let nets = std::env::var("UPSTREAM_NETS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| root().join("../shared/upstream-nets"));
+    let nets = upstream_nets();
     let weights = nets.join(upstream).join("float-weights.json");
     if weights.exists() {
         let o = Command::new(&py)
@@ -363,13 +302,11 @@ fn paper_model(file: &str, upstream: &str, seed: u64) {
 }
 
 #[test]
-#[ignore = "needs PyPI and ~4 minutes; run by tools/test-heavy"]
 fn cartpole_matches_hls4ml() {
     paper_model("cartpole.json", "cartpole-7-32-32-1", 0xCA27_9013);
 }
 
 #[test]
-#[ignore = "needs PyPI and ~4 minutes; run by tools/test-heavy"]
 fn f1tenth_matches_hls4ml() {
     paper_model("f1tenth.json", "f1tenth-64-64-64-2", 0xF1_7E27);
 }
@@ -566,15 +503,27 @@ fn random_model(seed: u64) -> (String, usize, Fmt) {
     (text, n_in, in_f)
 }
 
+/// Two seeded random models in the everyday suite.
 #[test]
-#[ignore = "needs PyPI and ~4 minutes; run by tools/test-heavy"]
 fn random_models_match_hls4ml() {
-    let Some(py) = peer_python() else { return };
-    let dir = tempfile::tempdir().unwrap();
+    random_models(&[11, 12]);
+}
+
+/// The larger family (tools/test-heavy); MLP2RTL_PEER_SEEDS=a,b,... picks other seeds.
+#[test]
+#[ignore = "about 40 s per model; run by tools/test-heavy"]
+fn random_model_family_matches_hls4ml() {
     let seeds: Vec<u64> = match std::env::var("MLP2RTL_PEER_SEEDS") {
         Ok(s) => s.split(',').map(|v| v.trim().parse().unwrap()).collect(),
-        Err(_) => vec![11, 12, 13, 14],
+        Err(_) => (13..=14).chain(200..=215).collect(),
     };
+    random_models(&seeds);
+}
+
+fn random_models(seeds: &[u64]) {
+    let Some(py) = peer_python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let seeds = seeds.to_vec();
     let mut failures = Vec::new();
     for seed in seeds {
         // redraw (a few times at most) until peer.py says the model lies where hls4ml and the
@@ -644,7 +593,7 @@ fn random_models_match_hls4ml() {
 // every cast against the ap_fixed headers hls4ml ships
 
 #[test]
-#[ignore = "needs PyPI and ~4 minutes; run by tools/test-heavy"]
+#[ignore = "400 format pairs through g++; run by tools/test-heavy"]
 fn casts_match_hls4ml_ap_fixed() {
     let Some(py) = peer_python() else { return };
     let t = Instant::now();

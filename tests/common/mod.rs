@@ -157,3 +157,79 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
         layers.join(",")
     )
 }
+
+// ---------------------------------------------------------------------------------------------
+// the Python venv of the hls4ml peer (tools/hls4ml_peer/setup.sh)
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::Instant;
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
+}
+
+/// Written to the real stderr (not captured by the test harness), so the figures show in logs.
+pub fn report(text: &str) {
+    let mut e = std::io::stderr().lock();
+    let _ = e.write_all(text.as_bytes());
+    let _ = e.flush();
+}
+
+/// The venv's python, made once per test process; None (after a message) when the peer cannot
+/// run here and we are not in CI.
+pub fn peer_python() -> Option<PathBuf> {
+    static PY: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    let r = PY.get_or_init(|| {
+        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        match Command::new(&py).arg("--version").output() {
+            Ok(o) if o.status.success() => {}
+            _ => return Err(format!("{py} is not available")),
+        }
+        match Command::new("g++").arg("--version").output() {
+            Ok(o) if o.status.success() => {}
+            _ => return Err("g++ is not available (hls4ml's C simulation needs it)".into()),
+        }
+        let t = Instant::now();
+        let o = Command::new("bash")
+            .arg(root().join("tools/hls4ml_peer/setup.sh"))
+            .output()
+            .map_err(|e| format!("cannot run setup.sh: {e}"))?;
+        if !o.status.success() {
+            return Err(format!(
+                "tools/hls4ml_peer/setup.sh failed ({}):\n{}",
+                o.status,
+                String::from_utf8_lossy(&o.stderr)
+            ));
+        }
+        let out = String::from_utf8_lossy(&o.stdout);
+        let path = out.lines().last().unwrap_or("").trim().to_string();
+        report(&format!(
+            "hls4ml peer: venv {path} ready in {:.1} s\n",
+            t.elapsed().as_secs_f64()
+        ));
+        Ok(PathBuf::from(path))
+    });
+    match r {
+        Ok(p) => Some(p.clone()),
+        Err(e) if in_ci() => panic!("hls4ml peer cannot run under CI=true: {e}"),
+        Err(e) => {
+            report(&format!("hls4ml peer: SKIPPED ({e})\n"));
+            None
+        }
+    }
+}
+
+/// The upstream float networks (../shared/upstream-nets beside the repository, or
+/// $UPSTREAM_NETS).
+pub fn upstream_nets() -> PathBuf {
+    std::env::var("UPSTREAM_NETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| root().join("../shared/upstream-nets"))
+}

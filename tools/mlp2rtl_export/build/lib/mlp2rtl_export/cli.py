@@ -1,0 +1,140 @@
+"""mlp2rtl-export: a trained network (Keras, QKeras, PyTorch, float-weights JSON) to model.json v1."""
+
+import argparse
+import os
+import sys
+import tempfile
+
+from .core import ExportError
+from .model import Options, build_model, parse_layer_overrides, report
+
+DESCRIPTION = """\
+Quantize a trained network into an mlp2rtl model.json v1.
+
+SOURCE is one of:
+  *.keras        a Keras 3 (or 2.13+) archive: Dense, Activation, ReLU, Dropout,
+                 QKeras QDense / QActivation
+  *.h5           a whole Keras model saved as HDF5 (same layers)
+  *.json         the plain-JSON weight dump (layers[k].kernel/bias/activation,
+                 inputs/outputs names, normalization.a/.b)
+(PyTorch: call mlp2rtl_export.from_torch(module, ...) from Python.)
+
+Weights and biases are rounded to their formats exactly (default: to nearest,
+ties to even, saturating); the formats come from the QKeras quantizers where
+the source has them, else from the options below, and --layer overrides both.
+Dense layers are named fc1, fc2, ...; the activation after fcN is fcN_<type>.
+Anything the model format cannot represent is refused with the layer and the
+reason; nothing is written then.
+
+Examples:
+  mlp2rtl-export net.keras --name ctrl --input-quant Q12.2 --weight-quant Q14.4 \\
+      --result-quant Q18.6 --last-result-quant Q12.2 \\
+      --act-quant 'ap_fixed<12,1,AP_RND_CONV,AP_SAT>' --table hls4ml -o ctrl.json
+  mlp2rtl-export qkeras_model.h5 --name q --input-quant 'ap_fixed<8,3>' -o q.json
+"""
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="mlp2rtl-export", description=DESCRIPTION,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("source", help="the trained network (.keras, .h5 or float-weights .json)")
+    p.add_argument("-o", "--output", required=True, help="model.json to write ('-' for stdout)")
+    p.add_argument("--name", required=True, help="model name ([A-Za-z][A-Za-z0-9_]*)")
+    p.add_argument("--input-quant",
+                   help="format of the input words, e.g. Q12.2 (a leading QKeras "
+                        "quantized_bits QActivation gives it otherwise)")
+    p.add_argument("--weight-quant", help="format of the weights, e.g. Q14.4 (QDense: the "
+                                          "kernel quantizer's)")
+    p.add_argument("--bias-quant", help="format of the biases (default: --weight-quant, else "
+                                        "the layer's weight format)")
+    p.add_argument("--accum-quant", default="auto",
+                   help="accumulator of every dense layer (default: auto, the exact one)")
+    p.add_argument("--result-quant",
+                   help="result format of the hidden dense layers (default: the accumulator's)")
+    p.add_argument("--last-result-quant",
+                   help="result format of the last dense layer (default: --result-quant)")
+    p.add_argument("--act-quant", help="output format of tanh/sigmoid/hard_tanh layers (and "
+                                       "relu if given; QActivation: the quantizer's)")
+    p.add_argument("--table", default="none",
+                   help="tanh/sigmoid table: 'hls4ml', 'none' (exact; default) or a JSON object "
+                        "such as '{\"size\": 1024, \"range\": 4.0, \"quant\": \"Q18.8\"}'")
+    p.add_argument("--layer", action="append", metavar="NAME:KEY=FMT[;KEY=FMT]",
+                   help="per-layer formats (keys weight, bias, accum, result, act), e.g. "
+                        "'fc2:weight=Q10.2;result=Q16.6'; repeatable")
+    p.add_argument("--rounding", choices=("rnd_conv", "trn"), default="rnd_conv",
+                   help="weight/bias rounding: nearest ties-to-even (default) or toward -inf "
+                        "(what hls4ml does to float weights)")
+    p.add_argument("--no-saturate", action="store_true",
+                   help="refuse values outside the weight/bias range instead of saturating them")
+    p.add_argument("--fold-normalization", action="store_true",
+                   help="fold x_net = a*x_raw + b into the first layer (a, b from --norm-a/"
+                        "--norm-b or the source's normalization.a/.b)")
+    p.add_argument("--norm-a", help="comma-separated a_i of x_net = a*x_raw + b")
+    p.add_argument("--norm-b", help="comma-separated b_i of x_net = a*x_raw + b")
+    p.add_argument("--input-names", help="comma-separated input names (default: the source's)")
+    p.add_argument("--output-names", help="comma-separated output names (default: the source's)")
+    return p
+
+
+def read_source(path):
+    low = path.lower()
+    if low.endswith(".json"):
+        from .readers import read_float_json
+        return read_float_json(path)
+    if low.endswith((".keras", ".h5", ".hdf5")):
+        from .keras_io import read_keras
+        return read_keras(path)
+    raise ExportError("%s: unknown kind of file (expected .keras, .h5 or .json)" % path)
+
+
+def _numbers(text, what):
+    if text is None:
+        return None
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def options_from(args):
+    return Options(
+        name=args.name, input_quant=args.input_quant, weight_quant=args.weight_quant,
+        bias_quant=args.bias_quant, accum_quant=args.accum_quant, result_quant=args.result_quant,
+        last_result_quant=args.last_result_quant, act_quant=args.act_quant, table=args.table,
+        rounding=args.rounding, no_saturate=args.no_saturate,
+        fold_normalization=args.fold_normalization, norm_a=_numbers(args.norm_a, "a"),
+        norm_b=_numbers(args.norm_b, "b"), input_names=args.input_names,
+        output_names=args.output_names, layers=parse_layer_overrides(args.layer))
+
+
+def write_atomic(path, text):
+    """Write through a temporary file in the same folder, then rename: never a partial file."""
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".mlp2rtl-export-", dir=d)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        if args.norm_a or args.norm_b:
+            if not args.fold_normalization:
+                raise ExportError("--norm-a/--norm-b are used only with --fold-normalization")
+        net = read_source(args.source)
+        text, stats, warnings = build_model(net, options_from(args))
+        if args.output == "-":
+            sys.stdout.write(text)
+        else:
+            write_atomic(args.output, text)
+    except ExportError as e:
+        print("mlp2rtl-export: error: %s" % e, file=sys.stderr)
+        return 1
+    except OSError as e:
+        print("mlp2rtl-export: error: %s: %s" % (args.output, e.strerror or e), file=sys.stderr)
+        return 1
+    report(stats, warnings, args.source, args.output, args.rounding, sys.stderr)
+    return 0

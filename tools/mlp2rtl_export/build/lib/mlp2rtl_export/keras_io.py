@@ -1,0 +1,394 @@
+"""Keras `.keras` / `.h5` files (Dense, activations, QKeras QDense/QActivation) as a Net.
+
+The files are read directly (zip + JSON + HDF5 through h5py), so neither
+Keras, TensorFlow nor QKeras has to be installed. QKeras layers are mapped
+the way hls4ml 1.3.0 maps them:
+
+| QKeras | format | model layer |
+|---|---|---|
+| QDense kernel/bias `quantized_bits(b, i)` | `ap_fixed<b, i+1>` (values rounded to nearest, ties to even, saturated; `symmetric` drops the most negative code) | dense weight_quant / bias_quant |
+| QActivation / activation `quantized_bits(b, i)` | `ap_fixed<b, i+1, AP_RND_CONV, AP_SAT>` | linear (a cast) |
+| `quantized_relu(b, i)` | `ap_ufixed<b, i, AP_RND_CONV, AP_SAT>` | relu |
+| `quantized_tanh(b)` | `ap_fixed<b, 1, AP_RND_CONV, AP_SAT>` (`AP_SAT_SYM` if symmetric) | hard_tanh; tanh with hls4ml's table if `use_real_tanh` |
+| `quantized_sigmoid(b)` with `use_real_sigmoid` | `ap_ufixed<b, 0, AP_RND_CONV, AP_SAT>` | sigmoid with hls4ml's table |
+
+Everything else is refused with the layer's name and what is wrong.
+"""
+
+import ast
+import io
+import json
+import re
+import zipfile
+from fractions import Fraction
+
+from .core import ExportError
+from .model import Dense, Net
+
+PLAIN_ACTS = {"linear": "linear", "tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu",
+              "hard_tanh": "hard_tanh", None: "linear"}
+SKIPPED = ("InputLayer", "Dropout", "GaussianNoise", "GaussianDropout", "AlphaDropout")
+
+
+def _h5py():
+    try:
+        import h5py
+        import numpy  # noqa: F401
+    except ImportError:
+        raise ExportError("reading .keras / .h5 files needs h5py and numpy "
+                          "(pip install 'mlp2rtl-export[keras]' or pip install h5py numpy)")
+    return h5py
+
+
+def read_keras(path):
+    """A .keras (zip) or .h5 (legacy HDF5) Keras model as a Net."""
+    try:
+        with open(path, "rb") as fh:
+            magic = fh.read(8)
+    except OSError as e:
+        raise ExportError("%s: cannot read: %s" % (path, e.strerror))
+    if magic.startswith(b"PK"):
+        try:
+            z = zipfile.ZipFile(path)
+            config = json.loads(z.read("config.json"))
+            weights_blob = z.read("model.weights.h5")
+        except (zipfile.BadZipFile, KeyError, ValueError) as e:
+            raise ExportError("%s: not a .keras archive with config.json and "
+                              "model.weights.h5 (%s)" % (path, e))
+        h5py = _h5py()
+        f = h5py.File(io.BytesIO(weights_blob), "r")
+        layers = _config_layers(config, path)
+        weights = _weights_v3(f, layers, path)
+    elif magic == b"\x89HDF\r\n\x1a\n":
+        h5py = _h5py()
+        f = h5py.File(path, "r")
+        if "model_config" not in f.attrs:
+            raise ExportError("%s: HDF5 file without a model_config attribute (weights-only "
+                              "files hold no architecture: save the whole model)" % path)
+        mc = f.attrs["model_config"]
+        config = json.loads(mc.decode() if isinstance(mc, bytes) else mc)
+        layers = _config_layers(config, path)
+        weights = _weights_h5(f, layers, path)
+    else:
+        raise ExportError("%s: neither a .keras archive nor an HDF5 file" % path)
+    return _to_net(path, layers, weights)
+
+
+def _config_layers(config, path):
+    cls = config.get("class_name")
+    if cls not in ("Sequential", "Functional", "Model"):
+        raise ExportError("%s: model class %r: only Sequential and single-chain functional "
+                          "models are supported" % (path, cls))
+    layers = config.get("config", {}).get("layers")
+    if not isinstance(layers, list):
+        raise ExportError("%s: the model config has no layer list" % path)
+    if cls != "Sequential":
+        prev = None
+        for L in layers:
+            inbound = sorted(set(_inbound_names(L.get("inbound_nodes", []))))
+            if L.get("class_name") == "InputLayer":
+                if prev is not None:
+                    raise ExportError("%s: more than one input: only a single chain of layers is "
+                                      "supported" % path)
+            elif inbound != [prev]:
+                raise ExportError("%s: layer %r takes %s, not the layer before it (%r): only a "
+                                  "single chain of layers is supported"
+                                  % (path, L.get("name", L.get("config", {}).get("name")),
+                                     inbound or "no input", prev))
+            prev = L.get("name", L.get("config", {}).get("name"))
+    return layers
+
+
+def _inbound_names(nodes):
+    """Layer names a functional layer reads (Keras 2 lists and Keras 3 keras_history)."""
+    out = []
+    if isinstance(nodes, dict):
+        if "keras_history" in nodes.get("config", {}):
+            out.append(nodes["config"]["keras_history"][0])
+        else:
+            for v in nodes.values():
+                out += _inbound_names(v)
+    elif isinstance(nodes, list):
+        if len(nodes) >= 3 and isinstance(nodes[0], str) and isinstance(nodes[1], int):
+            out.append(nodes[0])
+        else:
+            for v in nodes:
+                out += _inbound_names(v)
+    return out
+
+
+def _snake(name):
+    s = re.sub(r"(.)([A-Z][a-z]+)", r"\1_\2", name)
+    return re.sub(r"([a-z0-9])([A-Z])", r"\1_\2", s).lower()
+
+
+def _weights_v3(f, layers, path):
+    """Kernel/bias per weighted layer of a .keras archive: the groups under `layers`
+    (Keras 3) or `_layer_checkpoint_dependencies` (Keras 2.13/2.14) are named after the
+    snake-case class with a numeric suffix; taken in the order of that suffix."""
+    root = None
+    for key in ("layers", "_layer_checkpoint_dependencies"):
+        if key in f:
+            root = f[key]
+            break
+    if root is None:
+        raise ExportError("%s: model.weights.h5 has neither layers/ nor "
+                          "_layer_checkpoint_dependencies/" % path)
+    groups = {}
+    for gname in root:
+        m = re.match(r"^(.*?)(?:_(\d+))?$", gname)
+        groups.setdefault(m.group(1), []).append((int(m.group(2) or 0), gname))
+    for v in groups.values():
+        v.sort()
+    taken = {}
+    out = {}
+    for L in layers:
+        if L.get("class_name") not in ("Dense", "QDense"):
+            continue
+        base = _snake(L["class_name"])
+        cands = groups.get(base, [])
+        k = taken.get(base, 0)
+        name = L.get("config", {}).get("name")
+        if k >= len(cands):
+            raise ExportError("%s: no weights for layer %r in model.weights.h5 (groups: %s)"
+                              % (path, name, ", ".join(sorted(root))))
+        taken[base] = k + 1
+        vars_ = root[cands[k][1]].get("vars")
+        arrays = [vars_[key][()] for key in sorted(vars_, key=int)] if vars_ is not None else []
+        out[name] = arrays
+    return out
+
+
+def _weights_h5(f, layers, path):
+    mw = f["model_weights"] if "model_weights" in f else f
+    out = {}
+    for L in layers:
+        if L.get("class_name") not in ("Dense", "QDense"):
+            continue
+        name = L.get("config", {}).get("name")
+        if name not in mw:
+            raise ExportError("%s: no weights for layer %r" % (path, name))
+        g = mw[name]
+        wn = [n.decode() if isinstance(n, bytes) else str(n) for n in g.attrs.get("weight_names", [])]
+        arrays = []
+        for n in wn:
+            arrays.append(g[n][()])
+        out[name] = arrays
+    return out
+
+
+# --------------------------------------------------------------------------
+# QKeras quantizers
+# --------------------------------------------------------------------------
+
+def _quantizer(q, where):
+    """A QKeras quantizer (serialized dict, or a string such as
+    'quantized_bits(8, 0, alpha=1)') as (class name, config dict)."""
+    if q is None:
+        return None
+    if isinstance(q, dict):
+        cls = q.get("class_name")
+        cfg = dict(q.get("config", {}))
+        return cls, cfg
+    if isinstance(q, str):
+        s = q.strip()
+        if "(" not in s:
+            return s, {}
+        try:
+            tree = ast.parse(s, mode="eval").body
+            if not isinstance(tree, ast.Call) or not isinstance(tree.func, ast.Name):
+                raise ValueError
+            args = [ast.literal_eval(a) for a in tree.args]
+            kw = {k.arg: ast.literal_eval(k.value) for k in tree.keywords}
+        except (SyntaxError, ValueError):
+            raise ExportError("%s: cannot read the quantizer %r" % (where, q))
+        names = {"quantized_bits": ["bits", "integer", "symmetric", "keep_negative", "alpha"],
+                 "quantized_relu": ["bits", "integer", "use_sigmoid", "negative_slope"],
+                 "quantized_tanh": ["bits", "use_stochastic_rounding", "symmetric",
+                                    "use_real_tanh"],
+                 "quantized_sigmoid": ["bits", "symmetric", "use_real_sigmoid"]}
+        cls = tree.func.id
+        order = names.get(cls, [])
+        if len(args) > len(order):
+            raise ExportError("%s: quantizer %r has more positional arguments than known"
+                              % (where, q))
+        cfg = dict(zip(order, args))
+        cfg.update(kw)
+        return cls, cfg
+    raise ExportError("%s: cannot read the quantizer %r" % (where, q))
+
+
+def _bits(cfg, where, cls):
+    b = cfg.get("bits")
+    if not isinstance(b, int) or b < 1:
+        raise ExportError("%s: %s needs an integer number of bits, got %r" % (where, cls, b))
+    return b
+
+
+def weight_format(q, where):
+    """(format text, symmetric) of a QDense kernel/bias quantizer."""
+    cls, cfg = q
+    if cls != "quantized_bits":
+        raise ExportError("%s: quantizer %s is not supported for weights (only quantized_bits)"
+                          % (where, cls))
+    b = _bits(cfg, where, cls)
+    i = cfg.get("integer", 0)
+    alpha = cfg.get("alpha")
+    if alpha not in (None, 1, 1.0, "1"):
+        raise ExportError("%s: quantized_bits alpha=%r scales the weights per channel; only "
+                          "alpha=1 (or None) has a fixed-point format" % (where, alpha))
+    if not cfg.get("keep_negative", True):
+        raise ExportError("%s: quantized_bits with keep_negative=False: hls4ml maps it to a "
+                          "signed format that QKeras does not use; not exported" % where)
+    if b == i or b - 1 - i < -64:
+        raise ExportError("%s: quantized_bits(%d, %d) has no fractional part hls4ml maps to "
+                          "ap_fixed" % (where, b, i))
+    return "ap_fixed<%d,%d>" % (b, i + 1), bool(cfg.get("symmetric", False))
+
+
+def activation_of(q, where):
+    """(model layer type, format text, table) of a QKeras activation quantizer."""
+    cls, cfg = q
+    if cls == "quantized_bits":
+        b = _bits(cfg, where, cls)
+        i = int(cfg.get("integer", b - 1))
+        if cfg.get("alpha") not in (None, 1, 1.0, "1"):
+            raise ExportError("%s: quantized_bits alpha=%r as an activation is not supported"
+                              % (where, cfg.get("alpha")))
+        if not cfg.get("keep_negative", True):
+            raise ExportError("%s: quantized_bits with keep_negative=False as an activation: "
+                              "hls4ml maps it to a signed format QKeras does not use"
+                              % where)
+        if cfg.get("symmetric"):
+            raise ExportError("%s: symmetric quantized_bits as an activation has no "
+                              "hls4ml format" % where)
+        return "linear", "ap_fixed<%d,%d,AP_RND_CONV,AP_SAT>" % (b, i + 1), None
+    if cls == "quantized_relu":
+        b = _bits(cfg, where, cls)
+        i = int(cfg.get("integer", b - 1))
+        if cfg.get("negative_slope", 0) not in (0, 0.0):
+            raise ExportError("%s: quantized_relu with negative_slope (leaky relu) is not "
+                              "supported" % where)
+        if cfg.get("relu_upper_bound") is not None:
+            raise ExportError("%s: quantized_relu with relu_upper_bound is not supported" % where)
+        if cfg.get("use_sigmoid"):
+            raise ExportError("%s: quantized_relu with use_sigmoid is not supported" % where)
+        return "relu", "ap_ufixed<%d,%d,AP_RND_CONV,AP_SAT>" % (b, i), None
+    if cls == "quantized_tanh":
+        b = _bits(cfg, where, cls)
+        ovf = "AP_SAT_SYM" if cfg.get("symmetric") else "AP_SAT"
+        fmt = "ap_fixed<%d,1,AP_RND_CONV,%s>" % (b, ovf)
+        if cfg.get("use_real_tanh"):
+            return "tanh", fmt, "hls4ml"
+        return "hard_tanh", fmt, None
+    if cls == "quantized_sigmoid":
+        b = _bits(cfg, where, cls)
+        if not cfg.get("use_real_sigmoid"):
+            raise ExportError("%s: quantized_sigmoid without use_real_sigmoid is hls4ml's "
+                              "hard sigmoid, which the model format does not have" % where)
+        return "sigmoid", "ap_ufixed<%d,0,AP_RND_CONV,AP_SAT>" % b, "hls4ml"
+    raise ExportError("%s: QKeras activation %s is not supported (quantized_bits, "
+                      "quantized_relu, quantized_tanh, quantized_sigmoid with use_real_sigmoid)"
+                      % (where, cls))
+
+
+# --------------------------------------------------------------------------
+# layers to a Net
+# --------------------------------------------------------------------------
+
+def _to_net(path, layers, weights):
+    dense = []
+    leading = None  # a QActivation before the first dense: the input's format
+    for li, L in enumerate(layers):
+        cls = L.get("class_name")
+        cfg = L.get("config", {})
+        name = cfg.get("name", "?")
+        where = "%s: layer %d %r (%s)" % (path, li, name, cls)
+        module = str(L.get("module") or "")
+        if module.startswith("hgq") or cls in ("QEinsumDense", "QEinsumDenseBatchnorm"):
+            raise ExportError("%s: HGQ/HGQ2 layers are not exported: their per-weight bit "
+                              "widths have no per-layer format; export the model with hls4ml's "
+                              "HGQ2 support, or re-quantize to one format per layer" % where)
+        if cls in SKIPPED:
+            continue
+        if cls in ("Dense", "QDense"):
+            arrays = weights.get(name, [])
+            use_bias = cfg.get("use_bias", True)
+            if len(arrays) != (2 if use_bias else 1):
+                raise ExportError("%s: expected %s, found %d arrays"
+                                  % (where, "kernel and bias" if use_bias else "a kernel",
+                                     len(arrays)))
+            k = arrays[0]
+            if k.ndim != 2 or k.shape[1] != cfg.get("units", k.shape[1]):
+                raise ExportError("%s: kernel of shape %s does not match units=%r"
+                                  % (where, tuple(k.shape), cfg.get("units")))
+            kernel = [[_exact(v, where, "kernel[%d][%d]" % (i, j)) for j, v in enumerate(row)]
+                      for i, row in enumerate(k.tolist())]
+            bias = None
+            if use_bias:
+                bias = [_exact(v, where, "bias[%d]" % j) for j, v in enumerate(arrays[1].tolist())]
+            D = Dense(kernel, bias, "linear", where)
+            act = cfg.get("activation", "linear")
+            if cls == "QDense":
+                kq = _quantizer(cfg.get("kernel_quantizer"), where + " kernel_quantizer")
+                if kq is None:
+                    raise ExportError("%s: QDense without kernel_quantizer" % where)
+                D.weight_fmt, D.weight_symmetric = weight_format(kq, where + " kernel_quantizer")
+                bq = _quantizer(cfg.get("bias_quantizer"), where + " bias_quantizer")
+                if bq is not None and bias is not None:
+                    D.bias_fmt, D.bias_symmetric = weight_format(bq, where + " bias_quantizer")
+            _set_act(D, act, where)
+            dense.append(D)
+            continue
+        if cls in ("Activation", "QActivation", "ReLU"):
+            act = "relu" if cls == "ReLU" else cfg.get("activation")
+            if cls == "ReLU" and (cfg.get("max_value") is not None or cfg.get("negative_slope")
+                                  or cfg.get("threshold")):
+                raise ExportError("%s: ReLU with max_value/negative_slope/threshold is not "
+                                  "supported" % where)
+            if not dense:
+                if cls == "QActivation":
+                    q = _quantizer(act, where)
+                    t, fmt, _ = activation_of(q, where)
+                    if t != "linear":
+                        raise ExportError("%s: an activation before the first dense layer "
+                                          "is not supported (only quantized_bits, which sets "
+                                          "the input format)" % where)
+                    leading = fmt
+                    continue
+                raise ExportError("%s: an activation before the first dense layer is not "
+                                  "supported" % where)
+            D = dense[-1]
+            if D.act != "linear" or D.act_fmt is not None:
+                raise ExportError("%s: two activations in a row after dense layer %d are not "
+                                  "supported" % (where, len(dense)))
+            _set_act(D, act, where)
+            continue
+        raise ExportError("%s: layer class %s is not supported (Dense, Activation, ReLU, "
+                          "Dropout, QDense, QActivation)" % (where, cls))
+    net = Net(path, dense)
+    if leading is not None:
+        # hls4ml casts the input with the QActivation's format (rnd_conv, sat); the raw
+        # input words of the model are that format, so the cast is the identity
+        net.input_fmt = re.sub(r",AP_RND_CONV,AP_SAT>$", ">", leading)
+    return net
+
+
+def _set_act(D, act, where):
+    if isinstance(act, dict) or (isinstance(act, str) and "(" in act) or \
+            (isinstance(act, str) and act.startswith("quantized_")):
+        q = _quantizer(act, where)
+        t, fmt, table = activation_of(q, where)
+        D.act, D.act_fmt, D.act_table = t, fmt, table
+        return
+    if act not in PLAIN_ACTS:
+        raise ExportError("%s: activation %r is not supported (linear, tanh, sigmoid, relu, "
+                          "hard_tanh, or a QKeras quantizer)" % (where, act))
+    D.act = PLAIN_ACTS[act]
+
+
+def _exact(v, where, what):
+    f = float(v)
+    if f != f or f in (float("inf"), float("-inf")):
+        raise ExportError("%s: %s = %r is not finite" % (where, what, v))
+    return Fraction(f)

@@ -1,0 +1,386 @@
+"""The network every reader produces, and its quantization into model.json v1.
+
+A reader (float-weights JSON, Keras, QKeras, PyTorch) turns its source into a
+`Net`: a list of `Dense` layers holding exact float weights (Fractions) and the
+activation that follows each, plus what the source says about formats (QKeras
+quantizers) and names. `build_model` quantizes it with the options and writes
+the model file's text.
+"""
+
+from fractions import Fraction
+
+from .core import (
+    ACTIVATIONS, MODEL_FORMAT, ExportError, Num, check_name, check_unique, dump_json,
+    exact_decimal, parse_fmt, parse_table, quantize, sanitize_name, to_fraction,
+)
+
+LAYER_KEYS = ("weight", "bias", "accum", "result", "act")
+
+
+class Dense:
+    """One dense layer and the activation after it.
+
+    kernel: [inputs][units] Fractions; bias: [units] Fractions or None;
+    act: one of ACTIVATIONS (`linear` with act_fmt set becomes a linear layer
+    that casts); formats from the source (None: take the options'):
+    weight_fmt, bias_fmt, act_fmt (format spellings), act_table ('hls4ml',
+    'none' or None for the --table option); weight_symmetric/bias_symmetric:
+    the most negative code is not used (QKeras symmetric quantizers)."""
+
+    def __init__(self, kernel, bias, act, where):
+        self.kernel, self.bias, self.act, self.where = kernel, bias, act, where
+        self.weight_fmt = self.bias_fmt = self.act_fmt = self.act_table = None
+        self.weight_symmetric = self.bias_symmetric = False
+
+
+class Net:
+    def __init__(self, source, layers, inputs=None, outputs=None, normalization=None,
+                 input_fmt=None):
+        self.source = source
+        self.layers = layers
+        self.inputs = inputs          # raw input names or None
+        self.outputs = outputs        # raw output names or None
+        self.normalization = normalization  # {"a": [...], "b": [...]} of numbers, or None
+        self.input_fmt = input_fmt    # a format spelling the source implies (QKeras), or None
+        self.warnings = []
+
+
+def check_chain(layers, source):
+    """Every kernel rectangular, widths chaining, every value finite."""
+    width = None
+    for li, L in enumerate(layers):
+        k = L.kernel
+        if not k or not k[0]:
+            raise ExportError("%s: kernel has no %s" % (L.where, "inputs" if not k else "units"))
+        units = len(k[0])
+        for i, row in enumerate(k):
+            if len(row) != units:
+                raise ExportError("%s: kernel row %d has %d values, row 0 has %d"
+                                  % (L.where, i, len(row), units))
+        if width is not None and len(k) != width:
+            raise ExportError("%s: kernel has %d input rows but the previous layer has %d units"
+                              % (L.where, len(k), width))
+        if L.bias is not None and len(L.bias) != units:
+            raise ExportError("%s: bias has %d values, the kernel %d units"
+                              % (L.where, len(L.bias), units))
+        if L.act not in ACTIVATIONS:
+            raise ExportError("%s: activation %r is not supported (supported: %s)"
+                              % (L.where, L.act, ", ".join(ACTIVATIONS)))
+        width = units
+    if not layers:
+        raise ExportError("%s: no dense layer found" % source)
+    return width
+
+
+def fold_normalization(net, a_vals=None, b_vals=None):
+    """x_net = a*x_raw + b folded into the first layer:
+    kernel'[i][j] = a_i*kernel[i][j]; bias'_j = bias_j + sum_i b_i*kernel[i][j]."""
+    first = net.layers[0]
+    n_in = len(first.kernel)
+    if a_vals is None or b_vals is None:
+        norm = net.normalization
+        if not isinstance(norm, dict) or "a" not in norm or "b" not in norm:
+            raise ExportError("%s: --fold-normalization needs a and b (x_net = a*x_raw + b): "
+                              "give --norm-a and --norm-b, or a source with normalization.a/.b"
+                              % net.source)
+        a_vals = a_vals if a_vals is not None else norm["a"]
+        b_vals = b_vals if b_vals is not None else norm["b"]
+    a = _numbers(a_vals, n_in, "%s: normalization a" % net.source)
+    b = _numbers(b_vals, n_in, "%s: normalization b" % net.source)
+    units = len(first.kernel[0])
+    k = first.kernel
+    bias = first.bias if first.bias is not None else [Fraction(0)] * units
+    first.bias = [bias[j] + sum((b[i] * k[i][j] for i in range(n_in)), Fraction(0))
+                  for j in range(units)]
+    first.kernel = [[a[i] * k[i][j] for j in range(units)] for i in range(n_in)]
+
+
+def _numbers(v, n, where):
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise ExportError("%s: expected a list of %d numbers, got %s"
+                          % (where, n, "a list of %d" % len(v) if isinstance(v, (list, tuple))
+                             else type(v).__name__))
+    out = []
+    for i, x in enumerate(v):
+        if isinstance(x, Fraction):
+            out.append(x)
+        elif isinstance(x, str):
+            try:
+                out.append(Fraction(x))
+            except ValueError:
+                raise ExportError("%s[%d]: %r is not a number" % (where, i, x))
+        else:
+            out.append(to_fraction(x, "%s[%d]" % (where, i)))
+    return out
+
+
+def parse_layer_overrides(items):
+    """--layer NAME:key=FMT[,key=FMT...] (keys: weight, bias, accum, result, act)."""
+    out = {}
+    for item in items or []:
+        name, sep, rest = item.partition(":")
+        if not sep or not name.strip() or not rest.strip():
+            raise ExportError("--layer %r: expected NAME:key=FORMAT[;key=FORMAT...] "
+                              "(keys %s), e.g. fc2:result=Q18.6" % (item, ", ".join(LAYER_KEYS)))
+        d = out.setdefault(name.strip(), {})
+        for part in _split_top(rest):
+            key, eq, fmt = part.partition("=")
+            key = key.strip()
+            if not eq or key not in LAYER_KEYS:
+                raise ExportError("--layer %r: %r is not key=FORMAT with a key in %s"
+                                  % (item, part, ", ".join(LAYER_KEYS)))
+            d[key] = fmt.strip()
+    return out
+
+
+def _split_top(s):
+    """Split on ';' and on ',' outside <...> and {...}."""
+    parts, depth, cur = [], 0, ""
+    for ch in s:
+        if ch in "<{":
+            depth += 1
+        elif ch in ">}":
+            depth -= 1
+        if ch in ";," and depth == 0:
+            parts.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    parts.append(cur)
+    return [p for p in (x.strip() for x in parts) if p]
+
+
+class Options:
+    """What build_model needs; the command line fills it, and so can a caller.
+
+    Formats are spellings (strings or {"bits", "integer", ...} objects)."""
+
+    def __init__(self, name, input_quant=None, weight_quant=None, bias_quant=None,
+                 accum_quant="auto", result_quant=None, last_result_quant=None, act_quant=None,
+                 table="none", rounding="rnd_conv", no_saturate=False, fold_normalization=False,
+                 norm_a=None, norm_b=None, input_names=None, output_names=None, layers=None):
+        self.name = name
+        self.input_quant, self.weight_quant, self.bias_quant = input_quant, weight_quant, bias_quant
+        self.accum_quant, self.result_quant = accum_quant, result_quant
+        self.last_result_quant, self.act_quant = last_result_quant, act_quant
+        self.table, self.rounding, self.no_saturate = table, rounding, no_saturate
+        self.fold_normalization, self.norm_a, self.norm_b = fold_normalization, norm_a, norm_b
+        self.input_names, self.output_names = input_names, output_names
+        self.layers = layers or {}  # {layer name: {key: format}}
+
+
+def build_model(net, opts):
+    """Quantize `net` with `opts`; returns (text, stats, warnings)."""
+    warnings = net.warnings
+    check_name(opts.name, "--name")
+    width = check_chain(net.layers, net.source)
+    n_layers = len(net.layers)
+    dense_names = ["fc%d" % (i + 1) for i in range(n_layers)]
+    unknown = sorted(set(opts.layers) - set(dense_names))
+    if unknown:
+        raise ExportError("--layer names %s: the dense layers are %s"
+                          % (", ".join(unknown), ", ".join(dense_names)))
+
+    in_text = opts.input_quant or net.input_fmt
+    if in_text is None:
+        raise ExportError("%s: the input format is not known: give --input-quant" % net.source)
+    input_fmt = parse_fmt(in_text, "--input-quant")
+    g_weight = parse_fmt(opts.weight_quant, "--weight-quant") if opts.weight_quant else None
+    g_bias = parse_fmt(opts.bias_quant or opts.weight_quant, "--bias-quant") \
+        if (opts.bias_quant or opts.weight_quant) else None
+    g_result = parse_fmt(opts.result_quant, "--result-quant") if opts.result_quant else None
+    g_last = parse_fmt(opts.last_result_quant, "--last-result-quant") \
+        if opts.last_result_quant else g_result
+    g_act = parse_fmt(opts.act_quant, "--act-quant") if opts.act_quant else None
+    g_accum = _accum(opts.accum_quant, "--accum-quant")
+    table = parse_table(opts.table)
+
+    if opts.fold_normalization:
+        fold_check_a = opts.norm_a if opts.norm_a is not None else \
+            (net.normalization or {}).get("a")
+        if fold_check_a is not None:
+            a = _numbers(fold_check_a, len(net.layers[0].kernel), "%s: normalization a"
+                         % net.source)
+            zero = [i for i, v in enumerate(a) if v == 0]
+            if zero:
+                raise ExportError("%s: normalization a is 0 for inputs %s: folding would drop "
+                                  "them" % (net.source, zero))
+        fold_normalization(net, opts.norm_a, opts.norm_b)
+
+    n_inputs = len(net.layers[0].kernel)
+
+    def names_from(raw, override, n, where):
+        if override is not None:
+            raw = [s.strip() for s in override.split(",")] if isinstance(override, str) \
+                else list(override)
+            where = where[1]
+        else:
+            where = where[0]
+            if raw is None:
+                return None
+        if not isinstance(raw, list) or len(raw) != n:
+            raise ExportError("%s: expected %d names, got %s"
+                              % (where, n, len(raw) if isinstance(raw, list) else raw))
+        out = [sanitize_name(r, "%s[%d]" % (where, i), warnings) for i, r in enumerate(raw)]
+        for i, s in enumerate(out):
+            check_name(s, "%s[%d]" % (where, i))
+        check_unique(out, where)
+        return out
+
+    input_names = names_from(net.inputs, opts.input_names, n_inputs,
+                             ("%s: inputs" % net.source, "--input-names"))
+    output_names = names_from(net.outputs, opts.output_names, width,
+                              ("%s: outputs" % net.source, "--output-names"))
+
+    layers_out, stats, layer_names = [], [], []
+    for li, L in enumerate(net.layers):
+        last = li == n_layers - 1
+        name = dense_names[li]
+        where = "%s (%s)" % (L.where, name)
+        over = opts.layers.get(name, {})
+
+        def pick(key, source_text, default, flag):
+            if key in over:
+                return parse_fmt(over[key], "--layer %s:%s" % (name, key))
+            if source_text is not None:
+                return parse_fmt(source_text, "%s %s format" % (where, key))
+            if default is None and flag:
+                raise ExportError("%s: no %s format: give %s (or --layer %s:%s=FORMAT)"
+                                  % (where, key, flag, name, key))
+            return default
+
+        weight_fmt = pick("weight", L.weight_fmt, g_weight, "--weight-quant")
+        bias_fmt = None
+        if L.bias is not None:
+            bias_fmt = pick("bias", L.bias_fmt, g_bias, None) or weight_fmt
+        accum = _accum(over["accum"], "--layer %s:accum" % name) if "accum" in over else g_accum
+        result_fmt = pick("result", None, g_last if last else g_result, None)
+        act = L.act
+        act_fmt = pick("act", L.act_fmt, g_act, None)
+        if act in ("tanh", "sigmoid", "hard_tanh") and act_fmt is None:
+            raise ExportError("%s: activation %s needs --act-quant (or --layer %s:act=FORMAT)"
+                              % (where, act, name))
+        if act == "linear" and "act" not in over and L.act_fmt is None:
+            act_fmt = None  # no activation layer at all
+
+        st = {"name": name, "shape": (len(L.kernel), len(L.kernel[0])), "max_dk": Fraction(0),
+              "max_db": Fraction(0), "sat": 0, "zeros_in": 0, "zeros_out": 0, "flushed": 0,
+              "n": len(L.kernel) * len(L.kernel[0]), "sat_list": [],
+              "lsb_w": Fraction(2) ** -weight_fmt.frac,
+              "lsb_b": Fraction(2) ** -bias_fmt.frac if bias_fmt else None}
+
+        def q(v, fmt, what, sym):
+            code, sat = quantize(v, fmt, opts.rounding, sym)
+            qv = fmt.code_value(code)
+            if sat:
+                st["sat"] += 1
+                if len(st["sat_list"]) < 5:
+                    st["sat_list"].append("%s %s -> %s" % (what, float(v), exact_decimal(qv)))
+            return qv
+
+        kernel_txt = []
+        for i, row in enumerate(L.kernel):
+            out_row = []
+            for j, v in enumerate(row):
+                qv = q(v, weight_fmt, "kernel[%d][%d]" % (i, j), L.weight_symmetric)
+                st["max_dk"] = max(st["max_dk"], abs(qv - v))
+                if v == 0:
+                    st["zeros_in"] += 1
+                if qv == 0:
+                    st["zeros_out"] += 1
+                    if v != 0:
+                        st["flushed"] += 1
+                out_row.append(Num(exact_decimal(qv)))
+            kernel_txt.append(out_row)
+        bias_txt = None
+        if L.bias is not None:
+            bias_txt = []
+            for j, v in enumerate(L.bias):
+                qv = q(v, bias_fmt, "bias[%d]" % j, L.bias_symmetric)
+                st["max_db"] = max(st["max_db"], abs(qv - v))
+                bias_txt.append(Num(exact_decimal(qv)))
+        if st["sat"] and opts.no_saturate:
+            raise ExportError("%s: %d values do not fit (weights %s, biases %s); e.g. %s"
+                              % (where, st["sat"], weight_fmt.describe(),
+                                 bias_fmt.describe() if bias_fmt else "none",
+                                 "; ".join(st["sat_list"])))
+        st["weight_text"] = _text(weight_fmt)
+        st["bias_text"] = _text(bias_fmt) if bias_fmt else "-"
+        stats.append(st)
+
+        dense = {"type": "dense", "name": name, "units": len(L.kernel[0]),
+                 "weight_quant": weight_fmt.text}
+        if bias_txt is not None:
+            dense["bias_quant"] = bias_fmt.text
+        dense["accum_quant"] = accum
+        if result_fmt is not None:
+            dense["result_quant"] = result_fmt.text
+        dense["kernel"] = kernel_txt
+        if bias_txt is not None:
+            dense["bias"] = bias_txt
+        else:
+            dense["use_bias"] = False
+        layers_out.append(dense)
+        layer_names.append(name)
+
+        if act != "linear" or act_fmt is not None:
+            aname = "%s_%s" % (name, act)
+            alayer = {"type": act, "name": aname}
+            if act_fmt is not None:
+                alayer["quant"] = act_fmt.text
+            if act in ("tanh", "sigmoid"):
+                t = table if L.act_table is None else parse_table(L.act_table)
+                if t is not None:
+                    alayer["table"] = t
+            layers_out.append(alayer)
+            layer_names.append(aname)
+
+    for n in layer_names:
+        check_name(n, "layer")
+    check_unique(layer_names, "layers")
+
+    inp = {"size": n_inputs, "quant": input_fmt.text}
+    if input_names is not None:
+        inp["names"] = input_names
+    doc = {"format": MODEL_FORMAT, "name": opts.name, "input": inp, "layers": layers_out}
+    if output_names is not None:
+        doc["output"] = {"names": output_names}
+    return dump_json(doc) + "\n", stats, warnings
+
+
+def _text(fmt):
+    return fmt.text if isinstance(fmt.text, str) else dump_json(fmt.text)
+
+
+def _accum(text, where):
+    if text in (None, "auto"):
+        return "auto"
+    acc = parse_fmt(text, where)
+    if acc.rounding != "trn" or acc.overflow != "wrap":
+        raise ExportError("%s: an accumulator is always trn/wrap; %r asks for %s/%s"
+                          % (where, text, acc.rounding, acc.overflow))
+    return acc.text
+
+
+def report(stats, warnings, source, out, rounding, err):
+    for w in warnings:
+        print("warning: " + w, file=err)
+    print("%s -> %s (%s)" % (source, out, rounding), file=err)
+    print("  %-5s %-8s %-10s %14s %8s %14s %8s %5s %9s %9s %7s"
+          % ("layer", "shape", "weights", "max|dw|", "LSB", "max|db|", "LSB", "sat", "zeros_in",
+             "zeros_out", "flushed"), file=err)
+    tot_sat = tot_n = tot_z = 0
+    for st in stats:
+        tot_sat += st["sat"]
+        tot_n += st["n"]
+        tot_z += st["zeros_out"]
+        db_lsb = float(st["max_db"] / st["lsb_b"]) if st["lsb_b"] else 0.0
+        print("  %-5s %-8s %-10s %14.9f %8.4f %14.9f %8.4f %5d %8.2f%% %8.2f%% %7d"
+              % (st["name"], "%dx%d" % st["shape"], st["weight_text"], float(st["max_dk"]),
+                 float(st["max_dk"] / st["lsb_w"]), float(st["max_db"]), db_lsb,
+                 st["sat"], 100.0 * st["zeros_in"] / st["n"], 100.0 * st["zeros_out"] / st["n"],
+                 st["flushed"]), file=err)
+        for s in st["sat_list"]:
+            print("        saturated: " + s, file=err)
+    print("  total: %d weights, %.2f%% zero, %d saturated values" % (
+        tot_n, 100.0 * tot_z / tot_n, tot_sat), file=err)
