@@ -23,16 +23,9 @@ fn hls4ml_range_log2(kind: ActKind) -> i32 {
     }
 }
 
-/// `ap_fixed<W,I,AP_R,AP_O>` with the modes always written out (hls4ml's spelling).
+/// hls4ml's spelling: always with the modes.
 fn ap(f: &Format) -> String {
-    format!(
-        "ap_{}fixed<{},{},AP_{},AP_{}>",
-        if f.signed { "" } else { "u" },
-        f.bits,
-        f.int,
-        f.rounding.name().to_ascii_uppercase(),
-        f.overflow.name().to_ascii_uppercase()
-    )
+    f.ap()
 }
 
 /// The names hls4ml 1.3.0's Keras 3 front end gives the layers: a name already used gets `_0`,

@@ -172,6 +172,22 @@ fn exporter_unit_tests_pass() {
     );
 }
 
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let name = e.file_name();
+        if name == "__pycache__" || name == "build" {
+            continue;
+        }
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &to.join(&name));
+        } else {
+            std::fs::copy(e.path(), to.join(&name)).unwrap();
+        }
+    }
+}
+
 #[test]
 fn pip_installs_the_package_with_its_console_script() {
     let Some(py) = peer_python() else { return };
@@ -185,15 +201,12 @@ fn pip_installs_the_package_with_its_console_script() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let vpy = venv.path().join("bin/python");
+    // pip builds in the source folder (build/, *.egg-info): install from a copy
+    let src = venv.path().join("src");
+    copy_tree(&root().join("tools/mlp2rtl_export"), &src);
     let o = Command::new(&vpy)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--no-deps",
-        ])
-        .arg(root().join("tools/mlp2rtl_export"))
+        .args(["-m", "pip", "install", "--quiet", "--no-deps"])
+        .arg(&src)
         .output()
         .unwrap();
     assert!(

@@ -293,16 +293,22 @@ impl fmt::Display for Format {
                 self.int
             )
         } else {
-            write!(
-                f,
-                "ap_{}fixed<{},{},AP_{},AP_{}>",
-                if self.signed { "" } else { "u" },
-                self.bits,
-                self.int,
-                self.rounding.name().to_ascii_uppercase(),
-                self.overflow.name().to_ascii_uppercase()
-            )
+            f.write_str(&self.ap())
         }
+    }
+}
+
+impl Format {
+    /// `ap_fixed<W,I,AP_R,AP_O>` / `ap_ufixed<...>` with the modes always written out.
+    pub fn ap(&self) -> String {
+        format!(
+            "ap_{}fixed<{},{},AP_{},AP_{}>",
+            if self.signed { "" } else { "u" },
+            self.bits,
+            self.int,
+            self.rounding.name().to_ascii_uppercase(),
+            self.overflow.name().to_ascii_uppercase()
+        )
     }
 }
 
