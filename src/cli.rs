@@ -57,10 +57,12 @@ pub enum Command {
     Verify(VerifyArgs),
     /// Write the Keras model, weights and hls4ml 1.3.0 config under which hls4ml computes exactly
     /// this model's arithmetic, plus build_hls4ml.py (builds model.keras / model.h5, converts,
-    /// runs hls4ml's C simulation on raw codes). Says so, with a warning per reason, where hls4ml
-    /// cannot express the model (exact tanh/sigmoid, other table ranges, hard_tanh, ...).
+    /// runs hls4ml's C simulation on raw codes). Where hls4ml cannot express the model (exact
+    /// tanh/sigmoid, other table ranges, hard_tanh, ...) it still writes the folder and prints one
+    /// warning per reason. See docs/export.md.
     #[command(name = "export-hls4ml")]
     ExportHls4ml {
+        /// The model file (model.json v1).
         model: PathBuf,
         /// Output folder (default hls4ml-out/<name>).
         #[arg(long, short = 'o')]

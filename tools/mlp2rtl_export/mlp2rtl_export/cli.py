@@ -124,7 +124,15 @@ def main(argv=None):
         if args.norm_a or args.norm_b:
             if not args.fold_normalization:
                 raise ExportError("--norm-a/--norm-b are used only with --fold-normalization")
-        net = read_source(args.source)
+        try:
+            net = read_source(args.source)
+        except ExportError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+            # a file whose structure is not what Keras writes
+            raise ExportError("%s: unexpected content (%s: %s); is this a Keras model saved "
+                              "whole, or the JSON weight dump?" % (args.source,
+                                                                   type(e).__name__, e))
         text, stats, warnings = build_model(net, options_from(args))
         if args.output == "-":
             sys.stdout.write(text)
