@@ -27,6 +27,9 @@ from .model import Dense, Net
 
 PLAIN_ACTS = {"linear": "linear", "tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu",
               "hard_tanh": "hard_tanh", None: "linear"}
+# HGQ (v1) and HGQ2 layer classes that are not also QKeras names
+HGQ_CLASSES = ("HDense", "HQuantize", "HActivation", "HConv1D", "HConv2D", "PDropout", "Signature",
+               "QEinsumDense", "QEinsumDenseBatchnorm", "QBatchNormDense", "QQuantizer")
 SKIPPED = ("InputLayer", "Dropout", "GaussianNoise", "GaussianDropout", "AlphaDropout")
 
 
@@ -304,8 +307,10 @@ def _to_net(path, layers, weights):
         cfg = L.get("config", {})
         name = cfg.get("name", "?")
         where = "%s: layer %d %r (%s)" % (path, li, name, cls)
-        module = str(L.get("module") or "")
-        if module.startswith("hgq") or cls in ("QEinsumDense", "QEinsumDenseBatchnorm"):
+        module = str(L.get("module") or "").lower()
+        registered = str(L.get("registered_name") or "").lower()
+        if module.startswith("hgq") or registered.startswith("hgq") or \
+                cls in HGQ_CLASSES:
             raise ExportError("%s: HGQ/HGQ2 layers are not exported: their per-weight bit "
                               "widths have no per-layer format; export the model with hls4ml's "
                               "HGQ2 support, or re-quantize to one format per layer" % where)

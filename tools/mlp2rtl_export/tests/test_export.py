@@ -181,6 +181,9 @@ class QKerasTests(unittest.TestCase):
         self.refused([{"class_name": "QDense", "module": "hgq.layers.core.dense",
                        "config": {"name": "h", "units": 1}}], {},
                      ["'h'", "HGQ"], input_quant="Q8.2")
+        self.refused([{"class_name": "HDense", "module": "HGQ.layers.dense",
+                       "config": {"name": "h1", "units": 1}}], {},
+                     ["'h1'", "HGQ"], input_quant="Q8.2")
         self.refused([qdense("d1", 1, qbits(8, 2), qbits(8, 2)),
                       qact("a", "quantized_relu(8,2)"), qact("b", "quantized_relu(8,2)")], w,
                      ["'b'", "two activations"], input_quant="Q8.2")
