@@ -21,6 +21,7 @@ Typical use:
   mlp2rtl estimate models/cartpole.json --target zynq7020
   mlp2rtl verify models/cartpole.json --target zynq7020
   mlp2rtl closed-loop models/cartpole.json --target zynq7020   the RTL balancing the cartpole
+  mlp2rtl export-hls4ml models/cartpole.json         the same model for hls4ml (Keras + config)
 
 Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
 a mismatch or an external tool fails.";
@@ -60,6 +61,24 @@ pub enum Command {
     /// from the same start; the RTL must equal the reference at every control step. Prints a
     /// metrics table and writes metrics.txt, trace.csv and plot.svg (see docs/closed-loop.md).
     ClosedLoop(crate::closed_loop::command::ClosedLoopArgs),
+    /// Write the Keras model, weights and hls4ml 1.3.0 config under which hls4ml computes exactly
+    /// this model's arithmetic, plus build_hls4ml.py (builds model.keras / model.h5, converts,
+    /// runs hls4ml's C simulation on raw codes). Where hls4ml cannot express the model (exact
+    /// tanh/sigmoid, other table ranges, hard_tanh, ...) it still writes the folder and prints one
+    /// warning per reason. See docs/export.md.
+    #[command(name = "export-hls4ml")]
+    ExportHls4ml {
+        /// The model file (model.json v1).
+        model: PathBuf,
+        /// Output folder (default hls4ml-out/<name>).
+        #[arg(long, short = 'o')]
+        out: Option<PathBuf>,
+        /// Overwrite an output folder that holds files mlp2rtl did not generate.
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -200,6 +219,12 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Verify(a)) => cmd_verify(&a),
         Some(Command::ClosedLoop(a)) => crate::closed_loop::command::run(&a),
+        Some(Command::ExportHls4ml {
+            model,
+            out,
+            force,
+            load: l,
+        }) => crate::cmd::export_hls4ml(&model, &load(&model, &l)?, out, force),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)
