@@ -88,9 +88,13 @@ pub struct HwArgs {
     /// What to minimise: latency (default) or area (under the latency bound --max-latency-ns).
     #[arg(long, default_value = "latency")]
     pub objective: String,
-    /// Output folder (default rtl-out/<name>).
+    /// Output folder (default rtl-out/<name>, or rtl-out/<name>-hls with --backend hls).
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+    /// What to write: verilog (default: RTL, Vivado TCL, XDC) or hls (a Vitis HLS C++ project
+    /// of the same schedule: top function, testbench, vectors, hls.tcl; see docs/hls.md).
+    #[arg(long, default_value = "verilog")]
+    pub backend: String,
     /// With --objective area: the largest latency allowed, in ns.
     #[arg(long)]
     pub max_latency_ns: Option<f64>,

@@ -1,6 +1,7 @@
 //! Back ends that write text: Verilog, TCL/XDC, reports. Templates in templates/ hold the text;
 //! the choices are made in Rust and passed in as plain context values.
 
+pub mod hls;
 pub mod verilog;
 
 /// Renders an embedded template. Templates are part of the binary, so a failure is a bug.
