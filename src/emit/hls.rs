@@ -141,18 +141,44 @@ fn const_array(name: &str, t: &str, f: &Format, raws: &[i128]) -> String {
         if exact {
             s.push_str(&quant::format_decimal(r, f.frac()));
         } else {
-            let _ = write!(
-                s,
-                "n_from_raw<{t}, {}>({})",
-                if f.signed {
-                    "ap_int<64>"
-                } else {
-                    "ap_uint<64>"
-                },
-                int_lit(r)
-            );
+            let _ = write!(s, "n_from_raw<{t}>({})", int_lit(r));
         }
         s.push(',');
+    }
+    s.push_str("\n};\n");
+    s
+}
+
+/// The smallest C integer type holding every code of `f` (at most 64 bits).
+fn code_ty(f: &Format) -> &'static str {
+    match (f.signed, f.bits) {
+        (true, 0..=8) => "signed char",
+        (true, 9..=16) => "short",
+        (true, 17..=32) => "int",
+        (true, _) => "long long",
+        (false, 0..=8) => "unsigned char",
+        (false, 9..=16) => "unsigned short",
+        (false, 17..=32) => "unsigned int",
+        (false, _) => "unsigned long long",
+    }
+}
+
+/// A table as raw codes of `f` (integers compile fast and are the ROM's contents as they are).
+fn code_array(name: &str, f: &Format, raws: &[i128]) -> String {
+    let mut s = format!(
+        "// raw codes of {}: entry k stands for code * 2^-{}\nstatic const {} {name}[{}] = {{",
+        ty(f),
+        f.frac(),
+        code_ty(f),
+        raws.len()
+    );
+    for (k, &r) in raws.iter().enumerate() {
+        if k % 16 == 0 {
+            s.push_str("\n    ");
+        } else {
+            s.push(' ');
+        }
+        let _ = write!(s, "{},", int_lit(r));
     }
     s.push_str("\n};\n");
     s
@@ -459,7 +485,7 @@ impl Gen<'_> {
                 );
                 c.push_str(&table_index_fn(&format!("n{k}_index"), &in_t, fx, t));
                 rom = Some((t.size, if block { "bram" } else { "lutram" }));
-                format!("y[e] = n{k}_table[n{k}_index(x[e])];")
+                format!("y[e] = n_from_raw<{out_t}>(n{k}_table[n{k}_index(x[e])]);")
             }
             ActFunc::Exact(kind) => {
                 let (lo, hi, data) = exact_rom(self.dp, k).unwrap_or_else(|| {
@@ -487,7 +513,7 @@ impl Gen<'_> {
                 );
                 rom = Some((data.len(), if block { "bram" } else { "lutram" }));
                 self.rom_data = Some(data);
-                format!("y[e] = n{k}_table[n{k}_index(x[e])];")
+                format!("y[e] = n_from_raw<{out_t}>(n{k}_table[n{k}_index(x[e])]);")
             }
             ActFunc::Relu => format!(
                 "{in_t} v = x[e];\n        if (v < 0) v = 0;\n        y[e] = {};",
@@ -518,12 +544,7 @@ impl Gen<'_> {
                 _ => self.rom_data.take().unwrap_or_default(),
             };
             debug_assert_eq!(data.len(), entries);
-            c.push_str(&indent(&const_array(
-                &format!("n{k}_table"),
-                &out_t,
-                &a.out,
-                &data,
-            )));
+            c.push_str(&indent(&code_array(&format!("n{k}_table"), &a.out, &data)));
             let _ = writeln!(
                 c,
                 "#pragma HLS BIND_STORAGE variable=n{k}_table type=rom_2p impl={imp}"
@@ -666,7 +687,7 @@ pub fn emit(
         ty(&out_fmt)
     );
     let cpp = format!(
-        "// {banner}\n// The network {name} in Vitis HLS C++: the spec's arithmetic (ap_fixed casts, integer table indices)\n// and the pragmas of the schedule mlp2rtl chose (see report.txt).\n#include \"{name}.h\"\n\n// a constant from its raw code (values a double cannot hold exactly)\ntemplate <class T, class R>\nstatic T n_from_raw(long long code) {{\n    T v;\n    v.range(T::width - 1, 0) = R(code).range(T::width - 1, 0);\n    return v;\n}}\n\n{}{top}",
+        "// {banner}\n// The network {name} in Vitis HLS C++: the spec's arithmetic (ap_fixed casts, integer table indices)\n// and the pragmas of the schedule mlp2rtl chose (see report.txt).\n#include \"{name}.h\"\n\n// a value from its raw code (tables, and constants a double cannot hold exactly)\ntemplate <class T>\nstatic T n_from_raw(long long code) {{\n    T v;\n    v.range(T::width - 1, 0) = ap_int<64>(code).range(T::width - 1, 0);\n    return v;\n}}\n\n{}{top}",
         g.cpp
     );
     let tb = testbench(name, &upper, &in_fmt, &out_fmt, banner);
