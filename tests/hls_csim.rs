@@ -121,12 +121,20 @@ fn toolchain() -> Option<&'static Toolchain> {
 
 /// Compiles C++ sources into `exe`; panics with g++'s message on failure.
 fn gxx(t: &Toolchain, sources: &[PathBuf], exe: &Path) -> f64 {
+    gxx_with(t, sources, exe, true)
+}
+
+fn gxx_with(t: &Toolchain, sources: &[PathBuf], exe: &Path, pch: bool) -> f64 {
     let start = Instant::now();
-    let o = Command::new("g++")
-        .args(CXXFLAGS)
+    let mut c = Command::new("g++");
+    if pch {
+        c.args(CXXFLAGS).arg("-include").arg(t.pch.join("pch.h"));
+    } else {
+        // the cast probe: hundreds of template instantiations, no optimisation needed
+        c.args(["-std=c++14", "-O0", "-w"]);
+    }
+    let o = c
         .arg(format!("-I{}", t.ap.display()))
-        .arg("-include")
-        .arg(t.pch.join("pch.h"))
         .args(sources)
         .arg("-o")
         .arg(exe)
@@ -390,8 +398,13 @@ fn random_models_csim_equal_sim() {
     let start = Instant::now();
     // seeds in order until the family covers every mode and activation (and at least 8 models);
     // every fourth model is compiled with a small DSP budget so DSP-bound layers appear too
-    for seed in 900u64..960 {
-        if done >= 8 && cov.complete() {
+    // MLP2RTL_HLS_RANDOM_MODELS=N runs at least N models (tools/test-heavy)
+    let least: usize = std::env::var("MLP2RTL_HLS_RANDOM_MODELS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(8);
+    for seed in 900u64..900 + 60.max(least as u64 * 2) {
+        if done >= least && cov.complete() {
             break;
         }
         let text = random_model(seed, 8, 12);
@@ -475,7 +488,11 @@ fn casts_equal_quant_cast() {
     let mut expect = String::new();
     let mut labels: Vec<String> = Vec::new();
     let mut calls = String::new();
-    let pairs = 160;
+    // MLP2RTL_HLS_CAST_PAIRS=N probes more pairs (tools/test-heavy)
+    let pairs: usize = std::env::var("MLP2RTL_HLS_CAST_PAIRS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(96);
     let mut below = 0;
     for p in 0..pairs {
         let src = match p % 8 {
@@ -552,7 +569,7 @@ fn casts_equal_quant_cast() {
     let f = work.path().join("casts.cpp");
     std::fs::write(&f, &cpp).unwrap();
     let exe = work.path().join("casts");
-    let secs = gxx(t, &[f.clone()], &exe);
+    let secs = gxx_with(t, &[f.clone()], &exe, false);
     let o = Command::new(&exe).output().unwrap();
     assert!(
         o.status.success(),
