@@ -212,7 +212,7 @@ fn vectors(n_in: usize, f: &Format, n: usize, seed: u64) -> String {
         1
     };
     while rows.len() < n {
-        let typical = rows.len() % 2 == 0;
+        let typical = rows.len().is_multiple_of(2);
         rows.push(
             (0..n_in)
                 .map(|_| {
@@ -569,7 +569,7 @@ fn casts_equal_quant_cast() {
     let f = work.path().join("casts.cpp");
     std::fs::write(&f, &cpp).unwrap();
     let exe = work.path().join("casts");
-    let secs = gxx_with(t, &[f.clone()], &exe, false);
+    let secs = gxx_with(t, std::slice::from_ref(&f), &exe, false);
     let o = Command::new(&exe).output().unwrap();
     assert!(
         o.status.success(),
