@@ -58,14 +58,56 @@ pub struct Directives {
 /// format already refuses.
 pub fn check_top_name(name: &str) -> Result<(), String> {
     let l = name.to_ascii_lowercase();
-    let reserved = ["main", "std", "exit", "abort"];
+    // the testbench's and the C library's global names, and macros of the ap_types headers
+    let reserved = [
+        "main",
+        "std",
+        "exit",
+        "abort",
+        "stdin",
+        "stdout",
+        "stderr",
+        "errno",
+        "assert",
+        "EOF",
+        "NULL",
+        "BUFSIZ",
+        "FILE",
+        "INLINE",
+        "BIAS",
+        "CTOR",
+        "MAX_MODE",
+        "BIT_WIDTH_UPPER_LIMIT",
+        "CHAR_IS_SIGNED",
+        "DOUBLE_MAN",
+        "DOUBLE_EXP",
+        "DOUBLE_BIAS",
+        "FLOAT_MAN",
+        "FLOAT_EXP",
+        "FLOAT_BIAS",
+        "HALF_MAN",
+        "HALF_EXP",
+        "HALF_BIAS",
+    ];
+    let macro_like = name.len() > 3
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
+        && [
+            "OP_", "AF_", "ALL_", "ASSIGN_", "CONCAT_", "DEF_", "DOUBLE_", "REF_", "CTOR_",
+        ]
+        .iter()
+        .any(|p| name.starts_with(p));
     if reserved.contains(&name)
+        || macro_like
         || l.starts_with("ap_")
         || l.starts_with("hls_")
         || l.starts_with("n_")
+        || l.starts_with("ssdm")
+        || l.starts_with("apfx_")
     {
         return Err(format!(
-            "the model name `{name}` becomes the HLS top function and would collide with the C++ testbench, the ap_fixed library or the generated internal names (main, std, exit, abort and names starting with ap_, hls_ or n_ are taken); rename the model"
+            "the model name `{name}` becomes the HLS top function and would collide with the C++ testbench, the C library, the ap_types headers or the generated internal names (main, std, exit, stdout, errno, assert, EOF, NULL, INLINE, ... and names starting with ap_, hls_, ssdm, apfx_ or n_ are taken); rename the model"
         ));
     }
     Ok(())
@@ -318,13 +360,13 @@ impl Gen<'_> {
         if k == 0 {
             format!("{}_in_t", self.net.name)
         } else {
-            format!("n{}_out_t", k - 1)
+            format!("n_{}_out_t", k - 1)
         }
     }
 
     fn dense(&mut self, k: usize, l: &Layer, d: &Dense) {
         let in_t = self.in_ty(k);
-        let f = format!("n{k}_{}", l.name);
+        let f = format!("n_{k}_{}", l.name);
         let lp = &self.dp.layers[k];
         let (ii, limit, imp) = match self.plan.layers[k] {
             LayerChoice::Dsp { .. } => (lp.reuse.max(1), Some(lp.multipliers.max(1)), "dsp"),
@@ -368,15 +410,15 @@ impl Gen<'_> {
                 "explicit: every product cast to it, the sum wraps"
             }
         );
-        let _ = writeln!(c, "typedef {} n{k}_w_t;", ty(&d.w_fmt.plain()));
+        let _ = writeln!(c, "typedef {} n_{k}_w_t;", ty(&d.w_fmt.plain()));
         if d.bias.is_some() {
-            let _ = writeln!(c, "typedef {} n{k}_b_t;", ty(&d.b_fmt.plain()));
+            let _ = writeln!(c, "typedef {} n_{k}_b_t;", ty(&d.b_fmt.plain()));
         }
-        let _ = writeln!(c, "typedef {} n{k}_acc_t;", ty(&d.acc.plain()));
-        let _ = writeln!(c, "typedef {} n{k}_p_t;", ty(&pf));
+        let _ = writeln!(c, "typedef {} n_{k}_acc_t;", ty(&d.acc.plain()));
+        let _ = writeln!(c, "typedef {} n_{k}_p_t;", ty(&pf));
         let _ = writeln!(
             c,
-            "\nstatic void {f}(const {in_t} x[{}], n{k}_out_t y[{units}]) {{",
+            "\nstatic void {f}(const {in_t} x[{}], n_{k}_out_t y[{units}]) {{",
             l.n_in
         );
         let _ = writeln!(c, "#pragma HLS INLINE off");
@@ -389,31 +431,35 @@ impl Gen<'_> {
         }
         if nnz > 0 {
             c.push_str(&indent(&const_array(
-                &format!("n{k}_w"),
-                &format!("n{k}_w_t"),
+                &format!("n_{k}_w"),
+                &format!("n_{k}_w_t"),
                 &d.w_fmt,
                 &w,
             )));
-            c.push_str(&indent(&list(&format!("n{k}_src"), index_ty(l.n_in), &src)));
-            c.push_str(&indent(&list(&format!("n{k}_dst"), index_ty(units), &dst)));
+            c.push_str(&indent(&list(
+                &format!("n_{k}_src"),
+                index_ty(l.n_in),
+                &src,
+            )));
+            c.push_str(&indent(&list(&format!("n_{k}_dst"), index_ty(units), &dst)));
         }
         if let Some(b) = &d.bias {
             c.push_str(&indent(&const_array(
-                &format!("n{k}_b"),
-                &format!("n{k}_b_t"),
+                &format!("n_{k}_b"),
+                &format!("n_{k}_b_t"),
                 &d.b_fmt,
                 b,
             )));
         }
         let _ = writeln!(
             c,
-            "    n{k}_acc_t acc[{units}];\n#pragma HLS ARRAY_PARTITION variable=acc complete\n    for (int j = 0; j < {units}; j++) {{\n#pragma HLS UNROLL"
+            "    n_{k}_acc_t acc[{units}];\n#pragma HLS ARRAY_PARTITION variable=acc complete\n    for (int j = 0; j < {units}; j++) {{\n#pragma HLS UNROLL"
         );
         if d.bias.is_some() {
             let _ = writeln!(
                 c,
                 "        acc[j] = {};",
-                cast_expr("n{k}_b[j]", &d.b_fmt, &d.acc, &format!("n{k}_acc_t"))
+                cast_expr("n_{k}_b[j]", &d.b_fmt, &d.acc, &format!("n_{k}_acc_t"))
                     .replace("{k}", &k.to_string())
             );
         } else {
@@ -425,17 +471,17 @@ impl Gen<'_> {
                 // exact: the accumulator holds every product and partial sum modulo its width
                 "p".to_string()
             } else {
-                cast_expr("p", &pf, &d.acc, &format!("n{k}_acc_t"))
+                cast_expr("p", &pf, &d.acc, &format!("n_{k}_acc_t"))
             };
             let _ = writeln!(
                 c,
-                "    for (int k = 0; k < {nnz}; k++) {{\n#pragma HLS UNROLL\n        n{k}_p_t p = x[n{k}_src[k]] * n{k}_w[k];\n#pragma HLS BIND_OP variable=p op=mul impl={imp}\n        acc[n{k}_dst[k]] += {add};\n    }}"
+                "    for (int k = 0; k < {nnz}; k++) {{\n#pragma HLS UNROLL\n        n_{k}_p_t p = x[n_{k}_src[k]] * n_{k}_w[k];\n#pragma HLS BIND_OP variable=p op=mul impl={imp}\n        acc[n_{k}_dst[k]] += {add};\n    }}"
             );
         }
         let _ = writeln!(
             c,
             "    for (int j = 0; j < {units}; j++) {{\n#pragma HLS UNROLL\n        y[j] = {};\n    }}\n}}\n",
-            cast_expr("acc[j]", &d.acc, &d.result, &format!("n{k}_out_t"))
+            cast_expr("acc[j]", &d.acc, &d.result, &format!("n_{k}_out_t"))
         );
         self.dirs.push(LayerDirective {
             index: k,
@@ -455,14 +501,14 @@ impl Gen<'_> {
             unreachable!()
         };
         let in_t = self.in_ty(k);
-        let f = format!("n{k}_{}", l.name);
+        let f = format!("n_{k}_{}", l.name);
         let lp = &self.dp.layers[k];
         let (ii, block) = match self.plan.layers[k] {
             LayerChoice::Act { block, .. } => (lp.reuse.max(1), block),
             _ => (1, false),
         };
         let n = l.n_in;
-        let out_t = format!("n{k}_out_t");
+        let out_t = format!("n_{k}_out_t");
         let fx = &l.in_fmt;
         let mut rom: Option<(usize, &'static str)> = None;
         let c = &mut self.cpp;
@@ -483,9 +529,9 @@ impl Gen<'_> {
                     t.fmt,
                     r = format_args!("2^{}", t.range_log2)
                 );
-                c.push_str(&table_index_fn(&format!("n{k}_index"), &in_t, fx, t));
+                c.push_str(&table_index_fn(&format!("n_{k}_index"), &in_t, fx, t));
                 rom = Some((t.size, if block { "bram" } else { "lutram" }));
-                format!("y[e] = n_from_raw<{out_t}>(n{k}_table[n{k}_index(x[e])]);")
+                format!("y[e] = n_from_raw<{out_t}>(n_{k}_table[n_{k}_index(x[e])]);")
             }
             ActFunc::Exact(kind) => {
                 let (lo, hi, data) = exact_rom(self.dp, k).unwrap_or_else(|| {
@@ -502,7 +548,7 @@ impl Gen<'_> {
                     kind.name(),
                     kind.name()
                 );
-                let _ = writeln!(c, "static int n{k}_index(const {in_t} v) {{");
+                let _ = writeln!(c, "static int n_{k}_index(const {in_t} v) {{");
                 c.push_str(&raw_decl("r", "v", fx));
                 let _ = writeln!(
                     c,
@@ -513,7 +559,7 @@ impl Gen<'_> {
                 );
                 rom = Some((data.len(), if block { "bram" } else { "lutram" }));
                 self.rom_data = Some(data);
-                format!("y[e] = n_from_raw<{out_t}>(n{k}_table[n{k}_index(x[e])]);")
+                format!("y[e] = n_from_raw<{out_t}>(n_{k}_table[n_{k}_index(x[e])]);")
             }
             ActFunc::Relu => format!(
                 "{in_t} v = x[e];\n        if (v < 0) v = 0;\n        y[e] = {};",
@@ -525,11 +571,11 @@ impl Gen<'_> {
                 let tf = Format::q(fr as u32 + 2, 2);
                 let _ = writeln!(
                     c,
-                    "typedef {} n{k}_t_t; // holds [-1, 1] and x there",
+                    "typedef {} n_{k}_t_t; // holds [-1, 1] and x there",
                     ty(&tf)
                 );
                 format!(
-                    "n{k}_t_t t;\n        if (x[e] < -1) t = -1;\n        else if (x[e] > 1) t = 1;\n        else t = x[e];\n        y[e] = {};",
+                    "n_{k}_t_t t;\n        if (x[e] < -1) t = -1;\n        else if (x[e] > 1) t = 1;\n        else t = x[e];\n        y[e] = {};",
                     cast_expr("t", &tf, &a.out, &out_t)
                 )
             }
@@ -544,10 +590,10 @@ impl Gen<'_> {
                 _ => self.rom_data.take().unwrap_or_default(),
             };
             debug_assert_eq!(data.len(), entries);
-            c.push_str(&indent(&code_array(&format!("n{k}_table"), &a.out, &data)));
+            c.push_str(&indent(&code_array(&format!("n_{k}_table"), &a.out, &data)));
             let _ = writeln!(
                 c,
-                "#pragma HLS BIND_STORAGE variable=n{k}_table type=rom_2p impl={imp}"
+                "#pragma HLS BIND_STORAGE variable=n_{k}_table type=rom_2p impl={imp}"
             );
         }
         let _ = writeln!(
@@ -612,7 +658,7 @@ pub fn emit(
         // the output type of every layer first: a layer function names its successor's input type
         let _ = writeln!(
             g.cpp,
-            "typedef {} n{k}_out_t; // layer {k} ({}) output",
+            "typedef {} n_{k}_out_t; // layer {k} ({}) output",
             if k + 1 == net.layers.len() {
                 format!("{name}_out_t")
             } else {
@@ -654,12 +700,12 @@ pub fn emit(
         } else {
             let _ = writeln!(
                 top,
-                "    n{k}_out_t v{k}[{}];\n#pragma HLS ARRAY_PARTITION variable=v{k} complete",
+                "    n_{k}_out_t v{k}[{}];\n#pragma HLS ARRAY_PARTITION variable=v{k} complete",
                 l.n_out
             );
             format!("v{k}")
         };
-        let _ = writeln!(top, "    n{k}_{}({src}, {dst});", l.name);
+        let _ = writeln!(top, "    n_{k}_{}({src}, {dst});", l.name);
     }
     top.push_str("}\n");
 
@@ -852,7 +898,7 @@ int main(int argc, char **argv) {{
             }}
             n_set(x[i], c);
         }}
-        {name}(x, y);
+        ::{name}(x, y);
         for (int o = 0; o < {upper}_N_OUT; o++) {{
             std::string s = n_get(y[o]);
             std::fprintf(out, "%s%s", o ? "," : "", s.c_str());
