@@ -18,6 +18,8 @@ Typical use:
   mlp2rtl check models/cartpole.json                 validate a model and summarise it
   mlp2rtl sim models/cartpole.json --input x.csv     evaluate it exactly (reference arithmetic)
   mlp2rtl models/cartpole.json --target zynq7020     generate rtl-out/<name>/
+  mlp2rtl models/cartpole.json --target zynq7020 --backend hls
+                                                     the same design as a Vitis HLS C++ project
   mlp2rtl estimate models/cartpole.json --target zynq7020
   mlp2rtl verify models/cartpole.json --target zynq7020
 

@@ -1,6 +1,7 @@
 //! The HLS back end (`--backend hls`, docs/hls.md): the generated C++ compiled with g++ against
 //! Xilinx's ap_types headers (fetched by tools/fetch-ap-types from PyPI, never committed) must
-//! give exactly the outputs of `mlp2rtl sim` — on both paper models (10 000 vectors each), on a
+//! give exactly the outputs of `mlp2rtl sim` — on both paper models (10 000 vectors each), on
+//! every model of models/small, on a
 //! family of random models covering every rounding and overflow mode, every activation and narrow
 //! wrapping accumulators, and, cast by cast, for random format pairs against `quant::cast`.
 //! hls.tcl is sourced by tclsh with the HLS commands stubbed: every file it adds exists, the part
@@ -329,6 +330,22 @@ fn f1tenth_csim_equals_sim() {
     let Some(t) = toolchain() else { return };
     let line = check_model(t, &root().join("models/f1tenth.json"), 10_000, 8, &[]);
     report(&format!("hls csim: {line}\n"));
+}
+
+#[test]
+fn small_models_csim_equal_sim() {
+    let Some(t) = toolchain() else { return };
+    let mut names: Vec<PathBuf> = std::fs::read_dir(root().join("models/small"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 5);
+    for (k, m) in names.iter().enumerate() {
+        let line = check_model(t, m, 3000, 20 + k as u64, &[]);
+        report(&format!("hls csim: {line}\n"));
+    }
 }
 
 /// What a family of random models exercises.
