@@ -34,18 +34,10 @@ fn cartpole() -> Network {
     load_file(Path::new("models/cartpole.json"), &LoadOptions::default()).unwrap()
 }
 
-/// The upstream float weights, when the shared folder is beside the repository.
+/// The upstream float weights (bundled in models/upstream).
 fn float_net() -> Option<FloatNet> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let rel = "shared/upstream-nets/cartpole-7-32-32-1/float-weights.json";
-    let p = [root.join("..").join(rel), root.join("../..").join(rel)]
-        .into_iter()
-        .find(|p| p.is_file())
-        .unwrap_or_else(|| root.join("..").join(rel));
-    if !p.is_file() {
-        eprintln!("note: {} not found: no float controller", p.display());
-        return None;
-    }
+    let p = root.join("models/upstream/cartpole-7-32-32-1/float-weights.json");
     Some(FloatNet::load(&p, 7, &cartpole::INPUT_SCALE).unwrap())
 }
 

@@ -7,7 +7,7 @@
 //! bit-accurate C simulation (`tools/hls4ml_peer/peer.py`, which converts the folder written by
 //! `mlp2rtl export-hls4ml` and checks every type against its own derivation); the raw output
 //! codes must be identical. For the paper models the quantized outputs are also compared with the float
-//! networks in ../shared/upstream-nets (max and RMS error, written to the test's stderr).
+//! networks in models/upstream (max and RMS error, written to the test's stderr).
 //!
 //! Needs python3 with pip (the venv is made once by `tools/hls4ml_peer/setup.sh`, ~700 MB from
 //! PyPI the first time) and g++. Without them the tests are skipped with a message, except under

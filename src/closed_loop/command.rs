@@ -13,7 +13,7 @@ const EXAMPLES: &str = "\
 Examples:
   mlp2rtl closed-loop models/cartpole.json --target zynq7020
   mlp2rtl closed-loop models/cartpole.json --target zynq7020 --rate-hz 50 \\
-      --float-weights ../shared/upstream-nets/cartpole-7-32-32-1/float-weights.json
+      --float-weights models/upstream/cartpole-7-32-32-1/float-weights.json
   mlp2rtl closed-loop models/cartpole.json --no-rtl --scenario models/scenarios/cartpole-down-up.json
   mlp2rtl closed-loop models/cartpole.json --target zynq7020 --random-starts 32 --check
 

@@ -226,10 +226,9 @@ pub fn peer_python() -> Option<PathBuf> {
     }
 }
 
-/// The upstream float networks (../shared/upstream-nets beside the repository, or
-/// $UPSTREAM_NETS).
+/// The upstream float networks (bundled in models/upstream, or $UPSTREAM_NETS).
 pub fn upstream_nets() -> PathBuf {
     std::env::var("UPSTREAM_NETS")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| root().join("../shared/upstream-nets"))
+        .unwrap_or_else(|_| root().join("models/upstream"))
 }

@@ -3,7 +3,7 @@
 
     float_vs_fixed.py FLOAT_WEIGHTS.json MODEL.json VECTORS.csv QUANT_OUT.csv [--subset NAME:FIRST:COUNT ...]
 
-FLOAT_WEIGHTS.json is an upstream dump (../shared/upstream-nets/*/float-weights.json:
+FLOAT_WEIGHTS.json is an upstream dump (models/upstream/*/float-weights.json:
 layers[k].kernel in Keras layout, bias, activation). VECTORS.csv holds the raw
 input codes, QUANT_OUT.csv the raw output codes of the quantized model for them
 (`mlp2rtl sim MODEL --input VECTORS.csv --raw`). The float network is evaluated
