@@ -97,6 +97,12 @@ pub struct HwArgs {
     /// Overwrite an output folder that holds files mlp2rtl did not generate.
     #[arg(long)]
     pub force: bool,
+    /// Bus interface for a processor: none (the bare core, default), axi-lite (registers, C
+    /// driver, round trip in the report) or axi-stream (for a DMA). With an interface the folder
+    /// also gets the wrapper, <name>.h/.c, package_ip.tcl, board.tcl (Zynq-7000) and <name>.core;
+    /// `verify --interface` tests the wrapper and the C driver against the reference.
+    #[arg(long, default_value = "none")]
+    pub interface: String,
     #[command(flatten)]
     pub load: LoadArgs,
 }

@@ -24,6 +24,7 @@ pub struct Artifacts {
     pub report_json: String,
     pub report_txt: String,
     pub verilog: Vec<verilog::VerilogFile>,
+    pub interface: crate::zynq::Interface,
 }
 
 pub fn options(hw: &HwArgs) -> Result<(&'static Device, Options)> {
@@ -97,6 +98,8 @@ struct Report<'a> {
     layers: Vec<LayerReport<'a>>,
     reasons: &'a [String],
     warnings: &'a [String],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interface: Option<crate::zynq::InterfaceReport>,
 }
 
 #[derive(Serialize)]
@@ -123,6 +126,7 @@ fn r2(v: f64) -> f64 {
 /// Runs the whole pipeline for `net` and returns the files it would write.
 pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
     let (dev, opts) = options(hw)?;
+    let iface = crate::zynq::Interface::parse(&hw.interface)?;
     let sched = schedule::schedule(net, dev, &opts)?;
     let dp = &sched.dp;
     let (total, per) = estimate::estimate(dp, dev);
@@ -177,6 +181,7 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
             .collect(),
         reasons: &sched.reasons,
         warnings: &net.warnings,
+        interface: crate::zynq::report(dp, iface, opts.clock_mhz),
     };
     let report_json = serde_json::to_string_pretty(&report).expect("serializable") + "\n";
     // text report
@@ -214,11 +219,14 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
             .collect::<Vec<_>>(),
     );
     ctx.insert("reasons", &sched.reasons);
-    let report_txt = emit::render(
+    let mut report_txt = emit::render(
         "report.txt",
         include_str!("../templates/report.txt.tera"),
         &ctx,
     );
+    if let Some(r) = &report.interface {
+        report_txt.push_str(&crate::zynq::report_text(r, opts.clock_mhz));
+    }
 
     let top = &net.name;
     let mut files: Vec<(String, String)> = vfiles
@@ -253,6 +261,15 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
         "build.tcl".into(),
         emit::render("build.tcl", include_str!("../templates/build.tcl.tera"), &c),
     ));
+    files.extend(crate::zynq::files(
+        dp,
+        iface,
+        dev,
+        net,
+        &banner,
+        &sources,
+        opts.clock_mhz,
+    ));
     files.push(("report.txt".into(), report_txt.clone()));
     files.push(("report.json".into(), report_json.clone()));
     Ok(Artifacts {
@@ -264,6 +281,7 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
         report_json,
         report_txt,
         verilog: vfiles,
+        interface: iface,
     })
 }
 

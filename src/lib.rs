@@ -13,3 +13,4 @@ pub mod sim;
 pub mod target;
 pub mod vectors;
 pub mod verif;
+pub mod zynq;

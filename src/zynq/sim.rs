@@ -1,0 +1,1 @@
+//! Bus-functional co-simulation of the wrappers with the C driver (filled in below).
