@@ -53,6 +53,8 @@ pub enum Command {
     /// cycle-accurate interpreter = the reference, bit for bit and cycle for cycle, over random,
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
+    /// With --interface axi-lite|axi-stream: the wrapper and the C driver instead, through
+    /// bus-functional models with random delays and back-pressure, against the reference.
     Verify(VerifyArgs),
     /// Print the resource and latency report without writing RTL.
     Estimate {
@@ -388,6 +390,9 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
         None => vec![],
     };
     let art = crate::cmd::build_artifacts(&net, &a.hw)?;
+    if art.interface != crate::zynq::Interface::None {
+        return crate::zynq::cmd_verify_bus(&net, &art, a.vectors, a.seed, a.hw.clock_mhz);
+    }
     let opts = crate::verif::VerifyOptions {
         vectors: a.vectors,
         seed: a.seed,

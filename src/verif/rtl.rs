@@ -17,7 +17,7 @@ const TB_ICARUS: &str = include_str!("../../verif/tb_icarus.v.tera");
 /// Verilator options for the design (the RTL is linted with -Wall; warnings stay fatal).
 /// The build is `verilator --cc --exe` then `make` (what `--build` does), so that Verilator's
 /// runtime objects can be compiled once and shared by every design (see `runtime_dir`).
-const VERILATOR_FLAGS: &[&str] = &[
+pub(crate) const VERILATOR_FLAGS: &[&str] = &[
     "--cc",
     "--exe",
     "-O3",
@@ -37,9 +37,9 @@ const VERILATOR_FLAGS: &[&str] = &[
 /// as -O2 here (f1tenth, II = 1: 6.5 µs per cycle either way) and compiles in half the time
 /// (23 s instead of 50 s); the initialisation code at -O0 (its huge straight-line functions take
 /// gcc minutes at -O1 and run once).
-const MAKE_VARS: &[&str] = &["OPT_FAST=-O1", "OPT_SLOW=-O0", "OPT_GLOBAL=-O1"];
+pub(crate) const MAKE_VARS: &[&str] = &["OPT_FAST=-O1", "OPT_SLOW=-O0", "OPT_GLOBAL=-O1"];
 /// Parallel compile jobs.
-const MAKE_JOBS: &str = "2";
+pub(crate) const MAKE_JOBS: &str = "2";
 
 pub fn tool_error(msg: impl Into<String>) -> Error {
     Error::new(ErrorKind::Tool, msg)
@@ -94,7 +94,7 @@ fn vvp_for(iverilog: &Path) -> PathBuf {
     }
 }
 
-fn hash_hex(parts: &[&[u8]]) -> String {
+pub(crate) fn hash_hex(parts: &[&[u8]]) -> String {
     let mut h = Sha256::new();
     for p in parts {
         h.update((p.len() as u64).to_le_bytes());
@@ -332,7 +332,7 @@ fn tail(s: &[u8], lines: usize) -> String {
     v[v.len().saturating_sub(lines)..].join("\n")
 }
 
-fn run_capture(cmd: &mut Command, what: &str) -> Result<std::process::Output> {
+pub(crate) fn run_capture(cmd: &mut Command, what: &str) -> Result<std::process::Output> {
     let out = cmd
         .output()
         .map_err(|e| tool_error(format!("{what}: cannot run {:?}: {e}", cmd.get_program())))?;
@@ -376,7 +376,7 @@ fn write_sources(dir: &Path, files: &[VerilogFile]) -> Result<Vec<PathBuf>> {
 
 /// Moves a finished build directory into its cache slot (another process may have won the race:
 /// then its copy is used).
-fn publish(tmp: &Path, fin: &Path) -> Result<()> {
+pub(crate) fn publish(tmp: &Path, fin: &Path) -> Result<()> {
     match std::fs::rename(tmp, fin) {
         Ok(()) => Ok(()),
         Err(e) => {
@@ -439,7 +439,7 @@ fn mk_list(text: &str, var: &str) -> Vec<String> {
 /// the initialisation code, each at its own optimisation level). Every file compiled on its own
 /// re-parses verilated.h (about a second each): a design with 30 ROM modules makes 100 files.
 /// Returns the make variables that name the bundles (none if the class list cannot be read).
-fn bundle_sources(obj: &Path) -> Vec<String> {
+pub(crate) fn bundle_sources(obj: &Path) -> Vec<String> {
     let Ok(text) = std::fs::read_to_string(obj.join("Vdut_classes.mk")) else {
         return vec![];
     };
@@ -502,14 +502,14 @@ fn bundle_sources(obj: &Path) -> Vec<String> {
 }
 
 /// Where Verilator's runtime objects (verilated.o, ...) compiled with our flags are kept.
-fn runtime_dir(cache_dir: &Path, version: &str) -> PathBuf {
+pub(crate) fn runtime_dir(cache_dir: &Path, version: &str) -> PathBuf {
     let flags = MAKE_VARS.join(" ");
     let key = hash_hex(&[b"runtime", version.as_bytes(), flags.as_bytes()]);
     cache_dir.join(format!("verilator-runtime-{key}"))
 }
 
 /// Copies the runtime objects `verilated*.o` from one directory to another.
-fn copy_objects(from: &Path, to: &Path) -> Result<()> {
+pub(crate) fn copy_objects(from: &Path, to: &Path) -> Result<()> {
     let rd = std::fs::read_dir(from).map_err(|e| io_err(from, e))?;
     for e in rd.flatten() {
         let n = e.file_name().to_string_lossy().to_string();
@@ -522,7 +522,7 @@ fn copy_objects(from: &Path, to: &Path) -> Result<()> {
 }
 
 /// Verilator version text (part of the cache key).
-fn tool_version(p: &Path) -> String {
+pub(crate) fn tool_version(p: &Path) -> String {
     Command::new(p)
         .arg("--version")
         .output()
@@ -635,7 +635,7 @@ pub fn build_verilator(
 pub const CACHE_KEEP: usize = 24;
 
 /// Removes all but the `CACHE_KEEP` most recently used design builds (and stale temporaries).
-fn evict(cache_dir: &Path) {
+pub(crate) fn evict(cache_dir: &Path) {
     let Ok(rd) = std::fs::read_dir(cache_dir) else {
         return;
     };

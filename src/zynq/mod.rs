@@ -393,3 +393,59 @@ pub fn files(
     ));
     out
 }
+
+/// `mlp2rtl verify --interface ...`: runs `sim::verify_bus` and prints its summary line.
+pub fn cmd_verify_bus(
+    net: &crate::model::Network,
+    art: &crate::cmd::Artifacts,
+    vectors: usize,
+    seed: u64,
+    clock_mhz: f64,
+) -> Result<()> {
+    let opts = sim::BusOptions {
+        vectors,
+        seed,
+        cache_dir: std::env::current_dir()
+            .unwrap_or_default()
+            .join("rtl-out")
+            .join(".cache"),
+    };
+    let s = sim::verify_bus(net, art, &opts)?;
+    let build = if s.cached {
+        "build cached".to_string()
+    } else {
+        format!("{:.1} s build", s.build_seconds)
+    };
+    let us = |c: f64| c / clock_mhz;
+    let timing = match (s.round_trip_cycles, s.stream_cycles, s.stream_period) {
+        (Some(c), _, _) => format!(
+            "round trip {c} bus cycles ({:.3} µs at {clock_mhz} MHz), as reported",
+            us(c as f64)
+        ),
+        (_, Some(c), p) => format!(
+            "one vector {c} cycles first beat in to last beat out ({:.3} µs), as reported; {} cycles per vector back to back",
+            us(c as f64),
+            p.map(|p| format!("{p:.2}")).unwrap_or_else(|| "-".into())
+        ),
+        _ => String::new(),
+    };
+    println!(
+        "verify {} --interface {}: {} vectors through the C driver and the bus models (random delays{}), 0 mismatches; {} conversions = --quantize-inputs{}; {timing}; {build}, {:.1} s run",
+        net.name,
+        s.interface,
+        s.vectors,
+        if art.interface == Interface::AxiStream {
+            ", TVALID gaps, TREADY back-pressure"
+        } else {
+            ""
+        },
+        s.conversions,
+        if s.float_vectors > 0 {
+            format!("; {} vectors through the float API", s.float_vectors)
+        } else {
+            String::new()
+        },
+        s.run_seconds
+    );
+    Ok(())
+}
