@@ -523,7 +523,7 @@ pub fn verify_bus(net: &Network, art: &Artifacts, opts: &BusOptions) -> Result<B
         };
         let mut bad = Vec::new();
         for (d, gl) in decs.iter().zip(&got) {
-            let want = parse_value(d, &dp.in_fmt, copts).map_err(|m| tool_error(m))?;
+            let want = parse_value(d, &dp.in_fmt, copts).map_err(tool_error)?;
             let gv: i128 = gl.trim().parse().unwrap_or(i128::MIN);
             if mask_to(gv, dp.in_fmt.bits) != mask_to(want, dp.in_fmt.bits) {
                 bad.push(format!(
@@ -603,7 +603,7 @@ pub fn verify_bus(net: &Network, art: &Artifacts, opts: &BusOptions) -> Result<B
                         .iter()
                         .map(|&f| parse_value(&exact_decimal(f as f64), &dp.in_fmt, copts))
                         .collect::<std::result::Result<_, _>>()
-                        .map_err(|m| tool_error(m))?;
+                        .map_err(tool_error)?;
                     let y = r.eval(&codes);
                     let expect: Vec<f32> = y
                         .iter()
