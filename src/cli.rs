@@ -391,7 +391,13 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
     };
     let art = crate::cmd::build_artifacts(&net, &a.hw)?;
     if art.interface != crate::zynq::Interface::None {
-        return crate::zynq::cmd_verify_bus(&net, &art, a.vectors, a.seed, a.hw.clock_mhz);
+        if simulator != crate::verif::Simulator::Verilator {
+            return Err(Error::new(
+                ErrorKind::Usage,
+                "--interface: the bus test (C driver and wrapper) runs on Verilator only",
+            ));
+        }
+        return crate::zynq::cmd_verify_bus(&net, &art, extra, a.vectors, a.seed, a.hw.clock_mhz);
     }
     let opts = crate::verif::VerifyOptions {
         vectors: a.vectors,

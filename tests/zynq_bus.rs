@@ -79,6 +79,7 @@ fn file<'a>(a: &'a Artifacts, name: &str) -> &'a str {
 fn bus_opts(vectors: usize) -> BusOptions {
     BusOptions {
         vectors,
+        extra: vec![],
         seed: 7,
         cache_dir: PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("zynq-bus"),
     }

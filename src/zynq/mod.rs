@@ -398,11 +398,13 @@ pub fn files(
 pub fn cmd_verify_bus(
     net: &crate::model::Network,
     art: &crate::cmd::Artifacts,
+    extra: Vec<Vec<i128>>,
     vectors: usize,
     seed: u64,
     clock_mhz: f64,
 ) -> Result<()> {
     let opts = sim::BusOptions {
+        extra,
         vectors,
         seed,
         cache_dir: std::env::current_dir()

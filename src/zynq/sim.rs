@@ -46,8 +46,10 @@ void mlp2rtl_bfm_write32(uintptr_t addr, uint32_t value);
 
 #[derive(Clone, Debug)]
 pub struct BusOptions {
-    /// Vectors through the bus with random delays.
+    /// Vectors through the bus with random delays (the given ones, then edges and random ones).
     pub vectors: usize,
+    /// Vectors given by the user (raw codes), run first.
+    pub extra: Vec<Vec<i128>>,
     pub seed: u64,
     pub cache_dir: PathBuf,
 }
@@ -493,12 +495,19 @@ pub fn verify_bus(net: &Network, art: &Artifacts, opts: &BusOptions) -> Result<B
     let res = (|| -> Result<BusSummary> {
         let r = Reference::new(net);
         // vectors: the edge vectors first, then a random choice of the rest
-        let set = VectorSet::new(dp.n_in, dp.in_fmt, opts.vectors, opts.seed, vec![]);
-        let n = set.len().min(opts.vectors.max(1));
+        let set = VectorSet::new(
+            dp.n_in,
+            dp.in_fmt,
+            opts.vectors,
+            opts.seed,
+            opts.extra.clone(),
+        );
+        let n = set.len().min(opts.vectors.max(1) + opts.extra.len());
+        let fixed = opts.extra.len() + 64;
         let mut rng = SplitMix(opts.seed ^ 0xb05);
         let xs: Vec<Vec<i128>> = (0..n)
             .map(|k| {
-                if set.len() <= opts.vectors || k < 64 {
+                if set.len() <= n || k < fixed {
                     set.get(k)
                 } else {
                     set.get(rng.below(set.len() as u64) as usize)
