@@ -57,6 +57,8 @@ pub enum Command {
     /// cycle-accurate interpreter = the reference, bit for bit and cycle for cycle, over random,
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
+    /// With --interface axi-lite|axi-stream: the wrapper and the C driver instead, through
+    /// bus-functional models with random delays and back-pressure, against the reference.
     Verify(VerifyArgs),
     /// Run the model in closed loop with a plant (cartpole): the float network (with
     /// --float-weights), the fixed-point reference and the Verilated generated RTL, side by side
@@ -128,6 +130,12 @@ pub struct HwArgs {
     /// Overwrite an output folder that holds files mlp2rtl did not generate.
     #[arg(long)]
     pub force: bool,
+    /// Bus interface for a processor: none (the bare core, default), axi-lite (registers, C
+    /// driver, round trip in the report) or axi-stream (for a DMA). With an interface the folder
+    /// also gets the wrapper, <name>.h/.c, package_ip.tcl, board.tcl (Zynq-7000) and <name>.core;
+    /// `verify --interface` tests the wrapper and the C driver against the reference.
+    #[arg(long, default_value = "none")]
+    pub interface: String,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -420,6 +428,15 @@ fn cmd_verify(a: &VerifyArgs) -> Result<()> {
         None => vec![],
     };
     let art = crate::cmd::build_artifacts(&net, &a.hw)?;
+    if art.interface != crate::zynq::Interface::None {
+        if simulator != crate::verif::Simulator::Verilator {
+            return Err(Error::new(
+                ErrorKind::Usage,
+                "--interface: the bus test (C driver and wrapper) runs on Verilator only",
+            ));
+        }
+        return crate::zynq::cmd_verify_bus(&net, &art, extra, a.vectors, a.seed, a.hw.clock_mhz);
+    }
     let opts = crate::verif::VerifyOptions {
         vectors: a.vectors,
         seed: a.seed,
