@@ -54,6 +54,26 @@ pub enum Command {
     /// edge and given vectors (exhaustive when the input space has at most 2^20 points), streamed
     /// back to back with random gaps and a reset in mid-stream. Exit 0 only when all agree.
     Verify(VerifyArgs),
+    /// Sweep budgets (DSP and LUT shares of the device) and both objectives, and print the
+    /// latency–LUT–DSP Pareto front the compiler reaches (estimates; pick a point and compile
+    /// it with the budget and objective shown). `--svg F` also plots it.
+    Explore {
+        model: PathBuf,
+        /// Target device.
+        #[arg(long, short = 't')]
+        target: Option<String>,
+        /// Clock frequency in MHz.
+        #[arg(long, default_value_t = 200.0)]
+        clock_mhz: f64,
+        /// Write an SVG plot of the front (latency against LUTs) to this file.
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        /// Print the front (and every point of the sweep) as JSON.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
     /// Print the resource and latency report without writing RTL.
     Estimate {
         model: PathBuf,
@@ -193,6 +213,14 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Verify(a)) => cmd_verify(&a),
+        Some(Command::Explore {
+            model,
+            target,
+            clock_mhz,
+            svg,
+            json,
+            load: l,
+        }) => cmd_explore(&load(&model, &l)?, target, clock_mhz, svg, json),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
             crate::cmd::estimate(&net, &hw, json)
@@ -427,6 +455,47 @@ fn cmd_targets() -> Result<()> {
             "{:<12} {:<22} {:>8} {:>8} {:>6} {:>7} {:>7}  {}",
             d.name, d.part, d.lut, d.ff, d.dsp, d.bram36, d.lutram, d.family
         );
+    }
+    Ok(())
+}
+
+fn cmd_explore(
+    net: &Network,
+    target: Option<String>,
+    clock_mhz: f64,
+    svg: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    let hw = HwArgs {
+        target,
+        clock_mhz,
+        objective: "latency".into(),
+        ..Default::default()
+    };
+    let (dev, _) = crate::cmd::options(&hw)?;
+    let (all, front) = crate::explore::explore(net, dev, clock_mhz)?;
+    if let Some(p) = &svg {
+        let text = crate::explore::svg(&net.name, dev, &all, &front);
+        let tmp = p.with_extension("svg.tmp");
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, p))
+            .map_err(|e| Error::new(ErrorKind::Io, format!("cannot write {}: {e}", p.display())))?;
+    }
+    if json {
+        let v = serde_json::json!({ "model": net.name, "target": dev.name, "clock_mhz": clock_mhz, "front": front, "points": all });
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!(
+            "{} on {} at {clock_mhz} MHz: {} distinct points swept, {} on the latency-LUT-DSP front (estimates)",
+            net.name,
+            dev.name,
+            all.len(),
+            front.len()
+        );
+        print!("{}", crate::explore::table(&front, dev));
+        if let Some(p) = &svg {
+            println!("plot: {}", p.display());
+        }
     }
     Ok(())
 }

@@ -280,9 +280,20 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
             dsp_absorb(&e, i, &mut absorbed);
         }
     }
+    // adder-module instances: one carry-chain adder each, never merged with another
+    let mut split = vec![false; n];
+    for i in 0..n {
+        if !e.live(i) || e.facts[i].konst.is_some() || absorbed[i] {
+            continue;
+        }
+        if let Some(sa) = dp.split_add(petgraph::graph::NodeIndex::new(i)) {
+            split[i] = true;
+            per[layer_of(i)].lut += sa.adder_width(e.w(i)) as u64;
+        }
+    }
     for i in 0..n {
         let Op::Add { terms } = e.op(i) else { continue };
-        if !e.live(i) || e.facts[i].konst.is_some() || absorbed[i] {
+        if !e.live(i) || e.facts[i].konst.is_some() || absorbed[i] || split[i] {
             continue;
         }
         let w = e.w(i);
@@ -303,6 +314,7 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
                 continue;
             }
             if t.shift == 0
+                && !split[s]
                 && merges_into(&e, s, w, ports[s].as_ref())
                 && let Some((sub, sk)) = ports[s].take()
             {

@@ -4,6 +4,7 @@ pub mod cmd;
 pub mod emit;
 pub mod error;
 pub mod estimate;
+pub mod explore;
 pub mod hw;
 pub mod model;
 pub mod passes;

@@ -22,6 +22,8 @@ struct E<'a> {
     banner: String,
     /// block-RAM group → its read ports (ROM nodes)
     groups: BTreeMap<u32, Vec<NodeId>>,
+    /// some adder is an instance of the adder module
+    add_module: bool,
 }
 
 fn mask(w: u32) -> u128 {
@@ -132,6 +134,10 @@ impl<'a> E<'a> {
                         lit(*value, w)
                     }
                 ));
+            }
+            Op::Add { .. } if dp.split_add(n).is_some() => {
+                let sa = dp.split_add(n).unwrap();
+                self.split_add(n, &sa);
             }
             Op::Add { terms } => {
                 let mut s = String::new();
@@ -390,6 +396,56 @@ impl<'a> E<'a> {
         ));
     }
 
+    /// `src · 2^sh` (floor) modulo 2^W as a W-bit expression (`tag` names a helper wire).
+    fn shifted(&mut self, n: NodeId, tag: &str, src: NodeId, sh: i64, w: u32) -> String {
+        if sh >= w as i64 {
+            return format!("{w}'d0");
+        }
+        if sh >= 0 {
+            let sh = sh as u32;
+            let e = self.ext(src, w - sh);
+            return if sh == 0 {
+                e
+            } else {
+                format!("{{{e}, {sh}'d0}}")
+            };
+        }
+        let d = (-sh) as u32;
+        let x = self.ext(src, w + d);
+        let wire = format!("{}_{tag}", self.name(n));
+        self.lines
+            .push(format!("wire [{}:0] {wire} = {x};", w + d - 1));
+        self.sink(&wire, d - 1, 0);
+        format!("{wire}[{}:{d}]", w + d - 1)
+    }
+
+    /// A two-operand adder as an instance of the adder module (see `hw::SplitAdd`).
+    fn split_add(&mut self, n: NodeId, sa: &crate::hw::SplitAdd) {
+        let w = self.dp.graph[n].width;
+        let nm = self.name(n);
+        let d = self.decl(n);
+        let k = sa.low;
+        let aw = w - k;
+        let a = self.shifted(n, "sa", sa.a.src, sa.a.shift as i64 - k as i64, aw);
+        let b = self.shifted(n, "sb", sa.b.src, sa.b.shift as i64 - k as i64, aw);
+        self.add_module = true;
+        self.lines.push(format!("wire [{}:0] {nm}_h;", aw - 1));
+        self.lines.push(format!(
+            "{}_add #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .s({nm}_h));",
+            self.dp.name, sa.sub as u32
+        ));
+        if k == 0 {
+            self.lines.push(format!("wire {d} = {nm}_h;"));
+        } else {
+            let lo = if sa.a.shift >= k {
+                format!("{k}'d0")
+            } else {
+                self.shifted(n, "sl", sa.a.src, sa.a.shift as i64, k)
+            };
+            self.lines.push(format!("wire {d} = {{{nm}_h, {lo}}};"));
+        }
+    }
+
     /// Sink for the high bits [width-1:used] of a helper wire that are not read.
     fn read_sink(&mut self, wire: &str, width: u32, used: u32) {
         if used < width {
@@ -624,6 +680,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         rom_files: vec![],
         banner: banner.to_string(),
         groups: BTreeMap::new(),
+        add_module: false,
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {
@@ -734,6 +791,15 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         name: format!("{}.v", dp.name),
         text: top,
     }];
+    if e.add_module {
+        let mut ctx = tera::Context::new();
+        ctx.insert("banner", banner);
+        ctx.insert("name", &format!("{}_add", dp.name));
+        files.push(VerilogFile {
+            name: format!("{}_add.v", dp.name),
+            text: super::render("add.v", include_str!("../../templates/add.v.tera"), &ctx),
+        });
+    }
     files.extend(e.rom_files);
     files
 }

@@ -308,7 +308,9 @@ fn unit_arith(l: &Layer, d: &Dense) -> UnitArith {
 
 /// Level-synchronous balanced adder tree over `terms`, registering a whole level when its
 /// arrival time would exceed the clock. Returns (sum node, registers inserted, arrival ns).
-/// `wrap` forces every adder to that width (explicit narrow accumulators).
+/// `wrap` forces every adder to that width (explicit narrow accumulators). Without `wrap`, a
+/// pair's common shift and a common minus sign are taken out of its adder and carried up as
+/// the term of the sum, so every adder is as narrow as its operands allow.
 fn adder_tree(
     b: &mut Builder,
     mut level: Vec<(Term, f64)>,
@@ -320,28 +322,39 @@ fn adder_tree(
     let mut regs = 0u32;
     let mut depth = 0;
     loop {
-        if level.len() == 1 && !level[0].0.neg && level[0].0.shift == 0 {
-            return (level[0].0.src, regs, level[0].1);
+        if level.len() == 1 {
+            let (t, arr) = level[0].clone();
+            if !t.neg && t.shift == 0 {
+                return (t.src, regs, arr);
+            }
         }
-        // pair neighbours
-        let mut next: Vec<(NodeId, f64)> = Vec::new();
+        // pair neighbours: (adder terms, arrival, interval, shift and sign carried up)
+        let mut planned: Vec<(Vec<Term>, f64, Iv, u32, bool)> = Vec::new();
         let mut i = 0;
-        let mut planned: Vec<(Vec<Term>, f64, Iv)> = Vec::new();
         while i < level.len() {
             let n = if i + 1 < level.len() { 2 } else { 1 };
-            let ts: Vec<Term> = level[i..i + n].iter().map(|t| t.0.clone()).collect();
+            let mut ts: Vec<Term> = level[i..i + n].iter().map(|t| t.0.clone()).collect();
             let arr = level[i..i + n].iter().map(|t| t.1).fold(0.0, f64::max);
+            let (mut up_shift, mut up_neg) = (0u32, false);
+            if wrap.is_none() && n == 2 {
+                up_shift = ts.iter().map(|t| t.shift).min().unwrap_or(0);
+                up_neg = ts.iter().all(|t| t.neg);
+                for t in ts.iter_mut() {
+                    t.shift -= up_shift;
+                    t.neg ^= up_neg;
+                }
+            }
             let iv = ts.iter().fold((0i128, 0i128), |acc, t| {
                 let ti = term_iv(b.ivl(t.src), t.shift, t.neg);
                 (acc.0 + ti.0, acc.1 + ti.1)
             });
-            planned.push((ts, arr, iv));
+            planned.push((ts, arr, iv, up_shift, up_neg));
             i += n;
         }
         // would this level be too slow? then register the current level's sources first
         let fresh = level.iter().all(|t| t.1 == 0.0);
         let slow = !fresh
-            && planned.iter().any(|(ts, arr, iv)| {
+            && planned.iter().any(|(ts, arr, iv, _, _)| {
                 ts.len() > 1
                     && arr + b.t_add(wrap.unwrap_or_else(|| signed_width(iv.0, iv.1))) > b.avail
             });
@@ -354,9 +367,22 @@ fn adder_tree(
             regs += 1;
             continue;
         }
-        for (ts, arr, iv) in planned {
+        let mut next: Vec<(Term, f64)> = Vec::new();
+        for (ts, arr, iv, up_shift, up_neg) in planned {
             if ts.len() == 1 && !ts[0].neg && ts[0].shift == 0 {
-                next.push((ts[0].src, arr));
+                next.push((
+                    Term {
+                        src: ts[0].src,
+                        shift: up_shift,
+                        neg: up_neg,
+                    },
+                    arr,
+                ));
+                continue;
+            }
+            if ts.len() == 1 && level.len() > 1 {
+                // an odd one out keeps its shift and sign for the next level
+                next.push((ts[0].clone(), arr));
                 continue;
             }
             let c = b.cycle(ts[0].src);
@@ -375,22 +401,163 @@ fn adder_tree(
                 c,
                 format!("{label}_a{depth}"),
             );
-            next.push((n, arr + t));
+            next.push((
+                Term {
+                    src: n,
+                    shift: up_shift,
+                    neg: up_neg,
+                },
+                arr + t,
+            ));
         }
-        level = next
-            .into_iter()
-            .map(|(n, a)| {
-                (
-                    Term {
-                        src: n,
-                        shift: 0,
-                        neg: false,
-                    },
-                    a,
-                )
-            })
-            .collect();
+        level = next;
         depth += 1;
+    }
+}
+
+/// Most nested adders a shared subexpression may have (keeps the shared terms within about
+/// half a clock cycle of the inputs).
+const SHARE_DEPTH: u32 = 2;
+/// Layers with more shift-add terms than this are left without sharing (the search is
+/// quadratic in a unit's terms).
+const SHARE_MAX_TERMS: usize = 1500;
+
+/// Pair key of two terms of one sum: (first source, second source, shift of the second relative
+/// to the first, opposite signs).
+type PairKey = (u32, u32, i64, bool);
+
+fn pair_key(t1: &Term, t2: &Term) -> (PairKey, u32, bool) {
+    let (p, q) = if (t1.src.index(), t1.shift) <= (t2.src.index(), t2.shift) {
+        (t1, t2)
+    } else {
+        (t2, t1)
+    };
+    (
+        (
+            p.src.index() as u32,
+            q.src.index() as u32,
+            q.shift as i64 - p.shift as i64,
+            p.neg != q.neg,
+        ),
+        p.shift.min(q.shift),
+        p.neg,
+    )
+}
+
+/// Greedy common-subexpression elimination over the shift-add terms of all units of a layer
+/// (pairs of terms, across inputs and units): the pair of sources at a relative shift and sign
+/// that occurs in the most sums becomes one adder that all of them read, until no pair occurs
+/// twice. Constants (biases) are left alone.
+fn share_pairs(
+    b: &mut Builder,
+    units: &mut [Option<(String, Vec<(Term, f64)>)>],
+    layer: usize,
+    label: &str,
+    adders: &mut u32,
+) {
+    let total: usize = units.iter().flatten().map(|u| u.1.len()).sum();
+    if total > SHARE_MAX_TERMS {
+        return;
+    }
+    let mut depth: std::collections::HashMap<NodeId, u32> = Default::default();
+    let dep = |depth: &std::collections::HashMap<NodeId, u32>, n: NodeId| -> u32 {
+        depth.get(&n).copied().unwrap_or(0)
+    };
+    let is_const = |b: &Builder, n: NodeId| matches!(b.g[n].op, Op::Const { .. });
+    let mut made = 0u32;
+    loop {
+        // count each pair once per unit (overlapping occurrences in one unit count once)
+        let mut counts: std::collections::HashMap<PairKey, u32> = Default::default();
+        for (_, ts) in units.iter().flatten() {
+            let mut seen: std::collections::HashSet<PairKey> = Default::default();
+            for i in 0..ts.len() {
+                if is_const(b, ts[i].0.src) || dep(&depth, ts[i].0.src) >= SHARE_DEPTH {
+                    continue;
+                }
+                for j in i + 1..ts.len() {
+                    if is_const(b, ts[j].0.src) || dep(&depth, ts[j].0.src) >= SHARE_DEPTH {
+                        continue;
+                    }
+                    let (k, _, _) = pair_key(&ts[i].0, &ts[j].0);
+                    if seen.insert(k) {
+                        *counts.entry(k).or_default() += 1;
+                    }
+                }
+            }
+        }
+        let Some((&key, &n)) = counts.iter().max_by(|a, c| a.1.cmp(c.1).then(c.0.cmp(a.0))) else {
+            break;
+        };
+        if n < 2 {
+            break;
+        }
+        let (s1, s2, dsh, sub) = key;
+        let (s1, s2) = (NodeId::new(s1 as usize), NodeId::new(s2 as usize));
+        let (sh1, sh2) = if dsh >= 0 {
+            (0u32, dsh as u32)
+        } else {
+            ((-dsh) as u32, 0u32)
+        };
+        let terms = vec![
+            Term {
+                src: s1,
+                shift: sh1,
+                neg: false,
+            },
+            Term {
+                src: s2,
+                shift: sh2,
+                neg: sub,
+            },
+        ];
+        let iv = terms.iter().fold((0i128, 0i128), |acc, t| {
+            let ti = term_iv(b.ivl(t.src), t.shift, t.neg);
+            (acc.0 + ti.0, acc.1 + ti.1)
+        });
+        let w = signed_width(iv.0, iv.1);
+        let c = b.cycle(s1).max(b.cycle(s2));
+        let node = b.add_w(
+            Op::Add { terms },
+            iv,
+            w,
+            true,
+            Some(layer),
+            c,
+            format!("{label}{made}"),
+        );
+        made += 1;
+        *adders += 1;
+        let nd = 1 + dep(&depth, s1).max(dep(&depth, s2));
+        depth.insert(node, nd);
+        // replace one occurrence per unit
+        for (_, ts) in units.iter_mut().flatten() {
+            let mut hit = None;
+            'find: for i in 0..ts.len() {
+                for j in i + 1..ts.len() {
+                    if is_const(b, ts[i].0.src) || is_const(b, ts[j].0.src) {
+                        continue;
+                    }
+                    let (k, base, neg) = pair_key(&ts[i].0, &ts[j].0);
+                    if k == key {
+                        hit = Some((i, j, base, neg));
+                        break 'find;
+                    }
+                }
+            }
+            let Some((i, j, base, neg)) = hit else {
+                continue;
+            };
+            let arr = ts[i].1.max(ts[j].1) + b.t_add(w);
+            ts.remove(j);
+            ts[i] = (
+                Term {
+                    src: node,
+                    shift: base,
+                    neg,
+                },
+                arr,
+            );
+        }
     }
 }
 
@@ -407,11 +574,13 @@ fn dense_lut(
     let mut sums: Vec<(NodeId, u32, f64)> = Vec::new();
     let mut adders = 0u32;
     let mut mults = 0u32;
+    let mut pending: Vec<Option<(String, Vec<(Term, f64)>)>> = Vec::new();
     for j in 0..d.units() {
         let label = format!("{}_u{j}", l.name);
         if !need[j] {
             let u = unused(b, li, label);
             sums.push((u, u32::MAX, 0.0));
+            pending.push(None);
             continue;
         }
         let bias = d.bias_raw(j);
@@ -497,9 +666,23 @@ fn dense_lut(
                 b.g[t.src].cycle = start;
             }
         }
-        let wrap = if d.acc_auto { None } else { Some(d.acc.bits) };
+        pending.push(Some((label, leaves)));
+        sums.push((NodeId::new(0), 0, 0.0));
+    }
+    // common subexpressions across the layer's whole constant matrix (exact sums only: a
+    // narrow wrapping accumulator casts every product on its own)
+    if d.acc_auto {
+        share_pairs(b, &mut pending, li, &format!("{}_cs", l.name), &mut adders);
+    }
+    let wrap = if d.acc_auto { None } else { Some(d.acc.bits) };
+    for (j, p) in pending.into_iter().enumerate() {
+        let Some((label, mut leaves)) = p else {
+            continue;
+        };
+        // the latest operands last: the tree pairs operands of similar arrival
+        leaves.sort_by(|a, c| a.1.total_cmp(&c.1));
         let (sum, _, arr) = align_tree(b, leaves, li, &label, wrap, &mut adders);
-        sums.push((sum, 0, arr));
+        sums[j] = (sum, 0, arr);
     }
     // cast to R, registering first when the cast would not fit the cycle
     let mut casts: Vec<Option<NodeId>> = Vec::new();
@@ -607,7 +790,7 @@ fn dense_dsp(
     // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
     // a unit that does not fit the rest of a DSP's share continues on the next one, and its
     // partial sums are added when all DSPs are done.
-    let ops: Vec<Vec<(usize, i128)>> = (0..units)
+    let mut ops: Vec<Vec<(usize, i128)>> = (0..units)
         .map(|j| {
             d.w.iter()
                 .enumerate()
@@ -620,8 +803,73 @@ fn dense_dsp(
         .filter(|&j| need[j] && !ops[j].is_empty())
         .collect();
     order.sort_by_key(|&j| (std::cmp::Reverse(ops[j].len()), j));
+    let nz_ops: usize = order.iter().map(|&j| ops[j].len()).sum();
+    let p = dsps.clamp(1, (4 * order.len()).min(nz_ops).max(1));
+    // a (nearly) dense matrix on several DSPs reads its inputs from a rotating ring of registers
+    // instead of one multiplexer per DSP: every unit goes over all inputs in order (zero weights
+    // included), so the DSP that starts at input i reads ring position i at every phase
+    let n_in = x.len();
+    let nz: usize = order.iter().map(|&j| ops[j].len()).sum();
+    let ring = p >= 3
+        && n_in >= 2
+        && x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }))
+        && nz * 10 >= 9 * order.len() * n_in;
+    if ring {
+        for &j in &order {
+            ops[j] = (0..n_in).map(|i| (i, d.w[i][j])).collect();
+        }
+    }
+    let ring_regs: Vec<NodeId> = if ring {
+        let riv = x.iter().fold((0i128, 0i128), |a, &v| {
+            let t = b.ivl(v);
+            (a.0.min(t.0), a.1.max(t.1))
+        });
+        let rw = signed_width(riv.0, riv.1);
+        // load at the layer's first cycle, rotate by one position at every other edge
+        let muxes: Vec<NodeId> = (0..n_in)
+            .map(|e| {
+                b.add_unique(
+                    Op::Mux {
+                        cases: vec![(vec![o], x[e])],
+                        default: None,
+                    },
+                    riv,
+                    rw,
+                    true,
+                    Some(li),
+                    o,
+                    format!("{}_ring{e}_m", l.name),
+                )
+            })
+            .collect();
+        let regs: Vec<NodeId> = (0..n_in)
+            .map(|e| {
+                b.add_unique(
+                    Op::Reg {
+                        src: muxes[e],
+                        en: None,
+                    },
+                    riv,
+                    rw,
+                    true,
+                    Some(li),
+                    o + 1,
+                    format!("{}_ring{e}", l.name),
+                )
+            })
+            .collect();
+        for e in 0..n_in {
+            let nx = regs[(e + 1) % n_in];
+            if let Op::Mux { default, .. } = &mut b.g[muxes[e]].op {
+                *default = Some(nx);
+            }
+            b.g.add_edge(nx, muxes[e], ());
+        }
+        regs
+    } else {
+        vec![]
+    };
     let total: usize = order.iter().map(|&j| ops[j].len()).sum();
-    let p = dsps.clamp(1, order.len().max(1));
     let share = total.div_ceil(p).max(1);
     // segments per DSP: (unit, first op, op count)
     let mut bins: Vec<Vec<(usize, usize, usize)>> = vec![vec![]];
@@ -690,31 +938,54 @@ fn dense_dsp(
             }
             last.push((j, prog.len() as u32 - 1));
         }
-        // the input mux, cases grouped by source
-        let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
-        for (ph, &(_, i, _)) in prog.iter().enumerate() {
-            let t = o + ph as u32;
-            match xcases.iter_mut().find(|c| c.1 == x[i]) {
-                Some(c) => c.0.push(t),
-                None => xcases.push((vec![t], x[i])),
+        // the ring position this DSP reads, when every phase's input follows the rotation
+        let ring_pos = prog.first().map(|f| f.1).filter(|&i0| {
+            ring && prog
+                .iter()
+                .enumerate()
+                .all(|(ph, q)| q.1 == (i0 + ph) % n_in)
+        });
+        // past its program a DSP must add nothing: a ring keeps rotating, so a short program
+        // runs on with zero weights until the common capture
+        if let Some(i0) = ring_pos {
+            while (prog.len() as u32) < r {
+                let (j, _, _) = *prog.last().unwrap();
+                prog.push((j, (i0 + prog.len()) % n_in, 0));
             }
         }
-        let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
-            let v = b.ivl(c.1);
-            (a.0.min(v.0), a.1.max(v.1))
-        });
-        let xiv = (xiv.0.min(0), xiv.1.max(0));
-        let xm = b.add(
-            Op::Mux {
-                cases: xcases,
-                default: None,
-            },
-            xiv,
-            true,
-            Some(li),
-            o,
-            format!("{label}_xm"),
-        );
+        let (xr, xiv) = if let Some(i0) = ring_pos {
+            let r = ring_regs[i0];
+            let v = b.ivl(r);
+            (r, (v.0.min(0), v.1.max(0)))
+        } else {
+            // the input mux, cases grouped by source
+            let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
+            for (ph, &(_, i, _)) in prog.iter().enumerate() {
+                let t = o + ph as u32;
+                match xcases.iter_mut().find(|c| c.1 == x[i]) {
+                    Some(c) => c.0.push(t),
+                    None => xcases.push((vec![t], x[i])),
+                }
+            }
+            let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
+                let v = b.ivl(c.1);
+                (a.0.min(v.0), a.1.max(v.1))
+            });
+            let xiv = (xiv.0.min(0), xiv.1.max(0));
+            let xm = b.add(
+                Op::Mux {
+                    cases: xcases,
+                    default: None,
+                },
+                xiv,
+                true,
+                Some(li),
+                o,
+                format!("{label}_xm"),
+            );
+            let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
+            (xr, xiv)
+        };
         // the weights come from a small ROM addressed by the phase (one LUT per bit up to 64 phases)
         let phase = b.add(
             Op::Phase {
@@ -745,7 +1016,6 @@ fn dense_dsp(
             o + 1,
             format!("{label}_wr"),
         );
-        let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
         let piv = {
             let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
             (*c.iter().min().unwrap(), *c.iter().max().unwrap())

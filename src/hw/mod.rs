@@ -223,3 +223,77 @@ impl Datapath {
             .max(self.latency)
     }
 }
+
+/// A two-operand adder the emitter writes as an instance of the design's adder module (kept as
+/// its own hierarchy so synthesis builds it on one carry chain instead of merging adder trees
+/// into carry-save sums): `s = (a ± b) mod 2^w` with `a` the positive term. The `low` bits
+/// below the second term's lowest bit need no adder: they are `a`'s bits (or zeros).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SplitAdd {
+    pub a: Term,
+    pub b: Term,
+    pub sub: bool,
+    pub low: u32,
+}
+
+impl SplitAdd {
+    /// Width of the carry-chain adder.
+    pub fn adder_width(&self, w: u32) -> u32 {
+        w - self.low
+    }
+}
+
+impl Datapath {
+    /// The two-operand shift-add adders built as adder-module instances (see `SplitAdd`).
+    /// Adders reading a product or a feedback mux (the DSP48 post-adder) and adders with a
+    /// constant operand stay in the expression they belong to.
+    pub fn split_add(&self, n: NodeId) -> Option<SplitAdd> {
+        let node = &self.graph[n];
+        let Op::Add { terms } = &node.op else {
+            return None;
+        };
+        if terms.len() != 2 {
+            return None;
+        }
+        let w = node.width;
+        for t in terms {
+            if t.shift >= w {
+                return None;
+            }
+            match &self.graph[t.src].op {
+                Op::Const { .. } | Op::Mul { .. } | Op::Mux { .. } => return None,
+                Op::Cast { src, .. } if matches!(self.graph[*src].op, Op::Mul { .. }) => {
+                    return None;
+                }
+                _ => {}
+            }
+        }
+        let (a, b) = match (terms[0].neg, terms[1].neg) {
+            (true, true) => return None,
+            (false, true) => (terms[0].clone(), terms[1].clone()),
+            (true, false) => (terms[1].clone(), terms[0].clone()),
+            // both positive: the lower-shifted one passes its low bits through
+            (false, false) => {
+                if terms[0].shift <= terms[1].shift {
+                    (terms[0].clone(), terms[1].clone())
+                } else {
+                    (terms[1].clone(), terms[0].clone())
+                }
+            }
+        };
+        let low = if a.shift <= b.shift {
+            b.shift
+        } else {
+            a.shift.min(b.shift)
+        };
+        if low >= w {
+            return None;
+        }
+        Some(SplitAdd {
+            sub: b.neg,
+            a,
+            b,
+            low,
+        })
+    }
+}

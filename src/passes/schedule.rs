@@ -149,14 +149,24 @@ fn choices(
                 || l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_b
                     && d.w_fmt.bits <= dev.dsp_a;
             if working > 0 && fits_dsp && dev.t_dsp + dev.t_reg + dev.t_lut <= period {
-                // DSP counts in steps of about 20%: fine enough to use a DSP budget well
-                let mut p = working;
+                // DSP counts in steps of about 10%, and every count up to 32: fine enough to
+                // use a DSP budget well
+                // up to four DSPs per unit (a unit's partial sums are added at the end), at
+                // most one per product and no more than the device has
+                let nz = d.w.iter().flatten().filter(|w| **w != 0).count();
+                let most = (4 * working).min(nz).min(dev.dsp as usize).max(1);
+                let mut p = most;
                 loop {
-                    v.push(LayerChoice::Dsp { dsps: p });
+                    if p > 32 {
+                        v.push(LayerChoice::Dsp { dsps: p });
+                    }
                     if p == 1 {
                         break;
                     }
-                    p = ((p as f64 / 1.2).floor() as usize).min(p - 1).max(1);
+                    p = ((p as f64 / 1.1).floor() as usize).min(p - 1).max(1);
+                }
+                for p in (1..=most.min(32)).rev() {
+                    v.push(LayerChoice::Dsp { dsps: p });
                 }
             }
         }
@@ -209,8 +219,21 @@ fn base_plan(net: &Network) -> Plan {
     }
 }
 
+/// Every layer's evaluated options (for one clock), to choose plans from under many budgets.
+pub struct Candidates {
+    cands: Vec<Vec<Cand>>,
+    top: Resources,
+}
+
 /// Chooses the plan and builds its datapath.
 pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled> {
+    let c = candidates(net, dev, opts)?;
+    choose(net, dev, opts, &c)
+}
+
+/// Evaluates every option of every layer once (the LUT option only where `opts.budget` could
+/// hold it).
+pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candidates> {
     let period = 1000.0 / opts.clock_mhz;
     let nl = net.layers.len();
     // evaluate every option of every layer once, with the other layers at the base plan
@@ -236,13 +259,21 @@ pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled
         }
         cands.push(v);
     }
+    Ok(Candidates { cands, top })
+}
+
+/// The best plan among `c` under `opts` (budget, objective, latency bound), built.
+pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Result<Scheduled> {
+    let period = 1000.0 / opts.clock_mhz;
+    let (cands, top) = (&c.cands, c.top);
+    let nl = net.layers.len();
     // search: exhaustive with branch and bound
     let lat_bound = opts.max_latency_ns.map(|ns| (ns / period).floor() as u32);
     let mut best: Option<(f64, Vec<usize>)> = None;
     let mut pick = vec![0usize; nl];
     let mut smallest: Option<(f64, Resources)> = None;
     search(
-        &cands,
+        cands,
         0,
         &mut pick,
         top,
