@@ -422,6 +422,9 @@ const SHARE_DEPTH: u32 = 2;
 /// quadratic in a unit's terms).
 const SHARE_MAX_TERMS: usize = 1500;
 
+/// A unit's label and the terms of its sum, each with its arrival time (ns).
+type UnitTerms = (String, Vec<(Term, f64)>);
+
 /// Pair key of two terms of one sum: (first source, second source, shift of the second relative
 /// to the first, opposite signs).
 type PairKey = (u32, u32, i64, bool);
@@ -450,7 +453,7 @@ fn pair_key(t1: &Term, t2: &Term) -> (PairKey, u32, bool) {
 /// twice. Constants (biases) are left alone.
 fn share_pairs(
     b: &mut Builder,
-    units: &mut [Option<(String, Vec<(Term, f64)>)>],
+    units: &mut [Option<UnitTerms>],
     layer: usize,
     label: &str,
     adders: &mut u32,
@@ -574,7 +577,7 @@ fn dense_lut(
     let mut sums: Vec<(NodeId, u32, f64)> = Vec::new();
     let mut adders = 0u32;
     let mut mults = 0u32;
-    let mut pending: Vec<Option<(String, Vec<(Term, f64)>)>> = Vec::new();
+    let mut pending: Vec<Option<UnitTerms>> = Vec::new();
     for j in 0..d.units() {
         let label = format!("{}_u{j}", l.name);
         if !need[j] {
