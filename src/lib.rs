@@ -6,6 +6,7 @@ pub mod emit;
 pub mod error;
 pub mod estimate;
 pub mod export_hls4ml;
+pub mod explore;
 pub mod hw;
 pub mod model;
 pub mod passes;
