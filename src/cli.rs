@@ -21,6 +21,7 @@ Typical use:
   mlp2rtl models/cartpole.json --target zynq7020 --backend hls
                                                      the same design as a Vitis HLS C++ project
   mlp2rtl estimate models/cartpole.json --target zynq7020
+  mlp2rtl explore models/cartpole.json --target zynq7020   the latency-LUT-DSP Pareto front
   mlp2rtl verify models/cartpole.json --target zynq7020
   mlp2rtl closed-loop models/cartpole.json --target zynq7020   the RTL balancing the cartpole
   mlp2rtl export-hls4ml models/cartpole.json         the same model for hls4ml (Keras + config)
