@@ -111,12 +111,15 @@ fn words(bits: u32) -> usize {
     (bits as usize).div_ceil(32).max(1)
 }
 
-/// The C++ testbench for this datapath.
-pub fn tb_cpp(dp: &Datapath) -> String {
+/// The port shapes every C++ harness template reads: name, element counts and widths, packed bits
+/// and 32-bit words of in_data / out_data, the outputs' signedness.
+pub fn port_context(dp: &Datapath) -> tera::Context {
     let in_bits = dp.n_in as u32 * dp.in_fmt.bits;
     let out_bits = dp.n_out as u32 * dp.out_fmt.bits;
     let mut ctx = tera::Context::new();
     ctx.insert("name", &dp.name);
+    ctx.insert("n_in", &dp.n_in);
+    ctx.insert("w_in", &dp.in_fmt.bits);
     ctx.insert("in_bits", &in_bits);
     ctx.insert("out_bits", &out_bits);
     ctx.insert("in_words", &words(in_bits));
@@ -127,6 +130,12 @@ pub fn tb_cpp(dp: &Datapath) -> String {
         "out_signed",
         if dp.out_fmt.signed { "true" } else { "false" },
     );
+    ctx
+}
+
+/// The C++ testbench for this datapath.
+pub fn tb_cpp(dp: &Datapath) -> String {
+    let mut ctx = port_context(dp);
     ctx.insert("rand_seed", &12345);
     crate::emit::render("tb.cpp", TB_CPP, &ctx)
 }

@@ -18,23 +18,7 @@ pub const CYCLE_LIMIT: u64 = 1_000_000;
 
 /// The interactive C++ harness for this datapath.
 pub fn tb_step_cpp(dp: &Datapath) -> String {
-    let in_bits = dp.n_in as u32 * dp.in_fmt.bits;
-    let out_bits = dp.n_out as u32 * dp.out_fmt.bits;
-    let words = |b: u32| (b as usize).div_ceil(32).max(1);
-    let mut ctx = tera::Context::new();
-    ctx.insert("name", &dp.name);
-    ctx.insert("n_in", &dp.n_in);
-    ctx.insert("w_in", &dp.in_fmt.bits);
-    ctx.insert("in_bits", &in_bits);
-    ctx.insert("out_bits", &out_bits);
-    ctx.insert("in_words", &words(in_bits));
-    ctx.insert("out_words", &words(out_bits));
-    ctx.insert("n_out", &dp.n_out);
-    ctx.insert("w_out", &dp.out_fmt.bits);
-    ctx.insert(
-        "out_signed",
-        if dp.out_fmt.signed { "true" } else { "false" },
-    );
+    let mut ctx = super::rtl::port_context(dp);
     ctx.insert("cycle_limit", &CYCLE_LIMIT);
     ctx.insert("rand_seed", &12345);
     crate::emit::render("tb_step.cpp", TB_STEP, &ctx)
