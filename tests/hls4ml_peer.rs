@@ -16,7 +16,7 @@
 
 mod common;
 
-use common::{Rng, in_ci, peer_python, report, root, upstream_nets};
+use common::{OVF, ROUND, Rng, in_ci, peer_python, report, root, upstream_nets};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
@@ -346,17 +346,6 @@ const SIGMOID_SAFE_FRAC: [[i64; 7]; 12] = [
     [14, 14, 13, 13, 13, 13, 13], // N = 2048
     [9, 9, 8, 8, 8, 8, 13],       // N = 4096
 ];
-
-const ROUND: &[&str] = &[
-    "TRN",
-    "TRN_ZERO",
-    "RND",
-    "RND_ZERO",
-    "RND_INF",
-    "RND_MIN_INF",
-    "RND_CONV",
-];
-const OVF: &[&str] = &["WRAP", "SAT", "SAT_ZERO", "SAT_SYM"];
 
 fn rand_fmt(rng: &mut Rng, bits: (i64, i64), int: (i64, i64), unsigned_ok: bool) -> Fmt {
     let bits = rng.range(bits.0, bits.1);

@@ -4,7 +4,7 @@
 
 mod common;
 use mlp2rtl::cli::HwArgs;
-use mlp2rtl::model::{LoadOptions, Network, load_file, load_str};
+use mlp2rtl::model::{LoadOptions, load_file, load_str};
 use std::path::Path;
 use std::process::Command;
 
@@ -32,13 +32,6 @@ fn hw(budget: Option<&str>) -> HwArgs {
         budget: budget.map(String::from),
         ..Default::default()
     }
-}
-
-fn emit(net: &Network, budget: Option<&str>, dir: &Path) -> mlp2rtl::cmd::Artifacts {
-    let a = mlp2rtl::cmd::build_artifacts(net, &hw(budget))
-        .unwrap_or_else(|e| panic!("{}: {e}", net.name));
-    mlp2rtl::cmd::write_dir(dir, &a.files, true).unwrap();
-    a
 }
 
 fn lint(dir: &Path, top: &str) {

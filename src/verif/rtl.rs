@@ -602,34 +602,12 @@ pub fn build_verilator_with(
         "Verilator (lint -Wall and C++ generation) of the generated RTL",
     )
     .and_then(|_| {
-        let rt = runtime_dir(cache_dir, &version);
-        let have_rt = rt.join("ok").is_file();
-        if have_rt {
-            // copied after generation, so make finds them newer than Vdut.mk
-            copy_objects(&rt, &obj)?;
-        }
-        let mut mk = Command::new("make");
-        mk.arg("-s")
-            .arg("-C")
-            .arg(&obj)
-            .arg("-f")
-            .arg("Vdut.mk")
-            .arg("-j")
-            .arg(MAKE_JOBS)
-            .args(MAKE_VARS)
-            .args(bundle_sources(&obj))
-            .stdin(Stdio::null());
-        run_capture(&mut mk, "C++ build of the Verilator model")?;
-        if !have_rt {
-            let t = cache_dir.join(unique_name(".runtime"));
-            if std::fs::create_dir_all(&t).is_ok() && copy_objects(&obj, &t).is_ok() {
-                let _ = std::fs::write(t.join("ok"), b"");
-                let _ = publish(&t, &rt);
-            } else {
-                let _ = std::fs::remove_dir_all(&t);
-            }
-        }
-        Ok(())
+        make_model(
+            cache_dir,
+            &version,
+            &obj,
+            "C++ build of the Verilator model",
+        )
     });
     if let Err(e) = r {
         let _ = std::fs::remove_dir_all(&tmp);
@@ -637,8 +615,48 @@ pub fn build_verilator_with(
     }
     let okp = tmp.join("ok");
     std::fs::write(&okp, b"").map_err(|e| io_err(&okp, e))?;
-    // only the executable is needed from now on
-    if let Ok(rd) = std::fs::read_dir(tmp.join("obj")) {
+    strip_objects(&tmp.join("obj"));
+    publish(&tmp, &fin)?;
+    evict(cache_dir);
+    Ok((exe, false))
+}
+
+/// Compiles the Verilated model in `obj` with make, reusing the Verilator runtime objects cached
+/// for this Verilator `version` (and caching them after the first build).
+pub(crate) fn make_model(cache_dir: &Path, version: &str, obj: &Path, what: &str) -> Result<()> {
+    let rt = runtime_dir(cache_dir, version);
+    let have_rt = rt.join("ok").is_file();
+    if have_rt {
+        // copied after generation, so make finds them newer than Vdut.mk
+        copy_objects(&rt, obj)?;
+    }
+    let mut mk = Command::new("make");
+    mk.arg("-s")
+        .arg("-C")
+        .arg(obj)
+        .arg("-f")
+        .arg("Vdut.mk")
+        .arg("-j")
+        .arg(MAKE_JOBS)
+        .args(MAKE_VARS)
+        .args(bundle_sources(obj))
+        .stdin(Stdio::null());
+    run_capture(&mut mk, what)?;
+    if !have_rt {
+        let t = cache_dir.join(unique_name(".runtime"));
+        if std::fs::create_dir_all(&t).is_ok() && copy_objects(obj, &t).is_ok() {
+            let _ = std::fs::write(t.join("ok"), b"");
+            let _ = publish(&t, &rt);
+        } else {
+            let _ = std::fs::remove_dir_all(&t);
+        }
+    }
+    Ok(())
+}
+
+/// Removes every file of a build folder but the executable `sim` (all a cached build needs).
+pub(crate) fn strip_objects(obj: &Path) {
+    if let Ok(rd) = std::fs::read_dir(obj) {
         for e in rd.flatten() {
             let p = e.path();
             if p.file_name().map(|n| n != "sim").unwrap_or(false) && p.is_file() {
@@ -646,9 +664,6 @@ pub fn build_verilator_with(
             }
         }
     }
-    publish(&tmp, &fin)?;
-    evict(cache_dir);
-    Ok((exe, false))
 }
 
 /// Builds kept in the cache: the most recently used ones.

@@ -321,46 +321,13 @@ pub fn build(net: &Network, art: &Artifacts, cache_dir: &Path) -> Result<(PathBu
             &mut cmd,
             "Verilator (lint -Wall and C++ generation) of the wrapper",
         )?;
-        let rt = rtl::runtime_dir(cache_dir, &version);
-        let have_rt = rt.join("ok").is_file();
-        if have_rt {
-            rtl::copy_objects(&rt, &obj)?;
-        }
-        let mut mk = Command::new("make");
-        mk.arg("-s")
-            .arg("-C")
-            .arg(&obj)
-            .arg("-f")
-            .arg("Vdut.mk")
-            .arg("-j")
-            .arg(rtl::MAKE_JOBS)
-            .args(rtl::MAKE_VARS)
-            .args(rtl::bundle_sources(&obj))
-            .stdin(Stdio::null());
-        rtl::run_capture(&mut mk, "C++ build of the bus testbench")?;
-        if !have_rt {
-            let t = cache_dir.join(rtl::unique_name(".runtime"));
-            if std::fs::create_dir_all(&t).is_ok() && rtl::copy_objects(&obj, &t).is_ok() {
-                let _ = std::fs::write(t.join("ok"), b"");
-                let _ = rtl::publish(&t, &rt);
-            } else {
-                let _ = std::fs::remove_dir_all(&t);
-            }
-        }
-        Ok(())
+        rtl::make_model(cache_dir, &version, &obj, "C++ build of the bus testbench")
     })();
     if let Err(e) = r {
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
-    if let Ok(rd) = std::fs::read_dir(tmp.join("obj")) {
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.file_name().map(|n| n != "sim").unwrap_or(false) && p.is_file() {
-                let _ = std::fs::remove_file(p);
-            }
-        }
-    }
+    rtl::strip_objects(&tmp.join("obj"));
     let okp = tmp.join("ok");
     std::fs::write(&okp, b"").map_err(|e| io_err(&okp, e))?;
     rtl::publish(&tmp, &fin)?;

@@ -22,7 +22,8 @@ impl Rng {
     }
 }
 
-const ROUND: &[&str] = &[
+/// The spec's rounding modes and overflow modes, as ap_fixed spells them.
+pub const ROUND: &[&str] = &[
     "TRN",
     "TRN_ZERO",
     "RND",
@@ -31,7 +32,7 @@ const ROUND: &[&str] = &[
     "RND_MIN_INF",
     "RND_CONV",
 ];
-const OVF: &[&str] = &["WRAP", "SAT", "SAT_ZERO", "SAT_SYM"];
+pub const OVF: &[&str] = &["WRAP", "SAT", "SAT_ZERO", "SAT_SYM"];
 
 fn fmt(
     rng: &mut Rng,
