@@ -26,6 +26,10 @@ pub struct Device {
     pub t_reg: f64,
     pub t_dsp: f64,
     pub t_bram: f64,
+    /// Three-operand adders on one carry chain (7-series: a LUT6_2 per bit computes the 3:2
+    /// compression and the propagate signal, a CARRY4 chain adds), at the cost of a two-operand
+    /// adder.
+    pub ternary: bool,
 }
 
 impl Device {
@@ -52,6 +56,7 @@ pub const DEVICES: &[Device] = &[
         t_reg: 0.75,
         t_dsp: 3.6,
         t_bram: 2.5,
+        ternary: true,
     },
     Device {
         name: "zynq7010",
@@ -70,6 +75,7 @@ pub const DEVICES: &[Device] = &[
         t_reg: 0.75,
         t_dsp: 3.6,
         t_bram: 2.5,
+        ternary: true,
     },
     Device {
         name: "artix7-35t",
@@ -88,6 +94,7 @@ pub const DEVICES: &[Device] = &[
         t_reg: 0.75,
         t_dsp: 3.6,
         t_bram: 2.5,
+        ternary: true,
     },
     Device {
         name: "zu3eg",
@@ -106,6 +113,7 @@ pub const DEVICES: &[Device] = &[
         t_reg: 0.45,
         t_dsp: 2.4,
         t_bram: 1.6,
+        ternary: false,
     },
 ];
 

@@ -9,8 +9,10 @@ use std::path::Path;
 use std::process::Command;
 
 fn tool(name: &str) -> bool {
+    // Icarus prints its version with -V (and fails on --version)
+    let flag = if name == "iverilog" { "-V" } else { "--version" };
     let ok = Command::new(name)
-        .arg("--version")
+        .arg(flag)
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
@@ -285,4 +287,85 @@ fn output_is_byte_identical_and_atomic() {
 fn dump_random_model() {
     let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
     println!("{}", common::random_model(seed, 12, 8));
+}
+
+/// Runs the ternary adder module of `text` as synthesis sees it (SYNTHESIS defined: LUT6_2 and
+/// CARRY4 primitives, simulated with Yosys' 7-series cell models) against `a + b ± c`:
+/// exhaustively at 3 and 4 bits, on 5 000 random operands at 13 and 31 bits. Returns the
+/// number of wrong sums.
+fn ternary_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
+    let cells = Path::new("/usr/share/yosys/xilinx/cells_sim.v");
+    assert!(cells.exists(), "Yosys' 7-series cell models are missing");
+    std::fs::write(dir.join("add3.v"), text).unwrap();
+    let mut tb = String::from("module tb;\n  integer i, bad;\n");
+    let widths = [3u32, 4, 13, 31];
+    for w in widths {
+        for sub in [0, 1] {
+            tb += &format!(
+                "  reg [{m}:0] a{w}_{sub}, b{w}_{sub}, c{w}_{sub}; wire [{m}:0] s{w}_{sub};\n  {module} #(.W({w}), .SUB({sub})) u{w}_{sub} (.a(a{w}_{sub}), .b(b{w}_{sub}), .c(c{w}_{sub}), .s(s{w}_{sub}));\n",
+                m = w - 1
+            );
+        }
+    }
+    tb += "  initial begin\n    bad = 0;\n";
+    for w in widths {
+        for sub in [0, 1] {
+            let op = if sub == 1 { "-" } else { "+" };
+            let (set, n) = if w <= 4 {
+                (format!("{{a{w}_{sub}, b{w}_{sub}, c{w}_{sub}}} = i;"), 1u64 << (3 * w))
+            } else {
+                (
+                    format!("a{w}_{sub} = $random; b{w}_{sub} = $random; c{w}_{sub} = $random;"),
+                    5_000,
+                )
+            };
+            tb += &format!(
+                "    for (i = 0; i < {n}; i = i + 1) begin\n      {set} #1;\n      if (s{w}_{sub} !== a{w}_{sub} + b{w}_{sub} {op} c{w}_{sub}) bad = bad + 1;\n    end\n"
+            );
+        }
+    }
+    tb += "    $display(\"bad=%0d\", bad);\n    $finish;\n  end\nendmodule\n";
+    std::fs::write(dir.join("tb.v"), tb).unwrap();
+    let out = Command::new("iverilog")
+        .args(["-DSYNTHESIS", "-o"])
+        .arg(dir.join("sim"))
+        .arg(dir.join("tb.v"))
+        .arg(dir.join("add3.v"))
+        .arg(cells)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "iverilog:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("vvp").arg(dir.join("sim")).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let bad = text
+        .lines()
+        .find_map(|l| l.strip_prefix("bad="))
+        .unwrap_or_else(|| panic!("no result from the testbench:\n{text}"));
+    bad.trim().parse().unwrap()
+}
+
+#[test]
+fn ternary_adder_primitives_equal_the_expression() {
+    if !tool("iverilog") || !tool("yosys") {
+        return;
+    }
+    let net = load_file(Path::new("models/cartpole.json"), &LoadOptions::default()).unwrap();
+    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(Some("dsp=0,lut=100%"))).unwrap();
+    let module = format!("{}_add3", net.name);
+    let f = a
+        .files
+        .iter()
+        .find(|f| f.0 == format!("{module}.v"))
+        .expect("a LUT-bound layer on a 7-series target uses ternary adders");
+    let text = f.1.clone();
+    let tmp = tempfile::tempdir().unwrap();
+    assert_eq!(ternary_mismatches(tmp.path(), &module, &text), 0);
+    // the check can fail: one wrong bit of the LUT function is caught
+    let broken = text.replace("64'h69966996_E8E8E8E8", "64'h69966996_E8E8E8EA");
+    assert_ne!(broken, text, "the LUT function moved; update this test");
+    assert!(ternary_mismatches(tmp.path(), &module, &broken) > 0);
 }

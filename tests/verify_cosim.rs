@@ -36,7 +36,10 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
             .map(|l| match &l.kind {
                 LayerKind::Dense(_) => match dsp {
                     Some(p) => LayerChoice::Dsp { dsps: p },
-                    None => LayerChoice::Lut,
+                    // both adder-tree kinds: ternary on every other layer
+                    None => LayerChoice::Lut {
+                        ternary: l.index % 2 == 0,
+                    },
                 },
                 LayerKind::Act(_) => LayerChoice::Act {
                     lanes: lanes.unwrap_or(l.n_in),

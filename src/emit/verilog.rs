@@ -24,6 +24,8 @@ struct E<'a> {
     groups: BTreeMap<u32, Vec<NodeId>>,
     /// some adder is an instance of the adder module
     add_module: bool,
+    /// some adder has three operands (the ternary adder module is written)
+    add3_module: bool,
 }
 
 fn mask(w: u32) -> u128 {
@@ -430,10 +432,19 @@ impl<'a> E<'a> {
         let b = self.shifted(n, "sb", sa.b.src, sa.b.shift as i64 - k as i64, aw);
         self.add_module = true;
         self.lines.push(format!("wire [{}:0] {nm}_h;", aw - 1));
-        self.lines.push(format!(
-            "{}_add #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .s({nm}_h));",
-            self.dp.name, sa.sub as u32
-        ));
+        if let Some(c) = &sa.c {
+            let c = self.shifted(n, "sc", c.src, c.shift as i64 - k as i64, aw);
+            self.add3_module = true;
+            self.lines.push(format!(
+                "{}_add3 #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .c({c}), .s({nm}_h));",
+                self.dp.name, sa.sub as u32
+            ));
+        } else {
+            self.lines.push(format!(
+                "{}_add #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .s({nm}_h));",
+                self.dp.name, sa.sub as u32
+            ));
+        }
         if k == 0 {
             self.lines.push(format!("wire {d} = {nm}_h;"));
         } else {
@@ -681,6 +692,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         banner: banner.to_string(),
         groups: BTreeMap::new(),
         add_module: false,
+        add3_module: false,
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {
@@ -798,6 +810,15 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         files.push(VerilogFile {
             name: format!("{}_add.v", dp.name),
             text: super::render("add.v", include_str!("../../templates/add.v.tera"), &ctx),
+        });
+    }
+    if e.add3_module {
+        let mut ctx = tera::Context::new();
+        ctx.insert("banner", banner);
+        ctx.insert("name", &format!("{}_add3", dp.name));
+        files.push(VerilogFile {
+            name: format!("{}_add3.v", dp.name),
+            text: super::render("add3.v", include_str!("../../templates/add3.v.tera"), &ctx),
         });
     }
     files.extend(e.rom_files);

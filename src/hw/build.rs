@@ -13,8 +13,9 @@ use crate::target::Device;
 /// How one layer is bound to hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum LayerChoice {
-    /// Dense layer as fully parallel constant shift-add adder trees in LUTs (II = 1).
-    Lut,
+    /// Dense layer as fully parallel constant shift-add adder trees in LUTs (II = 1); with
+    /// `ternary`, the trees add three operands per adder where the target allows.
+    Lut { ternary: bool },
     /// Dense layer on `dsps` time-shared DSP multiply-accumulate units.
     Dsp { dsps: usize },
     /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
@@ -39,6 +40,8 @@ struct Builder<'a> {
     dev: &'a Device,
     /// Combinational time available per cycle (ns).
     avail: f64,
+    /// The layer being built uses ternary adders in its trees.
+    ternary: bool,
 }
 
 /// Width and signedness of a node holding values in `iv`.
@@ -132,6 +135,11 @@ impl<'a> Builder<'a> {
     fn t_add(&self, w: u32) -> f64 {
         self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
     }
+    /// Delay of an adder of `n` operands: a ternary adder computes its compressor carry in one
+    /// LUT and routes it to the next bit's LUT before the carry chain.
+    fn t_addn(&self, n: usize, w: u32) -> f64 {
+        self.t_add(w) + if n >= 3 { self.dev.t_lut } else { 0.0 }
+    }
     /// Delay of a cast (rounding increment + overflow detection).
     fn t_cast(&self, w: u32) -> f64 {
         2.0 * self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
@@ -189,6 +197,7 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         iv: vec![],
         dev,
         avail: (period - dev.t_reg).max(0.2),
+        ternary: false,
     };
     // prune: which values anybody needs, from the outputs back to the inputs
     let needed = needed_values(net);
@@ -220,7 +229,12 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     for (k, (l, choice)) in net.layers.iter().zip(&plan.layers).enumerate() {
         let need = &needed[k + 1];
         let (out, lp) = match (&l.kind, choice) {
-            (LayerKind::Dense(d), LayerChoice::Lut) => dense_lut(&mut b, l, d, &cur, start, need)?,
+            (LayerKind::Dense(d), LayerChoice::Lut { ternary }) => {
+                b.ternary = *ternary && b.dev.ternary;
+                let r = dense_lut(&mut b, l, d, &cur, start, need);
+                b.ternary = false;
+                r?
+            }
             (LayerKind::Dense(d), LayerChoice::Dsp { dsps }) => {
                 dense_dsp(&mut b, l, d, &cur, start, *dsps, need)?
             }
@@ -331,14 +345,28 @@ fn adder_tree(
         // pair neighbours: (adder terms, arrival, interval, shift and sign carried up)
         let mut planned: Vec<(Vec<Term>, f64, Iv, u32, bool)> = Vec::new();
         let mut i = 0;
+        // operands per adder: three where the target has ternary adders (a wrapping tree adds
+        // two at a time)
+        let arity = if b.ternary && wrap.is_none() { 3 } else { 2 };
         while i < level.len() {
-            let n = if i + 1 < level.len() { 2 } else { 1 };
+            let mut n = arity.min(level.len() - i);
+            // a constant goes into a two-operand adder (x + k is one LUT a bit; a ternary
+            // adder with a constant operand is not an adder-module instance)
+            if n == 3
+                && level[i..i + 3]
+                    .iter()
+                    .any(|t| matches!(b.g[t.0.src].op, Op::Const { .. }))
+            {
+                n = 2;
+            }
             let mut ts: Vec<Term> = level[i..i + n].iter().map(|t| t.0.clone()).collect();
             let arr = level[i..i + n].iter().map(|t| t.1).fold(0.0, f64::max);
             let (mut up_shift, mut up_neg) = (0u32, false);
-            if wrap.is_none() && n == 2 {
+            if wrap.is_none() && n >= 2 {
                 up_shift = ts.iter().map(|t| t.shift).min().unwrap_or(0);
-                up_neg = ts.iter().all(|t| t.neg);
+                // at most one subtracted operand per adder: when most are negative, all signs
+                // flip and the minus is carried up
+                up_neg = ts.iter().filter(|t| t.neg).count() >= 2;
                 for t in ts.iter_mut() {
                     t.shift -= up_shift;
                     t.neg ^= up_neg;
@@ -356,7 +384,8 @@ fn adder_tree(
         let slow = !fresh
             && planned.iter().any(|(ts, arr, iv, _, _)| {
                 ts.len() > 1
-                    && arr + b.t_add(wrap.unwrap_or_else(|| signed_width(iv.0, iv.1))) > b.avail
+                    && arr + b.t_addn(ts.len(), wrap.unwrap_or_else(|| signed_width(iv.0, iv.1)))
+                        > b.avail
             });
         if slow {
             for (t, arr) in level.iter_mut() {
@@ -390,7 +419,7 @@ fn adder_tree(
                 Some(w) => ((quant::min_signed(w), quant::max_signed(w)), w),
                 None => (iv, signed_width(iv.0, iv.1)),
             };
-            let t = b.t_add(w);
+            let t = b.t_addn(ts.len(), w);
             *adders += (ts.len() > 1) as u32;
             let n = b.add_w(
                 Op::Add { terms: ts },
@@ -415,12 +444,9 @@ fn adder_tree(
     }
 }
 
-/// Most nested adders a shared subexpression may have (keeps the shared terms within about
-/// half a clock cycle of the inputs).
-const SHARE_DEPTH: u32 = 2;
-/// Layers with more shift-add terms than this are left without sharing (the search is
-/// quadratic in a unit's terms).
-const SHARE_MAX_TERMS: usize = 1500;
+/// Most nested adders a shared subexpression may have (the per-unit trees above them add their
+/// own levels; deeper sharing saves adders but lengthens the path).
+const SHARE_DEPTH: u32 = 3;
 
 /// A unit's label and the terms of its sum, each with its arrival time (ns).
 type UnitTerms = (String, Vec<(Term, f64)>);
@@ -429,28 +455,225 @@ type UnitTerms = (String, Vec<(Term, f64)>);
 /// to the first, opposite signs).
 type PairKey = (u32, u32, i64, bool);
 
-fn pair_key(t1: &Term, t2: &Term) -> (PairKey, u32, bool) {
-    let (p, q) = if (t1.src.index(), t1.shift) <= (t2.src.index(), t2.shift) {
+/// A multiply-rotate hasher for the packed pair keys (the std SipHash dominated the search).
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &x in bytes {
+            self.write_u64(x as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type KeyMap<V> = std::collections::HashMap<u64, V, std::hash::BuildHasherDefault<KeyHasher>>;
+
+/// A pair key packed into one word (sources below 2^24, relative shifts within ±2^14).
+fn pack(k: PairKey) -> u64 {
+    ((k.0 as u64) << 40) | ((k.1 as u64 & 0xff_ffff) << 16) | (((k.2 + (1 << 14)) as u64 & 0x7fff) << 1) | k.3 as u64
+}
+
+/// Priority of a pair that occurs `c` times: each occurrence saves an adder, and a wide relative
+/// shift makes the shared sum (and every adder above it) wider, so two shift positions weigh
+/// about as much as one occurrence. Measured on the paper models' matrices (docs/qor.md).
+fn score(c: u32, k: PairKey) -> i64 {
+    2 * c as i64 - k.2.abs()
+}
+
+/// Pair counts over the live terms of all units, kept up to date as pairs are replaced.
+struct PairCounts {
+    /// pairs of eligible terms (two terms of one sum) per key, overlapping ones included
+    counts: KeyMap<u32>,
+    /// units where the key has occurred (may hold units where it no longer does)
+    units: KeyMap<Vec<u32>>,
+    /// (count, key) pushed whenever a count rises to 2 or more; stale entries are skipped
+    heap: std::collections::BinaryHeap<(i64, u32, std::cmp::Reverse<u64>, std::cmp::Reverse<PairKey>)>,
+}
+
+impl PairCounts {
+    fn inc(&mut self, k: PairKey, unit: u32, push: bool) {
+        let c = self.counts.entry(pack(k)).or_default();
+        *c += 1;
+        if push && *c >= 2 {
+            self.heap.push((score(*c, k), *c, std::cmp::Reverse(k.2.unsigned_abs()), std::cmp::Reverse(k)));
+        }
+        let us = self.units.entry(pack(k)).or_default();
+        if us.last() != Some(&unit) {
+            us.push(unit);
+        }
+    }
+    /// Counts a pair without pushing it; true when the key is new.
+    fn inc_new(&mut self, k: PairKey, unit: u32) -> bool {
+        let new = !self.counts.contains_key(&pack(k));
+        self.inc(k, unit, false);
+        new
+    }
+    fn dec(&mut self, k: PairKey) {
+        let p = pack(k);
+        if let Some(c) = self.counts.get_mut(&p) {
+            *c -= 1;
+            if *c == 0 {
+                self.counts.remove(&p);
+                self.units.remove(&p);
+            }
+        }
+    }
+    fn count(&self, k: PairKey) -> Option<u32> {
+        self.counts.get(&pack(k)).copied()
+    }
+}
+
+/// A term of the sharing search: (source ordinal, shift, negated).
+type ATerm = (u32, u32, bool);
+
+/// One shared adder chosen by the search: the pair key (in source ordinals; the adder itself
+/// becomes ordinal `n_sources + step index`) and its occurrences: (unit, first term, second
+/// term, shift and sign of the replacing term).
+struct ShareStep {
+    key: PairKey,
+    hits: Vec<(usize, usize, usize, u32, bool)>,
+}
+
+fn apair_key(t1: &ATerm, t2: &ATerm) -> (PairKey, u32, bool) {
+    let (p, q) = if (t1.0, t1.1) <= (t2.0, t2.1) {
         (t1, t2)
     } else {
         (t2, t1)
     };
     (
-        (
-            p.src.index() as u32,
-            q.src.index() as u32,
-            q.shift as i64 - p.shift as i64,
-            p.neg != q.neg,
-        ),
-        p.shift.min(q.shift),
-        p.neg,
+        (p.0, q.0, q.1 as i64 - p.1 as i64, p.2 != q.2),
+        p.1.min(q.1),
+        p.2,
     )
 }
 
-/// Greedy common-subexpression elimination over the shift-add terms of all units of a layer
-/// (pairs of terms, across inputs and units): the pair of sources at a relative shift and sign
-/// that occurs in the most sums becomes one adder that all of them read, until no pair occurs
-/// twice. Constants (biases) are left alone.
+/// Greedy common-subexpression search over the terms of all units of a layer (pairs of terms,
+/// across inputs and units): the pair of sources at a relative shift and sign that occurs most
+/// often becomes one adder that all those sums read, until no pair occurs twice. Pair counts
+/// are updated incrementally, so a step costs the size of the sums it touches, not of the
+/// whole matrix. Sources with `fixed[s]` (constants) and adders `SHARE_DEPTH` deep take no part.
+/// Ties go to the smallest key, so the result depends only on the terms.
+fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
+    let n_src = fixed.len();
+    // depth per source ordinal (inputs 0, shared adders 1 + their operands')
+    let mut depth: Vec<u32> = vec![0; n_src];
+    let eligible =
+        |depth: &[u32], t: &ATerm| !fixed.get(t.0 as usize).copied().unwrap_or(false) && depth[t.0 as usize] < SHARE_DEPTH;
+    let mut live: Vec<Vec<Option<ATerm>>> = units
+        .iter()
+        .map(|ts| ts.iter().copied().map(Some).collect())
+        .collect();
+    let mut pc = PairCounts {
+        counts: Default::default(),
+        units: Default::default(),
+        heap: Default::default(),
+    };
+    // the keys in the order they first occur, to seed the heap once
+    let mut first: Vec<PairKey> = Vec::new();
+    for (u, ts) in live.iter().enumerate() {
+        let el: Vec<&ATerm> = ts.iter().flatten().filter(|t| eligible(&depth, t)).collect();
+        for i in 0..el.len() {
+            for j in i + 1..el.len() {
+                let k = apair_key(el[i], el[j]).0;
+                if pc.inc_new(k, u as u32) {
+                    first.push(k);
+                }
+            }
+        }
+    }
+    for k in first {
+        if let Some(c) = pc.count(k).filter(|&c| c >= 2) {
+            pc.heap.push((score(c, k), c, std::cmp::Reverse(k.2.unsigned_abs()), std::cmp::Reverse(k)));
+        }
+    }
+    let mut steps: Vec<ShareStep> = Vec::new();
+    while let Some((_, c, _, std::cmp::Reverse(key))) = pc.heap.pop() {
+        match pc.count(key) {
+            Some(now) if now == c => {}
+            // counts only fall without a push: a stale entry stands for the key's lower count
+            Some(now) if now >= 2 => {
+                pc.heap.push((score(now, key), now, std::cmp::Reverse(key.2.unsigned_abs()), std::cmp::Reverse(key)));
+                continue;
+            }
+            _ => continue,
+        }
+        // non-overlapping occurrences, unit by unit
+        let mut us = pc.units.get(&pack(key)).cloned().unwrap_or_default();
+        us.sort_unstable();
+        us.dedup();
+        let mut hits: Vec<(usize, usize, usize, u32, bool)> = Vec::new();
+        for &u in &us {
+            let ts = &live[u as usize];
+            // candidates: the live terms on the key's two sources
+            let on: Vec<usize> = (0..ts.len())
+                .filter(|&i| {
+                    ts[i].is_some_and(|t| (t.0 == key.0 || t.0 == key.1) && eligible(&depth, &t))
+                })
+                .collect();
+            let mut used = vec![false; on.len()];
+            for x in 0..on.len() {
+                if used[x] {
+                    continue;
+                }
+                let ti = ts[on[x]].expect("live");
+                for y in x + 1..on.len() {
+                    if used[y] {
+                        continue;
+                    }
+                    let (k, base, neg) = apair_key(&ti, &ts[on[y]].expect("live"));
+                    if k == key {
+                        used[x] = true;
+                        used[y] = true;
+                        hits.push((u as usize, on[x], on[y], base, neg));
+                        break;
+                    }
+                }
+            }
+        }
+        if hits.len() < 2 {
+            // the count held overlapping pairs only; it comes back if it rises again
+            continue;
+        }
+        let node = depth.len() as u32;
+        depth.push(1 + depth[key.0 as usize].max(depth[key.1 as usize]));
+        for &(u, i, j, base, neg) in &hits {
+            let ts = &mut live[u];
+            let ti = ts[i].take().expect("live term");
+            let tj = ts[j].take().expect("live term");
+            pc.dec(apair_key(&ti, &tj).0);
+            let others: Vec<ATerm> = ts.iter().flatten().copied().filter(|t| eligible(&depth, t)).collect();
+            for t in &others {
+                pc.dec(apair_key(&ti, t).0);
+                pc.dec(apair_key(&tj, t).0);
+            }
+            let nt = (node, base, neg);
+            if eligible(&depth, &nt) {
+                for t in &others {
+                    pc.inc(apair_key(&nt, t).0, u as u32, true);
+                }
+            }
+            ts.push(Some(nt));
+        }
+        steps.push(ShareStep { key, hits });
+    }
+    steps
+}
+
+/// Searches already done in this process, by their terms: the scheduler builds a layer's LUT
+/// option many times with the other layers varied, and the search only depends on the terms.
+type ShareMemo = std::collections::HashMap<(Vec<Vec<ATerm>>, Vec<bool>), std::sync::Arc<Vec<ShareStep>>>;
+static SHARE_MEMO: std::sync::LazyLock<std::sync::Mutex<ShareMemo>> =
+    std::sync::LazyLock::new(Default::default);
+
+/// Common subexpressions across a layer's whole constant matrix (see `share_search`): the
+/// shared adders are built and replace their pairs in the units' terms.
 fn share_pairs(
     b: &mut Builder,
     units: &mut [Option<UnitTerms>],
@@ -458,44 +681,49 @@ fn share_pairs(
     label: &str,
     adders: &mut u32,
 ) {
-    let total: usize = units.iter().flatten().map(|u| u.1.len()).sum();
-    if total > SHARE_MAX_TERMS {
-        return;
-    }
-    let mut depth: std::collections::HashMap<NodeId, u32> = Default::default();
-    let dep = |depth: &std::collections::HashMap<NodeId, u32>, n: NodeId| -> u32 {
-        depth.get(&n).copied().unwrap_or(0)
-    };
-    let is_const = |b: &Builder, n: NodeId| matches!(b.g[n].op, Op::Const { .. });
-    let mut made = 0u32;
-    loop {
-        // count each pair once per unit (overlapping occurrences in one unit count once)
-        let mut counts: std::collections::HashMap<PairKey, u32> = Default::default();
-        for (_, ts) in units.iter().flatten() {
-            let mut seen: std::collections::HashSet<PairKey> = Default::default();
-            for i in 0..ts.len() {
-                if is_const(b, ts[i].0.src) || dep(&depth, ts[i].0.src) >= SHARE_DEPTH {
-                    continue;
-                }
-                for j in i + 1..ts.len() {
-                    if is_const(b, ts[j].0.src) || dep(&depth, ts[j].0.src) >= SHARE_DEPTH {
-                        continue;
-                    }
-                    let (k, _, _) = pair_key(&ts[i].0, &ts[j].0);
-                    if seen.insert(k) {
-                        *counts.entry(k).or_default() += 1;
-                    }
-                }
+    // sources numbered in the order they first occur
+    let mut ord: std::collections::HashMap<NodeId, u32> = Default::default();
+    let mut srcs: Vec<NodeId> = Vec::new();
+    let mut abs: Vec<Vec<ATerm>> = Vec::new();
+    for u in units.iter() {
+        let mut v = Vec::new();
+        if let Some((_, ts)) = u {
+            for (t, _) in ts {
+                let o = *ord.entry(t.src).or_insert_with(|| {
+                    srcs.push(t.src);
+                    srcs.len() as u32 - 1
+                });
+                v.push((o, t.shift, t.neg));
             }
         }
-        let Some((&key, &n)) = counts.iter().max_by(|a, c| a.1.cmp(c.1).then(c.0.cmp(a.0))) else {
-            break;
-        };
-        if n < 2 {
-            break;
+        abs.push(v);
+    }
+    let fixed: Vec<bool> = srcs
+        .iter()
+        .map(|&n| matches!(b.g[n].op, Op::Const { .. }))
+        .collect();
+    let key = (abs, fixed);
+    let memo = SHARE_MEMO.lock().ok().and_then(|m| m.get(&key).cloned());
+    let steps = match memo {
+        Some(s) => s,
+        None => {
+            let s = std::sync::Arc::new(share_search(&key.0, &key.1));
+            if let Ok(mut m) = SHARE_MEMO.lock() {
+                m.insert(key, s.clone());
+            }
+            s
         }
-        let (s1, s2, dsh, sub) = key;
-        let (s1, s2) = (NodeId::new(s1 as usize), NodeId::new(s2 as usize));
+    };
+    let mut live: Vec<Vec<Option<(Term, f64)>>> = units
+        .iter_mut()
+        .map(|u| match u {
+            Some((_, ts)) => std::mem::take(ts).into_iter().map(Some).collect(),
+            None => Vec::new(),
+        })
+        .collect();
+    for (made, st) in steps.iter().enumerate() {
+        let (s1, s2, dsh, sub) = st.key;
+        let (s1, s2) = (srcs[s1 as usize], srcs[s2 as usize]);
         let (sh1, sh2) = if dsh >= 0 {
             (0u32, dsh as u32)
         } else {
@@ -528,38 +756,25 @@ fn share_pairs(
             c,
             format!("{label}{made}"),
         );
-        made += 1;
+        srcs.push(node);
         *adders += 1;
-        let nd = 1 + dep(&depth, s1).max(dep(&depth, s2));
-        depth.insert(node, nd);
-        // replace one occurrence per unit
-        for (_, ts) in units.iter_mut().flatten() {
-            let mut hit = None;
-            'find: for i in 0..ts.len() {
-                for j in i + 1..ts.len() {
-                    if is_const(b, ts[i].0.src) || is_const(b, ts[j].0.src) {
-                        continue;
-                    }
-                    let (k, base, neg) = pair_key(&ts[i].0, &ts[j].0);
-                    if k == key {
-                        hit = Some((i, j, base, neg));
-                        break 'find;
-                    }
-                }
-            }
-            let Some((i, j, base, neg)) = hit else {
-                continue;
-            };
-            let arr = ts[i].1.max(ts[j].1) + b.t_add(w);
-            ts.remove(j);
-            ts[i] = (
+        for &(u, i, j, base, neg) in &st.hits {
+            let ts = &mut live[u];
+            let (_, ai) = ts[i].take().expect("live term");
+            let (_, aj) = ts[j].take().expect("live term");
+            ts.push(Some((
                 Term {
                     src: node,
                     shift: base,
                     neg,
                 },
-                arr,
-            );
+                ai.max(aj) + b.t_add(w),
+            )));
+        }
+    }
+    for (u, ts) in units.iter_mut().zip(live) {
+        if let Some((_, dst)) = u {
+            *dst = ts.into_iter().flatten().collect();
         }
     }
 }
@@ -683,7 +898,10 @@ fn dense_lut(
             continue;
         };
         // the latest operands last: the tree pairs operands of similar arrival
-        leaves.sort_by(|a, c| a.1.total_cmp(&c.1));
+        // by shift, so each adder pairs terms of about the same weight: the low bits below the
+        // higher operand bypass it and its width stays near its operands' (arrival times are
+        // balanced by the level-synchronous tree)
+        leaves.sort_by_key(|t| t.0.shift);
         let (sum, _, arr) = align_tree(b, leaves, li, &label, wrap, &mut adders);
         sums[j] = (sum, 0, arr);
     }

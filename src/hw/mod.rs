@@ -224,14 +224,17 @@ impl Datapath {
     }
 }
 
-/// A two-operand adder the emitter writes as an instance of the design's adder module (kept as
-/// its own hierarchy so synthesis builds it on one carry chain instead of merging adder trees
-/// into carry-save sums): `s = (a ± b) mod 2^w` with `a` the positive term. The `low` bits
-/// below the second term's lowest bit need no adder: they are `a`'s bits (or zeros).
+/// A two- or three-operand adder the emitter writes as an instance of the design's adder module
+/// (kept as its own hierarchy so synthesis builds it on one carry chain instead of merging adder
+/// trees into carry-save sums): `s = (a + b) mod 2^w`, `(a − b)`, `(a + b + c)` or
+/// `(a + b − c)`, with the subtracted operand last. The `low` bits below the other operands'
+/// lowest bit need no adder: they are `a`'s bits (or zeros).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SplitAdd {
     pub a: Term,
     pub b: Term,
+    /// The third operand of a ternary adder (subtracted when `sub`).
+    pub c: Option<Term>,
     pub sub: bool,
     pub low: u32,
 }
@@ -252,7 +255,7 @@ impl Datapath {
         let Op::Add { terms } = &node.op else {
             return None;
         };
-        if terms.len() != 2 {
+        if terms.len() != 2 && terms.len() != 3 {
             return None;
         }
         let w = node.width;
@@ -268,31 +271,32 @@ impl Datapath {
                 _ => {}
             }
         }
-        let (a, b) = match (terms[0].neg, terms[1].neg) {
-            (true, true) => return None,
-            (false, true) => (terms[0].clone(), terms[1].clone()),
-            (true, false) => (terms[1].clone(), terms[0].clone()),
-            // both positive: the lower-shifted one passes its low bits through
-            (false, false) => {
-                if terms[0].shift <= terms[1].shift {
-                    (terms[0].clone(), terms[1].clone())
-                } else {
-                    (terms[1].clone(), terms[0].clone())
-                }
-            }
-        };
-        let low = if a.shift <= b.shift {
-            b.shift
+        if terms.iter().filter(|t| t.neg).count() > 1 {
+            return None;
+        }
+        // the positive operands by shift (the lowest first), then the subtracted one
+        let mut pos: Vec<Term> = terms.iter().filter(|t| !t.neg).cloned().collect();
+        pos.sort_by_key(|t| t.shift);
+        let neg = terms.iter().find(|t| t.neg).cloned();
+        let sub = neg.is_some();
+        let mut ops = pos;
+        ops.extend(neg);
+        let a = ops[0].clone();
+        // below the other operands' lowest bit only `a` has bits (when it is added)
+        let others = ops[1..].iter().map(|t| t.shift).min().unwrap_or(0);
+        let low = if a.shift <= others {
+            others
         } else {
-            a.shift.min(b.shift)
+            a.shift.min(others)
         };
         if low >= w {
             return None;
         }
         Some(SplitAdd {
-            sub: b.neg,
             a,
-            b,
+            b: ops[1].clone(),
+            c: ops.get(2).cloned(),
+            sub,
             low,
         })
     }

@@ -109,7 +109,8 @@ pub struct Scheduled {
 
 fn describe(c: &LayerChoice, reuse: u32) -> String {
     match c {
-        LayerChoice::Lut => "LUT shift-add".into(),
+        LayerChoice::Lut { ternary: false } => "LUT shift-add".into(),
+        LayerChoice::Lut { ternary: true } => "LUT shift-add, ternary adders".into(),
         LayerChoice::Dsp { dsps } => format!("{dsps} DSP MAC(s), R={reuse}"),
         LayerChoice::Act { lanes, block } => format!(
             "{lanes} lane(s), {} ROM, R={reuse}",
@@ -137,9 +138,14 @@ fn choices(
                     .filter(|w| **w != 0)
                     .map(|&w| crate::hw::csd::csd(w).len())
                     .sum();
-            let lower = terms.saturating_sub(d.units()) as u64 * l.in_fmt.bits as u64;
+            // (shared subexpressions and ternary adders take the paper models' matrices to
+            // about a third of this, so the option is kept while a quarter of it fits)
+            let lower = terms.saturating_sub(d.units()) as u64 * l.in_fmt.bits as u64 / 4;
             if lower <= budget.lut {
-                v.push(LayerChoice::Lut);
+                v.push(LayerChoice::Lut { ternary: false });
+                if dev.ternary {
+                    v.push(LayerChoice::Lut { ternary: true });
+                }
             }
             let working = (0..d.units())
                 .filter(|&j| d.w.iter().any(|r| r[j] != 0))
@@ -209,7 +215,7 @@ fn base_plan(net: &Network) -> Plan {
             .layers
             .iter()
             .map(|l| match &l.kind {
-                LayerKind::Dense(_) => LayerChoice::Lut,
+                LayerKind::Dense(_) => LayerChoice::Lut { ternary: false },
                 LayerKind::Act(_) => LayerChoice::Act {
                     lanes: l.n_in,
                     block: false,

@@ -412,8 +412,12 @@ fn build_config(dp: &Datapath, files: &[VerilogFile]) -> String {
                     .chars()
                     .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
                     .collect();
-                // the adder module is small and instantiated many times: inlined
-                if !name.is_empty() && name != dp.name && name != format!("{}_add", dp.name) {
+                // the adder modules are small and instantiated many times: inlined
+                if !name.is_empty()
+                    && name != dp.name
+                    && name != format!("{}_add", dp.name)
+                    && name != format!("{}_add3", dp.name)
+                {
                     s.push_str(&format!("no_inline -module \"{name}\"\n"));
                 }
             }

@@ -8,11 +8,18 @@
 # A venv is reused when its stamp file names the same pins; otherwise it is
 # rebuilt. PYTHON picks the interpreter that creates it (default python3,
 # 3.10+). Concurrent runs wait for each other (flock, when available).
+# MLP2RTL_VENV_PINS (space-separated pins) and MLP2RTL_VENV_IMPORTS (modules
+# to import as a check) make other venvs the same way (tools/da4ml/setup.sh).
 set -euo pipefail
 
 VENV="${MLP2RTL_PEER_VENV:-$HOME/.cache/mlp2rtl/hls4ml-venv}"
 PYTHON="${PYTHON:-python3}"
-PINS=(hls4ml==1.3.0 keras==3.15.1 quantizers==1.2.2 "jax[cpu]==0.10.2" numpy==2.4.6)
+if [[ -n "${MLP2RTL_VENV_PINS:-}" ]]; then
+    read -r -a PINS <<< "$MLP2RTL_VENV_PINS"
+else
+    PINS=(hls4ml==1.3.0 keras==3.15.1 quantizers==1.2.2 "jax[cpu]==0.10.2" numpy==2.4.6)
+fi
+IMPORTS="${MLP2RTL_VENV_IMPORTS:-hls4ml, keras, numpy}"
 STAMP_TEXT="pins: ${PINS[*]}"
 STAMP="$VENV/.mlp2rtl-peer-stamp"
 
@@ -28,7 +35,9 @@ if [[ -f "$STAMP" && "$(cat "$STAMP")" == "$STAMP_TEXT" && -x "$VENV/bin/python"
 fi
 
 command -v "$PYTHON" >/dev/null || { echo "setup.sh: $PYTHON not found" >&2; exit 3; }
-command -v g++ >/dev/null || { echo "setup.sh: g++ not found (hls4ml's C simulation needs it)" >&2; exit 3; }
+if [[ -z "${MLP2RTL_VENV_PINS:-}" ]]; then
+    command -v g++ >/dev/null || { echo "setup.sh: g++ not found (hls4ml's C simulation needs it)" >&2; exit 3; }
+fi
 
 echo "setup.sh: creating $VENV (${PINS[*]})" >&2
 rm -rf "$VENV"
@@ -47,6 +56,6 @@ if ! "$PYTHON" -m venv "$VENV" >&2; then
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
 "$VENV/bin/python" -m pip install --quiet "${PINS[@]}" >&2
-KERAS_BACKEND=jax "$VENV/bin/python" -c 'import hls4ml, keras, numpy' >&2
+KERAS_BACKEND=jax "$VENV/bin/python" -c "import $IMPORTS" >&2
 echo "$STAMP_TEXT" > "$STAMP"
 echo "$VENV/bin/python"
