@@ -803,22 +803,21 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         name: format!("{}.v", dp.name),
         text: top,
     }];
-    if e.add_module {
+    // the adder modules the design instantiates (each `<name>_<suffix>.v`)
+    let adders = [
+        (e.add_module, "add", include_str!("../../templates/add.v.tera")),
+        (e.add3_module, "add3", include_str!("../../templates/add3.v.tera")),
+    ];
+    for (used, suffix, template) in adders {
+        if !used {
+            continue;
+        }
         let mut ctx = tera::Context::new();
         ctx.insert("banner", banner);
-        ctx.insert("name", &format!("{}_add", dp.name));
+        ctx.insert("name", &format!("{}_{suffix}", dp.name));
         files.push(VerilogFile {
-            name: format!("{}_add.v", dp.name),
-            text: super::render("add.v", include_str!("../../templates/add.v.tera"), &ctx),
-        });
-    }
-    if e.add3_module {
-        let mut ctx = tera::Context::new();
-        ctx.insert("banner", banner);
-        ctx.insert("name", &format!("{}_add3", dp.name));
-        files.push(VerilogFile {
-            name: format!("{}_add3.v", dp.name),
-            text: super::render("add3.v", include_str!("../../templates/add3.v.tera"), &ctx),
+            name: format!("{}_{suffix}.v", dp.name),
+            text: super::render(&format!("{suffix}.v"), template, &ctx),
         });
     }
     files.extend(e.rom_files);
