@@ -5,7 +5,8 @@
 //! - end-to-end compile of f1tenth.json for zynq7020 at default options (target < 1 s)
 //! - cycle-accurate interpreter throughput on both paper models
 //! Every figure is CPU time of the measuring thread, so it does not depend on what else the
-//! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part; MLP2RTL_BENCH_SCALE
+//! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part (=lanes: only its
+//! lane-parallel figure); MLP2RTL_BENCH_SCALE
 //! sets its size (default 10).
 use mlp2rtl::cli::HwArgs;
 use mlp2rtl::model::{LoadOptions, load_str};
@@ -13,7 +14,8 @@ use mlp2rtl::reference::Reference;
 
 fn main() {
     // MLP2RTL_BENCH=interp runs only the interpreter figures (for profiling)
-    let only_interp = std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp");
+    let only_interp =
+        std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp" || v == "lanes");
     let opts = LoadOptions::default();
     let mut state = 0x9e3779b97f4a7c15u64;
     let hw = HwArgs {
@@ -115,10 +117,17 @@ fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
                     .collect(),
             })
             .collect();
+        // MLP2RTL_BENCH=lanes: only the lane-parallel figure (for profiling)
+        let lanes_only = std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "lanes");
         let cpu0 = thread_cpu_seconds();
-        let outs = mlp2rtl::sim::run_stream(dp, &events, |_, _| {});
+        let outs = if lanes_only {
+            vec![]
+        } else {
+            mlp2rtl::sim::run_stream(dp, &events, |_, _| {})
+        };
         let secs = thread_cpu_seconds() - cpu0;
-        println!(
+        if !lanes_only {
+            println!(
             "interpreter on {}: {:.0} vectors/s, {:.0} cycles/s per second of CPU time (II {}, {} nodes, {} outputs)",
             net.name,
             outs.len() as f64 / secs,
@@ -126,7 +135,48 @@ fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
             dp.ii,
             dp.graph.node_count(),
             outs.len()
-        );
+            );
+        }
+        // the same stream in LANES lanes at once (what `verify` runs), each lane its own data
+        if let Some(mut lanes) = mlp2rtl::sim::Lanes::new(dp) {
+            let l = mlp2rtl::sim::LANES;
+            let data = |lane: usize, k: usize| -> &[i128] {
+                match &events[(k * l + lane) % events.len()] {
+                    mlp2rtl::sim::Event::Vector { data, .. } => data,
+                    _ => &[],
+                }
+            };
+            let per_lane = nvec / l;
+            let cpu0 = thread_cpu_seconds();
+            lanes.step_ports(true, false);
+            let (mut k, mut got, mut cycles) = (0usize, 0usize, 1u64);
+            while got < per_lane {
+                let valid = k < per_lane;
+                if valid {
+                    for lane in 0..l {
+                        lanes.set_input(lane, data(lane, k));
+                    }
+                }
+                let (ready, out_valid) = lanes.step_ports(false, valid);
+                cycles += 1;
+                if valid && ready {
+                    k += 1;
+                }
+                if out_valid {
+                    got += 1;
+                    for lane in 0..l {
+                        std::hint::black_box(lanes.out_data(lane).next());
+                    }
+                }
+            }
+            let secs = thread_cpu_seconds() - cpu0;
+            println!(
+                "interpreter on {}, {l} lanes: {:.0} vectors/s, {:.0} cycles/s per second of CPU time (cycles of all lanes)",
+                net.name,
+                (got * l) as f64 / secs,
+                (cycles * l as u64) as f64 / secs,
+            );
+        }
     }
 }
 

@@ -35,6 +35,8 @@ pub trait Word: Copy + Eq + Ord + Default + std::fmt::Debug + 'static {
     fn wmul(self, o: Self) -> Self;
     /// self << s, or 0 when s ≥ BITS (all bits shifted out modulo 2^BITS)
     fn shl(self, s: u32) -> Self;
+    /// self << s for s < BITS (bits shifted out are lost)
+    fn shl_in(self, s: u32) -> Self;
     /// arithmetic right shift by 0 < d < BITS
     fn sar(self, d: u32) -> Self;
     /// keeps the low BITS − ext bits and extends them
@@ -70,6 +72,10 @@ macro_rules! word {
             #[inline(always)]
             fn shl(self, s: u32) -> Self {
                 if s >= <$t>::BITS { 0 } else { self << s }
+            }
+            #[inline(always)]
+            fn shl_in(self, s: u32) -> Self {
+                self.wrapping_shl(s)
             }
             #[inline(always)]
             fn sar(self, d: u32) -> Self {
@@ -236,7 +242,11 @@ fn fast_cast<W: Word>(src_width: u32, from_frac: i32, fmt: &Format) -> Option<Fa
     })
 }
 
-pub struct Core<'a, W: Word> {
+/// The interpreter's state for `L` copies ("lanes") of the datapath stepped together: one
+/// instruction tape, one valid pipe and one set of taps (all control depends only on rst and
+/// in_valid, which the lanes share), and one value per lane for every node. A node is re-evaluated
+/// when something it reads changed in any lane. `Sim` is the one-lane case.
+pub struct Core<'a, W: Word, const L: usize> {
     dp: &'a Datapath,
     ins: Vec<Ins<W>>,
     terms: Vec<FlatTerm>,
@@ -260,10 +270,10 @@ pub struct Core<'a, W: Word> {
     ts: Vec<u32>,
     /// the cycle (+1) in which each sequential element last sampled (dedupe across its taps)
     stamp: Vec<u64>,
-    next: Vec<(u32, W)>,
-    val: Vec<W>,
+    next: Vec<(u32, [W; L])>,
+    val: Vec<[W; L]>,
     /// the output port as the last step showed it (before its clock edge)
-    out_buf: Vec<i128>,
+    out_buf: Vec<[i128; L]>,
     /// vp[k] for k = 1..=max_tap (index 0: the accept of this cycle, set during a step)
     vp: Vec<bool>,
     cycle: u64,
@@ -279,16 +289,17 @@ pub struct Core<'a, W: Word> {
     tu: Vec<u32>,
     tuo: Vec<u32>,
     prev_taps: Vec<bool>,
-    prev_in: Vec<i128>,
-    in_word: Vec<W>,
+    /// in_data per element and lane, and whether it changed since the last step
+    in_word: Vec<[W; L]>,
+    in_changed: bool,
     inputs: Vec<u32>,
     outputs: Vec<u32>,
 }
 
 /// The cycle-accurate interpreter of one datapath.
 pub enum Sim<'a> {
-    Narrow(Box<Core<'a, i64>>),
-    Wide(Box<Core<'a, i128>>),
+    Narrow(Box<Core<'a, i64, 1>>),
+    Wide(Box<Core<'a, i128, 1>>),
 }
 
 impl<'a> Sim<'a> {
@@ -315,8 +326,8 @@ impl<'a> Sim<'a> {
     /// Current value of a node (registers: their state; combinational nodes: as of the last step).
     pub fn value(&self, n: NodeId) -> i128 {
         match self {
-            Sim::Narrow(c) => c.val[n.index()].wide(),
-            Sim::Wide(c) => c.val[n.index()],
+            Sim::Narrow(c) => c.val[n.index()][0].wide(),
+            Sim::Wide(c) => c.val[n.index()][0],
         }
     }
     /// One clock cycle: evaluate the combinational logic under `d`, report what the ports show,
@@ -332,22 +343,75 @@ impl<'a> Sim<'a> {
     /// The output port's elements as of the last step.
     pub fn out_data(&self) -> impl Iterator<Item = i128> + '_ {
         match self {
-            Sim::Narrow(c) => c.out_buf.iter().copied(),
-            Sim::Wide(c) => c.out_buf.iter().copied(),
+            Sim::Narrow(c) => c.out_buf.iter().map(lane0),
+            Sim::Wide(c) => c.out_buf.iter().map(lane0),
         }
     }
     /// `step` without building an `Observe`: returns (in_ready, out_valid); the outputs are
     /// `out_data()`.
     pub fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
         match self {
-            Sim::Narrow(c) => c.step_ports(d),
-            Sim::Wide(c) => c.step_ports(d),
+            Sim::Narrow(c) => {
+                c.set_input(0, &d.in_data);
+                c.step_ports(d.rst, d.in_valid)
+            }
+            Sim::Wide(c) => {
+                c.set_input(0, &d.in_data);
+                c.step_ports(d.rst, d.in_valid)
+            }
         }
     }
 }
 
-impl<'a, W: Word> Core<'a, W> {
-    fn new(dp: &'a Datapath) -> Core<'a, W> {
+fn lane0(v: &[i128; 1]) -> i128 {
+    v[0]
+}
+
+/// Lanes of the interpreter stepped together.
+pub const LANES: usize = 16;
+
+/// `LANES` copies of the interpreter over one datapath, stepped together: every lane sees the
+/// same rst and in_valid in every cycle (so the same handshake and the same control), each its
+/// own in_data. Only for datapaths whose values fit 64 bits (the 128-bit path runs one lane).
+pub struct Lanes<'a>(Box<Core<'a, i64, LANES>>);
+
+impl<'a> Lanes<'a> {
+    /// None when some value of the datapath needs more than 64 bits.
+    pub fn new(dp: &'a Datapath) -> Option<Lanes<'a>> {
+        fits::<i64>(dp).then(|| Lanes(Box::new(Core::new(dp))))
+    }
+    /// Drives lane `lane`'s in_data from the next step on (raw codes, element 0 first).
+    pub fn set_input(&mut self, lane: usize, x: &[i128]) {
+        self.0.set_input(lane, x);
+    }
+    /// One clock cycle of every lane: returns (in_ready, out_valid), common to all lanes.
+    pub fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
+        self.0.step_ports(rst, in_valid)
+    }
+    /// Lane `lane`'s output port as of the last step.
+    pub fn out_data(&self, lane: usize) -> impl Iterator<Item = i128> + '_ {
+        self.0.out_buf.iter().map(move |v| v[lane])
+    }
+}
+
+/// Sign- or zero-extends every lane from `BITS − ext` bits.
+#[inline(always)]
+fn ext_lanes<W: Word, const L: usize>(a: &mut [W; L], ext: u32, signed: bool) {
+    if ext != 0 {
+        if signed {
+            for x in a.iter_mut() {
+                *x = x.ext(ext, true);
+            }
+        } else {
+            for x in a.iter_mut() {
+                *x = x.ext(ext, false);
+            }
+        }
+    }
+}
+
+impl<'a, W: Word, const L: usize> Core<'a, W, L> {
+    fn new(dp: &'a Datapath) -> Core<'a, W, L> {
         let n = dp.graph.node_count();
         let max_tap = dp.max_tap() as usize;
         let ix = |id: NodeId| id.index() as u32;
@@ -374,7 +438,8 @@ impl<'a, W: Word> Core<'a, W> {
                 Op::Const { value } => K::Const(W::of(*value)),
                 Op::Add { terms: ts } => {
                     let t0 = terms.len() as u32;
-                    terms.extend(ts.iter().map(|t| FlatTerm {
+                    // a term shifted by BITS or more is 0 modulo 2^BITS: it adds nothing
+                    terms.extend(ts.iter().filter(|t| t.shift < W::BITS).map(|t| FlatTerm {
                         src: ix(t.src),
                         shift: t.shift,
                         neg: t.neg,
@@ -499,7 +564,7 @@ impl<'a, W: Word> Core<'a, W> {
             tso,
             ts,
             stamp: vec![0; seq.len()],
-            out_buf: vec![0; dp.outputs.len()],
+            out_buf: vec![[0; L]; dp.outputs.len()],
             dirty: (0..ins.len().div_ceil(64))
                 .map(|w| {
                     let left = ins.len() - w * 64;
@@ -519,7 +584,7 @@ impl<'a, W: Word> Core<'a, W> {
             high: Vec::with_capacity(max_tap + 1),
             roms,
             seq,
-            val: vec![W::default(); n],
+            val: vec![[W::default(); L]; n],
             vp: vec![false; max_tap + 1],
             cycle: 0,
             pos,
@@ -528,70 +593,110 @@ impl<'a, W: Word> Core<'a, W> {
             tuo,
             tu,
             prev_taps: vec![false; max_tap + 1],
-            prev_in: Vec::new(),
-            in_word: vec![W::default(); dp.n_in],
+            in_word: vec![[W::default(); L]; dp.n_in],
+            in_changed: false,
             inputs,
             outputs: dp.outputs.iter().map(|&o| ix(o)).collect(),
         }
     }
 
+
     fn in_ready(&self) -> bool {
         (1..self.dp.ii).all(|k| !self.vp[k as usize])
     }
 
-    /// Evaluates instruction `i` and marks its readers when its value changed.
+    /// Sets lane `lane`'s in_data (the input instructions run again at the next step if it changed).
+    fn set_input(&mut self, lane: usize, x: &[i128]) {
+        for (k, w) in self.in_word.iter_mut().enumerate() {
+            let v = W::of(x.get(k).copied().unwrap_or(0));
+            if w[lane] != v {
+                w[lane] = v;
+                self.in_changed = true;
+            }
+        }
+    }
+
+    /// Evaluates instruction `i` and marks its readers when its value changed in some lane.
     #[inline(always)]
     fn eval(&mut self, i: usize) {
         let ins = &self.ins[i];
         let val = &self.val;
-        let v = match ins.k {
-            K::Input(e) => self.in_word.get(e as usize).copied().unwrap_or_default(),
-            K::Const(c) => c,
+        let zero = [W::default(); L];
+        let v: [W; L] = match ins.k {
+            K::Input(e) => self.in_word.get(e as usize).copied().unwrap_or(zero),
+            K::Const(c) => [c; L],
             K::Add(t0, t1) => {
-                let mut s = W::default();
+                let mut s = zero;
                 for t in &self.terms[t0 as usize..t1 as usize] {
-                    let x = val[t.src as usize].shl(t.shift);
-                    s = if t.neg { s.wsub(x) } else { s.wadd(x) };
+                    let x = &val[t.src as usize];
+                    let sh = t.shift;
+                    if t.neg {
+                        for l in 0..L {
+                            s[l] = s[l].wsub(x[l].shl_in(sh));
+                        }
+                    } else {
+                        for l in 0..L {
+                            s[l] = s[l].wadd(x[l].shl_in(sh));
+                        }
+                    }
                 }
-                s.ext(ins.ext, ins.signed)
+                ext_lanes(&mut s, ins.ext, ins.signed);
+                s
             }
-            K::Mul(a, b) => val[a as usize]
-                .wmul(val[b as usize])
-                .ext(ins.ext, ins.signed),
+            K::Mul(a, b) => {
+                let (a, b) = (&val[a as usize], &val[b as usize]);
+                let mut s: [W; L] = std::array::from_fn(|l| a[l].wmul(b[l]));
+                ext_lanes(&mut s, ins.ext, ins.signed);
+                s
+            }
             K::CastFast(src, c) => {
                 let f = &self.fast[c as usize];
                 let mut q = val[src as usize];
                 if f.right > 0 {
-                    q = q.wadd(f.add).sar(f.right);
+                    for x in q.iter_mut() {
+                        *x = x.wadd(f.add).sar(f.right);
+                    }
                 }
-                q = q.shl(f.left);
-                if q >= f.lo && q <= f.hi {
-                    q
-                } else if f.wrap {
-                    q.ext(f.ext, f.signed)
-                } else if q < f.lo {
-                    f.lo
+                if f.left > 0 {
+                    for x in q.iter_mut() {
+                        *x = x.shl_in(f.left);
+                    }
+                }
+                // a value in [lo, hi] is its own wrap and its own saturation
+                if f.wrap {
+                    ext_lanes(&mut q, f.ext, f.signed);
                 } else {
-                    f.hi
+                    for x in q.iter_mut() {
+                        *x = (*x).clamp(f.lo, f.hi);
+                    }
                 }
+                q
             }
             K::Cast(src, c) => {
                 let (ff, ref fmt) = self.casts[c as usize];
-                W::of(cast(val[src as usize].wide(), ff, fmt))
+                let x = &val[src as usize];
+                std::array::from_fn(|l| W::of(cast(x[l].wide(), ff, fmt)))
             }
-            K::Clamp(src, lo, hi) => val[src as usize].clamp(lo, hi),
+            K::Clamp(src, lo, hi) => {
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].clamp(lo, hi))
+            }
             K::TableIndex(src, shift, size) => {
-                W::of(table_index(val[src as usize].wide(), shift, size) as i128)
+                let x = &val[src as usize];
+                std::array::from_fn(|l| W::of(table_index(x[l].wide(), shift, size) as i128))
             }
-            K::RangeIndex(src, lo, hi) => val[src as usize].clamp(lo, hi).wsub(lo),
-            K::Phase(base, n) => W::of(
+            K::RangeIndex(src, lo, hi) => {
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].clamp(lo, hi).wsub(lo))
+            }
+            K::Phase(base, n) => [W::of(
                 self.high
                     .iter()
                     .filter(|&&t| t >= base && t < base + n)
                     .map(|&t| t - base)
                     .min()
                     .unwrap_or(0) as i128,
-            ),
+            ); L],
             K::Mux(c0, dflt, m0) => {
                 let map = &self.muxmap[m0 as usize..];
                 let hit = self
@@ -605,7 +710,7 @@ impl<'a, W: Word> Core<'a, W> {
                 } else if dflt != u32::MAX {
                     val[dflt as usize]
                 } else {
-                    W::default()
+                    zero
                 }
             }
         };
@@ -618,17 +723,20 @@ impl<'a, W: Word> Core<'a, W> {
 
     /// What sequential element `e` takes at this clock edge.
     #[inline(always)]
-    fn sample(&self, e: usize) -> (u32, W) {
+    fn sample(&self, e: usize) -> (u32, [W; L]) {
         let s = &self.seq[e];
-        let a = self.val[s.src as usize];
+        let a = &self.val[s.src as usize];
         let v = if s.rom == u32::MAX {
-            a
+            *a
         } else {
-            usize::try_from(a.wide())
-                .ok()
-                .and_then(|a| self.roms[s.rom as usize].get(a))
-                .copied()
-                .unwrap_or_default()
+            let rom = &self.roms[s.rom as usize];
+            std::array::from_fn(|l| {
+                usize::try_from(a[l].wide())
+                    .ok()
+                    .and_then(|a| rom.get(a))
+                    .copied()
+                    .unwrap_or_default()
+            })
         };
         (s.dst, v)
     }
@@ -649,17 +757,14 @@ impl<'a, W: Word> Core<'a, W> {
         }
     }
 
-    fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
-        let in_ready = self.in_ready() && !d.rst;
-        let accept = d.in_valid && in_ready && !d.rst;
+    fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
+        let in_ready = self.in_ready() && !rst;
+        let accept = in_valid && in_ready;
         // tap 0 is this cycle's accept
         self.vp[0] = accept;
         // what changed since the last cycle: the inputs and the taps
-        if d.in_data != self.prev_in {
-            self.prev_in.clone_from(&d.in_data);
-            for (k, w) in self.in_word.iter_mut().enumerate() {
-                *w = W::of(d.in_data.get(k).copied().unwrap_or(0));
-            }
+        if self.in_changed {
+            self.in_changed = false;
             for k in 0..self.inputs.len() {
                 let p = self.pos[self.inputs[k] as usize] as usize;
                 self.dirty[p >> 6] |= 1 << (p & 63);
@@ -694,7 +799,8 @@ impl<'a, W: Word> Core<'a, W> {
         }
         let out_valid = self.vp[self.dp.latency as usize];
         for k in 0..self.outputs.len() {
-            self.out_buf[k] = self.val[self.outputs[k] as usize].wide();
+            let v = &self.val[self.outputs[k] as usize];
+            self.out_buf[k] = std::array::from_fn(|l| v[l].wide());
         }
         // clock edge: every sequential element that samples reads the old values, then all
         // update at once
@@ -726,7 +832,7 @@ impl<'a, W: Word> Core<'a, W> {
             }
         }
         self.next = next;
-        if d.rst {
+        if rst {
             self.vp.iter_mut().for_each(|b| *b = false);
         } else {
             for k in (2..self.vp.len()).rev() {
