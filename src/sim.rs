@@ -394,6 +394,16 @@ impl<'a> Lanes<'a> {
     }
 }
 
+/// Whether two lane arrays differ in some lane (a loop the compiler vectorizes, not a memcmp).
+#[inline(always)]
+fn differs<W: Word, const L: usize>(a: &[W; L], b: &[W; L]) -> bool {
+    let mut d = false;
+    for l in 0..L {
+        d |= a[l] != b[l];
+    }
+    d
+}
+
 /// Sign- or zero-extends every lane from `BITS − ext` bits.
 #[inline(always)]
 fn ext_lanes<W: Word, const L: usize>(a: &mut [W; L], ext: u32, signed: bool) {
@@ -715,7 +725,7 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
             }
         };
         let dst = ins.dst as usize;
-        if self.val[dst] != v {
+        if differs(&self.val[dst], &v) {
             self.val[dst] = v;
             self.mark_users(dst);
         }
@@ -826,7 +836,7 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
         }
         for &(i, v) in &next {
             let i = i as usize;
-            if self.val[i] != v {
+            if differs(&self.val[i], &v) {
                 self.val[i] = v;
                 self.mark_users(i);
             }

@@ -1,12 +1,14 @@
-//! Runs the cycle-accurate interpreter on the stream (chunk by chunk, on worker threads) and the
-//! reference evaluator on every vector that gives a result.
+//! Runs the cycle-accurate interpreter on the stream (group by group, on worker threads: the
+//! chunks of a group share their control bits, so they run as the lanes of one `sim::Lanes`;
+//! chunk by chunk when the datapath needs the 128-bit path) and the reference evaluator on every
+//! vector that gives a result.
 
 use super::schedule::{CTL_ACCEPT, CTL_INDEX, CTL_RST, CTL_VALID, Schedule};
 use super::vectors::VectorSet;
 use crate::hw::Datapath;
 use crate::model::Network;
 use crate::reference::Reference;
-use crate::sim::{Drive, Sim};
+use crate::sim::{Drive, LANES, Lanes, Sim};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
@@ -56,18 +58,30 @@ pub fn run(
 ) -> InterpRun {
     let n = sched.chunks.len();
     let results: Vec<Mutex<Option<ChunkResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let groups = sched.groups.len();
     let next = AtomicUsize::new(0);
+    let lanes_ok = Lanes::new(dp).is_some();
     std::thread::scope(|s| {
-        for _ in 0..threads.max(1).min(n.max(1)) {
+        for _ in 0..threads.max(1).min(groups.max(1)) {
             s.spawn(|| {
                 let reference = Reference::new(net);
                 loop {
-                    let c = next.fetch_add(1, Ordering::Relaxed);
-                    if c >= n || abort.load(Ordering::Relaxed) {
+                    let g = next.fetch_add(1, Ordering::Relaxed);
+                    if g >= groups || abort.load(Ordering::Relaxed) {
                         break;
                     }
-                    let r = run_chunk(dp, &reference, set, sched, c, progress, abort);
-                    *results[c].lock().unwrap() = Some(r);
+                    let range = sched.groups[g].clone();
+                    if lanes_ok && range.len() > 1 {
+                        let rs = run_group(dp, &reference, set, sched, range.clone(), progress, abort);
+                        for (c, r) in range.zip(rs) {
+                            *results[c].lock().unwrap() = Some(r);
+                        }
+                    } else {
+                        for c in range {
+                            let r = run_chunk(dp, &reference, set, sched, c, progress, abort);
+                            *results[c].lock().unwrap() = Some(r);
+                        }
+                    }
                 }
             });
         }
@@ -88,6 +102,99 @@ pub fn run(
         all.reference.extend(r.reference);
     }
     all
+}
+
+/// The reference outputs of a chunk's vectors that give a result, in order.
+fn chunk_reference(
+    dp: &Datapath,
+    reference: &Reference,
+    set: &VectorSet,
+    sched: &Schedule,
+    c: usize,
+) -> Vec<i128> {
+    let mut refs = Vec::new();
+    let mut x = vec![0i128; dp.n_in];
+    for inst in &sched.instances[sched.chunks[c].instances.clone()] {
+        if inst.due.is_some() {
+            set.fill(inst.vec, &mut x);
+            refs.extend(reference.eval(&x));
+        }
+    }
+    refs
+}
+
+/// Runs the chunks `range` of one group (at most LANES, same control bits in every cycle) as the
+/// lanes of one simulation; lane j replays chunk range.start + j with its own vectors.
+fn run_group(
+    dp: &Datapath,
+    reference: &Reference,
+    set: &VectorSet,
+    sched: &Schedule,
+    range: std::ops::Range<usize>,
+    progress: &AtomicU64,
+    abort: &AtomicBool,
+) -> Vec<ChunkResult> {
+    let mut sim = Lanes::new(dp).expect("the datapath fits the 64-bit path");
+    let w = range.len();
+    debug_assert!(w <= LANES);
+    let chunks = &sched.chunks[range.clone()];
+    let len = chunks[0].cycles.end - chunks[0].cycles.start;
+    let zeros = vec![0i128; dp.n_in];
+    let mut x = vec![0i128; dp.n_in];
+    let mut cur: Option<u32> = None;
+    let mut res: Vec<ChunkResult> = (0..w)
+        .map(|_| ChunkResult {
+            outputs: Outputs::default(),
+            ready_errors: vec![],
+            reference: vec![],
+        })
+        .collect();
+    let mut pending = 0u64;
+    for k in 0..len {
+        // the control bits are lane 0's (the same in every lane); the vector index is each lane's
+        let w0 = sched.ctl[(chunks[0].cycles.start + k) as usize];
+        let rst = w0 & CTL_RST != 0;
+        let valid = w0 & CTL_VALID != 0;
+        let want = valid.then_some(w0 & CTL_INDEX);
+        if want != cur {
+            for lane in 0..LANES {
+                // lanes past the group's chunks repeat its last chunk (their results are dropped)
+                let c = &chunks[lane.min(w - 1)];
+                let wl = sched.ctl[(c.cycles.start + k) as usize];
+                if valid {
+                    set.fill((wl & CTL_INDEX) as usize, &mut x);
+                    sim.set_input(lane, &x);
+                } else {
+                    sim.set_input(lane, &zeros);
+                }
+            }
+            cur = want;
+        }
+        let (in_ready, out_valid) = sim.step_ports(rst, valid);
+        for (j, c) in chunks.iter().enumerate() {
+            let cyc = c.cycles.start + k;
+            if out_valid {
+                res[j].outputs.cycles.push(cyc);
+                res[j].outputs.data.extend(sim.out_data(j));
+            }
+            if valid && in_ready != (w0 & CTL_ACCEPT != 0) {
+                res[j].ready_errors.push((cyc, in_ready));
+            }
+        }
+        pending += w as u64;
+        if pending >= 4096 {
+            progress.fetch_add(pending, Ordering::Relaxed);
+            pending = 0;
+            if abort.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+    }
+    progress.fetch_add(pending, Ordering::Relaxed);
+    for (j, r) in res.iter_mut().enumerate() {
+        r.reference = chunk_reference(dp, reference, set, sched, range.start + j);
+    }
+    res
 }
 
 fn run_chunk(
@@ -145,14 +252,7 @@ fn run_chunk(
         }
     }
     progress.fetch_add(pending, Ordering::Relaxed);
-    let mut refs = Vec::new();
-    let mut x = vec![0i128; dp.n_in];
-    for inst in &sched.instances[chunk.instances.clone()] {
-        if inst.due.is_some() {
-            set.fill(inst.vec, &mut x);
-            refs.extend(reference.eval(&x));
-        }
-    }
+    let refs = chunk_reference(dp, reference, set, sched, c);
     ChunkResult {
         outputs,
         ready_errors,

@@ -190,7 +190,14 @@ pub fn verify(
         ));
     }
     let drain = dp.max_tap() + 2;
-    let sched = schedule::build(set.len(), dp.ii, dp.latency, drain, opts.seed);
+    let sched = schedule::build(
+        set.len(),
+        dp.ii,
+        dp.latency,
+        drain,
+        opts.seed,
+        crate::sim::LANES,
+    );
     std::fs::create_dir_all(&opts.cache_dir).map_err(|e| Error::io(&opts.cache_dir, e))?;
     let run_dir = opts.cache_dir.join(rtl::unique_name("run"));
     std::fs::create_dir_all(&run_dir).map_err(|e| Error::io(&run_dir, e))?;
@@ -211,7 +218,7 @@ pub fn verify(
         let abort = &abort;
         let (set_r, sched_r, dir_r, mp_r) = (&set, &sched, &run_dir, &mp);
         let rtl_h = s.spawn(move || {
-            let r = run_rtl(dp, files, set_r, sched_r, opts, dir_r, mp_r);
+            let r = run_rtl(dp, files, set_r, sched_r, opts, dir_r, mp_r, threads);
             if r.is_err() {
                 // no use finishing the interpreter's run
                 abort.store(true, Ordering::Relaxed);
@@ -320,6 +327,25 @@ fn spinner(msg: String) -> ProgressBar {
     b
 }
 
+/// Cuts the stream into up to `k` parts of about equal length at chunk boundaries (each chunk
+/// opens with a reset, so a part can be simulated by a process of its own); streams under a
+/// million cycles stay whole.
+pub fn split_stream(sched: &Schedule, k: usize) -> Vec<std::ops::Range<u64>> {
+    let total = sched.cycles();
+    let k = if total < 1_000_000 { 1 } else { k.max(1) };
+    let mut parts = Vec::new();
+    let mut start = 0u64;
+    for c in &sched.chunks {
+        let want = total * (parts.len() as u64 + 1) / k as u64;
+        if parts.len() + 1 < k && c.cycles.start > start && c.cycles.start >= want {
+            parts.push(start..c.cycles.start);
+            start = c.cycles.start;
+        }
+    }
+    parts.push(start..total);
+    parts
+}
+
 fn run_rtl(
     dp: &Datapath,
     files: &[VerilogFile],
@@ -328,6 +354,7 @@ fn run_rtl(
     opts: &VerifyOptions,
     run_dir: &Path,
     mp: &MultiProgress,
+    processes: usize,
 ) -> Result<RtlRun> {
     let n_out = dp.n_out;
     match opts.simulator {
@@ -347,7 +374,10 @@ fn run_rtl(
             let tr = Instant::now();
             let bar = mp.add(cycle_bar(sched.cycles(), "Verilator"));
             let out = run_dir.join("results.txt");
-            let r = rtl::run_verilator(&exe, &stim, &out, n_out, |c| bar.set_position(c));
+            let parts = split_stream(sched, processes);
+            let r = rtl::run_verilator(&exe, &stim, &out, n_out, &parts, |c| {
+                bar.set_position(c)
+            });
             bar.finish();
             let mut r = r?;
             r.build_seconds = build_seconds;

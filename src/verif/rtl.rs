@@ -705,51 +705,113 @@ pub(crate) fn evict(cache_dir: &Path) {
     }
 }
 
-/// Runs the Verilator simulation; `progress(cycle)` is called as it goes.
+/// Runs the Verilator simulation: one process per part of the stream (`parts`, consecutive
+/// cycle ranges that each open with a reset cycle, together the whole stream), concurrently;
+/// `progress(cycles)` is called as they go with the cycles simulated so far. The results are in
+/// stream order.
 pub fn run_verilator(
     exe: &Path,
     stim: &Path,
     out: &Path,
     n_out: usize,
+    parts: &[std::ops::Range<u64>],
     mut progress: impl FnMut(u64),
 ) -> Result<RtlRun> {
-    let mut child = Command::new(exe)
-        .arg(stim)
-        .arg(out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .map_err(|e| tool_error(format!("cannot run the testbench {}: {e}", exe.display())))?;
-    let stdout = child.stdout.take().expect("piped");
-    let stderr = child.stderr.take().expect("piped");
-    let err_thread = std::thread::spawn(move || {
-        let mut s = Vec::new();
-        let mut r = std::io::BufReader::new(stderr);
-        let _ = std::io::Read::read_to_end(&mut r, &mut s);
-        s
-    });
-    for line in std::io::BufReader::new(stdout)
-        .lines()
-        .map_while(|l| l.ok())
-    {
-        if let Some(c) = line.strip_prefix("P ").and_then(|c| c.trim().parse().ok()) {
-            progress(c);
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let outs: Vec<PathBuf> = (0..parts.len())
+        .map(|k| {
+            let mut name = out.as_os_str().to_owned();
+            name.push(format!(".{k}"));
+            PathBuf::from(name)
+        })
+        .collect();
+    let mut children = Vec::new();
+    for (part, o) in parts.iter().zip(&outs) {
+        let child = Command::new(exe)
+            .arg(stim)
+            .arg(o)
+            .arg(part.start.to_string())
+            .arg(part.end.to_string())
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn();
+        match child {
+            Ok(c) => children.push(c),
+            Err(e) => {
+                for mut c in children {
+                    let _ = c.kill();
+                    let _ = c.wait();
+                }
+                return Err(tool_error(format!(
+                    "cannot run the testbench {}: {e}",
+                    exe.display()
+                )));
+            }
         }
     }
-    let status = child
-        .wait()
-        .map_err(|e| tool_error(format!("testbench {}: {e}", exe.display())))?;
-    let err = err_thread.join().unwrap_or_default();
-    if !status.success() {
-        return Err(tool_error(format!(
-            "the Verilator testbench failed ({status}):\n{}",
-            tail(&err, 30)
-        )));
-    }
-    let text = std::fs::read_to_string(out).map_err(|e| io_err(out, e))?;
+    let done: Vec<AtomicU64> = parts.iter().map(|_| AtomicU64::new(0)).collect();
+    let statuses = std::thread::scope(|s| {
+        let mut handles = Vec::new();
+        for (k, child) in children.iter_mut().enumerate() {
+            let stdout = child.stdout.take().expect("piped");
+            let stderr = child.stderr.take().expect("piped");
+            let done = &done[k];
+            let err_h = s.spawn(move || {
+                let mut v = Vec::new();
+                let mut r = std::io::BufReader::new(stderr);
+                let _ = std::io::Read::read_to_end(&mut r, &mut v);
+                v
+            });
+            let out_h = s.spawn(move || {
+                for line in std::io::BufReader::new(stdout)
+                    .lines()
+                    .map_while(|l| l.ok())
+                {
+                    if let Some(c) = line.strip_prefix("P ").and_then(|c| c.trim().parse().ok()) {
+                        done.store(c, Ordering::Relaxed);
+                    }
+                }
+            });
+            handles.push((err_h, out_h));
+        }
+        while !handles.iter().all(|(_, o)| o.is_finished()) {
+            progress(done.iter().map(|d| d.load(Ordering::Relaxed)).sum());
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        let mut res = Vec::new();
+        for ((err_h, out_h), child) in handles.into_iter().zip(children.iter_mut()) {
+            let _ = out_h.join();
+            let err = err_h.join().unwrap_or_default();
+            res.push((child.wait(), err));
+        }
+        res
+    });
     let mut run = RtlRun::default();
-    parse_results(&text, n_out, &mut run)?;
+    let mut end: Option<u64> = None;
+    let mut all_ended = true;
+    for ((status, err), (part, o)) in statuses.into_iter().zip(parts.iter().zip(&outs)) {
+        let status =
+            status.map_err(|e| tool_error(format!("testbench {}: {e}", exe.display())))?;
+        if !status.success() {
+            return Err(tool_error(format!(
+                "the Verilator testbench failed ({status}):\n{}",
+                tail(&err, 30)
+            )));
+        }
+        let text = std::fs::read_to_string(o).map_err(|e| io_err(o, e))?;
+        let mut r = RtlRun::default();
+        parse_results(&text, n_out, &mut r)?;
+        run.cycles.extend(r.cycles);
+        run.data.extend(r.data);
+        run.ready_errors.extend(r.ready_errors);
+        run.unknown_valid.extend(r.unknown_valid);
+        if all_ended {
+            end = r.end;
+            all_ended = r.end == Some(part.end);
+        }
+    }
+    run.end = end;
     Ok(run)
 }
 
