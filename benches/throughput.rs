@@ -4,18 +4,17 @@
 //! - reference throughput on f1tenth, one core (target ≥ 200k vectors/s)
 //! - end-to-end compile of f1tenth.json for zynq7020 at default options (target < 1 s)
 //! - cycle-accurate interpreter throughput on both paper models
+//!
 //! Every figure is CPU time of the measuring thread, so it does not depend on what else the
 //! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part (=lanes: only its
-//! lane-parallel figure); MLP2RTL_BENCH_SCALE
-//! sets its size (default 10).
+//! lane-parallel figure); MLP2RTL_BENCH_SCALE sets its size (default 10).
 use mlp2rtl::cli::HwArgs;
 use mlp2rtl::model::{LoadOptions, load_str};
 use mlp2rtl::reference::Reference;
 
 fn main() {
     // MLP2RTL_BENCH=interp runs only the interpreter figures (for profiling)
-    let only_interp =
-        std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp" || v == "lanes");
+    let only_interp = std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp" || v == "lanes");
     let opts = LoadOptions::default();
     let mut state = 0x9e3779b97f4a7c15u64;
     let hw = HwArgs {
@@ -128,13 +127,13 @@ fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
         let secs = thread_cpu_seconds() - cpu0;
         if !lanes_only {
             println!(
-            "interpreter on {}: {:.0} vectors/s, {:.0} cycles/s per second of CPU time (II {}, {} nodes, {} outputs)",
-            net.name,
-            outs.len() as f64 / secs,
-            (outs.len() as f64 * dp.ii as f64) / secs,
-            dp.ii,
-            dp.graph.node_count(),
-            outs.len()
+                "interpreter on {}: {:.0} vectors/s, {:.0} cycles/s per second of CPU time (II {}, {} nodes, {} outputs)",
+                net.name,
+                outs.len() as f64 / secs,
+                (outs.len() as f64 * dp.ii as f64) / secs,
+                dp.ii,
+                dp.graph.node_count(),
+                outs.len()
             );
         }
         // the same stream in LANES lanes at once (what `verify` runs), each lane its own data

@@ -41,6 +41,9 @@ pub trait Word: Copy + Eq + Ord + Default + std::fmt::Debug + 'static {
     fn sar(self, d: u32) -> Self;
     /// keeps the low BITS − ext bits and extends them
     fn ext(self, ext: u32, signed: bool) -> Self;
+    /// `table_index` in the word: (self clamped to ±lim) << left, or self / 2^right rounded
+    /// toward zero; then + half, clamped to [0, top] (see `TableFast`)
+    fn tindex(self, left: u32, right: u32, lim: Self, half: Self, top: Self) -> Self;
 }
 
 macro_rules! word {
@@ -82,6 +85,18 @@ macro_rules! word {
                 self >> d
             }
             #[inline(always)]
+            fn tindex(self, left: u32, right: u32, lim: Self, half: Self, top: Self) -> Self {
+                let t = if right == 0 {
+                    self.clamp(-lim, lim) << left
+                } else if right >= <$t>::BITS {
+                    0
+                } else {
+                    let q = (self.unsigned_abs() >> right) as $t;
+                    if self < 0 { -q } else { q }
+                };
+                (t + half).clamp(0, top)
+            }
+            #[inline(always)]
             fn ext(self, ext: u32, signed: bool) -> Self {
                 if ext == 0 {
                     self
@@ -114,6 +129,8 @@ enum K<W> {
     CastFast(u32, u32),
     Clamp(u32, W, W),
     TableIndex(u32, i32, usize),
+    /// (src, index into `tables`): a table index computed in the word
+    TableFast(u32, u32),
     RangeIndex(u32, W, W),
     /// (first tap, count)
     Phase(u32, u32),
@@ -150,6 +167,41 @@ struct FastCast<W> {
     wrap: bool,
     ext: u32,
     signed: bool,
+}
+
+/// `table_index(v, shift, size)` in word arithmetic: a shift left by `left` of v clamped to
+/// ±size (beyond that the index saturates either way), or a shift right by `right` toward
+/// zero; then + size/2, clamped to [0, size − 1].
+#[derive(Clone, Copy, Debug)]
+struct TableFast<W> {
+    left: u32,
+    right: u32,
+    lim: W,
+    half: W,
+    top: W,
+}
+
+fn table_fast<W: Word>(shift: i32, size: usize) -> Option<TableFast<W>> {
+    let size_bits = usize::BITS - size.leading_zeros();
+    if size == 0 || size_bits > 40 {
+        return None;
+    }
+    let (left, right) = if shift >= 0 {
+        let s = shift as u32;
+        if s + size_bits + 2 >= W::BITS {
+            return None;
+        }
+        (s, 0)
+    } else {
+        (0, shift.unsigned_abs())
+    };
+    Some(TableFast {
+        left,
+        right,
+        lim: W::of(size as i128),
+        half: W::of((size / 2) as i128),
+        top: W::of(size as i128 - 1),
+    })
 }
 
 /// A sequential element: q ← src (a register) or q ← rom[src] (a ROM), when taps[t0..t1] (or
@@ -254,6 +306,7 @@ pub struct Core<'a, W: Word, const L: usize> {
     cases: Vec<u32>,
     casts: Vec<(i32, Format)>,
     fast: Vec<FastCast<W>>,
+    tables: Vec<TableFast<W>>,
     muxmap: Vec<u32>,
     /// the taps high in this cycle (one per vector in flight)
     high: Vec<u32>,
@@ -368,7 +421,7 @@ fn lane0(v: &[i128; 1]) -> i128 {
 }
 
 /// Lanes of the interpreter stepped together.
-pub const LANES: usize = 16;
+pub const LANES: usize = 32;
 
 /// `LANES` copies of the interpreter over one datapath, stepped together: every lane sees the
 /// same rst and in_valid in every cycle (so the same handshake and the same control), each its
@@ -431,6 +484,7 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
         let mut taps = Vec::new();
         let mut casts = Vec::new();
         let mut fast = Vec::new();
+        let mut tables = Vec::new();
         let mut muxmap: Vec<u32> = Vec::new();
         let mut roms: Vec<Vec<W>> = Vec::new();
         let mut seq = Vec::new();
@@ -474,7 +528,13 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
                 Op::Clamp { src, lo, hi } => {
                     K::Clamp(ix(*src), bound(lo, W::MIN), bound(hi, W::MAX))
                 }
-                Op::TableIndex { src, shift, size } => K::TableIndex(ix(*src), *shift, *size),
+                Op::TableIndex { src, shift, size } => match table_fast::<W>(*shift, *size) {
+                    Some(t) => {
+                        tables.push(t);
+                        K::TableFast(ix(*src), tables.len() as u32 - 1)
+                    }
+                    None => K::TableIndex(ix(*src), *shift, *size),
+                },
                 Op::RangeIndex { src, lo, hi } => K::RangeIndex(ix(*src), W::of(*lo), W::of(*hi)),
                 Op::Phase { base, n } => K::Phase(*base, *n),
                 Op::Mux { cases: cs, default } => {
@@ -590,6 +650,7 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
             cases,
             casts,
             fast,
+            tables,
             muxmap,
             high: Vec::with_capacity(max_tap + 1),
             roms,
@@ -609,7 +670,6 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
             outputs: dp.outputs.iter().map(|&o| ix(o)).collect(),
         }
     }
-
 
     fn in_ready(&self) -> bool {
         (1..self.dp.ii).all(|k| !self.vp[k as usize])
@@ -695,18 +755,25 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
                 let x = &val[src as usize];
                 std::array::from_fn(|l| W::of(table_index(x[l].wide(), shift, size) as i128))
             }
+            K::TableFast(src, t) => {
+                let t = self.tables[t as usize];
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].tindex(t.left, t.right, t.lim, t.half, t.top))
+            }
             K::RangeIndex(src, lo, hi) => {
                 let x = &val[src as usize];
                 std::array::from_fn(|l| x[l].clamp(lo, hi).wsub(lo))
             }
-            K::Phase(base, n) => [W::of(
-                self.high
-                    .iter()
-                    .filter(|&&t| t >= base && t < base + n)
-                    .map(|&t| t - base)
-                    .min()
-                    .unwrap_or(0) as i128,
-            ); L],
+            K::Phase(base, n) => {
+                [W::of(
+                    self.high
+                        .iter()
+                        .filter(|&&t| t >= base && t < base + n)
+                        .map(|&t| t - base)
+                        .min()
+                        .unwrap_or(0) as i128,
+                ); L]
+            }
             K::Mux(c0, dflt, m0) => {
                 let map = &self.muxmap[m0 as usize..];
                 let hit = self
@@ -1089,6 +1156,43 @@ impl Vcd {
         }
         for (id, w, n) in &self.regs {
             let _ = writeln!(self.text, "b{} {id}", bin(sim.value(*n), *w));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_index_in_the_word_matches_the_spec() {
+        let mut s = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for size in [1usize, 2, 3, 64, 255, 256, 1024, 1 << 20] {
+            for shift in [-70, -64, -63, -40, -9, -1, 0, 1, 3, 12, 20, 30] {
+                let Some(t) = table_fast::<i64>(shift, size) else {
+                    continue;
+                };
+                for k in 0..2000 {
+                    let v = match k % 4 {
+                        0 => (next() as i64) >> (next() % 64),
+                        1 => (next() % 4096) as i64 - 2048,
+                        2 => [i64::MIN, i64::MAX, 0, -1, 1][k / 4 % 5],
+                        _ => next() as i64,
+                    };
+                    let want = table_index(v as i128, shift, size) as i64;
+                    assert_eq!(
+                        v.tindex(t.left, t.right, t.lim, t.half, t.top),
+                        want,
+                        "v {v} shift {shift} size {size}"
+                    );
+                }
+            }
         }
     }
 }

@@ -46,7 +46,9 @@ struct ChunkResult {
     reference: Vec<i128>,
 }
 
-/// Runs every chunk; `progress` counts simulated cycles.
+#[allow(clippy::too_many_arguments)]
+/// Runs every chunk on `threads` threads (only one while `building` is true); `progress` counts
+/// simulated cycles.
 pub fn run(
     net: &Network,
     dp: &Datapath,
@@ -55,6 +57,7 @@ pub fn run(
     threads: usize,
     progress: &AtomicU64,
     abort: &AtomicBool,
+    building: &AtomicBool,
 ) -> InterpRun {
     let n = sched.chunks.len();
     let results: Vec<Mutex<Option<ChunkResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
@@ -62,9 +65,15 @@ pub fn run(
     let next = AtomicUsize::new(0);
     let lanes_ok = Lanes::new(dp).is_some();
     std::thread::scope(|s| {
-        for _ in 0..threads.max(1).min(groups.max(1)) {
-            s.spawn(|| {
+        for t in 0..threads.max(1).min(groups.max(1)) {
+            let next = &next;
+            let results = &results;
+            s.spawn(move || {
                 let reference = Reference::new(net);
+                // all but the first thread wait while `building` holds
+                while t > 0 && building.load(Ordering::Relaxed) && !abort.load(Ordering::Relaxed) {
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
                 loop {
                     let g = next.fetch_add(1, Ordering::Relaxed);
                     if g >= groups || abort.load(Ordering::Relaxed) {
@@ -72,7 +81,8 @@ pub fn run(
                     }
                     let range = sched.groups[g].clone();
                     if lanes_ok && range.len() > 1 {
-                        let rs = run_group(dp, &reference, set, sched, range.clone(), progress, abort);
+                        let rs =
+                            run_group(dp, &reference, set, sched, range.clone(), progress, abort);
                         for (c, r) in range.zip(rs) {
                             *results[c].lock().unwrap() = Some(r);
                         }

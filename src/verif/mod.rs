@@ -214,11 +214,18 @@ pub fn verify(
     let interp_progress = AtomicU64::new(0);
     let interp_done = AtomicBool::new(false);
     let abort = AtomicBool::new(false);
+    // while the Verilator model builds, the interpreter keeps to one thread (the build is on the
+    // critical path; the interpreter's work can wait)
+    let building = AtomicBool::new(opts.simulator == Simulator::Verilator);
     let (rtl_res, interp_run) = std::thread::scope(|s| {
         let abort = &abort;
+        let building_r = &building;
         let (set_r, sched_r, dir_r, mp_r) = (&set, &sched, &run_dir, &mp);
         let rtl_h = s.spawn(move || {
-            let r = run_rtl(dp, files, set_r, sched_r, opts, dir_r, mp_r, threads);
+            let r = run_rtl(
+                dp, files, set_r, sched_r, opts, dir_r, mp_r, threads, building_r,
+            );
+            building_r.store(false, Ordering::Relaxed);
             if r.is_err() {
                 // no use finishing the interpreter's run
                 abort.store(true, Ordering::Relaxed);
@@ -235,7 +242,16 @@ pub fn verify(
             bar.set_position(prog.load(Ordering::Relaxed));
             bar.finish();
         });
-        let ir = interp::run(net, dp, &set, &sched, threads, &interp_progress, abort);
+        let ir = interp::run(
+            net,
+            dp,
+            &set,
+            &sched,
+            threads,
+            &interp_progress,
+            abort,
+            &building,
+        );
         interp_done.store(true, Ordering::Relaxed);
         let _ = ticker.join();
         let rr = rtl_h
@@ -346,6 +362,7 @@ pub fn split_stream(sched: &Schedule, k: usize) -> Vec<std::ops::Range<u64>> {
     parts
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_rtl(
     dp: &Datapath,
     files: &[VerilogFile],
@@ -355,16 +372,26 @@ fn run_rtl(
     run_dir: &Path,
     mp: &MultiProgress,
     processes: usize,
+    building: &AtomicBool,
 ) -> Result<RtlRun> {
     let n_out = dp.n_out;
     match opts.simulator {
         Simulator::Verilator => {
             let stim = run_dir.join("stimulus.bin");
-            rtl::write_stimulus_bin(&stim, dp, set, sched)?;
             let tb = Instant::now();
             let sp = mp.add(spinner(format!("Verilator build of {}", dp.name)));
-            let built = rtl::build_verilator(dp, files, &opts.cache_dir);
+            // the stimulus is written while the model builds
+            let (built, written) = std::thread::scope(|s| {
+                let w = s.spawn(|| rtl::write_stimulus_bin(&stim, dp, set, sched));
+                let b = rtl::build_verilator(dp, files, &opts.cache_dir);
+                building.store(false, Ordering::Relaxed);
+                let w = w
+                    .join()
+                    .unwrap_or_else(|_| Err(rtl::tool_error("the stimulus writer panicked")));
+                (b, w)
+            });
             sp.finish_and_clear();
+            written?;
             let (exe, cached) = built?;
             let build_seconds = if cached {
                 0.0
@@ -375,9 +402,7 @@ fn run_rtl(
             let bar = mp.add(cycle_bar(sched.cycles(), "Verilator"));
             let out = run_dir.join("results.txt");
             let parts = split_stream(sched, processes);
-            let r = rtl::run_verilator(&exe, &stim, &out, n_out, &parts, |c| {
-                bar.set_position(c)
-            });
+            let r = rtl::run_verilator(&exe, &stim, &out, n_out, &parts, |c| bar.set_position(c));
             bar.finish();
             let mut r = r?;
             r.build_seconds = build_seconds;

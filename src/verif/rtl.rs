@@ -791,8 +791,7 @@ pub fn run_verilator(
     let mut end: Option<u64> = None;
     let mut all_ended = true;
     for ((status, err), (part, o)) in statuses.into_iter().zip(parts.iter().zip(&outs)) {
-        let status =
-            status.map_err(|e| tool_error(format!("testbench {}: {e}", exe.display())))?;
+        let status = status.map_err(|e| tool_error(format!("testbench {}: {e}", exe.display())))?;
         if !status.success() {
             return Err(tool_error(format!(
                 "the Verilator testbench failed ({status}):\n{}",

@@ -80,7 +80,14 @@ struct Pattern {
     reset: Option<u64>,
 }
 
-fn pattern(m: usize, ii: u64, lat: u64, drain: u32, reset_at: Option<usize>, rng: &mut SplitMix) -> Pattern {
+fn pattern(
+    m: usize,
+    ii: u64,
+    lat: u64,
+    drain: u32,
+    reset_at: Option<usize>,
+    rng: &mut SplitMix,
+) -> Pattern {
     let mut ctl: Vec<u32> = Vec::with_capacity(m * ii as usize + m / 8 + drain as usize + 8);
     let mut taken: Vec<(usize, u64, Option<u64>)> = Vec::with_capacity(m + 8);
     let mut reset = None;
@@ -222,7 +229,10 @@ mod tests {
                 .iter()
                 .all(|&r| !(w[0].accept < r && r < w[1].accept))
             {
-                assert!(w[1].accept >= w[0].accept + ii as u64 || w[1].accept > w[0].accept + lat as u64);
+                assert!(
+                    w[1].accept >= w[0].accept + ii as u64
+                        || w[1].accept > w[0].accept + lat as u64
+                );
             }
         }
         for i in &s.instances {
@@ -243,7 +253,10 @@ mod tests {
             assert!(g.len() <= lanes.max(1));
             let c0 = &s.chunks[g.start];
             for c in &s.chunks[g.clone()] {
-                assert_eq!(c.cycles.end - c.cycles.start, c0.cycles.end - c0.cycles.start);
+                assert_eq!(
+                    c.cycles.end - c.cycles.start,
+                    c0.cycles.end - c0.cycles.start
+                );
                 assert_eq!(s.ctl[c.cycles.start as usize], CTL_RST);
                 for k in 0..(c.cycles.end - c.cycles.start) {
                     assert_eq!(
@@ -267,9 +280,17 @@ mod tests {
         // the reset is in every chunk of one full group
         assert_eq!(s.resets.len(), 16);
         assert!(s.groups.len() > 1);
-        for (n, lanes) in [(0, 16), (1, 16), (15, 16), (17, 16), (100, 16), (10_000, 16), (999, 4)] {
+        for (n, lanes) in [
+            (0, 16),
+            (1, 16),
+            (15, 16),
+            (17, 16),
+            (100, 16),
+            (10_000, 16),
+            (999, 4),
+        ] {
             let s = check(n, 36, 86, lanes);
-            assert_eq!(s.resets.len() > 0, n > 0, "{n} vectors");
+            assert_eq!(!s.resets.is_empty(), n > 0, "{n} vectors");
         }
     }
 }
