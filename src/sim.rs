@@ -426,12 +426,29 @@ pub const LANES: usize = 32;
 /// `LANES` copies of the interpreter over one datapath, stepped together: every lane sees the
 /// same rst and in_valid in every cycle (so the same handshake and the same control), each its
 /// own in_data. Only for datapaths whose values fit 64 bits (the 128-bit path runs one lane).
-pub struct Lanes<'a>(Box<Core<'a, i64, LANES>>);
+pub struct Lanes<'a>(Box<Core<'a, i64, LANES>>, bool);
+
+/// A lane step compiled for AVX2 (the lane loops become 256-bit vector operations); run only
+/// where the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(c: &mut Core<'_, i64, LANES>, rst: bool, in_valid: bool) -> (bool, bool) {
+    c.step_ports(rst, in_valid)
+}
+
+#[inline(never)]
+fn step_plain(c: &mut Core<'_, i64, LANES>, rst: bool, in_valid: bool) -> (bool, bool) {
+    c.step_ports(rst, in_valid)
+}
 
 impl<'a> Lanes<'a> {
     /// None when some value of the datapath needs more than 64 bits.
     pub fn new(dp: &'a Datapath) -> Option<Lanes<'a>> {
-        fits::<i64>(dp).then(|| Lanes(Box::new(Core::new(dp))))
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        fits::<i64>(dp).then(|| Lanes(Box::new(Core::new(dp)), avx2))
     }
     /// Drives lane `lane`'s in_data from the next step on (raw codes, element 0 first).
     pub fn set_input(&mut self, lane: usize, x: &[i128]) {
@@ -439,7 +456,12 @@ impl<'a> Lanes<'a> {
     }
     /// One clock cycle of every lane: returns (in_ready, out_valid), common to all lanes.
     pub fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
-        self.0.step_ports(rst, in_valid)
+        #[cfg(target_arch = "x86_64")]
+        if self.1 {
+            // SAFETY: the CPU has AVX2 (checked in `new`)
+            return unsafe { step_avx2(&mut self.0, rst, in_valid) };
+        }
+        step_plain(&mut self.0, rst, in_valid)
     }
     /// Lane `lane`'s output port as of the last step.
     pub fn out_data(&self, lane: usize) -> impl Iterator<Item = i128> + '_ {
@@ -834,6 +856,7 @@ impl<'a, W: Word, const L: usize> Core<'a, W, L> {
         }
     }
 
+    #[inline(always)]
     fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
         let in_ready = self.in_ready() && !rst;
         let accept = in_valid && in_ready;

@@ -203,3 +203,130 @@ fn wide_values_take_the_128_bit_path() {
         mlp2rtl::sim::Sim::Narrow(_)
     ));
 }
+
+/// `sim::Lanes`: every lane equals the reference on its own vectors, with one control shared by
+/// all lanes (gaps, in_valid held while in_ready is low, a reset with vectors in flight); the
+/// result cycles are the accept cycles + LATENCY.
+fn check_lanes(net: &Network, plan: &Plan, per_lane: usize, seed: u64) {
+    use mlp2rtl::sim::{LANES, Lanes};
+    let dev = target::find("zynq7020").unwrap();
+    let dp = build(net, plan, dev, 200.0).unwrap();
+    let Some(mut sim) = Lanes::new(&dp) else {
+        return;
+    };
+    let r = Reference::new(net);
+    let mut rng = Rng(seed | 1);
+    let f = net.input.fmt;
+    let xs: Vec<Vec<Vec<i128>>> = (0..LANES)
+        .map(|_| {
+            (0..per_lane)
+                .map(|_| {
+                    (0..net.input.size)
+                        .map(|_| rng.range(f.min_raw(), f.max_raw()))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let zeros = vec![0i128; net.input.size];
+    let lat = dp.latency as u64;
+    // (vector index, accept cycle) of the offers still in flight and of the finished ones
+    let mut flight: Vec<(usize, u64)> = Vec::new();
+    let mut want: Vec<(usize, u64)> = Vec::new();
+    let mut got: Vec<(u64, Vec<Vec<i128>>)> = Vec::new();
+    let (mut k, mut cycle, mut idle, mut reset_done) = (0usize, 0u64, 0u32, false);
+    let mut rst = true;
+    let mut resets = 0;
+    while k < per_lane || !flight.is_empty() || rst {
+        let valid = !rst && idle == 0 && k < per_lane;
+        for (lane, x) in xs.iter().enumerate() {
+            sim.set_input(lane, if valid { &x[k] } else { &zeros });
+        }
+        let (ready, out_valid) = sim.step_ports(rst, valid);
+        if out_valid {
+            got.push((
+                cycle,
+                (0..LANES).map(|l| sim.out_data(l).collect()).collect(),
+            ));
+        }
+        // a result due in the reset cycle itself still shows (it comes from registers)
+        if let Some(p) = flight.iter().position(|&(_, a)| a + lat == cycle) {
+            want.push(flight.remove(p));
+        }
+        if rst {
+            flight.clear();
+        }
+        if valid && ready {
+            flight.push((k, cycle));
+            k += 1;
+            idle = if rng.next() % 6 == 0 {
+                1 + (rng.next() % 4) as u32
+            } else {
+                0
+            };
+        } else if idle > 0 {
+            idle -= 1;
+        }
+        rst = false;
+        // one reset with vectors in flight, half way: they are offered again after it
+        if !reset_done && k == per_lane / 2 && !flight.is_empty() && lat > 1 {
+            let first = flight.iter().map(|f| f.0).min().unwrap();
+            k = first;
+            rst = true;
+            reset_done = true;
+            resets += 1;
+        }
+        cycle += 1;
+        assert!(cycle < 1_000_000, "{}: the stream does not end", net.name);
+    }
+    assert_eq!(
+        resets,
+        usize::from(lat > 1),
+        "{}: one reset in mid-stream",
+        net.name
+    );
+    assert_eq!(
+        got.len(),
+        want.len(),
+        "{}: results (plan {plan:?})",
+        net.name
+    );
+    for ((c, outs), (v, a)) in got.iter().zip(&want) {
+        assert_eq!(*c, a + lat, "{}: vector {v} cycle", net.name);
+        for (lane, o) in outs.iter().enumerate() {
+            assert_eq!(
+                o,
+                &r.eval(&xs[lane][*v]),
+                "{}: lane {lane} vector {v} plan {plan:?}",
+                net.name
+            );
+        }
+    }
+    assert_eq!(want.iter().map(|w| w.0).max(), Some(per_lane - 1));
+}
+
+#[test]
+fn lanes_equal_the_reference() {
+    for m in [
+        "tiny_2_2_1",
+        "tiny_tanh",
+        "tiny_sigmoid_exact",
+        "tiny_wrap",
+        "sparse_4_8_2",
+    ] {
+        let net = load(&format!("models/small/{m}.json"));
+        for (dsp, lanes) in [
+            (None, None),
+            (Some(1), Some(1)),
+            (Some(2), Some(2)),
+            (None, Some(3)),
+        ] {
+            check_lanes(&net, &plan(&net, dsp, lanes), 40, 11);
+        }
+    }
+    for m in ["cartpole", "f1tenth"] {
+        let net = load(&format!("models/{m}.json"));
+        check_lanes(&net, &plan(&net, None, None), 12, 13);
+        check_lanes(&net, &plan(&net, Some(8), Some(1)), 6, 17);
+    }
+}

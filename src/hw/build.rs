@@ -32,7 +32,7 @@ type Iv = (i128, i128);
 struct Builder<'a> {
     g: DiGraph<Node, ()>,
     /// identical pure nodes are built once (e.g. the input mux every DSP of a layer shares)
-    memo: std::collections::HashMap<(Op, u32, bool, u32), NodeId>,
+    memo: FxMap<(Op, u32, bool, u32), NodeId>,
     /// next free block-RAM group number
     rom_groups: u32,
     iv: Vec<Iv>,
@@ -429,6 +429,50 @@ type UnitTerms = (String, Vec<(Term, f64)>);
 /// to the first, opposite signs).
 type PairKey = (u32, u32, i64, bool);
 
+/// A fast multiplicative hasher (the one rustc uses for its own tables) for the builder's maps,
+/// which hash small integer keys millions of times. Only lookups and order-independent choices
+/// (a maximum with a total tie-break) read these maps, so the hasher cannot change the netlist.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct FxHasher(u64);
+
+impl FxHasher {
+    #[inline(always)]
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for c in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..c.len()].copy_from_slice(c);
+            self.add(u64::from_le_bytes(b));
+        }
+    }
+    fn write_u8(&mut self, v: u8) {
+        self.add(v as u64);
+    }
+    fn write_u16(&mut self, v: u16) {
+        self.add(v as u64);
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.add(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.add(v);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.add(v as u64);
+    }
+}
+
+type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+type FxMap<K, V> = std::collections::HashMap<K, V, FxBuild>;
+
 fn pair_key(t1: &Term, t2: &Term) -> (PairKey, u32, bool) {
     let (p, q) = if (t1.src.index(), t1.shift) <= (t2.src.index(), t2.shift) {
         (t1, t2)
@@ -462,17 +506,16 @@ fn share_pairs(
     if total > SHARE_MAX_TERMS {
         return;
     }
-    let mut depth: std::collections::HashMap<NodeId, u32> = Default::default();
-    let dep = |depth: &std::collections::HashMap<NodeId, u32>, n: NodeId| -> u32 {
-        depth.get(&n).copied().unwrap_or(0)
-    };
+    let mut depth: FxMap<NodeId, u32> = Default::default();
+    let dep =
+        |depth: &FxMap<NodeId, u32>, n: NodeId| -> u32 { depth.get(&n).copied().unwrap_or(0) };
     let is_const = |b: &Builder, n: NodeId| matches!(b.g[n].op, Op::Const { .. });
     let mut made = 0u32;
     loop {
         // count each pair once per unit (overlapping occurrences in one unit count once)
-        let mut counts: std::collections::HashMap<PairKey, u32> = Default::default();
+        let mut counts: FxMap<PairKey, u32> = Default::default();
         for (_, ts) in units.iter().flatten() {
-            let mut seen: std::collections::HashSet<PairKey> = Default::default();
+            let mut seen: std::collections::HashSet<PairKey, FxBuild> = Default::default();
             for i in 0..ts.len() {
                 if is_const(b, ts[i].0.src) || dep(&depth, ts[i].0.src) >= SHARE_DEPTH {
                     continue;
