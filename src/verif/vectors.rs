@@ -149,8 +149,14 @@ impl VectorSet {
         let span = (hi - lo + 1) as u128;
         for o in out.iter_mut() {
             *o = if r.chance(1, 2) {
-                // uniform over the format
-                lo + (r.next_u64() as u128 % span) as i128
+                // uniform over the format: x mod span (in 64-bit arithmetic when span fits)
+                let x = r.next_u64();
+                let m = if span <= u64::MAX as u128 {
+                    x % span as u64
+                } else {
+                    x
+                };
+                lo + m as i128
             } else {
                 // log-uniform magnitude: small values exercise the non-saturated part of
                 // tables and activations, which uniform codes of a wide format rarely reach
