@@ -259,13 +259,13 @@ fn check_lanes(net: &Network, plan: &Plan, per_lane: usize, seed: u64) {
         if valid && ready {
             flight.push((k, cycle));
             k += 1;
-            idle = if rng.next() % 6 == 0 {
+            idle = if rng.next().is_multiple_of(6) {
                 1 + (rng.next() % 4) as u32
             } else {
                 0
             };
-        } else if idle > 0 {
-            idle -= 1;
+        } else {
+            idle = idle.saturating_sub(1);
         }
         rst = false;
         // one reset with vectors in flight, half way: they are offered again after it
