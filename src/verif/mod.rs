@@ -6,8 +6,11 @@
 //! - Vectors ([`vectors`]): the `--input` vectors, the edges of the input format, every point of
 //!   the input space when it has at most 2^20 points, then random vectors (seeded) up to
 //!   `VerifyOptions::vectors`: the total is max(vectors, extra + edges + exhaustive).
-//! - Stream ([`schedule`]): back to back at II with in_valid held high, random idle gaps, one
-//!   reset with vectors in flight; written to a file that the testbench replays exactly.
+//! - Stream ([`schedule`]): chunks, each opening with a reset, in groups that share one timing
+//!   pattern (so the interpreter runs a group as the lanes of one `sim::Lanes`): back to back at
+//!   II with in_valid held high, random idle gaps, a reset with vectors in flight in the middle
+//!   group; written to a file that the testbench replays exactly (long streams in two testbench
+//!   processes over the two halves).
 //! - Testbenches: verif/tb.cpp.tera (Verilator, `--cc --exe --build`, the RTL linted with
 //!   `-Wall`, warnings fatal; built once per design and cached under `cache_dir`) and
 //!   verif/tb_icarus.v.tera (Icarus, `iverilog -g2005`).
