@@ -63,7 +63,6 @@ pub fn run(
     let results: Vec<Mutex<Option<ChunkResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
     let groups = sched.groups.len();
     let next = AtomicUsize::new(0);
-    let lanes_ok = Lanes::new(dp).is_some();
     std::thread::scope(|s| {
         for t in 0..threads.max(1).min(groups.max(1)) {
             let next = &next;
@@ -80,9 +79,19 @@ pub fn run(
                         break;
                     }
                     let range = sched.groups[g].clone();
-                    if lanes_ok && range.len() > 1 {
-                        let rs =
-                            run_group(dp, &reference, set, sched, range.clone(), progress, abort);
+                    if range.len() > 1
+                        && let Some(lanes) = Lanes::new(dp)
+                    {
+                        let rs = run_group(
+                            lanes,
+                            dp,
+                            &reference,
+                            set,
+                            sched,
+                            range.clone(),
+                            progress,
+                            abort,
+                        );
                         for (c, r) in range.zip(rs) {
                             *results[c].lock().unwrap() = Some(r);
                         }
@@ -135,7 +144,9 @@ fn chunk_reference(
 
 /// Runs the chunks `range` of one group (at most LANES, same control bits in every cycle) as the
 /// lanes of one simulation; lane j replays chunk range.start + j with its own vectors.
+#[allow(clippy::too_many_arguments)]
 fn run_group(
+    mut sim: Lanes,
     dp: &Datapath,
     reference: &Reference,
     set: &VectorSet,
@@ -144,7 +155,6 @@ fn run_group(
     progress: &AtomicU64,
     abort: &AtomicBool,
 ) -> Vec<ChunkResult> {
-    let mut sim = Lanes::new(dp).expect("the datapath fits the 64-bit path");
     let w = range.len();
     debug_assert!(w <= LANES);
     let chunks = &sched.chunks[range.clone()];
