@@ -35,10 +35,15 @@ pub trait Word: Copy + Eq + Ord + Default + std::fmt::Debug + 'static {
     fn wmul(self, o: Self) -> Self;
     /// self << s, or 0 when s ≥ BITS (all bits shifted out modulo 2^BITS)
     fn shl(self, s: u32) -> Self;
+    /// self << s for s < BITS (bits shifted out are lost)
+    fn shl_in(self, s: u32) -> Self;
     /// arithmetic right shift by 0 < d < BITS
     fn sar(self, d: u32) -> Self;
     /// keeps the low BITS − ext bits and extends them
     fn ext(self, ext: u32, signed: bool) -> Self;
+    /// `table_index` in the word: (self clamped to ±lim) << left, or self / 2^right rounded
+    /// toward zero; then + half, clamped to [0, top] (see `TableFast`)
+    fn tindex(self, left: u32, right: u32, lim: Self, half: Self, top: Self) -> Self;
 }
 
 macro_rules! word {
@@ -72,8 +77,24 @@ macro_rules! word {
                 if s >= <$t>::BITS { 0 } else { self << s }
             }
             #[inline(always)]
+            fn shl_in(self, s: u32) -> Self {
+                self.wrapping_shl(s)
+            }
+            #[inline(always)]
             fn sar(self, d: u32) -> Self {
                 self >> d
+            }
+            #[inline(always)]
+            fn tindex(self, left: u32, right: u32, lim: Self, half: Self, top: Self) -> Self {
+                let t = if right == 0 {
+                    self.clamp(-lim, lim) << left
+                } else if right >= <$t>::BITS {
+                    0
+                } else {
+                    let q = (self.unsigned_abs() >> right) as $t;
+                    if self < 0 { -q } else { q }
+                };
+                (t + half).clamp(0, top)
             }
             #[inline(always)]
             fn ext(self, ext: u32, signed: bool) -> Self {
@@ -108,6 +129,8 @@ enum K<W> {
     CastFast(u32, u32),
     Clamp(u32, W, W),
     TableIndex(u32, i32, usize),
+    /// (src, index into `tables`): a table index computed in the word
+    TableFast(u32, u32),
     RangeIndex(u32, W, W),
     /// (first tap, count)
     Phase(u32, u32),
@@ -144,6 +167,41 @@ struct FastCast<W> {
     wrap: bool,
     ext: u32,
     signed: bool,
+}
+
+/// `table_index(v, shift, size)` in word arithmetic: a shift left by `left` of v clamped to
+/// ±size (beyond that the index saturates either way), or a shift right by `right` toward
+/// zero; then + size/2, clamped to [0, size − 1].
+#[derive(Clone, Copy, Debug)]
+struct TableFast<W> {
+    left: u32,
+    right: u32,
+    lim: W,
+    half: W,
+    top: W,
+}
+
+fn table_fast<W: Word>(shift: i32, size: usize) -> Option<TableFast<W>> {
+    let size_bits = usize::BITS - size.leading_zeros();
+    if size == 0 || size_bits > 40 {
+        return None;
+    }
+    let (left, right) = if shift >= 0 {
+        let s = shift as u32;
+        if s + size_bits + 2 >= W::BITS {
+            return None;
+        }
+        (s, 0)
+    } else {
+        (0, shift.unsigned_abs())
+    };
+    Some(TableFast {
+        left,
+        right,
+        lim: W::of(size as i128),
+        half: W::of((size / 2) as i128),
+        top: W::of(size as i128 - 1),
+    })
 }
 
 /// A sequential element: q ← src (a register) or q ← rom[src] (a ROM), when taps[t0..t1] (or
@@ -236,7 +294,11 @@ fn fast_cast<W: Word>(src_width: u32, from_frac: i32, fmt: &Format) -> Option<Fa
     })
 }
 
-pub struct Core<'a, W: Word> {
+/// The interpreter's state for `L` copies ("lanes") of the datapath stepped together: one
+/// instruction tape, one valid pipe and one set of taps (all control depends only on rst and
+/// in_valid, which the lanes share), and one value per lane for every node. A node is re-evaluated
+/// when something it reads changed in any lane. `Sim` is the one-lane case.
+pub struct Core<'a, W: Word, const L: usize> {
     dp: &'a Datapath,
     ins: Vec<Ins<W>>,
     terms: Vec<FlatTerm>,
@@ -244,6 +306,7 @@ pub struct Core<'a, W: Word> {
     cases: Vec<u32>,
     casts: Vec<(i32, Format)>,
     fast: Vec<FastCast<W>>,
+    tables: Vec<TableFast<W>>,
     muxmap: Vec<u32>,
     /// the taps high in this cycle (one per vector in flight)
     high: Vec<u32>,
@@ -260,10 +323,10 @@ pub struct Core<'a, W: Word> {
     ts: Vec<u32>,
     /// the cycle (+1) in which each sequential element last sampled (dedupe across its taps)
     stamp: Vec<u64>,
-    next: Vec<(u32, W)>,
-    val: Vec<W>,
+    next: Vec<(u32, [W; L])>,
+    val: Vec<[W; L]>,
     /// the output port as the last step showed it (before its clock edge)
-    out_buf: Vec<i128>,
+    out_buf: Vec<[i128; L]>,
     /// vp[k] for k = 1..=max_tap (index 0: the accept of this cycle, set during a step)
     vp: Vec<bool>,
     cycle: u64,
@@ -279,16 +342,17 @@ pub struct Core<'a, W: Word> {
     tu: Vec<u32>,
     tuo: Vec<u32>,
     prev_taps: Vec<bool>,
-    prev_in: Vec<i128>,
-    in_word: Vec<W>,
+    /// in_data per element and lane, and whether it changed since the last step
+    in_word: Vec<[W; L]>,
+    in_changed: bool,
     inputs: Vec<u32>,
     outputs: Vec<u32>,
 }
 
 /// The cycle-accurate interpreter of one datapath.
 pub enum Sim<'a> {
-    Narrow(Box<Core<'a, i64>>),
-    Wide(Box<Core<'a, i128>>),
+    Narrow(Box<Core<'a, i64, 1>>),
+    Wide(Box<Core<'a, i128, 1>>),
 }
 
 impl<'a> Sim<'a> {
@@ -315,8 +379,8 @@ impl<'a> Sim<'a> {
     /// Current value of a node (registers: their state; combinational nodes: as of the last step).
     pub fn value(&self, n: NodeId) -> i128 {
         match self {
-            Sim::Narrow(c) => c.val[n.index()].wide(),
-            Sim::Wide(c) => c.val[n.index()],
+            Sim::Narrow(c) => c.val[n.index()][0].wide(),
+            Sim::Wide(c) => c.val[n.index()][0],
         }
     }
     /// One clock cycle: evaluate the combinational logic under `d`, report what the ports show,
@@ -332,22 +396,107 @@ impl<'a> Sim<'a> {
     /// The output port's elements as of the last step.
     pub fn out_data(&self) -> impl Iterator<Item = i128> + '_ {
         match self {
-            Sim::Narrow(c) => c.out_buf.iter().copied(),
-            Sim::Wide(c) => c.out_buf.iter().copied(),
+            Sim::Narrow(c) => c.out_buf.iter().map(lane0),
+            Sim::Wide(c) => c.out_buf.iter().map(lane0),
         }
     }
     /// `step` without building an `Observe`: returns (in_ready, out_valid); the outputs are
     /// `out_data()`.
     pub fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
         match self {
-            Sim::Narrow(c) => c.step_ports(d),
-            Sim::Wide(c) => c.step_ports(d),
+            Sim::Narrow(c) => {
+                c.set_input(0, &d.in_data);
+                c.step_ports(d.rst, d.in_valid)
+            }
+            Sim::Wide(c) => {
+                c.set_input(0, &d.in_data);
+                c.step_ports(d.rst, d.in_valid)
+            }
         }
     }
 }
 
-impl<'a, W: Word> Core<'a, W> {
-    fn new(dp: &'a Datapath) -> Core<'a, W> {
+fn lane0(v: &[i128; 1]) -> i128 {
+    v[0]
+}
+
+/// Lanes of the interpreter stepped together.
+pub const LANES: usize = 32;
+
+/// `LANES` copies of the interpreter over one datapath, stepped together: every lane sees the
+/// same rst and in_valid in every cycle (so the same handshake and the same control), each its
+/// own in_data. Only for datapaths whose values fit 64 bits (the 128-bit path runs one lane).
+pub struct Lanes<'a>(Box<Core<'a, i64, LANES>>, bool);
+
+/// A lane step compiled for AVX2 (the lane loops become 256-bit vector operations); run only
+/// where the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(c: &mut Core<'_, i64, LANES>, rst: bool, in_valid: bool) -> (bool, bool) {
+    c.step_ports(rst, in_valid)
+}
+
+#[inline(never)]
+fn step_plain(c: &mut Core<'_, i64, LANES>, rst: bool, in_valid: bool) -> (bool, bool) {
+    c.step_ports(rst, in_valid)
+}
+
+impl<'a> Lanes<'a> {
+    /// None when some value of the datapath needs more than 64 bits.
+    pub fn new(dp: &'a Datapath) -> Option<Lanes<'a>> {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        fits::<i64>(dp).then(|| Lanes(Box::new(Core::new(dp)), avx2))
+    }
+    /// Drives lane `lane`'s in_data from the next step on (raw codes, element 0 first).
+    pub fn set_input(&mut self, lane: usize, x: &[i128]) {
+        self.0.set_input(lane, x);
+    }
+    /// One clock cycle of every lane: returns (in_ready, out_valid), common to all lanes.
+    pub fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
+        #[cfg(target_arch = "x86_64")]
+        if self.1 {
+            // SAFETY: the CPU has AVX2 (checked in `new`)
+            return unsafe { step_avx2(&mut self.0, rst, in_valid) };
+        }
+        step_plain(&mut self.0, rst, in_valid)
+    }
+    /// Lane `lane`'s output port as of the last step.
+    pub fn out_data(&self, lane: usize) -> impl Iterator<Item = i128> + '_ {
+        self.0.out_buf.iter().map(move |v| v[lane])
+    }
+}
+
+/// Whether two lane arrays differ in some lane (a loop the compiler vectorizes, not a memcmp).
+#[inline(always)]
+fn differs<W: Word, const L: usize>(a: &[W; L], b: &[W; L]) -> bool {
+    let mut d = false;
+    for l in 0..L {
+        d |= a[l] != b[l];
+    }
+    d
+}
+
+/// Sign- or zero-extends every lane from `BITS − ext` bits.
+#[inline(always)]
+fn ext_lanes<W: Word, const L: usize>(a: &mut [W; L], ext: u32, signed: bool) {
+    if ext != 0 {
+        if signed {
+            for x in a.iter_mut() {
+                *x = x.ext(ext, true);
+            }
+        } else {
+            for x in a.iter_mut() {
+                *x = x.ext(ext, false);
+            }
+        }
+    }
+}
+
+impl<'a, W: Word, const L: usize> Core<'a, W, L> {
+    fn new(dp: &'a Datapath) -> Core<'a, W, L> {
         let n = dp.graph.node_count();
         let max_tap = dp.max_tap() as usize;
         let ix = |id: NodeId| id.index() as u32;
@@ -357,6 +506,7 @@ impl<'a, W: Word> Core<'a, W> {
         let mut taps = Vec::new();
         let mut casts = Vec::new();
         let mut fast = Vec::new();
+        let mut tables = Vec::new();
         let mut muxmap: Vec<u32> = Vec::new();
         let mut roms: Vec<Vec<W>> = Vec::new();
         let mut seq = Vec::new();
@@ -374,7 +524,8 @@ impl<'a, W: Word> Core<'a, W> {
                 Op::Const { value } => K::Const(W::of(*value)),
                 Op::Add { terms: ts } => {
                     let t0 = terms.len() as u32;
-                    terms.extend(ts.iter().map(|t| FlatTerm {
+                    // a term shifted by BITS or more is 0 modulo 2^BITS: it adds nothing
+                    terms.extend(ts.iter().filter(|t| t.shift < W::BITS).map(|t| FlatTerm {
                         src: ix(t.src),
                         shift: t.shift,
                         neg: t.neg,
@@ -399,7 +550,13 @@ impl<'a, W: Word> Core<'a, W> {
                 Op::Clamp { src, lo, hi } => {
                     K::Clamp(ix(*src), bound(lo, W::MIN), bound(hi, W::MAX))
                 }
-                Op::TableIndex { src, shift, size } => K::TableIndex(ix(*src), *shift, *size),
+                Op::TableIndex { src, shift, size } => match table_fast::<W>(*shift, *size) {
+                    Some(t) => {
+                        tables.push(t);
+                        K::TableFast(ix(*src), tables.len() as u32 - 1)
+                    }
+                    None => K::TableIndex(ix(*src), *shift, *size),
+                },
                 Op::RangeIndex { src, lo, hi } => K::RangeIndex(ix(*src), W::of(*lo), W::of(*hi)),
                 Op::Phase { base, n } => K::Phase(*base, *n),
                 Op::Mux { cases: cs, default } => {
@@ -499,7 +656,7 @@ impl<'a, W: Word> Core<'a, W> {
             tso,
             ts,
             stamp: vec![0; seq.len()],
-            out_buf: vec![0; dp.outputs.len()],
+            out_buf: vec![[0; L]; dp.outputs.len()],
             dirty: (0..ins.len().div_ceil(64))
                 .map(|w| {
                     let left = ins.len() - w * 64;
@@ -515,11 +672,12 @@ impl<'a, W: Word> Core<'a, W> {
             cases,
             casts,
             fast,
+            tables,
             muxmap,
             high: Vec::with_capacity(max_tap + 1),
             roms,
             seq,
-            val: vec![W::default(); n],
+            val: vec![[W::default(); L]; n],
             vp: vec![false; max_tap + 1],
             cycle: 0,
             pos,
@@ -528,8 +686,8 @@ impl<'a, W: Word> Core<'a, W> {
             tuo,
             tu,
             prev_taps: vec![false; max_tap + 1],
-            prev_in: Vec::new(),
-            in_word: vec![W::default(); dp.n_in],
+            in_word: vec![[W::default(); L]; dp.n_in],
+            in_changed: false,
             inputs,
             outputs: dp.outputs.iter().map(|&o| ix(o)).collect(),
         }
@@ -539,59 +697,105 @@ impl<'a, W: Word> Core<'a, W> {
         (1..self.dp.ii).all(|k| !self.vp[k as usize])
     }
 
-    /// Evaluates instruction `i` and marks its readers when its value changed.
+    /// Sets lane `lane`'s in_data (the input instructions run again at the next step if it changed).
+    fn set_input(&mut self, lane: usize, x: &[i128]) {
+        for (k, w) in self.in_word.iter_mut().enumerate() {
+            let v = W::of(x.get(k).copied().unwrap_or(0));
+            if w[lane] != v {
+                w[lane] = v;
+                self.in_changed = true;
+            }
+        }
+    }
+
+    /// Evaluates instruction `i` and marks its readers when its value changed in some lane.
     #[inline(always)]
     fn eval(&mut self, i: usize) {
         let ins = &self.ins[i];
         let val = &self.val;
-        let v = match ins.k {
-            K::Input(e) => self.in_word.get(e as usize).copied().unwrap_or_default(),
-            K::Const(c) => c,
+        let zero = [W::default(); L];
+        let v: [W; L] = match ins.k {
+            K::Input(e) => self.in_word.get(e as usize).copied().unwrap_or(zero),
+            K::Const(c) => [c; L],
             K::Add(t0, t1) => {
-                let mut s = W::default();
+                let mut s = zero;
                 for t in &self.terms[t0 as usize..t1 as usize] {
-                    let x = val[t.src as usize].shl(t.shift);
-                    s = if t.neg { s.wsub(x) } else { s.wadd(x) };
+                    let x = &val[t.src as usize];
+                    let sh = t.shift;
+                    if t.neg {
+                        for l in 0..L {
+                            s[l] = s[l].wsub(x[l].shl_in(sh));
+                        }
+                    } else {
+                        for l in 0..L {
+                            s[l] = s[l].wadd(x[l].shl_in(sh));
+                        }
+                    }
                 }
-                s.ext(ins.ext, ins.signed)
+                ext_lanes(&mut s, ins.ext, ins.signed);
+                s
             }
-            K::Mul(a, b) => val[a as usize]
-                .wmul(val[b as usize])
-                .ext(ins.ext, ins.signed),
+            K::Mul(a, b) => {
+                let (a, b) = (&val[a as usize], &val[b as usize]);
+                let mut s: [W; L] = std::array::from_fn(|l| a[l].wmul(b[l]));
+                ext_lanes(&mut s, ins.ext, ins.signed);
+                s
+            }
             K::CastFast(src, c) => {
                 let f = &self.fast[c as usize];
                 let mut q = val[src as usize];
                 if f.right > 0 {
-                    q = q.wadd(f.add).sar(f.right);
+                    for x in q.iter_mut() {
+                        *x = x.wadd(f.add).sar(f.right);
+                    }
                 }
-                q = q.shl(f.left);
-                if q >= f.lo && q <= f.hi {
-                    q
-                } else if f.wrap {
-                    q.ext(f.ext, f.signed)
-                } else if q < f.lo {
-                    f.lo
+                if f.left > 0 {
+                    for x in q.iter_mut() {
+                        *x = x.shl_in(f.left);
+                    }
+                }
+                // a value in [lo, hi] is its own wrap and its own saturation
+                if f.wrap {
+                    ext_lanes(&mut q, f.ext, f.signed);
                 } else {
-                    f.hi
+                    for x in q.iter_mut() {
+                        *x = (*x).clamp(f.lo, f.hi);
+                    }
                 }
+                q
             }
             K::Cast(src, c) => {
                 let (ff, ref fmt) = self.casts[c as usize];
-                W::of(cast(val[src as usize].wide(), ff, fmt))
+                let x = &val[src as usize];
+                std::array::from_fn(|l| W::of(cast(x[l].wide(), ff, fmt)))
             }
-            K::Clamp(src, lo, hi) => val[src as usize].clamp(lo, hi),
+            K::Clamp(src, lo, hi) => {
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].clamp(lo, hi))
+            }
             K::TableIndex(src, shift, size) => {
-                W::of(table_index(val[src as usize].wide(), shift, size) as i128)
+                let x = &val[src as usize];
+                std::array::from_fn(|l| W::of(table_index(x[l].wide(), shift, size) as i128))
             }
-            K::RangeIndex(src, lo, hi) => val[src as usize].clamp(lo, hi).wsub(lo),
-            K::Phase(base, n) => W::of(
-                self.high
-                    .iter()
-                    .filter(|&&t| t >= base && t < base + n)
-                    .map(|&t| t - base)
-                    .min()
-                    .unwrap_or(0) as i128,
-            ),
+            K::TableFast(src, t) => {
+                let t = self.tables[t as usize];
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].tindex(t.left, t.right, t.lim, t.half, t.top))
+            }
+            K::RangeIndex(src, lo, hi) => {
+                let x = &val[src as usize];
+                std::array::from_fn(|l| x[l].clamp(lo, hi).wsub(lo))
+            }
+            K::Phase(base, n) => {
+                [W::of(
+                    self.high
+                        .iter()
+                        .filter(|&&t| t >= base && t < base + n)
+                        .map(|&t| t - base)
+                        .min()
+                        .unwrap_or(0) as i128,
+                ); L]
+            }
             K::Mux(c0, dflt, m0) => {
                 let map = &self.muxmap[m0 as usize..];
                 let hit = self
@@ -605,12 +809,12 @@ impl<'a, W: Word> Core<'a, W> {
                 } else if dflt != u32::MAX {
                     val[dflt as usize]
                 } else {
-                    W::default()
+                    zero
                 }
             }
         };
         let dst = ins.dst as usize;
-        if self.val[dst] != v {
+        if differs(&self.val[dst], &v) {
             self.val[dst] = v;
             self.mark_users(dst);
         }
@@ -618,17 +822,20 @@ impl<'a, W: Word> Core<'a, W> {
 
     /// What sequential element `e` takes at this clock edge.
     #[inline(always)]
-    fn sample(&self, e: usize) -> (u32, W) {
+    fn sample(&self, e: usize) -> (u32, [W; L]) {
         let s = &self.seq[e];
-        let a = self.val[s.src as usize];
+        let a = &self.val[s.src as usize];
         let v = if s.rom == u32::MAX {
-            a
+            *a
         } else {
-            usize::try_from(a.wide())
-                .ok()
-                .and_then(|a| self.roms[s.rom as usize].get(a))
-                .copied()
-                .unwrap_or_default()
+            let rom = &self.roms[s.rom as usize];
+            std::array::from_fn(|l| {
+                usize::try_from(a[l].wide())
+                    .ok()
+                    .and_then(|a| rom.get(a))
+                    .copied()
+                    .unwrap_or_default()
+            })
         };
         (s.dst, v)
     }
@@ -649,17 +856,15 @@ impl<'a, W: Word> Core<'a, W> {
         }
     }
 
-    fn step_ports(&mut self, d: &Drive) -> (bool, bool) {
-        let in_ready = self.in_ready() && !d.rst;
-        let accept = d.in_valid && in_ready && !d.rst;
+    #[inline(always)]
+    fn step_ports(&mut self, rst: bool, in_valid: bool) -> (bool, bool) {
+        let in_ready = self.in_ready() && !rst;
+        let accept = in_valid && in_ready;
         // tap 0 is this cycle's accept
         self.vp[0] = accept;
         // what changed since the last cycle: the inputs and the taps
-        if d.in_data != self.prev_in {
-            self.prev_in.clone_from(&d.in_data);
-            for (k, w) in self.in_word.iter_mut().enumerate() {
-                *w = W::of(d.in_data.get(k).copied().unwrap_or(0));
-            }
+        if self.in_changed {
+            self.in_changed = false;
             for k in 0..self.inputs.len() {
                 let p = self.pos[self.inputs[k] as usize] as usize;
                 self.dirty[p >> 6] |= 1 << (p & 63);
@@ -694,7 +899,8 @@ impl<'a, W: Word> Core<'a, W> {
         }
         let out_valid = self.vp[self.dp.latency as usize];
         for k in 0..self.outputs.len() {
-            self.out_buf[k] = self.val[self.outputs[k] as usize].wide();
+            let v = &self.val[self.outputs[k] as usize];
+            self.out_buf[k] = std::array::from_fn(|l| v[l].wide());
         }
         // clock edge: every sequential element that samples reads the old values, then all
         // update at once
@@ -720,13 +926,13 @@ impl<'a, W: Word> Core<'a, W> {
         }
         for &(i, v) in &next {
             let i = i as usize;
-            if self.val[i] != v {
+            if differs(&self.val[i], &v) {
                 self.val[i] = v;
                 self.mark_users(i);
             }
         }
         self.next = next;
-        if d.rst {
+        if rst {
             self.vp.iter_mut().for_each(|b| *b = false);
         } else {
             for k in (2..self.vp.len()).rev() {
@@ -973,6 +1179,43 @@ impl Vcd {
         }
         for (id, w, n) in &self.regs {
             let _ = writeln!(self.text, "b{} {id}", bin(sim.value(*n), *w));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_index_in_the_word_matches_the_spec() {
+        let mut s = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for size in [1usize, 2, 3, 64, 255, 256, 1024, 1 << 20] {
+            for shift in [-70, -64, -63, -40, -9, -1, 0, 1, 3, 12, 20, 30] {
+                let Some(t) = table_fast::<i64>(shift, size) else {
+                    continue;
+                };
+                for k in 0..2000 {
+                    let v = match k % 4 {
+                        0 => (next() as i64) >> (next() % 64),
+                        1 => (next() % 4096) as i64 - 2048,
+                        2 => [i64::MIN, i64::MAX, 0, -1, 1][k / 4 % 5],
+                        _ => next() as i64,
+                    };
+                    let want = table_index(v as i128, shift, size) as i64;
+                    assert_eq!(
+                        v.tindex(t.left, t.right, t.lim, t.half, t.top),
+                        want,
+                        "v {v} shift {shift} size {size}"
+                    );
+                }
+            }
         }
     }
 }

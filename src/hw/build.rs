@@ -33,7 +33,7 @@ type Iv = (i128, i128);
 struct Builder<'a> {
     g: DiGraph<Node, ()>,
     /// identical pure nodes are built once (e.g. the input mux every DSP of a layer shares)
-    memo: std::collections::HashMap<(Op, u32, bool, u32), NodeId>,
+    memo: FxMap<(Op, u32, bool, u32), NodeId>,
     /// next free block-RAM group number
     rom_groups: u32,
     iv: Vec<Iv>,
@@ -455,25 +455,52 @@ type UnitTerms = (String, Vec<(Term, f64)>);
 /// to the first, opposite signs).
 type PairKey = (u32, u32, i64, bool);
 
-/// A multiply-rotate hasher for the packed pair keys (the std SipHash dominated the search).
-#[derive(Default)]
-struct KeyHasher(u64);
+/// A fast multiplicative hasher (the one rustc uses for its own tables) for the builder's maps,
+/// which hash small integer keys millions of times. Only lookups and order-independent choices
+/// (a maximum with a total tie-break) read these maps, so the hasher cannot change the netlist.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct FxHasher(u64);
 
-impl std::hash::Hasher for KeyHasher {
+impl FxHasher {
+    #[inline(always)]
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl std::hash::Hasher for FxHasher {
     fn finish(&self) -> u64 {
         self.0
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &x in bytes {
-            self.write_u64(x as u64);
+        for c in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..c.len()].copy_from_slice(c);
+            self.add(u64::from_le_bytes(b));
         }
     }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    fn write_u8(&mut self, v: u8) {
+        self.add(v as u64);
+    }
+    fn write_u16(&mut self, v: u16) {
+        self.add(v as u64);
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.add(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.add(v);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.add(v as u64);
     }
 }
 
-type KeyMap<V> = std::collections::HashMap<u64, V, std::hash::BuildHasherDefault<KeyHasher>>;
+type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+type FxMap<K, V> = std::collections::HashMap<K, V, FxBuild>;
+
+/// Pair counts by packed key.
+type KeyMap<V> = FxMap<u64, V>;
 
 /// A pair key packed into one word (sources below 2^24, relative shifts within ±2^14).
 fn pack(k: PairKey) -> u64 {
@@ -682,7 +709,7 @@ fn share_pairs(
     adders: &mut u32,
 ) {
     // sources numbered in the order they first occur
-    let mut ord: std::collections::HashMap<NodeId, u32> = Default::default();
+    let mut ord: FxMap<NodeId, u32> = Default::default();
     let mut srcs: Vec<NodeId> = Vec::new();
     let mut abs: Vec<Vec<ATerm>> = Vec::new();
     for u in units.iter() {

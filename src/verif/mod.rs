@@ -6,8 +6,11 @@
 //! - Vectors ([`vectors`]): the `--input` vectors, the edges of the input format, every point of
 //!   the input space when it has at most 2^20 points, then random vectors (seeded) up to
 //!   `VerifyOptions::vectors`: the total is max(vectors, extra + edges + exhaustive).
-//! - Stream ([`schedule`]): back to back at II with in_valid held high, random idle gaps, one
-//!   reset with vectors in flight; written to a file that the testbench replays exactly.
+//! - Stream ([`schedule`]): chunks, each opening with a reset, in groups that share one timing
+//!   pattern (so the interpreter runs a group as the lanes of one `sim::Lanes`): back to back at
+//!   II with in_valid held high, random idle gaps, a reset with vectors in flight in the middle
+//!   group; written to a file that the testbench replays exactly (long streams in two testbench
+//!   processes over the two halves).
 //! - Testbenches: verif/tb.cpp.tera (Verilator, `--cc --exe --build`, the RTL linted with
 //!   `-Wall`, warnings fatal; built once per design and cached under `cache_dir`) and
 //!   verif/tb_icarus.v.tera (Icarus, `iverilog -g2005`).
@@ -190,7 +193,14 @@ pub fn verify(
         ));
     }
     let drain = dp.max_tap() + 2;
-    let sched = schedule::build(set.len(), dp.ii, dp.latency, drain, opts.seed);
+    let sched = schedule::build(
+        set.len(),
+        dp.ii,
+        dp.latency,
+        drain,
+        opts.seed,
+        crate::sim::LANES,
+    );
     std::fs::create_dir_all(&opts.cache_dir).map_err(|e| Error::io(&opts.cache_dir, e))?;
     let run_dir = opts.cache_dir.join(rtl::unique_name("run"));
     std::fs::create_dir_all(&run_dir).map_err(|e| Error::io(&run_dir, e))?;
@@ -207,11 +217,18 @@ pub fn verify(
     let interp_progress = AtomicU64::new(0);
     let interp_done = AtomicBool::new(false);
     let abort = AtomicBool::new(false);
+    // while the Verilator model builds, the interpreter keeps to one thread (the build is on the
+    // critical path; the interpreter's work can wait)
+    let building = AtomicBool::new(opts.simulator == Simulator::Verilator);
     let (rtl_res, interp_run) = std::thread::scope(|s| {
         let abort = &abort;
+        let building_r = &building;
         let (set_r, sched_r, dir_r, mp_r) = (&set, &sched, &run_dir, &mp);
         let rtl_h = s.spawn(move || {
-            let r = run_rtl(dp, files, set_r, sched_r, opts, dir_r, mp_r);
+            let r = run_rtl(
+                dp, files, set_r, sched_r, opts, dir_r, mp_r, threads, building_r,
+            );
+            building_r.store(false, Ordering::Relaxed);
             if r.is_err() {
                 // no use finishing the interpreter's run
                 abort.store(true, Ordering::Relaxed);
@@ -228,7 +245,16 @@ pub fn verify(
             bar.set_position(prog.load(Ordering::Relaxed));
             bar.finish();
         });
-        let ir = interp::run(net, dp, &set, &sched, threads, &interp_progress, abort);
+        let ir = interp::run(
+            net,
+            dp,
+            &set,
+            &sched,
+            threads,
+            &interp_progress,
+            abort,
+            &building,
+        );
         interp_done.store(true, Ordering::Relaxed);
         let _ = ticker.join();
         let rr = rtl_h
@@ -320,6 +346,26 @@ fn spinner(msg: String) -> ProgressBar {
     b
 }
 
+/// Cuts the stream into up to `k` parts of about equal length at chunk boundaries (each chunk
+/// opens with a reset, so a part can be simulated by a process of its own); streams under a
+/// million cycles stay whole.
+pub fn split_stream(sched: &Schedule, k: usize) -> Vec<std::ops::Range<u64>> {
+    let total = sched.cycles();
+    let k = if total < 1_000_000 { 1 } else { k.max(1) };
+    let mut parts = Vec::new();
+    let mut start = 0u64;
+    for c in &sched.chunks {
+        let want = total * (parts.len() as u64 + 1) / k as u64;
+        if parts.len() + 1 < k && c.cycles.start > start && c.cycles.start >= want {
+            parts.push(start..c.cycles.start);
+            start = c.cycles.start;
+        }
+    }
+    parts.push(start..total);
+    parts
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_rtl(
     dp: &Datapath,
     files: &[VerilogFile],
@@ -328,16 +374,27 @@ fn run_rtl(
     opts: &VerifyOptions,
     run_dir: &Path,
     mp: &MultiProgress,
+    processes: usize,
+    building: &AtomicBool,
 ) -> Result<RtlRun> {
     let n_out = dp.n_out;
     match opts.simulator {
         Simulator::Verilator => {
             let stim = run_dir.join("stimulus.bin");
-            rtl::write_stimulus_bin(&stim, dp, set, sched)?;
             let tb = Instant::now();
             let sp = mp.add(spinner(format!("Verilator build of {}", dp.name)));
-            let built = rtl::build_verilator(dp, files, &opts.cache_dir);
+            // the stimulus is written while the model builds
+            let (built, written) = std::thread::scope(|s| {
+                let w = s.spawn(|| rtl::write_stimulus_bin(&stim, dp, set, sched));
+                let b = rtl::build_verilator(dp, files, &opts.cache_dir);
+                building.store(false, Ordering::Relaxed);
+                let w = w
+                    .join()
+                    .unwrap_or_else(|_| Err(rtl::tool_error("the stimulus writer panicked")));
+                (b, w)
+            });
             sp.finish_and_clear();
+            written?;
             let (exe, cached) = built?;
             let build_seconds = if cached {
                 0.0
@@ -347,7 +404,8 @@ fn run_rtl(
             let tr = Instant::now();
             let bar = mp.add(cycle_bar(sched.cycles(), "Verilator"));
             let out = run_dir.join("results.txt");
-            let r = rtl::run_verilator(&exe, &stim, &out, n_out, |c| bar.set_position(c));
+            let parts = split_stream(sched, processes);
+            let r = rtl::run_verilator(&exe, &stim, &out, n_out, &parts, |c| bar.set_position(c));
             bar.finish();
             let mut r = r?;
             r.build_seconds = build_seconds;
