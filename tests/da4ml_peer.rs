@@ -5,28 +5,16 @@
 //! elsewhere the test is skipped with a note. The whole comparison (all layers, f1tenth too) is
 //! `tools/bench-cmvm` (docs/qor.md).
 
-use std::path::PathBuf;
+mod common;
 use std::process::Command;
-
-fn have(tool: &str, arg: &str) -> bool {
-    Command::new(tool)
-        .arg(arg)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
-}
 
 #[test]
 fn shift_add_layers_need_fewer_luts_than_da4ml() {
-    let in_ci = std::env::var("CI").map(|v| v == "true").unwrap_or(false);
-    for (tool, arg) in [("yosys", "-V"), ("python3", "--version"), ("bash", "--version")] {
-        if !have(tool, arg) {
-            assert!(!in_ci, "{tool} is not installed; CI needs it for the da4ml comparison");
-            eprintln!("note: {tool} not found, skipping the da4ml comparison");
-            return;
-        }
+    let tools = [("yosys", "-V"), ("python3", "--version"), ("bash", "--version")];
+    if !common::tools_present(&tools, "the da4ml comparison") {
+        return;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = common::root();
     let out = Command::new("bash")
         .arg(root.join("tools").join("bench-cmvm"))
         .args(["--layers", "fc1,fc3", "--check", "cartpole"])

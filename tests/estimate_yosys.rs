@@ -3,30 +3,16 @@
 //! docs/estimates.md. Needs yosys and python3; in CI (CI=true) a missing yosys is a failure,
 //! elsewhere the test is skipped with a note.
 
-use std::path::PathBuf;
+mod common;
 use std::process::Command;
-
-fn have(tool: &str, arg: &str) -> bool {
-    Command::new(tool)
-        .arg(arg)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
-}
 
 #[test]
 fn estimate_matches_yosys_on_quick_cases() {
-    let in_ci = std::env::var("CI").map(|v| v == "true").unwrap_or(false);
-    for (tool, arg) in [("yosys", "-V"), ("python3", "--version")] {
-        if !have(tool, arg) {
-            if in_ci {
-                panic!("{tool} is not installed; CI needs it for the estimate-vs-Yosys comparison");
-            }
-            eprintln!("note: {tool} not found, skipping the estimate-vs-Yosys comparison");
-            return;
-        }
+    let tools = [("yosys", "-V"), ("python3", "--version")];
+    if !common::tools_present(&tools, "the estimate-vs-Yosys comparison") {
+        return;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = common::root();
     let out = Command::new("python3")
         .arg(root.join("tools").join("estimate-vs-yosys"))
         .arg("--quick")

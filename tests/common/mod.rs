@@ -176,6 +176,24 @@ pub fn in_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
 }
 
+/// True when every `(tool, version flag)` runs. A missing one fails the test in CI and is a
+/// skipping note elsewhere (`what`: the check that needs it).
+pub fn tools_present(tools: &[(&str, &str)], what: &str) -> bool {
+    for (tool, arg) in tools {
+        let ok = std::process::Command::new(tool)
+            .arg(arg)
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if !ok {
+            assert!(!in_ci(), "{tool} is not installed; CI needs it for {what}");
+            eprintln!("note: {tool} not found, skipping {what}");
+            return false;
+        }
+    }
+    true
+}
+
 /// Written to the real stderr (not captured by the test harness), so the figures show in logs.
 pub fn report(text: &str) {
     let mut e = std::io::stderr().lock();
