@@ -10,7 +10,11 @@ use std::process::Command;
 
 #[test]
 fn shift_add_layers_need_fewer_luts_than_da4ml() {
-    let tools = [("yosys", "-V"), ("python3", "--version"), ("bash", "--version")];
+    let tools = [
+        ("yosys", "-V"),
+        ("python3", "--version"),
+        ("bash", "--version"),
+    ];
     if !common::tools_present(&tools, "the da4ml comparison") {
         return;
     }

@@ -10,7 +10,11 @@ use std::process::Command;
 
 fn tool(name: &str) -> bool {
     // Icarus prints its version with -V (and fails on --version)
-    let flag = if name == "iverilog" { "-V" } else { "--version" };
+    let flag = if name == "iverilog" {
+        "-V"
+    } else {
+        "--version"
+    };
     let ok = Command::new(name)
         .arg(flag)
         .output()
@@ -312,7 +316,10 @@ fn ternary_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
         for sub in [0, 1] {
             let op = if sub == 1 { "-" } else { "+" };
             let (set, n) = if w <= 4 {
-                (format!("{{a{w}_{sub}, b{w}_{sub}, c{w}_{sub}}} = i;"), 1u64 << (3 * w))
+                (
+                    format!("{{a{w}_{sub}, b{w}_{sub}, c{w}_{sub}}} = i;"),
+                    1u64 << (3 * w),
+                )
             } else {
                 (
                     format!("a{w}_{sub} = $random; b{w}_{sub} = $random; c{w}_{sub} = $random;"),

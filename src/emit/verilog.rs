@@ -805,8 +805,16 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
     }];
     // the adder modules the design instantiates (each `<name>_<suffix>.v`)
     let adders = [
-        (e.add_module, "add", include_str!("../../templates/add.v.tera")),
-        (e.add3_module, "add3", include_str!("../../templates/add3.v.tera")),
+        (
+            e.add_module,
+            "add",
+            include_str!("../../templates/add.v.tera"),
+        ),
+        (
+            e.add3_module,
+            "add3",
+            include_str!("../../templates/add3.v.tera"),
+        ),
     ];
     for (used, suffix, template) in adders {
         if !used {

@@ -504,7 +504,10 @@ type KeyMap<V> = FxMap<u64, V>;
 
 /// A pair key packed into one word (sources below 2^24, relative shifts within ±2^14).
 fn pack(k: PairKey) -> u64 {
-    ((k.0 as u64) << 40) | ((k.1 as u64 & 0xff_ffff) << 16) | (((k.2 + (1 << 14)) as u64 & 0x7fff) << 1) | k.3 as u64
+    ((k.0 as u64) << 40)
+        | ((k.1 as u64 & 0xff_ffff) << 16)
+        | (((k.2 + (1 << 14)) as u64 & 0x7fff) << 1)
+        | k.3 as u64
 }
 
 /// Priority of a pair that occurs `c` times: each occurrence saves an adder, and a wide relative
@@ -521,7 +524,12 @@ struct PairCounts {
     /// units where the key has occurred (may hold units where it no longer does)
     units: KeyMap<Vec<u32>>,
     /// (count, key) pushed whenever a count rises to 2 or more; stale entries are skipped
-    heap: std::collections::BinaryHeap<(i64, u32, std::cmp::Reverse<u64>, std::cmp::Reverse<PairKey>)>,
+    heap: std::collections::BinaryHeap<(
+        i64,
+        u32,
+        std::cmp::Reverse<u64>,
+        std::cmp::Reverse<PairKey>,
+    )>,
 }
 
 impl PairCounts {
@@ -529,7 +537,12 @@ impl PairCounts {
         let c = self.counts.entry(pack(k)).or_default();
         *c += 1;
         if push && *c >= 2 {
-            self.heap.push((score(*c, k), *c, std::cmp::Reverse(k.2.unsigned_abs()), std::cmp::Reverse(k)));
+            self.heap.push((
+                score(*c, k),
+                *c,
+                std::cmp::Reverse(k.2.unsigned_abs()),
+                std::cmp::Reverse(k),
+            ));
         }
         let us = self.units.entry(pack(k)).or_default();
         if us.last() != Some(&unit) {
@@ -591,8 +604,9 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
     let n_src = fixed.len();
     // depth per source ordinal (inputs 0, shared adders 1 + their operands')
     let mut depth: Vec<u32> = vec![0; n_src];
-    let eligible =
-        |depth: &[u32], t: &ATerm| !fixed.get(t.0 as usize).copied().unwrap_or(false) && depth[t.0 as usize] < SHARE_DEPTH;
+    let eligible = |depth: &[u32], t: &ATerm| {
+        !fixed.get(t.0 as usize).copied().unwrap_or(false) && depth[t.0 as usize] < SHARE_DEPTH
+    };
     let mut live: Vec<Vec<Option<ATerm>>> = units
         .iter()
         .map(|ts| ts.iter().copied().map(Some).collect())
@@ -605,7 +619,11 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
     // the keys in the order they first occur, to seed the heap once
     let mut first: Vec<PairKey> = Vec::new();
     for (u, ts) in live.iter().enumerate() {
-        let el: Vec<&ATerm> = ts.iter().flatten().filter(|t| eligible(&depth, t)).collect();
+        let el: Vec<&ATerm> = ts
+            .iter()
+            .flatten()
+            .filter(|t| eligible(&depth, t))
+            .collect();
         for i in 0..el.len() {
             for j in i + 1..el.len() {
                 let k = apair_key(el[i], el[j]).0;
@@ -617,7 +635,12 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
     }
     for k in first {
         if let Some(c) = pc.count(k).filter(|&c| c >= 2) {
-            pc.heap.push((score(c, k), c, std::cmp::Reverse(k.2.unsigned_abs()), std::cmp::Reverse(k)));
+            pc.heap.push((
+                score(c, k),
+                c,
+                std::cmp::Reverse(k.2.unsigned_abs()),
+                std::cmp::Reverse(k),
+            ));
         }
     }
     let mut steps: Vec<ShareStep> = Vec::new();
@@ -626,7 +649,12 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
             Some(now) if now == c => {}
             // counts only fall without a push: a stale entry stands for the key's lower count
             Some(now) if now >= 2 => {
-                pc.heap.push((score(now, key), now, std::cmp::Reverse(key.2.unsigned_abs()), std::cmp::Reverse(key)));
+                pc.heap.push((
+                    score(now, key),
+                    now,
+                    std::cmp::Reverse(key.2.unsigned_abs()),
+                    std::cmp::Reverse(key),
+                ));
                 continue;
             }
             _ => continue,
@@ -675,7 +703,12 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
             let ti = ts[i].take().expect("live term");
             let tj = ts[j].take().expect("live term");
             pc.dec(apair_key(&ti, &tj).0);
-            let others: Vec<ATerm> = ts.iter().flatten().copied().filter(|t| eligible(&depth, t)).collect();
+            let others: Vec<ATerm> = ts
+                .iter()
+                .flatten()
+                .copied()
+                .filter(|t| eligible(&depth, t))
+                .collect();
             for t in &others {
                 pc.dec(apair_key(&ti, t).0);
                 pc.dec(apair_key(&tj, t).0);
@@ -695,7 +728,8 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
 
 /// Searches already done in this process, by their terms: the scheduler builds a layer's LUT
 /// option many times with the other layers varied, and the search only depends on the terms.
-type ShareMemo = std::collections::HashMap<(Vec<Vec<ATerm>>, Vec<bool>), std::sync::Arc<Vec<ShareStep>>>;
+type ShareMemo =
+    std::collections::HashMap<(Vec<Vec<ATerm>>, Vec<bool>), std::sync::Arc<Vec<ShareStep>>>;
 static SHARE_MEMO: std::sync::LazyLock<std::sync::Mutex<ShareMemo>> =
     std::sync::LazyLock::new(Default::default);
 
