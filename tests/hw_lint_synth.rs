@@ -8,27 +8,7 @@ use mlp2rtl::model::{LoadOptions, load_file, load_str};
 use std::path::Path;
 use std::process::Command;
 
-fn tool(name: &str) -> bool {
-    // Icarus prints its version with -V (and fails on --version)
-    let flag = if name == "iverilog" {
-        "-V"
-    } else {
-        "--version"
-    };
-    let ok = Command::new(name)
-        .arg(flag)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "{name} is missing; in CI that is a failure"
-        );
-        eprintln!("note: {name} not found, skipping (install it with apt-get install {name})");
-    }
-    ok
-}
+use common::tool;
 
 fn hw(budget: Option<&str>) -> HwArgs {
     HwArgs {
@@ -41,46 +21,11 @@ fn hw(budget: Option<&str>) -> HwArgs {
 }
 
 fn lint(dir: &Path, top: &str) {
-    let files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.path().display().to_string())
-        .filter(|p| p.ends_with(".v"))
-        .collect();
-    let out = Command::new("verilator")
-        .args(["--lint-only", "-Wall", "--top-module", top])
-        .args(&files)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "verilator -Wall on {top}:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::verilator_lint(&common::verilog_files(dir), top);
 }
 
 fn synth(dir: &Path, top: &str) -> String {
-    let files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.path().display().to_string())
-        .filter(|p| p.ends_with(".v"))
-        .collect();
-    let script = format!(
-        "read_verilog {}; synth_xilinx -family xc7 -top {top} -flatten -noiopad; select -assert-none t:$dlatch t:LDCE t:LDPE; stat",
-        files.join(" ")
-    );
-    let out = Command::new("yosys")
-        .args(["-q", "-p", &script])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "yosys on {top}:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
+    common::yosys_synth(&common::verilog_files(dir), top, "-noiopad", "")
 }
 
 #[test]

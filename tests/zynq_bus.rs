@@ -8,6 +8,7 @@
 //! Without Verilator / gcc / yosys / tclsh the tests print a note and pass, except under CI
 //! (CI=true), where a missing tool is a failure.
 
+mod common;
 use mlp2rtl::cli::HwArgs;
 use mlp2rtl::cmd::{Artifacts, build_artifacts, write_dir};
 use mlp2rtl::error::ErrorKind;
@@ -16,28 +17,7 @@ use mlp2rtl::zynq::sim::{BusOptions, conversion_values, exact_decimal, verify_bu
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn in_ci() -> bool {
-    std::env::var("CI")
-        .map(|v| !v.is_empty() && v != "0" && !v.eq_ignore_ascii_case("false"))
-        .unwrap_or(false)
-}
-
-fn tool(name: &str) -> bool {
-    let ok = Command::new(name)
-        .arg(if name == "tclsh" {
-            "/dev/null"
-        } else {
-            "--version"
-        })
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        assert!(!in_ci(), "{name} is missing; in CI that is a failure");
-        eprintln!("note: {name} not found, skipping (install it with apt-get)");
-    }
-    ok
-}
+use common::{tool, verilog_files};
 
 fn hw(iface: &str) -> HwArgs {
     HwArgs {
@@ -247,17 +227,6 @@ fn both_paper_models_generate_everything() {
     assert!(a.files.iter().any(|f| f.0 == "package_ip.tcl"));
 }
 
-fn verilog_files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.path().display().to_string())
-        .filter(|p| p.ends_with(".v"))
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn wrappers_lint_clean_and_synthesize_without_latches() {
     let (have_v, have_y) = (tool("verilator"), tool("yosys"));
@@ -282,34 +251,12 @@ fn wrappers_lint_clean_and_synthesize_without_latches() {
             let top = format!("{}_{sfx}", net.name);
             let files = verilog_files(&dir);
             if have_v {
-                let out = Command::new("verilator")
-                    .args(["--lint-only", "-Wall", "--top-module", &top])
-                    .args(&files)
-                    .output()
-                    .unwrap();
-                assert!(
-                    out.status.success(),
-                    "verilator -Wall on {top}:\n{}",
-                    String::from_utf8_lossy(&out.stderr)
-                );
+                common::verilator_lint(&files, &top);
             }
             // synth_xilinx costs seconds even on a tiny design: the wide model has every
             // multi-word path of both templates
             if have_y && net.name == "wide_3_3" {
-                let script = format!(
-                    "read_verilog {}; synth_xilinx -family xc7 -top {top} -flatten; select -assert-none t:$dlatch t:LDCE t:LDPE; select -assert-any t:FDRE; stat",
-                    files.join(" ")
-                );
-                let out = Command::new("yosys")
-                    .args(["-q", "-p", &script])
-                    .output()
-                    .unwrap();
-                assert!(
-                    out.status.success(),
-                    "yosys on {top}:\n{}\n{}",
-                    String::from_utf8_lossy(&out.stdout),
-                    String::from_utf8_lossy(&out.stderr)
-                );
+                common::yosys_synth(&files, &top, "", "select -assert-any t:FDRE; ");
             }
         }
     }

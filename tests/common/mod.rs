@@ -187,11 +187,67 @@ pub fn tools_present(tools: &[(&str, &str)], what: &str) -> bool {
             .unwrap_or(false);
         if !ok {
             assert!(!in_ci(), "{tool} is not installed; CI needs it for {what}");
-            eprintln!("note: {tool} not found, skipping {what}");
+            eprintln!("note: {tool} not found, skipping {what} (install it with apt-get)");
             return false;
         }
     }
     true
+}
+
+/// `tools_present` for one tool, with the argument that makes it print its version and exit 0.
+pub fn tool(name: &str) -> bool {
+    let arg = match name {
+        "iverilog" => "-V",
+        "tclsh" => "/dev/null",
+        _ => "--version",
+    };
+    tools_present(&[(name, arg)], "this check")
+}
+
+/// The `.v` files of a folder, sorted.
+pub fn verilog_files(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path().display().to_string())
+        .filter(|p| p.ends_with(".v"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// `verilator --lint-only -Wall` on `files` with top `top` must pass.
+pub fn verilator_lint(files: &[String], top: &str) {
+    let out = std::process::Command::new("verilator")
+        .args(["--lint-only", "-Wall", "--top-module", top])
+        .args(files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "verilator -Wall on {top}:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Yosys `synth_xilinx -family xc7 -top TOP -flatten FLAGS` on `files` must pass with no latch
+/// and the `extra` selections holding; returns Yosys' `stat` output.
+pub fn yosys_synth(files: &[String], top: &str, flags: &str, extra: &str) -> String {
+    let script = format!(
+        "read_verilog {}; synth_xilinx -family xc7 -top {top} -flatten {flags}; select -assert-none t:$dlatch t:LDCE t:LDPE; {extra}stat",
+        files.join(" ")
+    );
+    let out = std::process::Command::new("yosys")
+        .args(["-q", "-p", &script])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "yosys on {top}:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
 }
 
 /// Written to the real stderr (not captured by the test harness), so the figures show in logs.
