@@ -85,6 +85,9 @@ fn rom_comb_addr(entries: usize) -> f64 {
 /// ABC's LUT count for a wide AND-OR (a one-hot multiplexer bit) relative to the LUT6 lower
 /// bound (measured 1.1–2.0 for 2 to 64 sources, 1.6 on average).
 const MUX_ABC: f64 = 1.6;
+/// Table entries per LUT of a binary-select mux tree (a LUT6 is a 4:1 mux; see
+/// `window_mux_luts`).
+const MUX_TREE: f64 = 3.0;
 
 /// LUT6s for an OR (or any symmetric function) of `k` signals: each LUT6 folds in five more.
 fn or_luts(k: u64) -> u64 {
@@ -354,6 +357,8 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
     let mut tapsets: std::collections::HashSet<Vec<u32>> = std::collections::HashSet::new();
     let mut rom_cache: Vec<(&[i128], u32, RomCols)> = Vec::new();
     let mut lut_f = vec![0f64; nl + 1];
+    // binary phase windows already counted
+    let mut windows: std::collections::BTreeSet<(u32, u32)> = Default::default();
     for (i, &taken) in absorbed.iter().enumerate() {
         if !e.live(i) {
             continue;
@@ -475,22 +480,20 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
             }
             Op::Phase { n: np, .. } => {
                 if f.konst.is_none() {
-                    // bit b is the OR of the taps whose phase has bit b set; for many phases
-                    // ABC shares partial ORs between the bits (about 0.45 LUT per tap)
-                    let need = e.need[i];
-                    let mut per_bit = 0u64;
-                    for b in 0..w {
-                        if need >> b & 1 == 1 {
-                            let p = 1u32 << b;
-                            // phases 0..np with bit b set
-                            let k = (*np / (2 * p)) * p + (*np % (2 * p)).saturating_sub(p);
-                            per_bit += or_luts(k as u64);
-                        }
-                    }
-                    let shared = (PHASE_TAP * *np as f64).ceil() + need.count_ones() as f64;
-                    let v = (per_bit as f64).min(shared);
-                    lut_f[li] += v;
+                    lut_f[li] += phase_luts(*np, e.need[i] & mask(w));
                 }
+            }
+            Op::Mux { cases, .. } if dp.mux_window(petgraph::graph::NodeIndex::new(i)).is_some() => {
+                if f.konst.is_some() {
+                    continue;
+                }
+                let (base, np) = dp.mux_window(petgraph::graph::NodeIndex::new(i)).unwrap();
+                // the binary phase, once per window (the full width: every bit selects)
+                if windows.insert((base, np)) {
+                    let bits = 32 - (np - 1).leading_zeros();
+                    lut_f[li] += phase_luts(np, mask(bits));
+                }
+                lut_f[li] += window_mux_luts(&e, i, cases, base, np);
             }
             Op::Mux { cases, default } => {
                 if f.konst.is_some() {
@@ -949,6 +952,62 @@ fn select_inputs(taps: usize) -> u64 {
 /// the data bits that vary (constant one bits add their select, constant zero bits nothing),
 /// which ABC maps at about 1.6 times the LUT6 lower bound `(inputs − 1)/5`. The top bits where
 /// every source is a copy of its sign are one function.
+/// LUTs of a binary phase over `np` taps, the bits in `need`: bit b is the OR of the taps
+/// whose phase has bit b set; for many phases ABC shares partial ORs between the bits (about
+/// 0.45 LUT per tap).
+fn phase_luts(np: u32, need: u128) -> f64 {
+    let mut per_bit = 0u64;
+    for b in 0..(128 - need.leading_zeros()) {
+        if need >> b & 1 == 1 && b < 32 {
+            let p = 1u64 << b;
+            let np = np as u64;
+            // phases 0..np with bit b set
+            let k = (np / (2 * p)) * p + (np % (2 * p)).saturating_sub(p);
+            per_bit += or_luts(k);
+        }
+    }
+    let shared = (PHASE_TAP * np as f64).ceil() + need.count_ones() as f64;
+    (per_bit as f64).min(shared)
+}
+
+/// LUTs of a mux read from a table by a binary phase (`Datapath::mux_window`): per output bit
+/// a mux tree over the table entries whose source has a varying or one bit there, about one
+/// LUT6 (a 4:1 mux) per `MUX_TREE` entries.
+fn window_mux_luts(
+    e: &Est,
+    i: usize,
+    cases: &[(Vec<u32>, crate::hw::NodeId)],
+    _base: u32,
+    _np: u32,
+) -> f64 {
+    let w = e.w(i);
+    let need = e.need[i] & mask(w);
+    let mut luts = 0.0;
+    for bit in 0..w {
+        if need >> bit & 1 == 0 {
+            continue;
+        }
+        let mut entries = 0u64;
+        for (ts, s) in cases {
+            let f = e.facts[s.index()];
+            let on = match f.konst {
+                Some(v) => (wrap(v, w) >> bit.min(127)) & 1 == 1,
+                None => {
+                    let sig = f.sig.min(e.w(s.index())).max(1);
+                    !(bit < f.lz || (e.zero_top(s.index()) && bit >= sig))
+                }
+            };
+            if on {
+                entries += ts.len() as u64;
+            }
+        }
+        if entries >= 1 {
+            luts += (entries as f64 / MUX_TREE).max(1.0);
+        }
+    }
+    luts
+}
+
 fn mux_luts(
     e: &Est,
     i: usize,

@@ -26,6 +26,8 @@ struct E<'a> {
     add_module: bool,
     /// some adder has three operands (the ternary adder module is written)
     add3_module: bool,
+    /// the binary phase wires of windowed muxes, by (base, n)
+    phases: BTreeMap<(u32, u32), String>,
 }
 
 fn mask(w: u32) -> u128 {
@@ -74,6 +76,29 @@ impl<'a> E<'a> {
             };
             format!("$signed({{{fill}, {nm}}})")
         }
+    }
+    /// The binary phase over taps [base, base + n): p when tap base + p is high, else 0.
+    fn phase_wire(&mut self, base: u32, n: u32) -> String {
+        if let Some(w) = self.phases.get(&(base, n)) {
+            return w.clone();
+        }
+        let name = format!("n_ph{base}_{n}");
+        let w = (32 - (n - 1).leading_zeros()).max(1);
+        let bits: Vec<String> = (0..w)
+            .rev()
+            .map(|b| {
+                let ts: Vec<u32> = (0..n).filter(|p| p >> b & 1 == 1).map(|p| base + p).collect();
+                if ts.is_empty() {
+                    "1'b0".to_string()
+                } else {
+                    self.taps(&ts)
+                }
+            })
+            .collect();
+        self.lines
+            .push(format!("wire [{}:0] {name} = {{{}}};", w - 1, bits.join(", ")));
+        self.phases.insert((base, n), name.clone());
+        name
     }
     fn tap(&self, t: u32) -> String {
         if t == 0 {
@@ -279,6 +304,31 @@ impl<'a> E<'a> {
                     .collect();
                 self.lines
                     .push(format!("wire {d} = {{{}}};", bits.join(", ")));
+            }
+            Op::Mux { cases, .. } if dp.mux_window(n).is_some() => {
+                let (base, len) = dp.mux_window(n).unwrap();
+                let ph = self.phase_wire(base, len);
+                let mut table = vec![None; len as usize];
+                for (ts, s) in cases {
+                    for &t in ts {
+                        table[(t - base) as usize] = Some(*s);
+                    }
+                }
+                // the table as one vector, entry p at bits [p·w +: w], read at the phase
+                let mut parts = Vec::new();
+                for e in table.iter().rev() {
+                    parts.push(match e {
+                        Some(s) => self.ext(*s, w),
+                        None => lit(0, w),
+                    });
+                }
+                self.lines.push(format!(
+                    "wire [{}:0] {nm}_tab = {{{}}};",
+                    len * w - 1,
+                    parts.join(", ")
+                ));
+                self.lines
+                    .push(format!("wire {d} = {nm}_tab[{ph} * {w} +: {w}];"));
             }
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
@@ -693,6 +743,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         groups: BTreeMap::new(),
         add_module: false,
         add3_module: false,
+        phases: BTreeMap::new(),
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {

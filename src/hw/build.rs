@@ -10,6 +10,9 @@ use crate::quant::{self, Format, signed_width, unsigned_width};
 use crate::reference::hard_tanh_clamp;
 use crate::target::Device;
 
+mod chain;
+pub use chain::chainable;
+
 /// How one layer is bound to hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum LayerChoice {
@@ -20,6 +23,16 @@ pub enum LayerChoice {
     Dsp { dsps: usize },
     /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
     Act { lanes: usize, block: bool },
+    /// This dense layer, the table activation after it and the dense layer after that on one
+    /// pool of `dsps` DSP MAC units, the activation through `ports` table read ports (block RAM
+    /// when `block`), the layers overlapping (see `chain`).
+    Chain {
+        dsps: usize,
+        ports: usize,
+        block: bool,
+    },
+    /// Built with the `Chain` two or one layer(s) before.
+    Chained,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -228,6 +241,30 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let mut layer_outputs = Vec::new();
     for (k, (l, choice)) in net.layers.iter().zip(&plan.layers).enumerate() {
         let need = &needed[k + 1];
+        if let LayerChoice::Chain { dsps, ports, block } = *choice {
+            if !matches!(plan.layers.get(k + 1..k + 3), Some([LayerChoice::Chained, LayerChoice::Chained])) {
+                return Err(Error::new(
+                    ErrorKind::Hardware,
+                    "internal: a DSP chain must be followed by its two layers",
+                ));
+            }
+            for (out, lp) in chain::dense_chain(&mut b, net, k, &cur, start, dsps, ports, block, &needed)? {
+                start = lp.start_cycle + lp.latency;
+                plans.push(lp);
+                layer_outputs.push(out.clone());
+                cur = out;
+            }
+            continue;
+        }
+        if *choice == LayerChoice::Chained {
+            if plans.len() > k {
+                continue;
+            }
+            return Err(Error::new(
+                ErrorKind::Hardware,
+                format!("internal: {} is chained to no DSP chain", l.label()),
+            ));
+        }
         let (out, lp) = match (&l.kind, choice) {
             (LayerKind::Dense(d), LayerChoice::Lut { ternary }) => {
                 b.ternary = *ternary && b.dev.ternary;
@@ -1521,26 +1558,21 @@ fn dense_dsp(
     ))
 }
 
-fn act(
+/// The ROM of a table (or exact-function) activation over the inputs `x` that can occur, and
+/// how its address is formed from an input; None for element-wise logic.
+#[allow(clippy::type_complexity)]
+fn act_rom(
     b: &mut Builder,
     l: &Layer,
+    a: &crate::model::Activation,
     x: &[NodeId],
-    o: u32,
-    lanes: usize,
-    block: bool,
     need: &[bool],
-) -> Result<(Vec<NodeId>, LayerPlan)> {
-    let LayerKind::Act(a) = &l.kind else {
-        unreachable!()
-    };
+) -> Result<Option<(Vec<i128>, IndexFn)>> {
     let li = l.index;
-    let n = l.n_in;
     let fx = l.in_fmt.frac();
     let out = a.out;
     // element-wise logic (relu, hard_tanh, linear): clamp + cast, one register
-    let rom_data: Option<(Vec<i128>, Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>)> = match &a
-        .func
-    {
+    Ok(match &a.func {
         ActFunc::Table(t) => {
             let log2n = t.size.trailing_zeros() as i32;
             let shift = log2n - 1 - t.range_log2 - fx;
@@ -1614,7 +1646,29 @@ fn act(
             ))
         }
         _ => None,
+    })
+}
+
+/// Builds the ROM address of an activation from its input (cycle given).
+type IndexFn = Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>;
+
+fn act(
+    b: &mut Builder,
+    l: &Layer,
+    x: &[NodeId],
+    o: u32,
+    lanes: usize,
+    block: bool,
+    need: &[bool],
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let LayerKind::Act(a) = &l.kind else {
+        unreachable!()
     };
+    let li = l.index;
+    let n = l.n_in;
+    let fx = l.in_fmt.frac();
+    let out = a.out;
+    let rom_data = act_rom(b, l, a, x, need)?;
     let Some((data, index)) = rom_data else {
         let mut outs = Vec::new();
         for (e, &s) in x.iter().enumerate() {

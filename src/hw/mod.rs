@@ -224,6 +224,37 @@ impl Datapath {
     }
 }
 
+/// Muxes with at least this many select taps are candidates for a binary phase select.
+pub const MUX_BINARY_MIN: usize = 8;
+
+impl Datapath {
+    /// The phase window `(base, n)` of a one-hot mux the RTL selects by a binary phase instead
+    /// of one AND-OR per case: the number p of the high tap `base + p` (0 ≤ p < n) indexes a
+    /// table of the sources (zero where the mux has no case). Index 0 is the tap before the
+    /// mux's first one, so "no tap high" and "tap base high" both give 0 and need no gating.
+    /// This holds when at most one tap of [base + 1, base + n) is high at a time, i.e. the
+    /// window is no longer than II (vectors are at least II cycles apart; the tap `base` of one
+    /// vector may be high together with the last tap of the one before, whose number wins
+    /// because p = 0 has no bits). Only muxes without a default, with at least
+    /// `MUX_BINARY_MIN` taps filling at least a quarter of the window.
+    pub fn mux_window(&self, n: NodeId) -> Option<(u32, u32)> {
+        let Op::Mux {
+            cases,
+            default: None,
+        } = &self.graph[n].op
+        else {
+            return None;
+        };
+        let taps = cases.iter().map(|c| c.0.len()).sum::<usize>();
+        let lo = cases.iter().flat_map(|c| c.0.iter()).min().copied()?;
+        let hi = cases.iter().flat_map(|c| c.0.iter()).max().copied()?;
+        if taps < MUX_BINARY_MIN || lo == 0 || hi - lo + 1 > self.ii || 4 * taps < (hi - lo + 2) as usize {
+            return None;
+        }
+        Some((lo - 1, hi - lo + 2))
+    }
+}
+
 /// A two- or three-operand adder the emitter writes as an instance of the design's adder module
 /// (kept as its own hierarchy so synthesis builds it on one carry chain instead of merging adder
 /// trees into carry-save sums): `s = (a + b) mod 2^w`, `(a − b)`, `(a + b + c)` or

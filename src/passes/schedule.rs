@@ -94,6 +94,8 @@ pub struct Options {
 #[derive(Debug, Clone)]
 struct Cand {
     choice: LayerChoice,
+    /// layers the choice builds (3 for a DSP chain)
+    span: usize,
     res: Resources,
     latency: u32,
     reuse: u32,
@@ -116,6 +118,11 @@ fn describe(c: &LayerChoice, reuse: u32) -> String {
             "{lanes} lane(s), {} ROM, R={reuse}",
             if *block { "block" } else { "distributed" }
         ),
+        LayerChoice::Chain { dsps, ports, block } => format!(
+            "{dsps} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {ports} {} ROM port(s), overlapped; R={reuse}",
+            if *block { "block" } else { "distributed" }
+        ),
+        LayerChoice::Chained => "on the DSP chain of an earlier layer".into(),
     }
 }
 
@@ -150,11 +157,7 @@ fn choices(
             let working = (0..d.units())
                 .filter(|&j| d.w.iter().any(|r| r[j] != 0))
                 .count();
-            let fits_dsp = l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_a
-                && d.w_fmt.bits <= dev.dsp_b
-                || l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_b
-                    && d.w_fmt.bits <= dev.dsp_a;
-            if working > 0 && fits_dsp && dev.t_dsp + dev.t_reg + dev.t_lut <= period {
+            if working > 0 && dsp_ok(net, k, dev, period) {
                 // DSP counts in steps of about 10%, and every count up to 32: fine enough to
                 // use a DSP budget well
                 // up to four DSPs per unit (a unit's partial sums are added at the end), at
@@ -209,6 +212,64 @@ fn choices(
     v
 }
 
+/// Whether dense layer k's products fit a DSP slice at this clock.
+fn dsp_ok(net: &Network, k: usize, dev: &Device, period: f64) -> bool {
+    let l = &net.layers[k];
+    let LayerKind::Dense(d) = &l.kind else {
+        return false;
+    };
+    let fits = l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_a && d.w_fmt.bits <= dev.dsp_b
+        || l.in_fmt.bits + (!l.in_fmt.signed) as u32 <= dev.dsp_b && d.w_fmt.bits <= dev.dsp_a;
+    fits && dev.t_dsp + dev.t_reg + dev.t_lut <= period
+}
+
+/// The DSP-chain options of layers k..k+2: DSP counts (every count up to 32, steps of about
+/// 10% above) and table read ports (powers of two, block RAM or LUT ROM).
+fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoice> {
+    let nz = |l: &crate::model::Layer| match &l.kind {
+        LayerKind::Dense(d) => d.w.iter().flatten().filter(|w| **w != 0).count(),
+        _ => 0,
+    };
+    let total = nz(&net.layers[k]) + nz(&net.layers[k + 2]);
+    let la = &net.layers[k + 1];
+    let big = match &la.kind {
+        LayerKind::Act(a) => match &a.func {
+            ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
+            _ => true,
+        },
+        _ => false,
+    };
+    let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period;
+    let most = total.min(dev.dsp as usize).max(1);
+    let mut counts = Vec::new();
+    let mut p = most;
+    while p > 32 {
+        counts.push(p);
+        p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
+    }
+    counts.extend((1..=most.min(32)).rev());
+    let mut v = Vec::new();
+    for &dsps in &counts {
+        let mut ports = 1;
+        while ports <= la.n_in.max(1) {
+            v.push(LayerChoice::Chain {
+                dsps,
+                ports,
+                block: false,
+            });
+            if bram_ok {
+                v.push(LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block: true,
+                });
+            }
+            ports *= 2;
+        }
+    }
+    v
+}
+
 fn base_plan(net: &Network) -> Plan {
     Plan {
         layers: net
@@ -257,6 +318,7 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             let lp = &dp.layers[k];
             v.push(Cand {
                 choice: c,
+                span: 1,
                 res: per[k],
                 latency: lp.latency,
                 reuse: lp.reuse,
@@ -264,6 +326,35 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             });
         }
         cands.push(v);
+    }
+    // dense, table activation, dense on one DSP pool
+    for k in 0..nl {
+        if !crate::hw::build::chainable(net, k)
+            || !dsp_ok(net, k, dev, period)
+            || !dsp_ok(net, k + 2, dev, period)
+        {
+            continue;
+        }
+        for c in chain_choices(net, k, dev, period) {
+            let mut p = base.clone();
+            p.layers[k] = c;
+            p.layers[k + 1] = LayerChoice::Chained;
+            p.layers[k + 2] = LayerChoice::Chained;
+            let dp = build(net, &p, dev, opts.clock_mhz)?;
+            let (_, per) = estimate(&dp, dev);
+            let mut res = per[k];
+            res.add(&per[k + 1]);
+            res.add(&per[k + 2]);
+            let (l0, l2) = (&dp.layers[k], &dp.layers[k + 2]);
+            cands[k].push(Cand {
+                choice: c,
+                span: 3,
+                res,
+                latency: l2.start_cycle + l2.latency - l0.start_cycle,
+                reuse: l0.reuse,
+                desc: describe(&c, l0.reuse),
+            });
+        }
     }
     Ok(Candidates { cands, top })
 }
@@ -323,12 +414,24 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
         layers: sel
             .iter()
             .enumerate()
-            .map(|(k, &i)| cands[k][i].choice)
+            .map(|(k, &i)| {
+                if i == usize::MAX {
+                    LayerChoice::Chained
+                } else {
+                    cands[k][i].choice
+                }
+            })
             .collect(),
     };
     let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
     let mut reasons = Vec::new();
     for (k, &i) in sel.iter().enumerate() {
+        if i == usize::MAX {
+            let why = "on the DSP chain of an earlier layer".to_string();
+            reasons.push(format!("{}: {why}", net.layers[k].name));
+            dp.layers[k].reason = why;
+            continue;
+        }
         let c = &cands[k][i];
         let fastest = cands[k]
             .iter()
@@ -391,6 +494,7 @@ fn search(
         let ii = pick
             .iter()
             .enumerate()
+            .filter(|(_, j)| **j != usize::MAX)
             .map(|(i, &j)| c[i][j].reuse)
             .max()
             .unwrap_or(1) as f64;
@@ -422,9 +526,12 @@ fn search(
             }
         }
         pick[k] = i;
+        for p in pick.iter_mut().take(k + cand.span).skip(k + 1) {
+            *p = usize::MAX;
+        }
         search(
             c,
-            k + 1,
+            k + cand.span,
             pick,
             r,
             lat + cand.latency,

@@ -1,0 +1,683 @@
+//! Two dense layers and the table activation between them on one pool of DSP48 MAC units.
+//!
+//! Every DSP runs one program: first its share of the first layer's products, then, on the same
+//! multiplier and accumulator, its share of the second layer's. The activation does not wait
+//! for the whole first layer: each unit's result goes through one of a few table read ports as
+//! soon as its last product is in, and the second layer's programs read each input only once
+//! its table value is out (inputs ordered by the time they are ready, an idle phase where none
+//! is). The layers overlap, and the DSPs are busy from the first layer's first product to the
+//! second layer's last.
+
+use super::*;
+
+/// One phase of a DSP program: (layer of the pair (0 or 1), unit, input, weight).
+type Slot = (usize, usize, usize, i128);
+
+/// A run of one unit's products on one DSP.
+#[derive(Clone, Copy)]
+struct Seg {
+    dsp: usize,
+    first: u32,
+    last: u32,
+    /// the run that starts the unit's sum (its accumulator starts at the bias)
+    bias: bool,
+}
+
+/// The cycle at which a unit's result is valid (from then on, until the next vector's) given
+/// its runs: one run is registered after its last product; split units add their partial sums.
+fn ready_of(o: u32, segs: &[Seg]) -> u32 {
+    let t = segs.iter().map(|s| o + s.last + 3).max().unwrap_or(o);
+    if segs.len() > 1 { t + 1 } else { t }
+}
+
+/// Whether layers k, k+1, k+2 of `net` can share one DSP pool: dense, table activation, dense,
+/// with automatic accumulators whose products are aligned alike.
+pub fn chainable(net: &Network, k: usize) -> bool {
+    let (Some(l1), Some(la), Some(l2)) =
+        (net.layers.get(k), net.layers.get(k + 1), net.layers.get(k + 2))
+    else {
+        return false;
+    };
+    let (LayerKind::Dense(d1), LayerKind::Act(a), LayerKind::Dense(d2)) =
+        (&l1.kind, &la.kind, &l2.kind)
+    else {
+        return false;
+    };
+    d1.acc_auto
+        && d2.acc_auto
+        && matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
+        && unit_arith(l1, d1).prod_shift == unit_arith(l2, d2).prod_shift
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn dense_chain(
+    b: &mut Builder,
+    net: &Network,
+    k: usize,
+    x: &[NodeId],
+    o: u32,
+    dsps: usize,
+    ports: usize,
+    block: bool,
+    needed: &[Vec<bool>],
+) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
+    if !chainable(net, k) {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            format!(
+                "internal: layers {k}..{} cannot share DSPs",
+                k + 2
+            ),
+        ));
+    }
+    let (l1, la, l2) = (&net.layers[k], &net.layers[k + 1], &net.layers[k + 2]);
+    let (LayerKind::Dense(d1), LayerKind::Act(act), LayerKind::Dense(d2)) =
+        (&l1.kind, &la.kind, &l2.kind)
+    else {
+        unreachable!()
+    };
+    let (need1, need2) = (&needed[k + 1], &needed[k + 3]);
+    let ds = [d1, d2];
+    let ls = [l1, l2];
+    let uas = [unit_arith(l1, d1), unit_arith(l2, d2)];
+    let prod_shift = uas[0].prod_shift;
+    let (li1, lia, li2) = (l1.index, la.index, l2.index);
+    // every unit's non-zero products
+    let ops_of = |d: &Dense, need: &[bool]| -> Vec<Vec<(usize, i128)>> {
+        (0..d.units())
+            .map(|j| {
+                if !need[j] {
+                    return vec![];
+                }
+                d.w.iter()
+                    .enumerate()
+                    .filter(|(_, r)| r[j] != 0)
+                    .map(|(i, r)| (i, r[j]))
+                    .collect()
+            })
+            .collect()
+    };
+    let ops1 = ops_of(d1, need1);
+    let ops2 = ops_of(d2, need2);
+    let nz1: usize = ops1.iter().map(|v| v.len()).sum();
+    let nz2: usize = ops2.iter().map(|v| v.len()).sum();
+    let working = ops1.iter().chain(&ops2).filter(|v| !v.is_empty()).count();
+    let p = dsps.clamp(1, (nz1 + nz2).max(1)).min(working.max(1) * 4);
+
+    // ---- the first layer: equal shares, units longest first, split where a share ends ----
+    let mut progs: Vec<Vec<Option<Slot>>> = vec![vec![]; p];
+    let mut segs: [Vec<Vec<Seg>>; 2] = [vec![vec![]; d1.units()], vec![vec![]; d2.units()]];
+    let mut order1: Vec<usize> = (0..d1.units()).filter(|&j| !ops1[j].is_empty()).collect();
+    order1.sort_by_key(|&j| (std::cmp::Reverse(ops1[j].len()), j));
+    let share1 = nz1.div_ceil(p).max(1);
+    {
+        let mut dsp = 0usize;
+        for &j in &order1 {
+            let mut at = 0;
+            while at < ops1[j].len() {
+                if progs[dsp].len() >= share1 && dsp + 1 < p {
+                    dsp += 1;
+                }
+                let room = share1.saturating_sub(progs[dsp].len()).max(1);
+                let n = (ops1[j].len() - at).min(if dsp + 1 == p { usize::MAX } else { room });
+                let first = progs[dsp].len() as u32;
+                for &(i, w) in &ops1[j][at..at + n] {
+                    progs[dsp].push(Some((0, j, i, w)));
+                }
+                segs[0][j].push(Seg {
+                    dsp,
+                    first,
+                    last: progs[dsp].len() as u32 - 1,
+                    bias: at == 0,
+                });
+                at += n;
+            }
+        }
+    }
+    let ready1: Vec<u32> = (0..d1.units())
+        .map(|j| ready_of(o, &segs[0][j]))
+        .collect();
+
+    // ---- the activation: each result through the first free read port once it is ready ----
+    let live_a: Vec<usize> = (0..la.n_in).filter(|&e| needed[k + 2][e]).collect();
+    let q = ports.clamp(1, live_a.len().max(1));
+    let mut by_ready = live_a.clone();
+    by_ready.sort_by_key(|&e| (ready1[e], e));
+    let mut port_free = vec![0u32; q];
+    // per port: (element, read tap) in time order
+    let mut port_elems: Vec<Vec<(usize, u32)>> = vec![vec![]; q];
+    for &e in &by_ready {
+        let (pq, s) = (0..q)
+            .map(|pq| (pq, port_free[pq].max(ready1[e])))
+            .min_by_key(|&(pq, s)| (s, pq))
+            .unwrap();
+        port_free[pq] = s + 1;
+        port_elems[pq].push((e, s));
+    }
+    let mut ready2 = vec![o; la.n_in];
+    for pe in &port_elems {
+        for (n, &(e, s)) in pe.iter().enumerate() {
+            ready2[e] = if n + 1 == pe.len() { s + 1 } else { s + 2 };
+        }
+    }
+
+    // ---- the second layer: on the DSP that is free first, the unit that waits least ----
+    let total = nz1 + nz2;
+    let share = total.div_ceil(p).max(1);
+    let mut rem: Vec<Vec<(usize, i128)>> = ops2
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            v.sort_by_key(|&(i, _)| (ready2[i], i));
+            v
+        })
+        .collect();
+    let mut started = vec![false; d2.units()];
+    loop {
+        let left: Vec<usize> = (0..d2.units()).filter(|&j| !rem[j].is_empty()).collect();
+        if left.is_empty() {
+            break;
+        }
+        let dsp = (0..p).min_by_key(|&d| (progs[d].len(), d)).unwrap();
+        let t0 = progs[dsp].len() as u32;
+        let room = share.saturating_sub(progs[dsp].len());
+        // phases needed to place the first `n` products of unit j from phase t0
+        let place = |j: usize, n: usize| -> u32 {
+            let mut t = t0;
+            for &(i, _) in &rem[j][..n] {
+                t = t.max(ready2[i].saturating_sub(o));
+                t += 1;
+            }
+            t - t0
+        };
+        let pick = left
+            .iter()
+            .copied()
+            .min_by_key(|&j| {
+                let n = if room == 0 {
+                    rem[j].len()
+                } else {
+                    rem[j].len().min(room)
+                };
+                let idle = place(j, n) - n as u32;
+                (idle, std::cmp::Reverse(rem[j].len()), j)
+            })
+            .unwrap();
+        let n = if room == 0 {
+            rem[pick].len()
+        } else {
+            rem[pick].len().min(room)
+        };
+        let first = {
+            let (i, _) = rem[pick][0];
+            let t = t0.max(ready2[i].saturating_sub(o));
+            while (progs[dsp].len() as u32) < t {
+                progs[dsp].push(None);
+            }
+            t
+        };
+        for &(i, w) in &rem[pick][..n] {
+            let t = (progs[dsp].len() as u32).max(ready2[i].saturating_sub(o));
+            while (progs[dsp].len() as u32) < t {
+                progs[dsp].push(None);
+            }
+            progs[dsp].push(Some((1, pick, i, w)));
+        }
+        segs[1][pick].push(Seg {
+            dsp,
+            first,
+            last: progs[dsp].len() as u32 - 1,
+            bias: !started[pick],
+        });
+        started[pick] = true;
+        rem[pick].drain(..n);
+    }
+    let nph = progs.iter().map(|p| p.len()).max().unwrap_or(1).max(1) as u32;
+    for pr in &mut progs {
+        pr.resize(nph as usize, None);
+    }
+
+    // ---- intervals ----
+    let x1iv = |b: &Builder, i: usize| b.ivl(x[i]);
+    let table = act_rom_iv(act);
+    let xiv_all = {
+        let mut lo = 0i128;
+        let mut hi = 0i128;
+        for pr in &progs {
+            for s in pr.iter().flatten() {
+                let v = if s.0 == 0 { x1iv(b, s.2) } else { table };
+                lo = lo.min(v.0);
+                hi = hi.max(v.1);
+            }
+        }
+        (lo, hi)
+    };
+    let bias_of = |li: usize, j: usize| -> i128 {
+        let d = ds[li];
+        quant::align(d.bias_raw(j), d.b_fmt.frac(), uas[li].f).expect("validated")
+    };
+    // exact interval of a run of products (plus the bias)
+    let run_iv = |b: &Builder, li: usize, j: usize, ops: &[(usize, i128)], bias: bool| -> Iv {
+        let bv = if bias { bias_of(li, j) } else { 0 };
+        let (mut lo, mut hi) = (bv, bv);
+        for &(i, w) in ops {
+            let v = if li == 0 { x1iv(b, i) } else { table };
+            let (p0, p1) = ((w * v.0) << prod_shift, (w * v.1) << prod_shift);
+            lo += p0.min(p1);
+            hi += p0.max(p1);
+        }
+        (lo, hi)
+    };
+    let all_ops = [&ops1, &ops2];
+
+    // ---- the DSPs ----
+    let phase = b.add(
+        Op::Phase { base: o, n: nph },
+        (0, nph as i128 - 1),
+        false,
+        Some(li1),
+        o,
+        format!("{}_phase", l1.name),
+    );
+    let mut xms = Vec::with_capacity(p);
+    let mut accs = Vec::with_capacity(p);
+    let mut casts = Vec::with_capacity(p);
+    for (dk, prog) in progs.iter().enumerate() {
+        let label = format!("{}_{}_d{dk}", l1.name, l2.name);
+        let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
+        for (ph, s) in prog.iter().enumerate() {
+            if let Some((0, _, i, _)) = s {
+                let t = o + ph as u32;
+                match xcases.iter_mut().find(|c| c.1 == x[*i]) {
+                    Some(c) => c.0.push(t),
+                    None => xcases.push((vec![t], x[*i])),
+                }
+            }
+        }
+        let xw = signed_width(xiv_all.0, xiv_all.1);
+        let xm = b.add_unique(
+            Op::Mux {
+                cases: xcases,
+                default: None,
+            },
+            xiv_all,
+            xw,
+            true,
+            Some(li1),
+            o,
+            format!("{label}_xm"),
+        );
+        let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
+        let wdata: Vec<i128> = prog.iter().map(|s| s.map(|s| s.3).unwrap_or(0)).collect();
+        let wiv = wdata
+            .iter()
+            .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
+        let wr = b.add(
+            Op::Rom {
+                addr: phase,
+                data: wdata,
+                en: None,
+                style: RomStyle::Distributed,
+                group: None,
+            },
+            wiv,
+            true,
+            Some(li1),
+            o + 1,
+            format!("{label}_wr"),
+        );
+        let piv = {
+            let c = [
+                xiv_all.0 * wiv.0,
+                xiv_all.0 * wiv.1,
+                xiv_all.1 * wiv.0,
+                xiv_all.1 * wiv.1,
+            ];
+            (*c.iter().min().unwrap(), *c.iter().max().unwrap())
+        };
+        let prod = b.add(
+            Op::Mul { a: xr, b: wr },
+            piv,
+            true,
+            Some(li1),
+            o + 1,
+            format!("{label}_m"),
+        );
+        // the accumulator holds every run's partial sum and every split unit's full sum
+        let (mut lo, mut hi) = (0i128, 0i128);
+        for li in 0..2 {
+            for (j, ss) in segs[li].iter().enumerate() {
+                for s in ss.iter().filter(|s| s.dsp == dk) {
+                    let r = run_iv(b, li, j, &run_ops(li, j, &progs, s), s.bias);
+                    lo = lo.min(r.0);
+                    hi = hi.max(r.1);
+                    if ss.len() > 1 {
+                        let f = run_iv(b, li, j, &all_ops[li][j], true);
+                        lo = lo.min(f.0);
+                        hi = hi.max(f.1);
+                    }
+                }
+            }
+        }
+        let acc_w = signed_width(lo, hi);
+        let acc_iv = (quant::min_signed(acc_w), quant::max_signed(acc_w));
+        // feedback: the bias (or zero) at a run's first phase, else the running sum
+        let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
+        for li in 0..2 {
+            for (j, ss) in segs[li].iter().enumerate() {
+                for s in ss.iter().filter(|s| s.dsp == dk) {
+                    let bv = if s.bias { bias_of(li, j) } else { 0 };
+                    let c = b.konst(bv, Some(ls[li].index), format!("{label}_b{li}_{j}"));
+                    let t = o + s.first + 1;
+                    match bcases.iter_mut().find(|c2| c2.1 == c) {
+                        Some(c2) => c2.0.push(t),
+                        None => bcases.push((vec![t], c)),
+                    }
+                }
+            }
+        }
+        let fb = b.add_unique(
+            Op::Mux {
+                cases: bcases,
+                default: None,
+            },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li1),
+            o + 1,
+            format!("{label}_fb"),
+        );
+        let sum = b.add_unique(
+            Op::Add {
+                terms: vec![
+                    Term {
+                        src: prod,
+                        shift: prod_shift,
+                        neg: false,
+                    },
+                    Term {
+                        src: fb,
+                        shift: 0,
+                        neg: false,
+                    },
+                ],
+            },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li1),
+            o + 1,
+            format!("{label}_s"),
+        );
+        let acc = b.add_unique(
+            Op::Reg { src: sum, en: None },
+            acc_iv,
+            acc_w,
+            true,
+            Some(li1),
+            o + 2,
+            format!("{label}_acc"),
+        );
+        if let Op::Mux { default, .. } = &mut b.g[fb].op {
+            *default = Some(acc);
+        }
+        b.g.add_edge(acc, fb, ());
+        let c1 = b.cast(acc, uas[0].f, d1.result, li1, format!("{label}_r1"));
+        let c2 = b.cast(acc, uas[1].f, d2.result, li2, format!("{label}_r2"));
+        xms.push(xm);
+        accs.push(acc);
+        casts.push([c1, c2]);
+    }
+
+    // ---- each layer's results, registered when their last product is in ----
+    let results = |b: &mut Builder, li: usize| -> Vec<NodeId> {
+        let (l, d) = (ls[li], ds[li]);
+        let need = if li == 0 { need1 } else { need2 };
+        (0..d.units())
+            .map(|j| {
+                let ss = &segs[li][j];
+                let name = format!("{}_y{j}", l.name);
+                if ss.is_empty() {
+                    if !need[j] {
+                        return unused(b, l.index, name);
+                    }
+                    let v = quant::cast(bias_of(li, j), uas[li].f, &d.result);
+                    return b.add_w(
+                        Op::Const { value: v },
+                        (v, v),
+                        d.result.bits,
+                        d.result.signed,
+                        Some(l.index),
+                        o,
+                        format!("{name}_const"),
+                    );
+                }
+                if ss.len() == 1 {
+                    let s = ss[0];
+                    return b.reg(
+                        casts[s.dsp][li],
+                        Some(vec![o + s.last + 2]),
+                        o + s.last + 3,
+                        name,
+                    );
+                }
+                let t = ss.iter().map(|s| o + s.last + 3).max().unwrap();
+                let terms: Vec<Term> = ss
+                    .iter()
+                    .enumerate()
+                    .map(|(n, s)| Term {
+                        src: b.reg(
+                            accs[s.dsp],
+                            Some(vec![o + s.last + 2]),
+                            o + s.last + 3,
+                            format!("{}_u{j}_ps{n}", l.name),
+                        ),
+                        shift: 0,
+                        neg: false,
+                    })
+                    .collect();
+                let iv = run_iv(b, li, j, &all_ops[li][j], true);
+                let sum = b.add(
+                    Op::Add { terms },
+                    iv,
+                    true,
+                    Some(l.index),
+                    t,
+                    format!("{}_u{j}_sum", l.name),
+                );
+                let c = b.cast(sum, uas[li].f, d.result, l.index, format!("{}_u{j}_r", l.name));
+                b.reg(c, Some(vec![t]), t + 1, name)
+            })
+            .collect()
+    };
+    let y1 = results(b, 0);
+
+    // ---- the activation's read ports ----
+    let (data, index) = act_rom(b, la, act, &y1, &needed[k + 2])?
+        .expect("chainable: a table activation");
+    let oiv = data
+        .iter()
+        .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+    let out = act.out;
+    let style = if block {
+        RomStyle::Block
+    } else {
+        RomStyle::Distributed
+    };
+    let mut ya: Vec<Option<NodeId>> = vec![None; la.n_in];
+    for (pq, pe) in port_elems.iter().enumerate() {
+        if pe.is_empty() {
+            continue;
+        }
+        let s0 = pe[0].1;
+        let src = if pe.len() == 1 {
+            y1[pe[0].0]
+        } else {
+            let cases: Vec<(Taps, NodeId)> = pe.iter().map(|&(e, s)| (vec![s], y1[e])).collect();
+            let iv = pe.iter().fold((i128::MAX, i128::MIN), |acc, &(e, _)| {
+                let v = b.ivl(y1[e]);
+                (acc.0.min(v.0), acc.1.max(v.1))
+            });
+            b.add(
+                Op::Mux {
+                    cases,
+                    default: None,
+                },
+                (iv.0.min(0), iv.1.max(0)),
+                true,
+                Some(lia),
+                s0,
+                format!("{}_l{pq}_xm", la.name),
+            )
+        };
+        let addr = index(b, src, s0);
+        let rom = b.add_w(
+            Op::Rom {
+                addr,
+                data: data.clone(),
+                en: Some(pe.iter().map(|e| e.1).collect()),
+                style,
+                group: if block {
+                    Some(b.rom_groups + (pq / 2) as u32)
+                } else {
+                    None
+                },
+            },
+            oiv,
+            out.bits,
+            out.signed,
+            Some(lia),
+            s0 + 1,
+            format!("{}_l{pq}_rom", la.name),
+        );
+        for (n, &(e, s)) in pe.iter().enumerate() {
+            ya[e] = Some(if n + 1 == pe.len() {
+                rom
+            } else {
+                b.reg(rom, Some(vec![s + 1]), s + 2, format!("{}_y{e}", la.name))
+            });
+        }
+    }
+    b.rom_groups += q.div_ceil(2) as u32;
+    let ya: Vec<NodeId> = ya
+        .into_iter()
+        .enumerate()
+        .map(|(e, n)| n.unwrap_or_else(|| unused(b, lia, format!("{}_y{e}", la.name))))
+        .collect();
+    if oiv.0 < table.0 || oiv.1 > table.1 {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            format!("internal: {} table outside its format", la.name),
+        ));
+    }
+
+    // ---- the second layer's operands join each DSP's input multiplexer ----
+    for (dk, prog) in progs.iter().enumerate() {
+        let xm = xms[dk];
+        let mut add: Vec<(Taps, NodeId)> = Vec::new();
+        for (ph, s) in prog.iter().enumerate() {
+            if let Some((1, _, i, _)) = s {
+                let t = o + ph as u32;
+                match add.iter_mut().find(|c| c.1 == ya[*i]) {
+                    Some(c) => c.0.push(t),
+                    None => add.push((vec![t], ya[*i])),
+                }
+            }
+        }
+        for (_, src) in &add {
+            b.g.add_edge(*src, xm, ());
+        }
+        if let Op::Mux { cases, .. } = &mut b.g[xm].op {
+            cases.extend(add);
+        }
+    }
+    let y2 = results(b, 1);
+
+    // ---- reports ----
+    let end1 = (0..d1.units())
+        .filter(|&j| !segs[0][j].is_empty())
+        .map(|j| ready1[j])
+        .max()
+        .unwrap_or(o);
+    let enda = live_a.iter().map(|&e| ready2[e]).max().unwrap_or(end1).max(end1);
+    let end2 = (0..d2.units())
+        .filter(|&j| !segs[1][j].is_empty())
+        .map(|j| ready_of(o, &segs[1][j]))
+        .max()
+        .unwrap_or(enda)
+        .max(enda);
+    let first_read = port_elems
+        .iter()
+        .filter_map(|pe| pe.first().map(|e| e.1))
+        .min()
+        .unwrap_or(end1);
+    let last_read = port_elems
+        .iter()
+        .filter_map(|pe| pe.last().map(|e| e.1))
+        .max()
+        .unwrap_or(end1);
+    let first2 = segs[1]
+        .iter()
+        .flatten()
+        .map(|s| o + s.first)
+        .min()
+        .unwrap_or(o);
+    let used = progs.iter().filter(|pr| pr.iter().any(|s| s.is_some())).count() as u32;
+    let mk = |l: &Layer, binding: &str, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
+        index: l.index,
+        name: l.name.clone(),
+        kind: l.type_name().into(),
+        binding: binding.into(),
+        reuse,
+        parallel: par,
+        multipliers: mults,
+        adders: mults,
+        start_cycle: start,
+        latency: end.max(start) - start,
+        stages: 2,
+        out_width: w,
+        reason: String::new(),
+    };
+    let first_read = first_read.min(enda);
+    Ok(vec![
+        (y1, mk(l1, "dsp-mac", nph, used, used, o, end1, d1.result.bits)),
+        (
+            ya,
+            mk(
+                la,
+                if block { "rom-block" } else { "rom-distributed" },
+                last_read + 1 - first_read.min(last_read),
+                q as u32,
+                0,
+                end1.min(first_read),
+                enda,
+                out.bits,
+            ),
+        ),
+        (
+            y2,
+            mk(l2, "dsp-mac", nph, used, used, first2.min(end2), end2, d2.result.bits),
+        ),
+    ])
+}
+
+/// The products of run `s` of unit j (its slots in the DSP program, in order).
+fn run_ops(
+    li: usize,
+    j: usize,
+    progs: &[Vec<Option<Slot>>],
+    s: &Seg,
+) -> Vec<(usize, i128)> {
+    progs[s.dsp][s.first as usize..=s.last as usize]
+        .iter()
+        .flatten()
+        .filter(|x| x.0 == li && x.1 == j)
+        .map(|x| (x.2, x.3))
+        .collect()
+}
+
+/// The interval of a table activation's results: its output format's codes.
+fn act_rom_iv(a: &crate::model::Activation) -> Iv {
+    (a.out.min_raw(), a.out.max_raw())
+}
