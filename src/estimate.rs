@@ -85,9 +85,6 @@ fn rom_comb_addr(entries: usize) -> f64 {
 /// ABC's LUT count for a wide AND-OR (a one-hot multiplexer bit) relative to the LUT6 lower
 /// bound (measured 1.1–2.0 for 2 to 64 sources, 1.6 on average).
 const MUX_ABC: f64 = 1.6;
-/// Table entries per LUT of a binary-select mux tree (a LUT6 is a 4:1 mux; see
-/// `window_mux_luts`).
-const MUX_TREE: f64 = 3.0;
 
 /// LUT6s for an OR (or any symmetric function) of `k` signals: each LUT6 folds in five more.
 fn or_luts(k: u64) -> u64 {
@@ -483,7 +480,9 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
                     lut_f[li] += phase_luts(*np, e.need[i] & mask(w));
                 }
             }
-            Op::Mux { cases, .. } if dp.mux_window(petgraph::graph::NodeIndex::new(i)).is_some() => {
+            Op::Mux { cases, .. }
+                if dp.mux_window(petgraph::graph::NodeIndex::new(i)).is_some() =>
+            {
                 if f.konst.is_some() {
                     continue;
                 }
@@ -970,39 +969,44 @@ fn phase_luts(np: u32, need: u128) -> f64 {
     (per_bit as f64).min(shared)
 }
 
-/// LUTs of a mux read from a table by a binary phase (`Datapath::mux_window`): per output bit
-/// a mux tree over the table entries whose source has a varying or one bit there, about one
-/// LUT6 (a 4:1 mux) per `MUX_TREE` entries.
+/// LUTs of a mux read from a table by a binary phase (`Datapath::mux_window`): per output bit,
+/// four LUT6 (with two MUXF7 and a MUXF8) for each group of 16 entries with a varying or one
+/// bit there, and a mux tree over the groups (a LUT6 per four).
 fn window_mux_luts(
     e: &Est,
     i: usize,
     cases: &[(Vec<u32>, crate::hw::NodeId)],
-    _base: u32,
-    _np: u32,
+    base: u32,
+    np: u32,
 ) -> f64 {
     let w = e.w(i);
     let need = e.need[i] & mask(w);
+    let ng = np.div_ceil(16) as usize;
+    // the group of each case's taps
     let mut luts = 0.0;
     for bit in 0..w {
         if need >> bit & 1 == 0 {
             continue;
         }
-        let mut entries = 0u64;
+        let mut on = vec![false; ng];
         for (ts, s) in cases {
             let f = e.facts[s.index()];
-            let on = match f.konst {
+            let set = match f.konst {
                 Some(v) => (wrap(v, w) >> bit.min(127)) & 1 == 1,
                 None => {
                     let sig = f.sig.min(e.w(s.index())).max(1);
                     !(bit < f.lz || (e.zero_top(s.index()) && bit >= sig))
                 }
             };
-            if on {
-                entries += ts.len() as u64;
+            if set {
+                for &t in ts {
+                    on[((t - base) / 16) as usize] = true;
+                }
             }
         }
-        if entries >= 1 {
-            luts += (entries as f64 / MUX_TREE).max(1.0);
+        luts += 4.0 * on.iter().filter(|&&x| x).count() as f64;
+        if ng > 1 {
+            luts += ((ng - 1) as f64 / 3.0).ceil();
         }
     }
     luts

@@ -321,3 +321,77 @@ fn ternary_adder_primitives_equal_the_expression() {
     assert_ne!(broken, text, "the LUT function moved; update this test");
     assert!(ternary_mismatches(tmp.path(), &module, &broken) > 0);
 }
+
+/// Runs the 16:1 mux module of `text` as synthesis sees it (SYNTHESIS defined: LUT6, MUXF7 and
+/// MUXF8 primitives, simulated with Yosys' 7-series cell models) against `d[s * W +: W]` on
+/// 4 000 random tables at 1, 5 and 16 bits, every select. Returns the number of wrong reads.
+fn mux16_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
+    let cells = Path::new("/usr/share/yosys/xilinx/cells_sim.v");
+    assert!(cells.exists(), "Yosys' 7-series cell models are missing");
+    std::fs::write(dir.join("mux16.v"), text).unwrap();
+    let widths = [1u32, 5, 16];
+    let mut tb = String::from("module tb;\n  integer i, k, bad;\n  reg [3:0] s;\n");
+    for w in widths {
+        tb += &format!(
+            "  reg [{m}:0] d{w}; wire [{y}:0] y{w};\n  {module} #(.W({w})) u{w} (.s(s), .d(d{w}), .y(y{w}));\n",
+            m = 16 * w - 1,
+            y = w - 1
+        );
+    }
+    tb += "  initial begin\n    bad = 0;\n    for (i = 0; i < 4000; i = i + 1) begin\n";
+    for w in widths {
+        tb += &format!(
+            "      for (k = 0; k < {}; k = k + 1) d{w}[32 * k +: 32] = $random;\n",
+            (16 * w).div_ceil(32)
+        );
+    }
+    tb += "      s = i;\n      #1;\n";
+    for w in widths {
+        tb += &format!("      if (y{w} !== d{w}[s * {w} +: {w}]) bad = bad + 1;\n");
+    }
+    tb += "    end\n    $display(\"bad=%0d\", bad);\n    $finish;\n  end\nendmodule\n";
+    std::fs::write(dir.join("tb.v"), tb).unwrap();
+    let out = Command::new("iverilog")
+        .args(["-DSYNTHESIS", "-o"])
+        .arg(dir.join("sim"))
+        .arg(dir.join("tb.v"))
+        .arg(dir.join("mux16.v"))
+        .arg(cells)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "iverilog:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("vvp").arg(dir.join("sim")).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let bad = text
+        .lines()
+        .find_map(|l| l.strip_prefix("bad="))
+        .unwrap_or_else(|| panic!("no result from the testbench:\n{text}"));
+    bad.trim().parse().unwrap()
+}
+
+#[test]
+fn mux16_primitives_equal_the_expression() {
+    if !tool("iverilog") || !tool("yosys") {
+        return;
+    }
+    // the f1tenth DSP chain reads its operands through binary-phase muxes
+    let net = load_file(Path::new("models/f1tenth.json"), &LoadOptions::default()).unwrap();
+    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(Some("lut=17000,dsp=26,bram=22"))).unwrap();
+    let module = format!("{}_mux16", net.name);
+    let f = a
+        .files
+        .iter()
+        .find(|f| f.0 == format!("{module}.v"))
+        .expect("the DSP chain's operand muxes use the 16:1 mux module");
+    let text = f.1.clone();
+    let tmp = tempfile::tempdir().unwrap();
+    assert_eq!(mux16_mismatches(tmp.path(), &module, &text), 0);
+    // the check can fail: one wrong bit of the LUT function is caught
+    let broken = text.replace("64'hFF00F0F0CCCCAAAA", "64'hFF00F0F0CCCCAAAB");
+    assert_ne!(broken, text, "the LUT function moved; update this test");
+    assert!(mux16_mismatches(tmp.path(), &module, &broken) > 0);
+}

@@ -369,7 +369,9 @@ impl Gen<'_> {
         let f = format!("n_{k}_{}", l.name);
         let lp = &self.dp.layers[k];
         let (ii, limit, imp) = match self.plan.layers[k] {
-            LayerChoice::Dsp { .. } => (lp.reuse.max(1), Some(lp.multipliers.max(1)), "dsp"),
+            LayerChoice::Dsp { .. } | LayerChoice::Chain { .. } | LayerChoice::Chained => {
+                (lp.reuse.max(1), Some(lp.multipliers.max(1)), "dsp")
+            }
             _ => (1, None, "fabric"),
         };
         let pf = Format {
@@ -505,6 +507,7 @@ impl Gen<'_> {
         let lp = &self.dp.layers[k];
         let (ii, block) = match self.plan.layers[k] {
             LayerChoice::Act { block, .. } => (lp.reuse.max(1), block),
+            LayerChoice::Chained => (lp.reuse.max(1), lp.binding == "rom-block"),
             _ => (1, false),
         };
         let n = l.n_in;

@@ -26,6 +26,8 @@ struct E<'a> {
     add_module: bool,
     /// some adder has three operands (the ternary adder module is written)
     add3_module: bool,
+    /// some mux is read at a binary phase (the 16:1 mux module is written)
+    mux16_module: bool,
     /// the binary phase wires of windowed muxes, by (base, n)
     phases: BTreeMap<(u32, u32), String>,
 }
@@ -87,7 +89,10 @@ impl<'a> E<'a> {
         let bits: Vec<String> = (0..w)
             .rev()
             .map(|b| {
-                let ts: Vec<u32> = (0..n).filter(|p| p >> b & 1 == 1).map(|p| base + p).collect();
+                let ts: Vec<u32> = (0..n)
+                    .filter(|p| p >> b & 1 == 1)
+                    .map(|p| base + p)
+                    .collect();
                 if ts.is_empty() {
                     "1'b0".to_string()
                 } else {
@@ -95,8 +100,11 @@ impl<'a> E<'a> {
                 }
             })
             .collect();
-        self.lines
-            .push(format!("wire [{}:0] {name} = {{{}}};", w - 1, bits.join(", ")));
+        self.lines.push(format!(
+            "wire [{}:0] {name} = {{{}}};",
+            w - 1,
+            bits.join(", ")
+        ));
         self.phases.insert((base, n), name.clone());
         name
     }
@@ -314,21 +322,55 @@ impl<'a> E<'a> {
                         table[(t - base) as usize] = Some(*s);
                     }
                 }
-                // the table as one vector, entry p at bits [p·w +: w], read at the phase
-                let mut parts = Vec::new();
-                for e in table.iter().rev() {
-                    parts.push(match e {
-                        Some(s) => self.ext(*s, w),
-                        None => lit(0, w),
-                    });
+                // groups of 16 entries through the design's 16:1 mux module (LUT6 + MUXF7 +
+                // MUXF8 per bit), the groups' outputs selected by the phase's upper bits
+                let pw = 32 - (len - 1).leading_zeros();
+                let lo4 = if pw >= 4 {
+                    format!("{ph}[3:0]")
+                } else {
+                    format!("{{{}'b0, {ph}}}", 4 - pw)
+                };
+                let ng = len.div_ceil(16) as usize;
+                let mut groups = Vec::new();
+                for g in 0..ng {
+                    let ent: Vec<Option<NodeId>> = (0..16)
+                        .map(|k| table.get(16 * g + k).copied().flatten())
+                        .collect();
+                    if ent.iter().all(|e| e.is_none()) {
+                        groups.push(lit(0, w));
+                        continue;
+                    }
+                    let mut parts = Vec::new();
+                    for e in ent.iter().rev() {
+                        parts.push(match e {
+                            Some(s) => self.ext(*s, w),
+                            None => lit(0, w),
+                        });
+                    }
+                    self.mux16_module = true;
+                    let gname = format!("{nm}_g{g}");
+                    self.lines.push(format!("wire [{}:0] {gname};", w - 1));
+                    self.lines.push(format!(
+                        "{}_mux16 #(.W({w})) u_{gname} (.s({lo4}), .d({{{}}}), .y({gname}));",
+                        self.dp.name,
+                        parts.join(", ")
+                    ));
+                    groups.push(gname);
                 }
-                self.lines.push(format!(
-                    "wire [{}:0] {nm}_tab = {{{}}};",
-                    len * w - 1,
-                    parts.join(", ")
-                ));
-                self.lines
-                    .push(format!("wire {d} = {nm}_tab[{ph} * {w} +: {w}];"));
+                if ng == 1 {
+                    self.lines.push(format!("wire {d} = {};", groups[0]));
+                } else {
+                    groups.reverse();
+                    self.lines.push(format!(
+                        "wire [{}:0] {nm}_gt = {{{}}};",
+                        ng as u32 * w - 1,
+                        groups.join(", ")
+                    ));
+                    self.lines.push(format!(
+                        "wire {d} = {nm}_gt[{ph}[{}:4] * {w} +: {w}];",
+                        pw - 1
+                    ));
+                }
             }
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
@@ -744,6 +786,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         add_module: false,
         add3_module: false,
         phases: BTreeMap::new(),
+        mux16_module: false,
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {
@@ -865,6 +908,11 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
             e.add3_module,
             "add3",
             include_str!("../../templates/add3.v.tera"),
+        ),
+        (
+            e.mux16_module,
+            "mux16",
+            include_str!("../../templates/mux16.v.tera"),
         ),
     ];
     for (used, suffix, template) in adders {

@@ -242,13 +242,18 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     for (k, (l, choice)) in net.layers.iter().zip(&plan.layers).enumerate() {
         let need = &needed[k + 1];
         if let LayerChoice::Chain { dsps, ports, block } = *choice {
-            if !matches!(plan.layers.get(k + 1..k + 3), Some([LayerChoice::Chained, LayerChoice::Chained])) {
+            if !matches!(
+                plan.layers.get(k + 1..k + 3),
+                Some([LayerChoice::Chained, LayerChoice::Chained])
+            ) {
                 return Err(Error::new(
                     ErrorKind::Hardware,
                     "internal: a DSP chain must be followed by its two layers",
                 ));
             }
-            for (out, lp) in chain::dense_chain(&mut b, net, k, &cur, start, dsps, ports, block, &needed)? {
+            for (out, lp) in
+                chain::dense_chain(&mut b, net, k, &cur, start, dsps, ports, block, &needed)?
+            {
                 start = lp.start_cycle + lp.latency;
                 plans.push(lp);
                 layer_outputs.push(out.clone());

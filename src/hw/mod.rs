@@ -248,7 +248,11 @@ impl Datapath {
         let taps = cases.iter().map(|c| c.0.len()).sum::<usize>();
         let lo = cases.iter().flat_map(|c| c.0.iter()).min().copied()?;
         let hi = cases.iter().flat_map(|c| c.0.iter()).max().copied()?;
-        if taps < MUX_BINARY_MIN || lo == 0 || hi - lo + 1 > self.ii || 4 * taps < (hi - lo + 2) as usize {
+        if taps < MUX_BINARY_MIN
+            || lo == 0
+            || hi - lo + 1 > self.ii
+            || 4 * taps < (hi - lo + 2) as usize
+        {
             return None;
         }
         Some((lo - 1, hi - lo + 2))

@@ -248,15 +248,21 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
         p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
     }
     counts.extend((1..=most.min(32)).rev());
+    // the layers overlap, so a few ports keep up with the results (LUT ROM ports cost a table
+    // each: at most two)
     let mut v = Vec::new();
     for &dsps in &counts {
-        let mut ports = 1;
-        while ports <= la.n_in.max(1) {
-            v.push(LayerChoice::Chain {
-                dsps,
-                ports,
-                block: false,
-            });
+        for ports in [1usize, 2, 4, 8] {
+            if ports > la.n_in.max(1) {
+                break;
+            }
+            if ports <= 2 {
+                v.push(LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block: false,
+                });
+            }
             if bram_ok {
                 v.push(LayerChoice::Chain {
                     dsps,
@@ -264,7 +270,6 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
                     block: true,
                 });
             }
-            ports *= 2;
         }
     }
     v

@@ -33,9 +33,11 @@ fn ready_of(o: u32, segs: &[Seg]) -> u32 {
 /// Whether layers k, k+1, k+2 of `net` can share one DSP pool: dense, table activation, dense,
 /// with automatic accumulators whose products are aligned alike.
 pub fn chainable(net: &Network, k: usize) -> bool {
-    let (Some(l1), Some(la), Some(l2)) =
-        (net.layers.get(k), net.layers.get(k + 1), net.layers.get(k + 2))
-    else {
+    let (Some(l1), Some(la), Some(l2)) = (
+        net.layers.get(k),
+        net.layers.get(k + 1),
+        net.layers.get(k + 2),
+    ) else {
         return false;
     };
     let (LayerKind::Dense(d1), LayerKind::Act(a), LayerKind::Dense(d2)) =
@@ -64,10 +66,7 @@ pub(super) fn dense_chain(
     if !chainable(net, k) {
         return Err(Error::new(
             ErrorKind::Hardware,
-            format!(
-                "internal: layers {k}..{} cannot share DSPs",
-                k + 2
-            ),
+            format!("internal: layers {k}..{} cannot share DSPs", k + 2),
         ));
     }
     let (l1, la, l2) = (&net.layers[k], &net.layers[k + 1], &net.layers[k + 2]);
@@ -134,9 +133,7 @@ pub(super) fn dense_chain(
             }
         }
     }
-    let ready1: Vec<u32> = (0..d1.units())
-        .map(|j| ready_of(o, &segs[0][j]))
-        .collect();
+    let ready1: Vec<u32> = (0..d1.units()).map(|j| ready_of(o, &segs[0][j])).collect();
 
     // ---- the activation: each result through the first free read port once it is ready ----
     let live_a: Vec<usize> = (0..la.n_in).filter(|&e| needed[k + 2][e]).collect();
@@ -486,7 +483,13 @@ pub(super) fn dense_chain(
                     t,
                     format!("{}_u{j}_sum", l.name),
                 );
-                let c = b.cast(sum, uas[li].f, d.result, l.index, format!("{}_u{j}_r", l.name));
+                let c = b.cast(
+                    sum,
+                    uas[li].f,
+                    d.result,
+                    l.index,
+                    format!("{}_u{j}_r", l.name),
+                );
                 b.reg(c, Some(vec![t]), t + 1, name)
             })
             .collect()
@@ -494,8 +497,8 @@ pub(super) fn dense_chain(
     let y1 = results(b, 0);
 
     // ---- the activation's read ports ----
-    let (data, index) = act_rom(b, la, act, &y1, &needed[k + 2])?
-        .expect("chainable: a table activation");
+    let (data, index) =
+        act_rom(b, la, act, &y1, &needed[k + 2])?.expect("chainable: a table activation");
     let oiv = data
         .iter()
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
@@ -600,7 +603,12 @@ pub(super) fn dense_chain(
         .map(|j| ready1[j])
         .max()
         .unwrap_or(o);
-    let enda = live_a.iter().map(|&e| ready2[e]).max().unwrap_or(end1).max(end1);
+    let enda = live_a
+        .iter()
+        .map(|&e| ready2[e])
+        .max()
+        .unwrap_or(end1)
+        .max(end1);
     let end2 = (0..d2.units())
         .filter(|&j| !segs[1][j].is_empty())
         .map(|j| ready_of(o, &segs[1][j]))
@@ -623,7 +631,10 @@ pub(super) fn dense_chain(
         .map(|s| o + s.first)
         .min()
         .unwrap_or(o);
-    let used = progs.iter().filter(|pr| pr.iter().any(|s| s.is_some())).count() as u32;
+    let used = progs
+        .iter()
+        .filter(|pr| pr.iter().any(|s| s.is_some()))
+        .count() as u32;
     let mk = |l: &Layer, binding: &str, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
         index: l.index,
         name: l.name.clone(),
@@ -641,12 +652,19 @@ pub(super) fn dense_chain(
     };
     let first_read = first_read.min(enda);
     Ok(vec![
-        (y1, mk(l1, "dsp-mac", nph, used, used, o, end1, d1.result.bits)),
+        (
+            y1,
+            mk(l1, "dsp-mac", nph, used, used, o, end1, d1.result.bits),
+        ),
         (
             ya,
             mk(
                 la,
-                if block { "rom-block" } else { "rom-distributed" },
+                if block {
+                    "rom-block"
+                } else {
+                    "rom-distributed"
+                },
                 last_read + 1 - first_read.min(last_read),
                 q as u32,
                 0,
@@ -657,18 +675,22 @@ pub(super) fn dense_chain(
         ),
         (
             y2,
-            mk(l2, "dsp-mac", nph, used, used, first2.min(end2), end2, d2.result.bits),
+            mk(
+                l2,
+                "dsp-mac",
+                nph,
+                used,
+                used,
+                first2.min(end2),
+                end2,
+                d2.result.bits,
+            ),
         ),
     ])
 }
 
 /// The products of run `s` of unit j (its slots in the DSP program, in order).
-fn run_ops(
-    li: usize,
-    j: usize,
-    progs: &[Vec<Option<Slot>>],
-    s: &Seg,
-) -> Vec<(usize, i128)> {
+fn run_ops(li: usize, j: usize, progs: &[Vec<Option<Slot>>], s: &Seg) -> Vec<(usize, i128)> {
     progs[s.dsp][s.first as usize..=s.last as usize]
         .iter()
         .flatten()
