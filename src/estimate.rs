@@ -1005,9 +1005,12 @@ fn window_mux_luts(
             }
         }
         luts += 4.0 * on.iter().filter(|&&x| x).count() as f64;
-        if ng > 1 {
-            luts += ((ng - 1) as f64 / 3.0).ceil();
-        }
+        // the groups' outputs: a LUT per bit for up to four, a second 16:1 mux above
+        luts += match ng {
+            0 | 1 => 0.0,
+            2..=4 => 1.0,
+            _ => 4.0,
+        };
     }
     luts
 }

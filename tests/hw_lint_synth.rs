@@ -45,7 +45,13 @@ fn models_lint_clean_under_all_bindings() {
     paths.push("models/f1tenth.json".into());
     for p in paths {
         let net = load_file(Path::new(&p), &LoadOptions::default()).unwrap();
-        for budget in [None, Some("dsp=0"), Some("lut=5%,bram=0")] {
+        // the last one puts f1tenth on a DSP chain with binary-phase operand muxes
+        for budget in [
+            None,
+            Some("dsp=0"),
+            Some("lut=5%,bram=0"),
+            Some("lut=17000,dsp=26,bram=22"),
+        ] {
             let dir = tmp.path().join(format!(
                 "{}-{}",
                 net.name,

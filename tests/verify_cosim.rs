@@ -497,3 +497,62 @@ fn layer_probes_match_the_reference() {
         }
     }
 }
+
+/// `plan` with every dense–table–dense run of layers on one DSP chain of `dsps` DSPs and
+/// `ports` table read ports.
+fn chain_plan(net: &Network, dsps: usize, ports: usize, block: bool) -> Plan {
+    let mut p = plan(net, Some(dsps), Some(2));
+    let mut k = 0;
+    while k < net.layers.len() {
+        if mlp2rtl::hw::build::chainable(net, k) {
+            p.layers[k] = LayerChoice::Chain { dsps, ports, block };
+            p.layers[k + 1] = LayerChoice::Chained;
+            p.layers[k + 2] = LayerChoice::Chained;
+            k += 3;
+        } else {
+            k += 1;
+        }
+    }
+    assert!(
+        p.layers.contains(&LayerChoice::Chained),
+        "{}: no layers to chain",
+        net.name
+    );
+    p
+}
+
+#[test]
+fn dsp_chains_verilator_and_icarus() {
+    for sim in [Simulator::Verilator, Simulator::Icarus] {
+        if !have(sim) {
+            continue;
+        }
+        let net = load("models/small/tiny_tanh.json");
+        for (dsps, ports) in [(1, 1), (2, 1), (3, 2)] {
+            let dp = datapath(&net, &chain_plan(&net, dsps, ports, false));
+            let s = run_ok(
+                &net,
+                &dp,
+                &opts(3000, sim),
+                &format!("tiny_tanh chain dsp{dsps}/ports{ports} {}", sim.name()),
+            );
+            let space = 1usize << (net.input.fmt.bits as usize * net.input.size);
+            assert!(s.vectors >= space, "{} vectors < {space}", s.vectors);
+        }
+    }
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    // the paper models: the first two dense layers on one pool, block-RAM ports
+    for (m, dsps, ports) in [("cartpole", 12, 2), ("f1tenth", 26, 2)] {
+        let net = load(&format!("models/{m}.json"));
+        let dp = datapath(&net, &chain_plan(&net, dsps, ports, true));
+        assert_eq!(dp.layers[0].reuse, dp.ii, "{m}: the chain sets II");
+        run_ok(
+            &net,
+            &dp,
+            &opts(1000, Simulator::Verilator),
+            &format!("{m} chain dsp{dsps}/ports{ports}"),
+        );
+    }
+}

@@ -359,6 +359,24 @@ impl<'a> E<'a> {
                 }
                 if ng == 1 {
                     self.lines.push(format!("wire {d} = {};", groups[0]));
+                } else if ng > 4 {
+                    // more than four groups: a second 16:1 mux on the phase's bits [7:4]
+                    let hi4 = if pw >= 8 {
+                        format!("{ph}[7:4]")
+                    } else {
+                        format!("{{{}'b0, {ph}[{}:4]}}", 8 - pw, pw - 1)
+                    };
+                    while groups.len() < 16 {
+                        groups.push(lit(0, w));
+                    }
+                    groups.reverse();
+                    self.mux16_module = true;
+                    self.lines.push(format!("wire {d};"));
+                    self.lines.push(format!(
+                        "{}_mux16 #(.W({w})) u_{nm}_top (.s({hi4}), .d({{{}}}), .y({nm}));",
+                        self.dp.name,
+                        groups.join(", ")
+                    ));
                 } else {
                     groups.reverse();
                     self.lines.push(format!(

@@ -236,7 +236,7 @@ impl Datapath {
     /// window is no longer than II (vectors are at least II cycles apart; the tap `base` of one
     /// vector may be high together with the last tap of the one before, whose number wins
     /// because p = 0 has no bits). Only muxes without a default, with at least
-    /// `MUX_BINARY_MIN` taps filling at least a quarter of the window.
+    /// `MUX_BINARY_MIN` taps filling at least a quarter of a window of at most 256 taps.
     pub fn mux_window(&self, n: NodeId) -> Option<(u32, u32)> {
         let Op::Mux {
             cases,
@@ -251,6 +251,7 @@ impl Datapath {
         if taps < MUX_BINARY_MIN
             || lo == 0
             || hi - lo + 1 > self.ii
+            || hi - lo + 2 > 256
             || 4 * taps < (hi - lo + 2) as usize
         {
             return None;
