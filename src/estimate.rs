@@ -491,6 +491,8 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
                 if windows.insert((base, np)) {
                     let bits = 32 - (np - 1).leading_zeros();
                     lut_f[li] += phase_luts(np, mask(bits));
+                    // registered (see the emitter)
+                    per[li].ff += bits as u64;
                 }
                 lut_f[li] += window_mux_luts(&e, i, cases, base, np);
             }

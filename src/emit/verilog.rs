@@ -79,7 +79,10 @@ impl<'a> E<'a> {
             format!("$signed({{{fill}, {nm}}})")
         }
     }
-    /// The binary phase over taps [base, base + n): p when tap base + p is high, else 0.
+    /// The binary phase over taps [base, base + n): p when tap base + p is high, else 0. It is
+    /// a register: the same number one cycle earlier from the taps before (the valid pipe
+    /// shifts by one tap a cycle), cleared by the reset as the pipe is, so a mux read at it
+    /// starts from a flip-flop.
     fn phase_wire(&mut self, base: u32, n: u32) -> String {
         if let Some(w) = self.phases.get(&(base, n)) {
             return w.clone();
@@ -89,9 +92,10 @@ impl<'a> E<'a> {
         let bits: Vec<String> = (0..w)
             .rev()
             .map(|b| {
-                let ts: Vec<u32> = (0..n)
+                // p ≥ 1 here, so the tap before base + p exists
+                let ts: Vec<u32> = (1..n)
                     .filter(|p| p >> b & 1 == 1)
-                    .map(|p| base + p)
+                    .map(|p| base + p - 1)
                     .collect();
                 if ts.is_empty() {
                     "1'b0".to_string()
@@ -100,9 +104,9 @@ impl<'a> E<'a> {
                 }
             })
             .collect();
+        self.lines.push(format!("reg [{}:0] {name};", w - 1));
         self.lines.push(format!(
-            "wire [{}:0] {name} = {{{}}};",
-            w - 1,
+            "always @(posedge clk) if (rst) {name} <= {w}'d0; else {name} <= {{{}}};",
             bits.join(", ")
         ));
         self.phases.insert((base, n), name.clone());
