@@ -249,8 +249,6 @@ fn dump_random_model() {
 /// exhaustively at 3 and 4 bits, on 5 000 random operands at 13 and 31 bits. Returns the
 /// number of wrong sums.
 fn ternary_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
-    let cells = Path::new("/usr/share/yosys/xilinx/cells_sim.v");
-    assert!(cells.exists(), "Yosys' 7-series cell models are missing");
     std::fs::write(dir.join("add3.v"), text).unwrap();
     let mut tb = String::from("module tb;\n  integer i, bad;\n");
     let widths = [3u32, 4, 13, 31];
@@ -283,27 +281,7 @@ fn ternary_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
         }
     }
     tb += "    $display(\"bad=%0d\", bad);\n    $finish;\n  end\nendmodule\n";
-    std::fs::write(dir.join("tb.v"), tb).unwrap();
-    let out = Command::new("iverilog")
-        .args(["-DSYNTHESIS", "-o"])
-        .arg(dir.join("sim"))
-        .arg(dir.join("tb.v"))
-        .arg(dir.join("add3.v"))
-        .arg(cells)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "iverilog:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("vvp").arg(dir.join("sim")).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let bad = text
-        .lines()
-        .find_map(|l| l.strip_prefix("bad="))
-        .unwrap_or_else(|| panic!("no result from the testbench:\n{text}"));
-    bad.trim().parse().unwrap()
+    primitive_bad(dir, "add3.v", &tb)
 }
 
 #[test]
@@ -332,8 +310,6 @@ fn ternary_adder_primitives_equal_the_expression() {
 /// MUXF8 primitives, simulated with Yosys' 7-series cell models) against `d[s * W +: W]` on
 /// 4 000 random tables at 1, 5 and 16 bits, every select. Returns the number of wrong reads.
 fn mux16_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
-    let cells = Path::new("/usr/share/yosys/xilinx/cells_sim.v");
-    assert!(cells.exists(), "Yosys' 7-series cell models are missing");
     std::fs::write(dir.join("mux16.v"), text).unwrap();
     let widths = [1u32, 5, 16];
     let mut tb = String::from("module tb;\n  integer i, k, bad;\n  reg [3:0] s;\n");
@@ -356,27 +332,7 @@ fn mux16_mismatches(dir: &Path, module: &str, text: &str) -> u64 {
         tb += &format!("      if (y{w} !== d{w}[s * {w} +: {w}]) bad = bad + 1;\n");
     }
     tb += "    end\n    $display(\"bad=%0d\", bad);\n    $finish;\n  end\nendmodule\n";
-    std::fs::write(dir.join("tb.v"), tb).unwrap();
-    let out = Command::new("iverilog")
-        .args(["-DSYNTHESIS", "-o"])
-        .arg(dir.join("sim"))
-        .arg(dir.join("tb.v"))
-        .arg(dir.join("mux16.v"))
-        .arg(cells)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "iverilog:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new("vvp").arg(dir.join("sim")).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let bad = text
-        .lines()
-        .find_map(|l| l.strip_prefix("bad="))
-        .unwrap_or_else(|| panic!("no result from the testbench:\n{text}"));
-    bad.trim().parse().unwrap()
+    primitive_bad(dir, "mux16.v", &tb)
 }
 
 #[test]
@@ -400,4 +356,33 @@ fn mux16_primitives_equal_the_expression() {
     let broken = text.replace("64'hFF00F0F0CCCCAAAA", "64'hFF00F0F0CCCCAAAB");
     assert_ne!(broken, text, "the LUT function moved; update this test");
     assert!(mux16_mismatches(tmp.path(), &module, &broken) > 0);
+}
+
+/// Runs testbench `tb` (which counts wrong results in `bad` and prints `bad=N`) on `dir/file`
+/// as synthesis sees it (SYNTHESIS defined), with Yosys' 7-series cell models under Icarus;
+/// returns N.
+fn primitive_bad(dir: &Path, file: &str, tb: &str) -> u64 {
+    let cells = Path::new("/usr/share/yosys/xilinx/cells_sim.v");
+    assert!(cells.exists(), "Yosys' 7-series cell models are missing");
+    std::fs::write(dir.join("tb.v"), tb).unwrap();
+    let out = Command::new("iverilog")
+        .args(["-DSYNTHESIS", "-o"])
+        .arg(dir.join("sim"))
+        .arg(dir.join("tb.v"))
+        .arg(dir.join(file))
+        .arg(cells)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "iverilog:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("vvp").arg(dir.join("sim")).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let bad = text
+        .lines()
+        .find_map(|l| l.strip_prefix("bad="))
+        .unwrap_or_else(|| panic!("no result from the testbench:\n{text}"));
+    bad.trim().parse().unwrap()
 }

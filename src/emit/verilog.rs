@@ -89,13 +89,24 @@ impl<'a> E<'a> {
         }
         let name = format!("n_ph{base}_{n}");
         let w = (32 - (n - 1).leading_zeros()).max(1);
+        // p ≥ 1 has bits, so the tap before base + p exists
+        let bits = self.phase_bits(base as i64 - 1, n, w);
+        self.lines.push(format!("reg [{}:0] {name};", w - 1));
+        self.lines.push(format!(
+            "always @(posedge clk) if (rst) {name} <= {w}'d0; else {name} <= {bits};"
+        ));
+        self.phases.insert((base, n), name.clone());
+        name
+    }
+    /// `{bit w−1, …, bit 0}` of the binary phase over taps [base, base + n): bit b is the OR of
+    /// the taps whose phase has bit b set. (`base` may be −1 when phase 0 has no bits.)
+    fn phase_bits(&self, base: i64, n: u32, w: u32) -> String {
         let bits: Vec<String> = (0..w)
             .rev()
             .map(|b| {
-                // p ≥ 1 here, so the tap before base + p exists
                 let ts: Vec<u32> = (1..n)
                     .filter(|p| p >> b & 1 == 1)
-                    .map(|p| base + p - 1)
+                    .map(|p| (base + p as i64) as u32)
                     .collect();
                 if ts.is_empty() {
                     "1'b0".to_string()
@@ -104,13 +115,7 @@ impl<'a> E<'a> {
                 }
             })
             .collect();
-        self.lines.push(format!("reg [{}:0] {name};", w - 1));
-        self.lines.push(format!(
-            "always @(posedge clk) if (rst) {name} <= {w}'d0; else {name} <= {{{}}};",
-            bits.join(", ")
-        ));
-        self.phases.insert((base, n), name.clone());
-        name
+        format!("{{{}}}", bits.join(", "))
     }
     fn tap(&self, t: u32) -> String {
         if t == 0 {
@@ -300,22 +305,8 @@ impl<'a> E<'a> {
                 self.read_sink(&format!("{nm}_i"), cw, w);
             }
             Op::Phase { base, n } => {
-                let bits: Vec<String> = (0..w)
-                    .rev()
-                    .map(|b| {
-                        let ts: Vec<u32> = (0..*n)
-                            .filter(|p| p >> b & 1 == 1)
-                            .map(|p| base + p)
-                            .collect();
-                        if ts.is_empty() {
-                            "1'b0".to_string()
-                        } else {
-                            self.taps(&ts)
-                        }
-                    })
-                    .collect();
-                self.lines
-                    .push(format!("wire {d} = {{{}}};", bits.join(", ")));
+                let bits = self.phase_bits(*base as i64, *n, w);
+                self.lines.push(format!("wire {d} = {bits};"));
             }
             Op::Mux { cases, .. } if dp.mux_window(n).is_some() => {
                 let (base, len) = dp.mux_window(n).unwrap();

@@ -1098,6 +1098,67 @@ fn align_tree(
     adder_tree(b, leaves, layer, label, wrap, adders)
 }
 
+/// A DSP's accumulator: `acc ← addend + fb` every cycle, where the feedback `fb` is the case
+/// constant (a bias, or zero) at the taps of `bcases` (a run's first product) and the
+/// accumulator itself otherwise. Returns the accumulator register (valid from cycle o + 2).
+#[allow(clippy::too_many_arguments)]
+fn dsp_accumulator(
+    b: &mut Builder,
+    addend: Term,
+    bcases: Vec<(Taps, NodeId)>,
+    acc_iv: Iv,
+    acc_w: u32,
+    li: usize,
+    o: u32,
+    label: &str,
+) -> NodeId {
+    let fb = b.add_unique(
+        Op::Mux {
+            cases: bcases,
+            default: None,
+        },
+        acc_iv,
+        acc_w,
+        true,
+        Some(li),
+        o + 1,
+        format!("{label}_fb"),
+    );
+    let sum = b.add_unique(
+        Op::Add {
+            terms: vec![
+                addend,
+                Term {
+                    src: fb,
+                    shift: 0,
+                    neg: false,
+                },
+            ],
+        },
+        acc_iv,
+        acc_w,
+        true,
+        Some(li),
+        o + 1,
+        format!("{label}_s"),
+    );
+    let acc = b.add_unique(
+        Op::Reg { src: sum, en: None },
+        acc_iv,
+        acc_w,
+        true,
+        Some(li),
+        o + 2,
+        format!("{label}_acc"),
+    );
+    // close the loop: the mux default reads the accumulator register
+    if let Op::Mux { default, .. } = &mut b.g[fb].op {
+        *default = Some(acc);
+    }
+    b.g.add_edge(acc, fb, ());
+    acc
+}
+
 fn dense_dsp(
     b: &mut Builder,
     l: &Layer,
@@ -1407,50 +1468,7 @@ fn dense_dsp(
                 None => bcases.push((vec![o + ph + 1], c)),
             }
         }
-        let fb = b.add_unique(
-            Op::Mux {
-                cases: bcases,
-                default: None,
-            },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li),
-            o + 1,
-            format!("{label}_fb"),
-        );
-        let sum = b.add_unique(
-            Op::Add {
-                terms: vec![
-                    addend,
-                    Term {
-                        src: fb,
-                        shift: 0,
-                        neg: false,
-                    },
-                ],
-            },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li),
-            o + 1,
-            format!("{label}_s"),
-        );
-        let acc = b.add_unique(
-            Op::Reg { src: sum, en: None },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li),
-            o + 2,
-            format!("{label}_acc"),
-        );
-        // close the loop: the mux default reads the accumulator register
-        if let Op::Mux { default, .. } = &mut b.g[fb].op {
-            *default = Some(acc);
-        }
-        b.g.add_edge(acc, fb, ());
+        let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li, o, &label);
         let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));
         for &(j, ph) in &last {
             let is_last = ph + 1 == prog.len() as u32;

@@ -373,53 +373,12 @@ pub(super) fn dense_chain(
                 }
             }
         }
-        let fb = b.add_unique(
-            Op::Mux {
-                cases: bcases,
-                default: None,
-            },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li1),
-            o + 1,
-            format!("{label}_fb"),
-        );
-        let sum = b.add_unique(
-            Op::Add {
-                terms: vec![
-                    Term {
-                        src: prod,
-                        shift: prod_shift,
-                        neg: false,
-                    },
-                    Term {
-                        src: fb,
-                        shift: 0,
-                        neg: false,
-                    },
-                ],
-            },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li1),
-            o + 1,
-            format!("{label}_s"),
-        );
-        let acc = b.add_unique(
-            Op::Reg { src: sum, en: None },
-            acc_iv,
-            acc_w,
-            true,
-            Some(li1),
-            o + 2,
-            format!("{label}_acc"),
-        );
-        if let Op::Mux { default, .. } = &mut b.g[fb].op {
-            *default = Some(acc);
-        }
-        b.g.add_edge(acc, fb, ());
+        let addend = Term {
+            src: prod,
+            shift: prod_shift,
+            neg: false,
+        };
+        let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li1, o, &label);
         let c1 = b.cast(acc, uas[0].f, d1.result, li1, format!("{label}_r1"));
         let c2 = b.cast(acc, uas[1].f, d2.result, li2, format!("{label}_r2"));
         xms.push(xm);
