@@ -333,3 +333,46 @@ fn lanes_equal_the_reference() {
         check_lanes(&net, &plan(&net, Some(8), Some(1)), 6, 17);
     }
 }
+
+/// Random models with every dense–table–dense run on a DSP chain (1 to 7 DSPs, 1 or 2 table
+/// ports): the interpreter equals the reference, back to back and with gaps, at the chain's
+/// latency and II; the emitted RTL (binary-phase muxes and all) is clean under Verilator -Wall.
+#[test]
+fn random_models_on_dsp_chains() {
+    #[path = "common/mod.rs"]
+    mod common;
+    let dev = target::find("zynq7020").unwrap();
+    let lint = common::tool("verilator");
+    let tmp = tempfile::tempdir().unwrap();
+    let mut chained = 0;
+    for seed in 1..=120u64 {
+        let text = common::random_model(seed, 12, 8);
+        let Ok(net) = mlp2rtl::model::load_str(&text, "random", &LoadOptions::default()) else {
+            continue;
+        };
+        let ks: Vec<usize> = (0..net.layers.len())
+            .filter(|&k| mlp2rtl::hw::build::chainable(&net, k))
+            .collect();
+        let Some(&k) = ks.first() else { continue };
+        for (dsps, ports, block) in [(1, 1, false), (3, 2, true), (7, 1, false)] {
+            let mut p = plan(&net, Some(2), Some(2));
+            p.layers[k] = LayerChoice::Chain { dsps, ports, block };
+            p.layers[k + 1] = LayerChoice::Chained;
+            p.layers[k + 2] = LayerChoice::Chained;
+            check(&net, &p, 80, seed);
+            if lint && chained < 12 {
+                let dp = build(&net, &p, dev, 200.0).unwrap();
+                let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
+                let dir = tmp.path().join(format!("s{seed}-{dsps}"));
+                std::fs::create_dir_all(&dir).unwrap();
+                for f in &files {
+                    std::fs::write(dir.join(&f.name), &f.text).unwrap();
+                }
+                common::verilator_lint(&common::verilog_files(&dir), &net.name);
+            }
+        }
+        chained += 1;
+    }
+    println!("{chained} random models on DSP chains");
+    assert!(chained >= 10, "only {chained} random models had a chain");
+}
