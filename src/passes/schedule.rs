@@ -248,11 +248,11 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
         p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
     }
     counts.extend((1..=most.min(32)).rev());
-    // the layers overlap, so a few ports keep up with the results (LUT ROM ports cost a table
-    // each: at most two)
+    // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
+    // cost a table each: at most two)
     let mut v = Vec::new();
     for &dsps in &counts {
-        for ports in [1usize, 2, 4, 8] {
+        for ports in [1usize, 2, 4, 8, 16] {
             if ports > la.n_in.max(1) {
                 break;
             }

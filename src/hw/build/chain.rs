@@ -159,76 +159,37 @@ pub(super) fn dense_chain(
     }
 
     // ---- the second layer: on the DSP that is free first, the unit that waits least ----
-    let total = nz1 + nz2;
-    let share = total.div_ceil(p).max(1);
-    let mut rem: Vec<Vec<(usize, i128)>> = ops2
-        .iter()
-        .map(|v| {
-            let mut v = v.clone();
-            v.sort_by_key(|&(i, _)| (ready2[i], i));
-            v
-        })
+    // Tried twice: as the first layer left the DSPs, and with every DSP starting the second
+    // layer no earlier than the first layer's share (a DSP left with less of the first layer
+    // starts early, its inputs are not ready yet, and it takes more than its share); the
+    // shorter program is kept.
+    let (progs, segs2) = {
+        let mut padded = progs.clone();
+        for pr in &mut padded {
+            if pr.len() < share1 {
+                pr.resize(share1, None);
+            }
+        }
+        let a = schedule_second(progs, &ops2, &ready2, o, p);
+        let b = schedule_second(padded, &ops2, &ready2, o, p);
+        let len = |x: &(Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>)| {
+            x.0.iter().map(|pr| pr.len()).max().unwrap_or(0)
+        };
+        if len(&b) < len(&a) { b } else { a }
+    };
+    segs[1] = segs2;
+    // DSPs left without a product get no hardware
+    let keep: Vec<usize> = (0..progs.len())
+        .filter(|&k| progs[k].iter().any(|s| s.is_some()))
         .collect();
-    let mut started = vec![false; d2.units()];
-    loop {
-        let left: Vec<usize> = (0..d2.units()).filter(|&j| !rem[j].is_empty()).collect();
-        if left.is_empty() {
-            break;
-        }
-        let dsp = (0..p).min_by_key(|&d| (progs[d].len(), d)).unwrap();
-        let t0 = progs[dsp].len() as u32;
-        let room = share.saturating_sub(progs[dsp].len());
-        // phases needed to place the first `n` products of unit j from phase t0
-        let place = |j: usize, n: usize| -> u32 {
-            let mut t = t0;
-            for &(i, _) in &rem[j][..n] {
-                t = t.max(ready2[i].saturating_sub(o));
-                t += 1;
-            }
-            t - t0
-        };
-        let pick = left
-            .iter()
-            .copied()
-            .min_by_key(|&j| {
-                let n = if room == 0 {
-                    rem[j].len()
-                } else {
-                    rem[j].len().min(room)
-                };
-                let idle = place(j, n) - n as u32;
-                (idle, std::cmp::Reverse(rem[j].len()), j)
-            })
-            .unwrap();
-        let n = if room == 0 {
-            rem[pick].len()
-        } else {
-            rem[pick].len().min(room)
-        };
-        let first = {
-            let (i, _) = rem[pick][0];
-            let t = t0.max(ready2[i].saturating_sub(o));
-            while (progs[dsp].len() as u32) < t {
-                progs[dsp].push(None);
-            }
-            t
-        };
-        for &(i, w) in &rem[pick][..n] {
-            let t = (progs[dsp].len() as u32).max(ready2[i].saturating_sub(o));
-            while (progs[dsp].len() as u32) < t {
-                progs[dsp].push(None);
-            }
-            progs[dsp].push(Some((1, pick, i, w)));
-        }
-        segs[1][pick].push(Seg {
-            dsp,
-            first,
-            last: progs[dsp].len() as u32 - 1,
-            bias: !started[pick],
-        });
-        started[pick] = true;
-        rem[pick].drain(..n);
+    let mut new_index = vec![usize::MAX; progs.len()];
+    for (n, &k) in keep.iter().enumerate() {
+        new_index[k] = n;
     }
+    for s in segs.iter_mut().flatten().flatten() {
+        s.dsp = new_index[s.dsp];
+    }
+    let mut progs: Vec<Vec<Option<Slot>>> = keep.iter().map(|&k| progs[k].clone()).collect();
     let nph = progs.iter().map(|p| p.len()).max().unwrap_or(1).max(1) as u32;
     for pr in &mut progs {
         pr.resize(nph as usize, None);
@@ -646,6 +607,95 @@ pub(super) fn dense_chain(
             ),
         ),
     ])
+}
+
+/// The second layer's runs appended to the DSP programs `progs` (list scheduling: the DSP whose
+/// program is shortest takes the unit that waits least for its inputs, up to an equal share of
+/// what is left; inputs in the order they are ready, idle phases until they are). Returns the
+/// programs and every unit's runs.
+fn schedule_second(
+    mut progs: Vec<Vec<Option<Slot>>>,
+    ops2: &[Vec<(usize, i128)>],
+    ready2: &[u32],
+    o: u32,
+    p: usize,
+) -> (Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>) {
+    let units = ops2.len();
+    let mut segs: Vec<Vec<Seg>> = vec![vec![]; units];
+    let mut rem: Vec<Vec<(usize, i128)>> = ops2
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            v.sort_by_key(|&(i, _)| (ready2[i], i));
+            v
+        })
+        .collect();
+    let mut started = vec![false; units];
+    loop {
+        let left: Vec<usize> = (0..units).filter(|&j| !rem[j].is_empty()).collect();
+        if left.is_empty() {
+            break;
+        }
+        let dsp = (0..p).min_by_key(|&d| (progs[d].len(), d)).unwrap();
+        let t0 = progs[dsp].len() as u32;
+        // an equal end for every DSP: the phases placed so far (idle ones included) and the
+        // products left, shared out
+        let left_ops: usize = left.iter().map(|&j| rem[j].len()).sum();
+        let placed: usize = progs.iter().map(|pr| pr.len()).sum();
+        let share = (placed + left_ops).div_ceil(p).max(1);
+        let room = share.saturating_sub(progs[dsp].len());
+        // phases needed to place the first `n` products of unit j from phase t0
+        let place = |j: usize, n: usize| -> u32 {
+            let mut t = t0;
+            for &(i, _) in &rem[j][..n] {
+                t = t.max(ready2[i].saturating_sub(o));
+                t += 1;
+            }
+            t - t0
+        };
+        let pick = left
+            .iter()
+            .copied()
+            .min_by_key(|&j| {
+                let n = if room == 0 {
+                    rem[j].len()
+                } else {
+                    rem[j].len().min(room)
+                };
+                let idle = place(j, n) - n as u32;
+                (idle, std::cmp::Reverse(rem[j].len()), j)
+            })
+            .unwrap();
+        let n = if room == 0 {
+            rem[pick].len()
+        } else {
+            rem[pick].len().min(room)
+        };
+        let first = {
+            let (i, _) = rem[pick][0];
+            let t = t0.max(ready2[i].saturating_sub(o));
+            while (progs[dsp].len() as u32) < t {
+                progs[dsp].push(None);
+            }
+            t
+        };
+        for &(i, w) in &rem[pick][..n] {
+            let t = (progs[dsp].len() as u32).max(ready2[i].saturating_sub(o));
+            while (progs[dsp].len() as u32) < t {
+                progs[dsp].push(None);
+            }
+            progs[dsp].push(Some((1, pick, i, w)));
+        }
+        segs[pick].push(Seg {
+            dsp,
+            first,
+            last: progs[dsp].len() as u32 - 1,
+            bias: !started[pick],
+        });
+        started[pick] = true;
+        rem[pick].drain(..n);
+    }
+    (progs, segs)
 }
 
 /// The products of run `s` of unit j (its slots in the DSP program, in order).
