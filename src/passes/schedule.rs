@@ -438,15 +438,17 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             continue;
         }
         let c = &cands[k][i];
-        let fastest = cands[k]
+        // compared with the options that build as many layers (a DSP chain builds three)
+        let same: Vec<&Cand> = cands[k].iter().filter(|o| o.span == c.span).collect();
+        let fastest = *same
             .iter()
             .min_by_key(|c| (c.latency, c.res.lut + c.res.ff))
             .unwrap();
-        let cheapest = cands[k]
+        let cheapest = *same
             .iter()
             .min_by_key(|c| c.res.lut + 60 * c.res.dsp + 100 * c.res.bram18)
             .unwrap();
-        let why = if cands[k].len() == 1 {
+        let why = if same.len() == 1 {
             "the only binding for this layer".to_string()
         } else if std::ptr::eq(c, fastest) {
             format!(
