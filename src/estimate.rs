@@ -949,10 +949,6 @@ fn select_inputs(taps: usize) -> u64 {
     }
 }
 
-/// LUTs of a one-hot multiplexer: per distinct output bit, a function of the case selects and
-/// the data bits that vary (constant one bits add their select, constant zero bits nothing),
-/// which ABC maps at about 1.6 times the LUT6 lower bound `(inputs − 1)/5`. The top bits where
-/// every source is a copy of its sign are one function.
 /// LUTs of a binary phase over `np` taps, the bits in `need`: bit b is the OR of the taps
 /// whose phase has bit b set; for many phases ABC shares partial ORs between the bits (about
 /// 0.45 LUT per tap).
@@ -973,7 +969,8 @@ fn phase_luts(np: u32, need: u128) -> f64 {
 
 /// LUTs of a mux read from a table by a binary phase (`Datapath::mux_window`): per output bit,
 /// four LUT6 (with two MUXF7 and a MUXF8) for each group of 16 entries with a varying or one
-/// bit there, and a mux tree over the groups (a LUT6 per four).
+/// bit there, and the choice between the groups: one LUT6 for two to four, a second 16:1 mux
+/// (four) for more.
 fn window_mux_luts(
     e: &Est,
     i: usize,
@@ -1017,6 +1014,10 @@ fn window_mux_luts(
     luts
 }
 
+/// LUTs of a one-hot multiplexer: per distinct output bit, a function of the case selects and
+/// the data bits that vary (constant one bits add their select, constant zero bits nothing),
+/// which ABC maps at about 1.6 times the LUT6 lower bound `(inputs − 1)/5`. The top bits where
+/// every source is a copy of its sign are one function.
 fn mux_luts(
     e: &Est,
     i: usize,
