@@ -1098,6 +1098,50 @@ fn align_tree(
     adder_tree(b, leaves, layer, label, wrap, adders)
 }
 
+/// A DSP's product `x · w`: the weights from a small ROM addressed by the phase (one LUT per
+/// bit up to 64 phases), `xr` the registered operand with values in `xiv`. Valid from o + 1.
+#[allow(clippy::too_many_arguments)]
+fn dsp_product(
+    b: &mut Builder,
+    phase: NodeId,
+    wdata: Vec<i128>,
+    xr: NodeId,
+    xiv: Iv,
+    li: usize,
+    o: u32,
+    label: &str,
+) -> NodeId {
+    let wiv = wdata
+        .iter()
+        .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
+    let wr = b.add(
+        Op::Rom {
+            addr: phase,
+            data: wdata,
+            en: None,
+            style: RomStyle::Distributed,
+            group: None,
+        },
+        wiv,
+        true,
+        Some(li),
+        o + 1,
+        format!("{label}_wr"),
+    );
+    let piv = {
+        let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
+        (*c.iter().min().unwrap(), *c.iter().max().unwrap())
+    };
+    b.add(
+        Op::Mul { a: xr, b: wr },
+        piv,
+        true,
+        Some(li),
+        o + 1,
+        format!("{label}_m"),
+    )
+}
+
 /// A DSP's accumulator: `acc ← addend + fb` every cycle, where the feedback `fb` is the case
 /// constant (a bias, or zero) at the taps of `bcases` (a run's first product) and the
 /// accumulator itself otherwise. Returns the accumulator register (valid from cycle o + 2).
@@ -1384,35 +1428,7 @@ fn dense_dsp(
             format!("{}_phase", l.name),
         );
         let wdata: Vec<i128> = prog.iter().map(|p| p.2).collect();
-        let wiv = wdata
-            .iter()
-            .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
-        let wr = b.add(
-            Op::Rom {
-                addr: phase,
-                data: wdata,
-                en: None,
-                style: RomStyle::Distributed,
-                group: None,
-            },
-            wiv,
-            true,
-            Some(li),
-            o + 1,
-            format!("{label}_wr"),
-        );
-        let piv = {
-            let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
-            (*c.iter().min().unwrap(), *c.iter().max().unwrap())
-        };
-        let prod = b.add(
-            Op::Mul { a: xr, b: wr },
-            piv,
-            true,
-            Some(li),
-            o + 1,
-            format!("{label}_m"),
-        );
+        let prod = dsp_product(b, phase, wdata, xr, xiv, li, o, &label);
         // accumulator: width from the exact intervals of its units (the sum wraps, so partial
         // sums may exceed it while the final value is exact)
         let (acc_iv, acc_w, addend) = if d.acc_auto {

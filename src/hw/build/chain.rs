@@ -267,40 +267,7 @@ pub(super) fn dense_chain(
         );
         let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
         let wdata: Vec<i128> = prog.iter().map(|s| s.map(|s| s.3).unwrap_or(0)).collect();
-        let wiv = wdata
-            .iter()
-            .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
-        let wr = b.add(
-            Op::Rom {
-                addr: phase,
-                data: wdata,
-                en: None,
-                style: RomStyle::Distributed,
-                group: None,
-            },
-            wiv,
-            true,
-            Some(li1),
-            o + 1,
-            format!("{label}_wr"),
-        );
-        let piv = {
-            let c = [
-                xiv_all.0 * wiv.0,
-                xiv_all.0 * wiv.1,
-                xiv_all.1 * wiv.0,
-                xiv_all.1 * wiv.1,
-            ];
-            (*c.iter().min().unwrap(), *c.iter().max().unwrap())
-        };
-        let prod = b.add(
-            Op::Mul { a: xr, b: wr },
-            piv,
-            true,
-            Some(li1),
-            o + 1,
-            format!("{label}_m"),
-        );
+        let prod = dsp_product(b, phase, wdata, xr, xiv_all, li1, o, &label);
         // the accumulator holds every run's partial sum and every split unit's full sum
         let (mut lo, mut hi) = (0i128, 0i128);
         for li in 0..2 {
