@@ -39,15 +39,7 @@ enum Prepared {
 
 /// Prepared per-unit data of a dense layer: (aligned bias, nonzero (input, weight) pairs).
 fn sparse_units(d: &Dense) -> Vec<Vec<(usize, i128)>> {
-    (0..d.units())
-        .map(|j| {
-            d.w.iter()
-                .enumerate()
-                .filter(|(_, r)| r[j] != 0)
-                .map(|(i, r)| (i, r[j]))
-                .collect()
-        })
-        .collect()
+    (0..d.units()).map(|j| d.unit_weights(j)).collect()
 }
 
 impl<'a> Reference<'a> {

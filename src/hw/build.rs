@@ -190,6 +190,14 @@ fn term_iv(iv: Iv, shift: u32, neg: bool) -> Iv {
     if neg { (-b, -a) } else { (a, b) }
 }
 
+/// Adds tap `t` to the case of `src` in a one-hot mux's cases (one case per source).
+fn add_case(cases: &mut Vec<(Taps, NodeId)>, t: u32, src: NodeId) {
+    match cases.iter_mut().find(|c| c.1 == src) {
+        Some(c) => c.0.push(t),
+        None => cases.push((vec![t], src)),
+    }
+}
+
 fn taps_range(from: u32, n: u32) -> Taps {
     (from..from + n).collect()
 }
@@ -1219,15 +1227,7 @@ fn dense_dsp(
     // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
     // a unit that does not fit the rest of a DSP's share continues on the next one, and its
     // partial sums are added when all DSPs are done.
-    let mut ops: Vec<Vec<(usize, i128)>> = (0..units)
-        .map(|j| {
-            d.w.iter()
-                .enumerate()
-                .filter(|(_, r)| r[j] != 0)
-                .map(|(i, r)| (i, r[j]))
-                .collect()
-        })
-        .collect();
+    let mut ops: Vec<Vec<(usize, i128)>> = (0..units).map(|j| d.unit_weights(j)).collect();
     let mut order: Vec<usize> = (0..units)
         .filter(|&j| need[j] && !ops[j].is_empty())
         .collect();
@@ -1390,11 +1390,7 @@ fn dense_dsp(
             // the input mux, cases grouped by source
             let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
             for (ph, &(_, i, _)) in prog.iter().enumerate() {
-                let t = o + ph as u32;
-                match xcases.iter_mut().find(|c| c.1 == x[i]) {
-                    Some(c) => c.0.push(t),
-                    None => xcases.push((vec![t], x[i])),
-                }
+                add_case(&mut xcases, o + ph as u32, x[i]);
             }
             let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
                 let v = b.ivl(c.1);
@@ -1479,10 +1475,7 @@ fn dense_dsp(
                 quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
             };
             let c = b.konst(bv, Some(li), format!("{label}_b{j}"));
-            match bcases.iter_mut().find(|c2| c2.1 == c) {
-                Some(c2) => c2.0.push(o + ph + 1),
-                None => bcases.push((vec![o + ph + 1], c)),
-            }
+            add_case(&mut bcases, o + ph + 1, c);
         }
         let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li, o, &label);
         let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));

@@ -78,6 +78,15 @@ impl Dense {
     pub fn nonzero_weights(&self) -> usize {
         self.w.iter().flatten().filter(|v| **v != 0).count()
     }
+    /// Unit j's non-zero weights as (input, raw weight), inputs in order.
+    pub fn unit_weights(&self, j: usize) -> Vec<(usize, i128)> {
+        self.w
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r[j] != 0)
+            .map(|(i, r)| (i, r[j]))
+            .collect()
+    }
 }
 
 #[derive(Debug, Clone)]

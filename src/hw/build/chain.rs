@@ -84,16 +84,7 @@ pub(super) fn dense_chain(
     // every unit's non-zero products
     let ops_of = |d: &Dense, need: &[bool]| -> Vec<Vec<(usize, i128)>> {
         (0..d.units())
-            .map(|j| {
-                if !need[j] {
-                    return vec![];
-                }
-                d.w.iter()
-                    .enumerate()
-                    .filter(|(_, r)| r[j] != 0)
-                    .map(|(i, r)| (i, r[j]))
-                    .collect()
-            })
+            .map(|j| if need[j] { d.unit_weights(j) } else { vec![] })
             .collect()
     };
     let ops1 = ops_of(d1, need1);
@@ -245,11 +236,7 @@ pub(super) fn dense_chain(
         let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
         for (ph, s) in prog.iter().enumerate() {
             if let Some((0, _, i, _)) = s {
-                let t = o + ph as u32;
-                match xcases.iter_mut().find(|c| c.1 == x[*i]) {
-                    Some(c) => c.0.push(t),
-                    None => xcases.push((vec![t], x[*i])),
-                }
+                add_case(&mut xcases, o + ph as u32, x[*i]);
             }
         }
         let xw = signed_width(xiv_all.0, xiv_all.1);
@@ -293,11 +280,7 @@ pub(super) fn dense_chain(
                 for s in ss.iter().filter(|s| s.dsp == dk) {
                     let bv = if s.bias { bias_of(li, j) } else { 0 };
                     let c = b.konst(bv, Some(ls[li].index), format!("{label}_b{li}_{j}"));
-                    let t = o + s.first + 1;
-                    match bcases.iter_mut().find(|c2| c2.1 == c) {
-                        Some(c2) => c2.0.push(t),
-                        None => bcases.push((vec![t], c)),
-                    }
+                    add_case(&mut bcases, o + s.first + 1, c);
                 }
             }
         }
@@ -468,11 +451,7 @@ pub(super) fn dense_chain(
         let mut add: Vec<(Taps, NodeId)> = Vec::new();
         for (ph, s) in prog.iter().enumerate() {
             if let Some((1, _, i, _)) = s {
-                let t = o + ph as u32;
-                match add.iter_mut().find(|c| c.1 == ya[*i]) {
-                    Some(c) => c.0.push(t),
-                    None => add.push((vec![t], ya[*i])),
-                }
+                add_case(&mut add, o + ph as u32, ya[*i]);
             }
         }
         for (_, src) in &add {
