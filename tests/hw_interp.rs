@@ -6,6 +6,15 @@ use mlp2rtl::reference::Reference;
 use mlp2rtl::sim::{Event, run_stream};
 use mlp2rtl::target;
 
+/// The small models (models/small).
+const SMALL: [&str; 5] = [
+    "tiny_2_2_1",
+    "tiny_tanh",
+    "tiny_sigmoid_exact",
+    "tiny_wrap",
+    "sparse_4_8_2",
+];
+
 fn load(p: &str) -> Network {
     load_file(std::path::Path::new(p), &LoadOptions::default()).unwrap()
 }
@@ -97,13 +106,7 @@ fn check(net: &Network, plan: &Plan, n: usize, seed: u64) {
 
 #[test]
 fn small_models_all_bindings() {
-    for m in [
-        "tiny_2_2_1",
-        "tiny_tanh",
-        "tiny_sigmoid_exact",
-        "tiny_wrap",
-        "sparse_4_8_2",
-    ] {
+    for m in SMALL {
         let net = load(&format!("models/small/{m}.json"));
         for (dsp, lanes) in [
             (None, None),
@@ -310,13 +313,7 @@ fn check_lanes(net: &Network, plan: &Plan, per_lane: usize, seed: u64) {
 
 #[test]
 fn lanes_equal_the_reference() {
-    for m in [
-        "tiny_2_2_1",
-        "tiny_tanh",
-        "tiny_sigmoid_exact",
-        "tiny_wrap",
-        "sparse_4_8_2",
-    ] {
+    for m in SMALL {
         let net = load(&format!("models/small/{m}.json"));
         for (dsp, lanes) in [
             (None, None),
