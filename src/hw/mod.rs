@@ -12,6 +12,7 @@
 
 pub mod build;
 pub mod csd;
+pub mod dump;
 
 use crate::quant::Format;
 use petgraph::graph::{DiGraph, NodeIndex};

@@ -1,0 +1,90 @@
+// golden case tiny_sigmoid_exact-plan-dsp1-act1
+// Model tiny_sigmoid_exact (hash dfcbdcb0a99d2904), target xc7z020clg400-1, scheduled for 200 MHz.
+// LATENCY = 12 cycles, II = 4 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
+// in_data: 1 x UQ6.3 (6 bits each, element 0 in the least significant bits).
+// out_data: 4 x ap_ufixed<8,0,AP_RND_CONV,AP_SAT> (8 bits each, element 0 in the least significant bits).
+`timescale 1ns / 1ps
+`default_nettype none
+module tiny_sigmoid_exact (
+    input  wire                  clk,
+    input  wire                  rst,
+    input  wire                  in_valid,
+    output wire                  in_ready,
+    input  wire [5:0] in_data,
+    output reg                   out_valid,
+    output wire [31:0] out_data
+);
+    // ---- valid pipe: tap k is high k cycles after a vector was taken ----
+    wire n_accept = in_valid & in_ready;
+    reg [11:1] n_vp;
+    always @(posedge clk) begin
+        if (rst) n_vp <= 11'd0;
+        else n_vp <= {n_vp[10:1], n_accept};
+    end
+    assign in_ready = ~rst & ~(|n_vp[3:1]);
+    always @(posedge clk) begin
+        if (rst) out_valid <= 1'b0;
+        else out_valid <= n_vp[11];
+    end
+
+    // ---- datapath ----
+    wire [5:0] n0_in0 = in_data[5:0];
+    reg [5:0] n1_in0_q;
+    always @(posedge clk) if (n_accept) n1_in0_q <= $signed(n0_in0);
+    wire signed [6:0] n2_fc1_d0_xm = ({7{(n_vp[1] | n_vp[2] | n_vp[3] | n_vp[4])}} & $signed({{1{1'b0}}, n1_in0_q}));
+    reg signed [6:0] n3_fc1_d0_xr;
+    always @(posedge clk) n3_fc1_d0_xr <= n2_fc1_d0_xm;
+    wire [1:0] n4_fc1_phase = {(n_vp[3] | n_vp[4]), (n_vp[2] | n_vp[4])};
+    wire signed [5:0] n5_fc1_d0_wr;
+    tiny_sigmoid_exact_rom0 u_n5_fc1_d0_wr (.clk(clk), .en(1'b1), .addr(n4_fc1_phase), .q(n5_fc1_d0_wr));
+    wire signed [10:0] n6_fc1_d0_m = $signed({{4{n3_fc1_d0_xr[6]}}, n3_fc1_d0_xr}) * $signed({{5{n5_fc1_d0_wr[5]}}, n5_fc1_d0_wr});
+    wire signed [0:0] n7_fc1_d0_b0 = $signed(1'h0);
+    wire signed [7:0] n8_fc1_d0_b1 = $signed(8'h40);
+    wire signed [8:0] n9_fc1_d0_b2 = $signed(9'h140);
+    wire signed [6:0] n10_fc1_d0_b3 = $signed(7'h20);
+    wire signed [10:0] n11_fc1_d0_fb = ({11{n_vp[2]}} & $signed({{10{n7_fc1_d0_b0[0]}}, n7_fc1_d0_b0})) | ({11{n_vp[3]}} & $signed({{3{n8_fc1_d0_b1[7]}}, n8_fc1_d0_b1})) | ({11{n_vp[4]}} & $signed({{2{n9_fc1_d0_b2[8]}}, n9_fc1_d0_b2})) | ({11{n_vp[5]}} & $signed({{4{n10_fc1_d0_b3[6]}}, n10_fc1_d0_b3})) | ({11{~(n_vp[2] | n_vp[3] | n_vp[4] | n_vp[5])}} & n13_fc1_d0_acc);
+    wire signed [10:0] n12_fc1_d0_s = n6_fc1_d0_m + n11_fc1_d0_fb;
+    reg signed [10:0] n13_fc1_d0_acc;
+    always @(posedge clk) n13_fc1_d0_acc <= n12_fc1_d0_s;
+    wire signed [10:0] n14_fc1_d0_r_q = n13_fc1_d0_acc;
+    wire signed [10:0] n14_fc1_d0_r = n14_fc1_d0_r_q[10:0];
+    reg signed [10:0] n15_fc1_u0_st;
+    always @(posedge clk) if (n_vp[3]) n15_fc1_u0_st <= n14_fc1_d0_r;
+    reg signed [10:0] n16_fc1_y0;
+    always @(posedge clk) if (n_vp[6]) n16_fc1_y0 <= n15_fc1_u0_st;
+    reg signed [10:0] n17_fc1_u1_st;
+    always @(posedge clk) if (n_vp[4]) n17_fc1_u1_st <= n14_fc1_d0_r;
+    reg signed [10:0] n18_fc1_y1;
+    always @(posedge clk) if (n_vp[6]) n18_fc1_y1 <= n17_fc1_u1_st;
+    reg signed [10:0] n19_fc1_u2_st;
+    always @(posedge clk) if (n_vp[5]) n19_fc1_u2_st <= n14_fc1_d0_r;
+    reg signed [10:0] n20_fc1_y2;
+    always @(posedge clk) if (n_vp[6]) n20_fc1_y2 <= n19_fc1_u2_st;
+    reg signed [10:0] n21_fc1_y3;
+    always @(posedge clk) if (n_vp[6]) n21_fc1_y3 <= n14_fc1_d0_r;
+    wire signed [10:0] n22_fc1_sigmoid_l0_xm = ({11{n_vp[7]}} & n16_fc1_y0) | ({11{n_vp[8]}} & n18_fc1_y1) | ({11{n_vp[9]}} & n20_fc1_y2) | ({11{n_vp[10]}} & n21_fc1_y3);
+    wire signed [12:0] n23_fc1_sigmoid_ix_x = $signed({{2{n22_fc1_sigmoid_l0_xm[10]}}, n22_fc1_sigmoid_l0_xm});
+    wire signed [12:0] n23_fc1_sigmoid_ix_i = (n23_fc1_sigmoid_ix_x < $signed(13'h1d52)) ? $signed(13'h0) : (n23_fc1_sigmoid_ix_x > $signed(13'h2ae)) ? $signed(13'h55c) : n23_fc1_sigmoid_ix_x - $signed(13'h1d52);
+    wire [10:0] n23_fc1_sigmoid_ix = n23_fc1_sigmoid_ix_i[10:0];
+    wire n23_fc1_sigmoid_ix_i_unused = &{1'b0, n23_fc1_sigmoid_ix_i[12:11]};
+    wire [7:0] n24_fc1_sigmoid_l0_rom;
+    tiny_sigmoid_exact_rom1 u_n24_fc1_sigmoid_l0_rom (.clk(clk), .en((n_vp[7] | n_vp[8] | n_vp[9] | n_vp[10])), .addr(n23_fc1_sigmoid_ix), .q(n24_fc1_sigmoid_l0_rom));
+    reg [7:0] n25_fc1_sigmoid_e0_st;
+    always @(posedge clk) if (n_vp[8]) n25_fc1_sigmoid_e0_st <= $signed(n24_fc1_sigmoid_l0_rom);
+    reg [7:0] n26_fc1_sigmoid_y0;
+    always @(posedge clk) if (n_vp[11]) n26_fc1_sigmoid_y0 <= $signed(n25_fc1_sigmoid_e0_st);
+    reg [7:0] n27_fc1_sigmoid_e1_st;
+    always @(posedge clk) if (n_vp[9]) n27_fc1_sigmoid_e1_st <= $signed(n24_fc1_sigmoid_l0_rom);
+    reg [7:0] n28_fc1_sigmoid_y1;
+    always @(posedge clk) if (n_vp[11]) n28_fc1_sigmoid_y1 <= $signed(n27_fc1_sigmoid_e1_st);
+    reg [7:0] n29_fc1_sigmoid_e2_st;
+    always @(posedge clk) if (n_vp[10]) n29_fc1_sigmoid_e2_st <= $signed(n24_fc1_sigmoid_l0_rom);
+    reg [7:0] n30_fc1_sigmoid_y2;
+    always @(posedge clk) if (n_vp[11]) n30_fc1_sigmoid_y2 <= $signed(n29_fc1_sigmoid_e2_st);
+    reg [7:0] n31_fc1_sigmoid_y3;
+    always @(posedge clk) if (n_vp[11]) n31_fc1_sigmoid_y3 <= $signed(n24_fc1_sigmoid_l0_rom);
+
+    assign out_data = {n31_fc1_sigmoid_y3, n30_fc1_sigmoid_y2, n28_fc1_sigmoid_y1, n26_fc1_sigmoid_y0};
+endmodule
+`default_nettype wire

@@ -1,0 +1,137 @@
+// golden case tiny_tanh-plan-chain3.2b
+// Model tiny_tanh (hash 33db28c2186c470f), target xc7z020clg400-1, scheduled for 200 MHz.
+// LATENCY = 12 cycles, II = 8 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
+// in_data: 2 x Q6.3 (6 bits each, element 0 in the least significant bits).
+// out_data: 1 x Q10.6 (10 bits each, element 0 in the least significant bits).
+`timescale 1ns / 1ps
+`default_nettype none
+module tiny_tanh (
+    input  wire                  clk,
+    input  wire                  rst,
+    input  wire                  in_valid,
+    output wire                  in_ready,
+    input  wire [11:0] in_data,
+    output reg                   out_valid,
+    output wire [9:0] out_data
+);
+    // ---- valid pipe: tap k is high k cycles after a vector was taken ----
+    wire n_accept = in_valid & in_ready;
+    reg [11:1] n_vp;
+    always @(posedge clk) begin
+        if (rst) n_vp <= 11'd0;
+        else n_vp <= {n_vp[10:1], n_accept};
+    end
+    assign in_ready = ~rst & ~(|n_vp[7:1]);
+    always @(posedge clk) begin
+        if (rst) out_valid <= 1'b0;
+        else out_valid <= n_vp[11];
+    end
+
+    // ---- datapath ----
+    wire signed [5:0] n0_in0 = in_data[5:0];
+    reg signed [5:0] n1_in0_q;
+    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    wire signed [5:0] n2_in1 = in_data[11:6];
+    reg signed [5:0] n3_in1_q;
+    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    wire [2:0] n4_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
+    wire signed [7:0] n5_fc1_fc2_d0_xm = ({8{n_vp[1]}} & $signed({{2{n1_in0_q[5]}}, n1_in0_q})) | ({8{n_vp[2]}} & $signed({{2{n3_in1_q[5]}}, n3_in1_q})) | ({8{n_vp[6]}} & n44_fc1_tanh_l1_rom);
+    reg signed [7:0] n6_fc1_fc2_d0_xr;
+    always @(posedge clk) n6_fc1_fc2_d0_xr <= n5_fc1_fc2_d0_xm;
+    wire signed [4:0] n7_fc1_fc2_d0_wr;
+    tiny_tanh_rom0 u_n7_fc1_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n4_fc1_phase), .q(n7_fc1_fc2_d0_wr));
+    wire signed [11:0] n8_fc1_fc2_d0_m = $signed({{4{n6_fc1_fc2_d0_xr[7]}}, n6_fc1_fc2_d0_xr}) * $signed({{7{n7_fc1_fc2_d0_wr[4]}}, n7_fc1_fc2_d0_wr});
+    wire signed [0:0] n9_fc1_fc2_d0_b0_0 = $signed(1'h0);
+    wire signed [10:0] n10_fc1_fc2_d0_b1_0 = $signed(11'h200);
+    wire signed [13:0] n11_fc1_fc2_d0_fb = ({14{n_vp[2]}} & $signed({{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0})) | ({14{n_vp[7]}} & $signed({{3{n10_fc1_fc2_d0_b1_0[10]}}, n10_fc1_fc2_d0_b1_0})) | ({14{~(n_vp[2] | n_vp[7])}} & n13_fc1_fc2_d0_acc);
+    wire signed [13:0] n12_fc1_fc2_d0_s = $signed({{2{n8_fc1_fc2_d0_m[11]}}, n8_fc1_fc2_d0_m}) + n11_fc1_fc2_d0_fb;
+    reg signed [13:0] n13_fc1_fc2_d0_acc;
+    always @(posedge clk) n13_fc1_fc2_d0_acc <= n12_fc1_fc2_d0_s;
+    wire signed [13:0] n14_fc1_fc2_d0_r1_q = n13_fc1_fc2_d0_acc;
+    wire signed [10:0] n14_fc1_fc2_d0_r1 = n14_fc1_fc2_d0_r1_q[10:0];
+    wire n14_fc1_fc2_d0_r1_q_unused = &{1'b0, n14_fc1_fc2_d0_r1_q[13:11]};
+    wire signed [13:0] n15_fc1_fc2_d0_r2_x = n13_fc1_fc2_d0_acc;
+    wire signed [6:0] n15_fc1_fc2_d0_r2_q = $signed(n15_fc1_fc2_d0_r2_x[13:7]);
+    wire n15_fc1_fc2_d0_r2_x_unused = &{1'b0, n15_fc1_fc2_d0_r2_x[6:0]};
+    wire signed [9:0] n15_fc1_fc2_d0_r2 = $signed({{3{n15_fc1_fc2_d0_r2_q[6]}}, n15_fc1_fc2_d0_r2_q});
+    wire signed [7:0] n16_fc1_fc2_d1_xm = ({8{n_vp[1]}} & $signed({{2{n1_in0_q[5]}}, n1_in0_q})) | ({8{n_vp[2]}} & $signed({{2{n3_in1_q[5]}}, n3_in1_q})) | ({8{n_vp[7]}} & n42_fc1_tanh_y0) | ({8{n_vp[8]}} & n41_fc1_tanh_l0_rom);
+    reg signed [7:0] n17_fc1_fc2_d1_xr;
+    always @(posedge clk) n17_fc1_fc2_d1_xr <= n16_fc1_fc2_d1_xm;
+    wire signed [6:0] n18_fc1_fc2_d1_wr;
+    tiny_tanh_rom1 u_n18_fc1_fc2_d1_wr (.clk(clk), .en(1'b1), .addr(n4_fc1_phase), .q(n18_fc1_fc2_d1_wr));
+    wire signed [12:0] n19_fc1_fc2_d1_m = $signed({{5{n17_fc1_fc2_d1_xr[7]}}, n17_fc1_fc2_d1_xr}) * $signed({{6{n18_fc1_fc2_d1_wr[6]}}, n18_fc1_fc2_d1_wr});
+    wire signed [5:0] n20_fc1_fc2_d1_b0_1 = $signed(6'h10);
+    wire signed [13:0] n21_fc1_fc2_d1_fb = ({14{n_vp[2]}} & $signed({{8{n20_fc1_fc2_d1_b0_1[5]}}, n20_fc1_fc2_d1_b0_1})) | ({14{n_vp[8]}} & $signed({{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0})) | ({14{~(n_vp[2] | n_vp[8])}} & n23_fc1_fc2_d1_acc);
+    wire signed [13:0] n22_fc1_fc2_d1_s = $signed({{1{n19_fc1_fc2_d1_m[12]}}, n19_fc1_fc2_d1_m}) + n21_fc1_fc2_d1_fb;
+    reg signed [13:0] n23_fc1_fc2_d1_acc;
+    always @(posedge clk) n23_fc1_fc2_d1_acc <= n22_fc1_fc2_d1_s;
+    wire signed [13:0] n24_fc1_fc2_d1_r1_q = n23_fc1_fc2_d1_acc;
+    wire signed [10:0] n24_fc1_fc2_d1_r1 = n24_fc1_fc2_d1_r1_q[10:0];
+    wire n24_fc1_fc2_d1_r1_q_unused = &{1'b0, n24_fc1_fc2_d1_r1_q[13:11]};
+    wire signed [13:0] n25_fc1_fc2_d1_r2_x = n23_fc1_fc2_d1_acc;
+    wire signed [6:0] n25_fc1_fc2_d1_r2_q = $signed(n25_fc1_fc2_d1_r2_x[13:7]);
+    wire n25_fc1_fc2_d1_r2_x_unused = &{1'b0, n25_fc1_fc2_d1_r2_x[6:0]};
+    wire signed [9:0] n25_fc1_fc2_d1_r2 = $signed({{3{n25_fc1_fc2_d1_r2_q[6]}}, n25_fc1_fc2_d1_r2_q});
+    wire signed [7:0] n26_fc1_fc2_d2_xm = ({8{n_vp[1]}} & $signed({{2{n1_in0_q[5]}}, n1_in0_q})) | ({8{n_vp[2]}} & $signed({{2{n3_in1_q[5]}}, n3_in1_q}));
+    reg signed [7:0] n27_fc1_fc2_d2_xr;
+    always @(posedge clk) n27_fc1_fc2_d2_xr <= n26_fc1_fc2_d2_xm;
+    wire signed [5:0] n28_fc1_fc2_d2_wr;
+    tiny_tanh_rom2 u_n28_fc1_fc2_d2_wr (.clk(clk), .en(1'b1), .addr(n4_fc1_phase), .q(n28_fc1_fc2_d2_wr));
+    wire signed [12:0] n29_fc1_fc2_d2_m = $signed({{5{n27_fc1_fc2_d2_xr[7]}}, n27_fc1_fc2_d2_xr}) * $signed({{7{n28_fc1_fc2_d2_wr[5]}}, n28_fc1_fc2_d2_wr});
+    wire signed [6:0] n30_fc1_fc2_d2_b0_2 = $signed(7'h40);
+    wire signed [10:0] n31_fc1_fc2_d2_fb = ({11{n_vp[2]}} & $signed({{4{n30_fc1_fc2_d2_b0_2[6]}}, n30_fc1_fc2_d2_b0_2})) | ({11{~n_vp[2]}} & n33_fc1_fc2_d2_acc);
+    wire signed [10:0] n32_fc1_fc2_d2_s = $signed(n29_fc1_fc2_d2_m[10:0]) + n31_fc1_fc2_d2_fb;
+    reg signed [10:0] n33_fc1_fc2_d2_acc;
+    always @(posedge clk) n33_fc1_fc2_d2_acc <= n32_fc1_fc2_d2_s;
+    wire signed [10:0] n34_fc1_fc2_d2_r1_q = n33_fc1_fc2_d2_acc;
+    wire signed [10:0] n34_fc1_fc2_d2_r1 = n34_fc1_fc2_d2_r1_q[10:0];
+    wire signed [10:0] n35_fc1_fc2_d2_r2_x = n33_fc1_fc2_d2_acc;
+    wire signed [3:0] n35_fc1_fc2_d2_r2_q = $signed(n35_fc1_fc2_d2_r2_x[10:7]);
+    wire n35_fc1_fc2_d2_r2_x_unused = &{1'b0, n35_fc1_fc2_d2_r2_x[6:0]};
+    wire signed [9:0] n35_fc1_fc2_d2_r2 = $signed({{6{n35_fc1_fc2_d2_r2_q[3]}}, n35_fc1_fc2_d2_r2_q});
+    reg signed [10:0] n36_fc1_y0;
+    always @(posedge clk) if (n_vp[4]) n36_fc1_y0 <= n14_fc1_fc2_d0_r1;
+    reg signed [10:0] n37_fc1_y1;
+    always @(posedge clk) if (n_vp[4]) n37_fc1_y1 <= n24_fc1_fc2_d1_r1;
+    reg signed [10:0] n38_fc1_y2;
+    always @(posedge clk) if (n_vp[4]) n38_fc1_y2 <= n34_fc1_fc2_d2_r1;
+    wire signed [10:0] n39_fc1_tanh_l0_xm = ({11{n_vp[5]}} & n36_fc1_y0) | ({11{n_vp[6]}} & n38_fc1_y2);
+    wire signed [10:0] n40_fc1_tanh_ix_x = n39_fc1_tanh_l0_xm;
+    wire signed [7:0] n40_fc1_tanh_ix_t = $signed({n40_fc1_tanh_ix_x[10], n40_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n40_fc1_tanh_ix_x[10] & (|n40_fc1_tanh_ix_x[3:0])});
+    wire signed [8:0] n40_fc1_tanh_ix_w = $signed({{1{n40_fc1_tanh_ix_t[7]}}, n40_fc1_tanh_ix_t});
+    wire signed [8:0] n40_fc1_tanh_ix_i = (n40_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n40_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n40_fc1_tanh_ix_w + $signed(9'h20);
+    wire [5:0] n40_fc1_tanh_ix = n40_fc1_tanh_ix_i[5:0];
+    wire n40_fc1_tanh_ix_i_unused = &{1'b0, n40_fc1_tanh_ix_i[8:6]};
+    wire signed [7:0] n41_fc1_tanh_l0_rom;
+    tiny_tanh_rom3_dp u_n41_fc1_tanh_l0_rom (.clk(clk), .en_a((n_vp[5] | n_vp[6])), .addr_a(n40_fc1_tanh_ix), .q_a(n41_fc1_tanh_l0_rom), .en_b(n_vp[5]), .addr_b(n43_fc1_tanh_ix), .q_b(n44_fc1_tanh_l1_rom));
+    reg signed [7:0] n42_fc1_tanh_y0;
+    always @(posedge clk) if (n_vp[6]) n42_fc1_tanh_y0 <= n41_fc1_tanh_l0_rom;
+    wire signed [10:0] n43_fc1_tanh_ix_x = n37_fc1_y1;
+    wire signed [7:0] n43_fc1_tanh_ix_t = $signed({n43_fc1_tanh_ix_x[10], n43_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n43_fc1_tanh_ix_x[10] & (|n43_fc1_tanh_ix_x[3:0])});
+    wire signed [8:0] n43_fc1_tanh_ix_w = $signed({{1{n43_fc1_tanh_ix_t[7]}}, n43_fc1_tanh_ix_t});
+    wire signed [8:0] n43_fc1_tanh_ix_i = (n43_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n43_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n43_fc1_tanh_ix_w + $signed(9'h20);
+    wire [5:0] n43_fc1_tanh_ix = n43_fc1_tanh_ix_i[5:0];
+    wire n43_fc1_tanh_ix_i_unused = &{1'b0, n43_fc1_tanh_ix_i[8:6]};
+    wire signed [7:0] n44_fc1_tanh_l1_rom;
+    reg signed [13:0] n45_fc2_u0_ps0;
+    always @(posedge clk) if (n_vp[8]) n45_fc2_u0_ps0 <= n13_fc1_fc2_d0_acc;
+    reg signed [13:0] n46_fc2_u0_ps1;
+    always @(posedge clk) if (n_vp[10]) n46_fc2_u0_ps1 <= n23_fc1_fc2_d1_acc;
+    wire [13:0] n47_fc2_u0_sum_h;
+    tiny_tanh_add #(.W(14), .SUB(0)) u_n47_fc2_u0_sum (.a(n45_fc2_u0_ps0), .b(n46_fc2_u0_ps1), .s(n47_fc2_u0_sum_h));
+    wire signed [13:0] n47_fc2_u0_sum = n47_fc2_u0_sum_h;
+    wire signed [13:0] n48_fc2_u0_r_x = n47_fc2_u0_sum;
+    wire signed [6:0] n48_fc2_u0_r_q = $signed(n48_fc2_u0_r_x[13:7]);
+    wire n48_fc2_u0_r_x_unused = &{1'b0, n48_fc2_u0_r_x[6:0]};
+    wire signed [9:0] n48_fc2_u0_r = $signed({{3{n48_fc2_u0_r_q[6]}}, n48_fc2_u0_r_q});
+    reg signed [9:0] n49_fc2_y0;
+    always @(posedge clk) if (n_vp[11]) n49_fc2_y0 <= n48_fc2_u0_r;
+    wire n15_fc1_fc2_d0_r2_unused = &{1'b0, n15_fc1_fc2_d0_r2[9], n15_fc1_fc2_d0_r2[8], n15_fc1_fc2_d0_r2[7], n15_fc1_fc2_d0_r2[6], n15_fc1_fc2_d0_r2[5], n15_fc1_fc2_d0_r2[4], n15_fc1_fc2_d0_r2[3], n15_fc1_fc2_d0_r2[2], n15_fc1_fc2_d0_r2[1], n15_fc1_fc2_d0_r2[0]};
+    wire n25_fc1_fc2_d1_r2_unused = &{1'b0, n25_fc1_fc2_d1_r2[9], n25_fc1_fc2_d1_r2[8], n25_fc1_fc2_d1_r2[7], n25_fc1_fc2_d1_r2[6], n25_fc1_fc2_d1_r2[5], n25_fc1_fc2_d1_r2[4], n25_fc1_fc2_d1_r2[3], n25_fc1_fc2_d1_r2[2], n25_fc1_fc2_d1_r2[1], n25_fc1_fc2_d1_r2[0]};
+    wire n29_fc1_fc2_d2_m_unused = &{1'b0, n29_fc1_fc2_d2_m[12], n29_fc1_fc2_d2_m[11]};
+    wire n35_fc1_fc2_d2_r2_unused = &{1'b0, n35_fc1_fc2_d2_r2[9], n35_fc1_fc2_d2_r2[8], n35_fc1_fc2_d2_r2[7], n35_fc1_fc2_d2_r2[6], n35_fc1_fc2_d2_r2[5], n35_fc1_fc2_d2_r2[4], n35_fc1_fc2_d2_r2[3], n35_fc1_fc2_d2_r2[2], n35_fc1_fc2_d2_r2[1], n35_fc1_fc2_d2_r2[0]};
+
+    assign out_data = n49_fc2_y0;
+endmodule
+`default_nettype wire
