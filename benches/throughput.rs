@@ -8,7 +8,7 @@
 //! Every figure is CPU time of the measuring thread, so it does not depend on what else the
 //! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part (=lanes: only its
 //! lane-parallel figure); MLP2RTL_BENCH_SCALE sets its size (default 10).
-use mlp2rtl::cli::HwArgs;
+use mlp2rtl::CompileOptions;
 use mlp2rtl::model::{LoadOptions, load_str};
 use mlp2rtl::reference::Reference;
 
@@ -17,19 +17,14 @@ fn main() {
     let only_interp = std::env::var("MLP2RTL_BENCH").is_ok_and(|v| v == "interp" || v == "lanes");
     let opts = LoadOptions::default();
     let mut state = 0x9e3779b97f4a7c15u64;
-    let hw = HwArgs {
-        target: Some("zynq7020".into()),
-        clock_mhz: 200.0,
-        objective: "latency".into(),
-        ..Default::default()
-    };
+    let hw = CompileOptions::new(mlp2rtl::target::find("zynq7020").unwrap());
     if !only_interp {
         others(&opts, &hw, &mut state);
     }
     interpreter(&opts, &hw, &mut state);
 }
 
-fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
+fn others(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
     let text =
         std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
     // parse + validate
@@ -77,7 +72,7 @@ fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
 
     // compile (schedule + build + estimate + emit, in memory; one thread)
     let t = thread_cpu_seconds();
-    let a = mlp2rtl::cmd::build_artifacts(&net, hw).unwrap();
+    let a = mlp2rtl::compile(&net, hw).unwrap();
     println!(
         "compile f1tenth.json (zynq7020, defaults): {:.3} s of CPU time (target < 1 s), {} files, latency {} cycles",
         thread_cpu_seconds() - t,
@@ -87,7 +82,7 @@ fn others(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
     println!("peak memory so far: {} MB (target < 200 MB)", peak_rss_mb());
 }
 
-fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
+fn interpreter(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
     let scale: usize = std::env::var("MLP2RTL_BENCH_SCALE")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -100,7 +95,7 @@ fn interpreter(opts: &LoadOptions, hw: &HwArgs, state: &mut u64) {
     ] {
         let text = std::fs::read_to_string(path).unwrap();
         let net = load_str(&text, path, opts).unwrap();
-        let a = mlp2rtl::cmd::build_artifacts(&net, hw).unwrap();
+        let a = mlp2rtl::compile(&net, hw).unwrap();
         let dp = &a.sched.dp;
         let f = net.input.fmt;
         let events: Vec<mlp2rtl::sim::Event> = (0..nvec)

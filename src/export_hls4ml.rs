@@ -299,7 +299,7 @@ fn readme(net: &Network, limits: &[String]) -> String {
          \x20                                              raw input codes in, raw output codes out (as\n\
          \x20                                              `mlp2rtl sim --raw`)\n\n",
         name = net.name,
-        v = crate::cmd::VERSION
+        v = crate::VERSION
     );
     if limits.is_empty() {
         s.push_str(

@@ -1,7 +1,18 @@
 //! mlp2rtl: compile trained, quantized multilayer perceptrons into bit-exact FPGA hardware.
-pub mod cli;
+//!
+//! ```no_run
+//! use mlp2rtl::{CompileOptions, compile, model, output, target};
+//! let net = model::load_file("models/cartpole.json".as_ref(), &Default::default())?;
+//! let opts = CompileOptions::new(target::find("zynq7020").unwrap());
+//! let art = compile(&net, &opts)?;
+//! output::write_dir("rtl-out/cartpole_nc".as_ref(), &art.files, false)?;
+//! # Ok::<(), mlp2rtl::error::Error>(())
+//! ```
+//!
+//! The command line (src/cli, the `mlp2rtl` binary) is a user of this library; nothing here
+//! depends on it.
 pub mod closed_loop;
-pub mod cmd;
+pub mod compile;
 pub mod emit;
 pub mod error;
 pub mod estimate;
@@ -9,12 +20,15 @@ pub mod explore;
 pub mod export_hls4ml;
 pub mod hw;
 pub mod model;
+pub mod output;
 pub mod passes;
 pub mod plant;
 pub mod quant;
 pub mod reference;
 pub mod sim;
 pub mod target;
-pub mod vectors;
+pub mod vector_csv;
 pub mod verif;
 pub mod zynq;
+
+pub use compile::{Artifacts, Backend, CompileOptions, VERSION, compile, default_out_dir};

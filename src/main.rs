@@ -1,8 +1,12 @@
+//! The `mlp2rtl` command: parses the command line and calls the library.
+
+mod cli;
+
 use clap::Parser;
 
 fn main() {
-    let cli = mlp2rtl::cli::Cli::parse();
-    if let Err(e) = mlp2rtl::cli::run(cli) {
+    let args = cli::Cli::parse();
+    if let Err(e) = cli::run(args) {
         eprintln!("error: {e}");
         std::process::exit(e.exit_code());
     }

@@ -8,9 +8,9 @@
 //!
 //! Without Verilator the RTL test prints a note and passes, except under CI (CI=true).
 
-use mlp2rtl::cli::HwArgs;
-use mlp2rtl::closed_loop::command::random_starts;
+use mlp2rtl::CompileOptions;
 use mlp2rtl::closed_loop::scenario::Scenario;
+use mlp2rtl::closed_loop::starts::random_starts;
 use mlp2rtl::closed_loop::{
     Controller, FloatNet, Kind, Metrics, Timing, metrics, quantize_inputs, simulate,
 };
@@ -41,13 +41,8 @@ fn float_net() -> Option<FloatNet> {
     Some(FloatNet::load(&p, 7, &cartpole::INPUT_SCALE).unwrap())
 }
 
-fn hw() -> HwArgs {
-    HwArgs {
-        target: Some("zynq7020".into()),
-        clock_mhz: 200.0,
-        objective: "latency".into(),
-        ..Default::default()
-    }
+fn hw() -> CompileOptions {
+    CompileOptions::new(mlp2rtl::target::find("zynq7020").unwrap())
 }
 
 fn cache() -> PathBuf {
@@ -101,7 +96,7 @@ fn rtl_in_the_loop_balances_the_cartpole() {
     }
     let t0 = Instant::now();
     let net = cartpole();
-    let art = mlp2rtl::cmd::build_artifacts(&net, &hw()).unwrap();
+    let art = mlp2rtl::compile(&net, &hw()).unwrap();
     let dp = &art.sched.dp;
     let float = float_net();
     let mut ctrls: Vec<Controller> = Vec::new();

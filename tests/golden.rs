@@ -8,16 +8,17 @@
 //! rewrites the folders of the cases that differ (and only those); `git diff tests/golden` then
 //! shows what changed. See docs/testing.md.
 
-use clap::Parser;
-use mlp2rtl::cli::{Cli, HwArgs};
+use mlp2rtl::CompileOptions;
 use mlp2rtl::hw::build::{LayerChoice, Plan, build};
 use mlp2rtl::model::{LoadOptions, Network, load_file};
+use mlp2rtl::passes::schedule::{Budget, Objective};
 use mlp2rtl::target;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 enum How {
-    /// The compile command with these options (after `MODEL --target zynq7020`).
+    /// The compile command with these options (after `MODEL --target zynq7020`): `--budget B`,
+    /// `--objective area`, `--max-latency-ns N`.
     Options(&'static [&'static str]),
     /// The datapath of this plan, one choice per layer: `lut`, `lut3` (ternary adders),
     /// `dspN`, `actN` / `actNb` (N lanes, distributed / block ROM), `chainD.P` / `chainD.Pb`
@@ -166,10 +167,18 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
     Plan { layers }
 }
 
-fn hw_args(model: &str, opts: &[&str]) -> HwArgs {
-    let mut argv = vec!["mlp2rtl", model, "--target", "zynq7020"];
-    argv.extend_from_slice(opts);
-    Cli::try_parse_from(argv).unwrap().hw
+fn compile_options(opts: &[&str]) -> CompileOptions {
+    let dev = target::find("zynq7020").unwrap();
+    let mut o = CompileOptions::new(dev);
+    for pair in opts.chunks(2) {
+        match pair {
+            ["--budget", b] => o.budget = Budget::parse(Some(b), dev).unwrap(),
+            ["--objective", "area"] => o.objective = Objective::Area,
+            ["--max-latency-ns", n] => o.max_latency_ns = Some(n.parse().unwrap()),
+            _ => panic!("option {pair:?}"),
+        }
+    }
+    o
 }
 
 /// The files of one case, name → text.
@@ -178,8 +187,7 @@ fn outputs(case: &Case) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     match case.how {
         How::Options(opts) => {
-            let hw = hw_args(case.model, opts);
-            let a = mlp2rtl::cmd::build_artifacts(&net, &hw).unwrap();
+            let a = mlp2rtl::compile(&net, &compile_options(opts)).unwrap();
             out.insert("datapath.dump".to_string(), a.sched.dp.dump());
             for (name, text) in a.files {
                 out.insert(name, text);

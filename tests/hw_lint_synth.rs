@@ -3,21 +3,15 @@
 //! nasty legal names never break the generated text.
 
 mod common;
-use mlp2rtl::cli::HwArgs;
+use mlp2rtl::CompileOptions;
 use mlp2rtl::model::{LoadOptions, load_file, load_str};
 use std::path::Path;
 use std::process::Command;
 
 use common::tool;
 
-fn hw(budget: Option<&str>) -> HwArgs {
-    HwArgs {
-        target: Some("zynq7020".into()),
-        clock_mhz: 200.0,
-        objective: "latency".into(),
-        budget: budget.map(String::from),
-        ..Default::default()
-    }
+fn hw(budget: Option<&str>) -> CompileOptions {
+    common::compile_options("zynq7020", budget)
 }
 
 fn lint(dir: &Path, top: &str) {
@@ -57,9 +51,9 @@ fn models_lint_clean_under_all_bindings() {
                 net.name,
                 budget.unwrap_or("default").replace(['=', '%', ','], "_")
             ));
-            match mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) {
+            match mlp2rtl::compile(&net, &hw(budget)) {
                 Ok(a) => {
-                    mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+                    mlp2rtl::output::write_dir(&dir, &a.files, true).unwrap();
                     lint(&dir, &net.name);
                 }
                 // a budget the model cannot meet must say so, naming the smallest that fits
@@ -88,7 +82,7 @@ fn random_models_lint_and_match_the_reference() {
             }
         };
         for budget in [None, Some("dsp=0"), Some("lut=1%")] {
-            let a = match mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) {
+            let a = match mlp2rtl::compile(&net, &hw(budget)) {
                 Ok(a) => a,
                 Err(e) => {
                     assert!(
@@ -133,7 +127,7 @@ fn random_models_lint_and_match_the_reference() {
                     "s{seed}-{}",
                     budget.unwrap_or("d").replace(['=', '%', ','], "_")
                 ));
-                mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+                mlp2rtl::output::write_dir(&dir, &a.files, true).unwrap();
                 lint(&dir, &net.name);
             }
         }
@@ -159,14 +153,14 @@ fn small_models_synthesize_without_latches() {
         )
         .unwrap();
         for budget in [None, Some("dsp=0"), Some("lut=1%")] {
-            let Ok(a) = mlp2rtl::cmd::build_artifacts(&net, &hw(budget)) else {
+            let Ok(a) = mlp2rtl::compile(&net, &hw(budget)) else {
                 continue;
             };
             let dir = tmp.path().join(format!(
                 "{m}-{}",
                 budget.unwrap_or("d").replace(['=', '%', ','], "_")
             ));
-            mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+            mlp2rtl::output::write_dir(&dir, &a.files, true).unwrap();
             let stat = synth(&dir, &net.name);
             assert!(
                 stat.contains("Number of cells") || stat.is_empty() || stat.contains("cells"),
@@ -190,7 +184,7 @@ fn nasty_legal_names_stay_inside_identifiers() {
                 {"type":"dense","name":"vp","units":1,"weight_quant":"Q6.3","kernel":[[1],[-0.5]]}],
       "output":{"names":["puts"]}}"#;
     let net = load_str(text, "names.json", &LoadOptions::default()).unwrap();
-    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
+    let a = mlp2rtl::compile(&net, &hw(None)).unwrap();
     for (name, body) in &a.files {
         for bad in ["$(", "`rm", "exec ", "puts puts"] {
             assert!(!body.contains(bad), "{name} contains {bad}");
@@ -198,7 +192,7 @@ fn nasty_legal_names_stay_inside_identifiers() {
     }
     if tool("verilator") {
         let tmp = tempfile::tempdir().unwrap();
-        mlp2rtl::cmd::write_dir(tmp.path(), &a.files, true).unwrap();
+        mlp2rtl::output::write_dir(tmp.path(), &a.files, true).unwrap();
         lint(tmp.path(), "accept");
     }
 }
@@ -210,23 +204,23 @@ fn output_is_byte_identical_and_atomic() {
         &LoadOptions::default(),
     )
     .unwrap();
-    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
-    let b = mlp2rtl::cmd::build_artifacts(&net, &hw(None)).unwrap();
+    let a = mlp2rtl::compile(&net, &hw(None)).unwrap();
+    let b = mlp2rtl::compile(&net, &hw(None)).unwrap();
     assert_eq!(a.files, b.files);
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("out");
-    mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap();
+    mlp2rtl::output::write_dir(&dir, &a.files, false).unwrap();
     // a rerun replaces our own folder
-    mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap();
+    mlp2rtl::output::write_dir(&dir, &a.files, false).unwrap();
     // a folder with a foreign file is kept unless forced
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
-    let e = mlp2rtl::cmd::write_dir(&dir, &a.files, false).unwrap_err();
+    let e = mlp2rtl::output::write_dir(&dir, &a.files, false).unwrap_err();
     assert!(
         e.message.contains("notes.txt") && e.message.contains("--force"),
         "{e}"
     );
     assert!(dir.join("notes.txt").exists());
-    mlp2rtl::cmd::write_dir(&dir, &a.files, true).unwrap();
+    mlp2rtl::output::write_dir(&dir, &a.files, true).unwrap();
     assert!(!dir.join("notes.txt").exists());
     // nothing temporary is left beside it
     let left: Vec<_> = std::fs::read_dir(tmp.path())
@@ -290,7 +284,7 @@ fn ternary_adder_primitives_equal_the_expression() {
         return;
     }
     let net = load_file(Path::new("models/cartpole.json"), &LoadOptions::default()).unwrap();
-    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(Some("dsp=0,lut=100%"))).unwrap();
+    let a = mlp2rtl::compile(&net, &hw(Some("dsp=0,lut=100%"))).unwrap();
     let module = format!("{}_add3", net.name);
     let f = a
         .files
@@ -342,7 +336,7 @@ fn mux16_primitives_equal_the_expression() {
     }
     // the f1tenth DSP chain reads its operands through binary-phase muxes
     let net = load_file(Path::new("models/f1tenth.json"), &LoadOptions::default()).unwrap();
-    let a = mlp2rtl::cmd::build_artifacts(&net, &hw(Some("lut=17000,dsp=26,bram=22"))).unwrap();
+    let a = mlp2rtl::compile(&net, &hw(Some("lut=17000,dsp=26,bram=22"))).unwrap();
     let module = format!("{}_mux16", net.name);
     let f = a
         .files

@@ -460,7 +460,7 @@ fn lint_warning_is_a_tool_error() {
 #[test]
 fn layer_probes_match_the_reference() {
     use mlp2rtl::verif::interp::trace_alone;
-    use mlp2rtl::verif::vectors::VectorSet;
+    use mlp2rtl::verif::stimulus::VectorSet;
     let mut cases: Vec<(String, Plan)> = Vec::new();
     for m in SMALL {
         let net = load(&format!("models/small/{m}.json"));

@@ -9,23 +9,27 @@
 //! (CI=true), where a missing tool is a failure.
 
 mod common;
-use mlp2rtl::cli::HwArgs;
-use mlp2rtl::cmd::{Artifacts, build_artifacts, write_dir};
 use mlp2rtl::error::ErrorKind;
 use mlp2rtl::model::{LoadOptions, Network, load_file, load_str};
-use mlp2rtl::zynq::sim::{BusOptions, conversion_values, exact_decimal, verify_bus};
+use mlp2rtl::output::write_dir;
+use mlp2rtl::zynq::Interface;
+use mlp2rtl::zynq::bus_verify::{BusOptions, conversion_values, exact_decimal, verify_bus};
+use mlp2rtl::{Artifacts, CompileOptions, compile as build_artifacts};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::{tool, verilog_files};
 
-fn hw(iface: &str) -> HwArgs {
-    HwArgs {
-        target: Some("zynq7020".into()),
-        clock_mhz: 200.0,
-        objective: "latency".into(),
-        interface: iface.into(),
-        ..Default::default()
+fn hw(iface: &str) -> CompileOptions {
+    let interface = match iface {
+        "none" => Interface::None,
+        "axi-lite" => Interface::AxiLite,
+        "axi-stream" => Interface::AxiStream,
+        o => panic!("interface {o}"),
+    };
+    CompileOptions {
+        interface,
+        ..common::compile_options("zynq7020", None)
     }
 }
 
@@ -74,14 +78,7 @@ fn words(n: usize, w: u32) -> u64 {
 fn interface_none_leaves_the_output_unchanged() {
     for m in ["models/cartpole.json", "models/small/tiny_2_2_1.json"] {
         let net = load(m);
-        let base = build_artifacts(
-            &net,
-            &HwArgs {
-                interface: String::new(),
-                ..hw("")
-            },
-        )
-        .unwrap();
+        let base = build_artifacts(&net, &common::compile_options("zynq7020", None)).unwrap();
         let none = build_artifacts(&net, &hw("none")).unwrap();
         assert_eq!(base.files, none.files, "{m}");
         assert!(!none.report_json.contains("\"interface\""));
@@ -101,11 +98,20 @@ fn interface_none_leaves_the_output_unchanged() {
             assert_eq!(&o.1, t, "{m}: {n} changed with --interface axi-lite");
         }
     }
-    let e = build_artifacts(&load("models/small/tiny_2_2_1.json"), &hw("pcie"))
-        .err()
+    // an unknown interface is a usage error of the command line
+    let out = Command::new(env!("CARGO_BIN_EXE_mlp2rtl"))
+        .args([
+            "estimate",
+            "models/small/tiny_2_2_1.json",
+            "--target",
+            "zynq7020",
+        ])
+        .args(["--interface", "pcie"])
+        .output()
         .unwrap();
-    assert_eq!(e.kind, ErrorKind::Usage);
-    assert!(e.message.contains("--interface `pcie`"), "{}", e.message);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--interface `pcie`"), "{err}");
 }
 
 #[test]
@@ -217,9 +223,9 @@ fn both_paper_models_generate_everything() {
     // board.tcl only where there is a Zynq-7000 processing system
     let a = build_artifacts(
         &load("models/small/tiny_2_2_1.json"),
-        &HwArgs {
-            target: Some("artix7-35t".into()),
-            ..hw("axi-lite")
+        &CompileOptions {
+            interface: Interface::AxiLite,
+            ..common::compile_options("artix7-35t", None)
         },
     )
     .unwrap();
@@ -448,7 +454,11 @@ int main(int argc, char **argv) {
     }
 }
 
-fn bus(net: &Network, iface: &str, vectors: usize) -> Option<mlp2rtl::zynq::sim::BusSummary> {
+fn bus(
+    net: &Network,
+    iface: &str,
+    vectors: usize,
+) -> Option<mlp2rtl::zynq::bus_verify::BusSummary> {
     if !tool("verilator") || !tool("gcc") {
         return None;
     }

@@ -9,10 +9,10 @@
 //! held until the next control step. The RTL controller also evaluates the reference on its own
 //! input codes and stops the run at the first control step where the two differ.
 
-pub mod command;
 pub mod metrics;
 pub mod report;
 pub mod scenario;
+pub mod starts;
 
 use crate::emit::verilog::VerilogFile;
 use crate::error::{Error, ErrorKind, Result};

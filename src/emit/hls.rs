@@ -10,7 +10,7 @@ use crate::hw::{Datapath, Op};
 use crate::model::{ActFunc, Dense, Layer, LayerKind, Network, Table};
 use crate::quant::{self, Format, Overflow, Rounding};
 use crate::reference::Reference;
-use crate::verif::vectors::VectorSet;
+use crate::verif::stimulus::VectorSet;
 use serde::Serialize;
 use std::fmt::Write;
 

@@ -299,7 +299,7 @@ impl Validator {
             }
         };
         match text.parse::<i64>() {
-            Ok(n) if n >= 1 && n <= 1 << 20 => Ok(n as usize),
+            Ok(n) if (1..=1 << 20).contains(&n) => Ok(n as usize),
             Ok(n) if n < 1 => Err(self.err(at, format!("expected a positive integer, got {n}"))),
             Ok(n) => Err(self.err(at, format!("{n} is larger than the supported 1048576"))),
             Err(_) => Err(self.err(at, format!("expected a positive integer, got {text}"))),

@@ -25,17 +25,20 @@ pub struct Budget {
 }
 
 impl Budget {
-    /// Parses `lut=70%,dsp=100%,bram=100%,ff=100%` (percent of the device or absolute counts;
-    /// `bram` counts BRAM18 when absolute). Keys not given keep the defaults.
-    pub fn parse(text: Option<&str>, dev: &Device) -> Result<Budget> {
-        // by default the core may take half the LUTs and flip-flops, a fifth of the DSP slices and
-        // a tenth of the block RAM: the rest stays for the system around it (DMA, AXI, PS logic)
-        let mut b = Budget {
+    /// By default the core may take half the LUTs and flip-flops, a fifth of the DSP slices and
+    /// a tenth of the block RAM: the rest stays for the system around it (DMA, AXI, PS logic).
+    pub fn default_for(dev: &Device) -> Budget {
+        Budget {
             lut: dev.lut / 2,
             ff: dev.ff / 2,
             dsp: dev.dsp / 5,
             bram18: dev.bram18() / 10,
-        };
+        }
+    }
+    /// Parses `lut=70%,dsp=100%,bram=100%,ff=100%` (percent of the device or absolute counts;
+    /// `bram` counts BRAM18 when absolute). Keys not given keep the defaults.
+    pub fn parse(text: Option<&str>, dev: &Device) -> Result<Budget> {
+        let mut b = Budget::default_for(dev);
         let Some(text) = text else { return Ok(b) };
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let bad = || {
@@ -525,12 +528,12 @@ fn search(
                 continue;
             }
         }
-        if obj == Objective::Latency && budget.fits(&r) {
-            if let Some((s, _)) = best {
-                if ((lat + cand.latency) as f64) * 1e9 > *s {
-                    continue;
-                }
-            }
+        if obj == Objective::Latency
+            && budget.fits(&r)
+            && let Some((s, _)) = best
+            && ((lat + cand.latency) as f64) * 1e9 > *s
+        {
+            continue;
         }
         pick[k] = i;
         for p in pick.iter_mut().take(k + cand.span).skip(k + 1) {

@@ -174,7 +174,7 @@ fn exp_neg(zn: &BigInt, zf: i32, p: u32) -> BigInt {
     let mut term = unit.clone();
     let mut n = 1u32;
     loop {
-        term = (&term * &w >> wp) / n;
+        term = ((&term * &w) >> wp) / n;
         if term.is_zero() {
             break;
         }

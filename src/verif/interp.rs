@@ -4,7 +4,7 @@
 //! vector that gives a result.
 
 use super::schedule::{CTL_ACCEPT, CTL_INDEX, CTL_RST, CTL_VALID, Schedule};
-use super::vectors::VectorSet;
+use super::stimulus::VectorSet;
 use crate::hw::Datapath;
 use crate::model::Network;
 use crate::reference::Reference;

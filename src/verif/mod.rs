@@ -26,7 +26,7 @@ pub mod interp;
 pub mod rtl;
 pub mod schedule;
 pub mod stepper;
-pub mod vectors;
+pub mod stimulus;
 
 use crate::emit::verilog::VerilogFile;
 use crate::error::{Error, ErrorKind, Result};
@@ -40,7 +40,7 @@ use schedule::Schedule;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
-use vectors::VectorSet;
+use stimulus::VectorSet;
 
 pub use rtl::{find_iverilog, find_verilator};
 

@@ -2,7 +2,7 @@
 //! hash of everything that goes into them), the stimulus files and the result files.
 
 use super::schedule::{CTL_ACCEPT, CTL_INDEX, CTL_RST, CTL_VALID, Schedule};
-use super::vectors::VectorSet;
+use super::stimulus::VectorSet;
 use crate::emit::verilog::VerilogFile;
 use crate::error::{Error, ErrorKind, Result};
 use crate::hw::Datapath;

@@ -21,7 +21,7 @@
 //! and for II − 1 cycles after each accept, high otherwise; a vector taken at cycle t gives its
 //! result at t + LATENCY unless a reset comes at a cycle r with t < r < t + LATENCY.
 
-use super::vectors::SplitMix;
+use super::stimulus::SplitMix;
 use std::collections::VecDeque;
 
 pub const CTL_RST: u32 = 1 << 31;

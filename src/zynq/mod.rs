@@ -3,11 +3,11 @@
 //! Everything is rendered from templates/ with values computed here; the wrappers and the driver
 //! are exercised against the reference by `verify --interface` (see `sim`).
 
+pub mod bus_verify;
 pub mod cdriver;
-pub mod sim;
 
 use crate::emit;
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::Result;
 use crate::hw::Datapath;
 use crate::target::Device;
 use serde::Serialize;
@@ -22,17 +22,6 @@ pub enum Interface {
 }
 
 impl Interface {
-    pub fn parse(s: &str) -> Result<Interface> {
-        match s {
-            "" | "none" => Ok(Interface::None),
-            "axi-lite" | "axi4-lite" | "axil" => Ok(Interface::AxiLite),
-            "axi-stream" | "axi4-stream" | "axis" => Ok(Interface::AxiStream),
-            o => Err(Error::new(
-                ErrorKind::Usage,
-                format!("--interface `{o}`: expected none, axi-lite or axi-stream"),
-            )),
-        }
-    }
     pub fn name(self) -> &'static str {
         match self {
             Interface::None => "none",
@@ -346,7 +335,7 @@ pub fn files(
     c.insert("hash", &net.hash);
     c.insert("latency", &g.latency);
     c.insert("ii", &g.ii);
-    c.insert("version", crate::cmd::VERSION);
+    c.insert("version", crate::VERSION);
     c.insert(
         "description",
         &format!(
@@ -394,25 +383,22 @@ pub fn files(
     out
 }
 
-/// `mlp2rtl verify --interface ...`: runs `sim::verify_bus` and prints its summary line.
+/// `mlp2rtl verify --interface ...`: runs `bus_verify::verify_bus` and prints its summary line.
 pub fn cmd_verify_bus(
     net: &crate::model::Network,
-    art: &crate::cmd::Artifacts,
+    art: &crate::Artifacts,
     extra: Vec<Vec<i128>>,
     vectors: usize,
     seed: u64,
     clock_mhz: f64,
 ) -> Result<()> {
-    let opts = sim::BusOptions {
+    let opts = bus_verify::BusOptions {
         extra,
         vectors,
         seed,
-        cache_dir: std::env::current_dir()
-            .unwrap_or_default()
-            .join("rtl-out")
-            .join(".cache"),
+        cache_dir: crate::output::cache_dir(),
     };
-    let s = sim::verify_bus(net, art, &opts)?;
+    let s = bus_verify::verify_bus(net, art, &opts)?;
     let build = if s.cached {
         "build cached".to_string()
     } else {

@@ -307,3 +307,12 @@ pub fn upstream_nets() -> PathBuf {
         .map(PathBuf::from)
         .unwrap_or_else(|_| root().join("models/upstream"))
 }
+
+/// The compile options of the command line's defaults on `target`, with `budget` (the
+/// `--budget` spelling) when given.
+pub fn compile_options(target: &str, budget: Option<&str>) -> mlp2rtl::CompileOptions {
+    let dev = mlp2rtl::target::find(target).unwrap();
+    let mut o = mlp2rtl::CompileOptions::new(dev);
+    o.budget = mlp2rtl::passes::schedule::Budget::parse(budget, dev).unwrap();
+    o
+}

@@ -1,21 +1,84 @@
-//! Hardware commands: compile (write rtl-out/<name>/) and estimate (report only). Both run the
-//! same pipeline: schedule → Datapath → estimate → emit.
+//! The library's compile entry point: `compile(&Network, &CompileOptions) -> Artifacts` runs the
+//! whole pipeline (schedule → Datapath → estimate → emit) and returns every file in memory, with
+//! the report; nothing here touches the file system (see `output` for writing) or the command
+//! line (the CLI builds `CompileOptions` from its arguments).
 
-use crate::cli::HwArgs;
 use crate::emit::{self, verilog};
 use crate::error::{Error, ErrorKind, Result};
 use crate::estimate::{self, Resources};
 use crate::model::Network;
 use crate::passes::schedule::{self, Budget, Objective, Options, Scheduled};
-use crate::target::{self, Device};
+use crate::target::Device;
+use crate::zynq::Interface;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
 
+/// The version written into every generated file's banner and report.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-const MANIFEST: &str = ".mlp2rtl-manifest";
+
+/// What a compile writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// Verilog-2001, Vivado TCL and XDC.
+    Verilog,
+    /// A Vitis HLS C++ project of the same schedule.
+    Hls,
+}
+
+/// Everything that steers a compile, typed.
+#[derive(Debug, Clone)]
+pub struct CompileOptions {
+    pub device: &'static Device,
+    /// The clock the design is scheduled for, MHz (1..=1000).
+    pub clock_mhz: f64,
+    pub objective: Objective,
+    pub budget: Budget,
+    /// With `Objective::Area`: the largest latency allowed, ns.
+    pub max_latency_ns: Option<f64>,
+    pub interface: Interface,
+    pub backend: Backend,
+}
+
+impl CompileOptions {
+    /// The defaults of the command line for `device`: 200 MHz, lowest latency, the default
+    /// budget (half the LUTs and flip-flops, a fifth of the DSPs, a tenth of the block RAM), the
+    /// bare core, Verilog.
+    pub fn new(device: &'static Device) -> CompileOptions {
+        CompileOptions {
+            device,
+            clock_mhz: 200.0,
+            objective: Objective::Latency,
+            budget: Budget::default_for(device),
+            max_latency_ns: None,
+            interface: Interface::None,
+            backend: Backend::Verilog,
+        }
+    }
+    /// The clock must be 1..=1000 MHz.
+    pub fn check_clock(&self) -> Result<()> {
+        if !(self.clock_mhz.is_finite() && self.clock_mhz >= 1.0 && self.clock_mhz <= 1000.0) {
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!("--clock-mhz {} is outside 1..1000 MHz", self.clock_mhz),
+            ));
+        }
+        Ok(())
+    }
+    /// The scheduler's part of the options, checked.
+    fn schedule_options(&self) -> Result<Options> {
+        self.check_clock()?;
+        Ok(Options {
+            clock_mhz: self.clock_mhz,
+            objective: self.objective,
+            budget: self.budget,
+            max_latency_ns: self.max_latency_ns,
+        })
+    }
+}
 
 /// Everything a compile produces, in memory.
 pub struct Artifacts {
+    /// The options the design was compiled with.
+    pub options: CompileOptions,
     pub sched: Scheduled,
     pub dev: &'static Device,
     pub total: Resources,
@@ -24,51 +87,10 @@ pub struct Artifacts {
     pub report_json: String,
     pub report_txt: String,
     pub verilog: Vec<verilog::VerilogFile>,
-    pub interface: crate::zynq::Interface,
-}
-
-pub fn options(hw: &HwArgs) -> Result<(&'static Device, Options)> {
-    let t = hw.target.as_deref().ok_or_else(|| {
-        Error::new(
-            ErrorKind::Usage,
-            format!("--target is required (one of: {})", target::names()),
-        )
-    })?;
-    let dev = target::find(t).ok_or_else(|| {
-        Error::new(
-            ErrorKind::Usage,
-            format!(
-                "unknown target `{t}`; known targets: {} (see mlp2rtl targets)",
-                target::names()
-            ),
-        )
-    })?;
-    if !(hw.clock_mhz.is_finite() && hw.clock_mhz >= 1.0 && hw.clock_mhz <= 1000.0) {
-        return Err(Error::new(
-            ErrorKind::Usage,
-            format!("--clock-mhz {} is outside 1..1000 MHz", hw.clock_mhz),
-        ));
-    }
-    let objective = match hw.objective.as_str() {
-        "latency" => Objective::Latency,
-        "area" => Objective::Area,
-        o => {
-            return Err(Error::new(
-                ErrorKind::Usage,
-                format!("--objective `{o}`: expected latency or area"),
-            ));
-        }
-    };
-    let budget = Budget::parse(hw.budget.as_deref(), dev)?;
-    Ok((
-        dev,
-        Options {
-            clock_mhz: hw.clock_mhz,
-            objective,
-            budget,
-            max_latency_ns: hw.max_latency_ns,
-        },
-    ))
+    pub interface: Interface,
+    /// With `Backend::Hls`: the directives the HLS project asks for (`files` and the reports are
+    /// then the HLS project's).
+    pub hls: Option<emit::hls::Directives>,
 }
 
 #[derive(Serialize)]
@@ -123,17 +145,39 @@ fn r2(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }
 
-/// Runs the whole pipeline for `net` and returns the files it would write.
-pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
-    let (dev, opts) = options(hw)?;
-    let iface = crate::zynq::Interface::parse(&hw.interface)?;
+/// Runs the whole pipeline for `net` and returns the files it would write: the RTL, or with
+/// `Backend::Hls` the HLS project of the same schedule.
+pub fn compile(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
+    match options.backend {
+        Backend::Verilog => compile_rtl(net, options),
+        Backend::Hls => compile_hls(net, options),
+    }
+}
+
+fn banner(net: &Network) -> String {
+    format!(
+        "Generated by mlp2rtl {VERSION} from model {} (hash {}). Do not edit.",
+        net.name, net.hash
+    )
+}
+
+/// The default output folder: `rtl-out/<name>` (`rtl-out/<name>-hls` for the HLS back end).
+pub fn default_out_dir(net: &Network, backend: Backend) -> std::path::PathBuf {
+    let name = match backend {
+        Backend::Hls => format!("{}-hls", net.name),
+        Backend::Verilog => net.name.clone(),
+    };
+    std::path::PathBuf::from("rtl-out").join(name)
+}
+
+fn compile_rtl(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
+    let dev = options.device;
+    let opts = options.schedule_options()?;
+    let iface = options.interface;
     let sched = schedule::schedule(net, dev, &opts)?;
     let dp = &sched.dp;
     let (total, per) = estimate::estimate(dp, dev);
-    let banner = format!(
-        "Generated by mlp2rtl {VERSION} from model {} (hash {}). Do not edit.",
-        net.name, net.hash
-    );
+    let banner = banner(net);
     let vfiles = verilog::emit(dp, &banner, &net.hash, dev.part);
     let period = 1000.0 / opts.clock_mhz;
     let latency_ns = r2(dp.latency as f64 * period);
@@ -273,6 +317,7 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
     files.push(("report.txt".into(), report_txt.clone()));
     files.push(("report.json".into(), report_json.clone()));
     Ok(Artifacts {
+        options: options.clone(),
         sched,
         dev,
         total,
@@ -282,184 +327,16 @@ pub fn build_artifacts(net: &Network, hw: &HwArgs) -> Result<Artifacts> {
         report_txt,
         verilog: vfiles,
         interface: iface,
+        hls: None,
     })
 }
 
-/// Writes the artifacts into `dir` atomically: everything goes to a temporary folder beside it,
-/// which then replaces `dir`. A folder holding files mlp2rtl did not write is kept unless `force`.
-pub fn write_dir(dir: &Path, files: &[(String, String)], force: bool) -> Result<()> {
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(Error::new(
-                ErrorKind::Io,
-                format!("{}: exists and is not a folder", dir.display()),
-            ));
-        }
-        let manifest: Vec<String> = std::fs::read_to_string(dir.join(MANIFEST))
-            .map(|t| t.lines().map(String::from).collect())
-            .unwrap_or_default();
-        let foreign: Vec<String> = std::fs::read_dir(dir)
-            .map_err(|e| Error::io(dir, e))?
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().to_string())
-            .filter(|n| n != MANIFEST && !manifest.contains(n))
-            .collect();
-        if !foreign.is_empty() && !force {
-            return Err(Error::new(
-                ErrorKind::Io,
-                format!(
-                    "{}: the folder holds files mlp2rtl did not generate ({}); choose another -o folder or pass --force to replace it",
-                    dir.display(),
-                    foreign.join(", ")
-                ),
-            ));
-        }
-    }
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let base = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = parent.join(format!(".{base}.tmp-{}", std::process::id()));
-    let old = parent.join(format!(".{base}.old-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let result = (|| -> Result<()> {
-        std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        let mut names: Vec<&str> = Vec::new();
-        for (name, text) in files {
-            std::fs::write(tmp.join(name), text).map_err(|e| Error::io(&tmp.join(name), e))?;
-            names.push(name);
-        }
-        std::fs::write(tmp.join(MANIFEST), names.join("\n") + "\n")
-            .map_err(|e| Error::io(&tmp, e))?;
-        if dir.exists() {
-            std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
-        }
-        if let Err(e) = std::fs::rename(&tmp, dir) {
-            let _ = std::fs::rename(&old, dir);
-            return Err(Error::io(dir, e));
-        }
-        let _ = std::fs::remove_dir_all(&old);
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
-    result
-}
-
-pub fn out_dir(net: &Network, hw: &HwArgs) -> PathBuf {
-    let dflt = if matches!(backend(hw), Ok(Backend::Hls)) {
-        format!("{}-hls", net.name)
-    } else {
-        net.name.clone()
-    };
-    hw.out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("rtl-out").join(dflt))
-}
-
-pub fn compile(net: &Network, hw: &HwArgs) -> Result<()> {
-    if backend(hw)? == Backend::Hls {
-        let h = build_hls(net, hw)?;
-        let dir = out_dir(net, hw);
-        write_dir(&dir, &h.files, hw.force)?;
-        print!("{}", h.report_txt);
-        println!("wrote {} files to {}", h.files.len() + 1, dir.display());
-        return Ok(());
-    }
-    let a = build_artifacts(net, hw)?;
-    let dir = out_dir(net, hw);
-    write_dir(&dir, &a.files, hw.force)?;
-    print!("{}", a.report_txt);
-    println!("wrote {} files to {}", a.files.len() + 1, dir.display());
-    Ok(())
-}
-
-pub fn estimate(net: &Network, hw: &HwArgs, json: bool) -> Result<()> {
-    let (txt, js) = if backend(hw)? == Backend::Hls {
-        let h = build_hls(net, hw)?;
-        (h.report_txt, h.report_json)
-    } else {
-        let a = build_artifacts(net, hw)?;
-        (a.report_txt, a.report_json)
-    };
-    if json {
-        print!("{js}");
-    } else {
-        print!("{txt}");
-    }
-    Ok(())
-}
-
-/// `export-hls4ml`: the Keras model + hls4ml config folder (see export_hls4ml.rs).
-pub fn export_hls4ml(model: &Path, net: &Network, out: Option<PathBuf>, force: bool) -> Result<()> {
-    let text = std::fs::read_to_string(model).map_err(|e| Error::io(model, e))?;
-    let dir = out.unwrap_or_else(|| PathBuf::from("hls4ml-out").join(&net.name));
-    let files = crate::export_hls4ml::files(net, &text);
-    let limits = crate::export_hls4ml::limits(net);
-    write_dir(&dir, &files, force)?;
-    for l in &limits {
-        eprintln!("warning: hls4ml cannot express: {l}");
-    }
-    println!(
-        "export-hls4ml {}: {} files to {} ({}); next: cd {} && python3 build_hls4ml.py --predict X.csv Y.csv",
-        net.name,
-        files.len(),
-        dir.display(),
-        if limits.is_empty() {
-            "bit-exact in hls4ml 1.3.0".to_string()
-        } else {
-            format!(
-                "NOT bit-exact in hls4ml: {} reason(s), see README.txt",
-                limits.len()
-            )
-        },
-        dir.display()
-    );
-    Ok(())
-}
-
-/// What a compile writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Backend {
-    Verilog,
-    Hls,
-}
-
-pub fn backend(hw: &HwArgs) -> Result<Backend> {
-    match hw.backend.to_ascii_lowercase().as_str() {
-        "" | "verilog" | "rtl" => Ok(Backend::Verilog),
-        "hls" => Ok(Backend::Hls),
-        b => Err(Error::new(
-            ErrorKind::Usage,
-            format!("--backend `{b}`: expected verilog or hls"),
-        )),
-    }
-}
-
-/// An HLS project in memory: its files (report included) and the directives it asks for.
-pub struct HlsArtifacts {
-    pub art: Artifacts,
-    pub files: Vec<(String, String)>,
-    pub report_txt: String,
-    pub report_json: String,
-    pub directives: emit::hls::Directives,
-}
-
-/// The pipeline of `build_artifacts`, then the HLS C++ project of the same schedule.
-pub fn build_hls(net: &Network, hw: &HwArgs) -> Result<HlsArtifacts> {
+/// The pipeline of the RTL, then the HLS C++ project of the same schedule.
+fn compile_hls(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
     emit::hls::check_top_name(&net.name)
         .map_err(|m| Error::new(ErrorKind::Model, format!("{}: {m}", net.source)))?;
-    let a = build_artifacts(net, hw)?;
-    let banner = format!(
-        "Generated by mlp2rtl {VERSION} from model {} (hash {}). Do not edit.",
-        net.name, net.hash
-    );
+    let a = compile_rtl(net, options)?;
+    let banner = banner(net);
     let p = emit::hls::emit(
         net,
         &a.sched.dp,
@@ -502,11 +379,11 @@ pub fn build_hls(net: &Network, hw: &HwArgs) -> Result<HlsArtifacts> {
     let mut files = p.files.clone();
     files.push(("report.txt".into(), t.clone()));
     files.push(("report.json".into(), report_json.clone()));
-    Ok(HlsArtifacts {
-        directives: p.directives,
-        art: a,
+    Ok(Artifacts {
         files,
         report_txt: t,
         report_json,
+        hls: Some(p.directives),
+        ..a
     })
 }

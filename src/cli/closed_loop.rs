@@ -1,12 +1,15 @@
-//! `mlp2rtl closed-loop`: the command line of closed-loop simulation.
+//! `mlp2rtl closed-loop`: the command line of closed-loop simulation (the library's
+//! `closed_loop`).
 
-use super::report::{self, RunInfo};
-use super::scenario::Scenario;
-use super::{Controller, FloatNet, Kind, Metrics, Timing, metrics, random_states, simulate};
-use crate::cli::{HwArgs, LoadArgs};
-use crate::error::{Error, ErrorKind, Result};
-use crate::plant::cartpole::{self, Params};
+use super::{HwArgs, LoadArgs};
 use clap::Args;
+use mlp2rtl::closed_loop::report::{self, RunInfo};
+use mlp2rtl::closed_loop::scenario::Scenario;
+use mlp2rtl::closed_loop::starts::{RANDOM_START_DURATION, random_starts};
+use mlp2rtl::closed_loop::{Controller, FloatNet, Kind, Metrics, Timing, metrics, simulate};
+use mlp2rtl::error::{Error, ErrorKind, Result};
+use mlp2rtl::plant::cartpole::{self, Params};
+use mlp2rtl::{Backend, CompileOptions};
 use std::path::PathBuf;
 
 const EXAMPLES: &str = "\
@@ -90,84 +93,6 @@ pub struct ClosedLoopArgs {
     pub load: LoadArgs,
 }
 
-/// Duration of each random start [s].
-pub const RANDOM_START_DURATION: f64 = 10.0;
-
-/// Summary of the random starts of one controller.
-pub struct StartsSummary {
-    pub kind: Kind,
-    /// Swing-up time per start (None: not up by the end).
-    pub times: Vec<Option<f64>>,
-    pub bounces: usize,
-}
-
-impl StartsSummary {
-    pub fn up_within(&self, limit: f64) -> usize {
-        self.times
-            .iter()
-            .filter(|t| t.map(|t| t <= limit).unwrap_or(false))
-            .count()
-    }
-    pub fn line(&self) -> String {
-        let mut up: Vec<f64> = self.times.iter().flatten().copied().collect();
-        up.sort_by(f64::total_cmp);
-        let med = if up.is_empty() {
-            "-".into()
-        } else {
-            format!("{:.2}", up[up.len() / 2])
-        };
-        let max = if up.len() == self.times.len() && !up.is_empty() {
-            format!("{:.2}", up[up.len() - 1])
-        } else {
-            "never".into()
-        };
-        format!(
-            "{:<10} {}/{} up within {} s (median {} s, max {} s), {} bounce(s)",
-            self.kind.label(),
-            self.up_within(metrics::MAX_SWING_UP),
-            self.times.len(),
-            metrics::MAX_SWING_UP,
-            med,
-            max,
-            self.bounces
-        )
-    }
-}
-
-/// Runs `n` random starts (seeded) with fresh controllers made by `make`.
-pub fn random_starts<'a>(
-    params: &Params,
-    rate_hz: f64,
-    dt: Option<f64>,
-    n: usize,
-    seed: u64,
-    mut make: impl FnMut() -> Vec<Controller<'a>>,
-) -> Result<Vec<StartsSummary>> {
-    let timing = Timing::new(rate_hz, RANDOM_START_DURATION, dt)?;
-    let mut out: Vec<StartsSummary> = Vec::new();
-    for s in random_states(n, seed) {
-        let scen = Scenario::keep_up(s, RANDOM_START_DURATION);
-        let mut ctrls = make();
-        let traces = simulate(params, &timing, &scen, &mut ctrls)?;
-        if out.is_empty() {
-            out = traces
-                .iter()
-                .map(|t| StartsSummary {
-                    kind: t.kind,
-                    times: vec![],
-                    bounces: 0,
-                })
-                .collect();
-        }
-        for (o, t) in out.iter_mut().zip(&traces) {
-            let m = Metrics::of(t, &scen, timing.dt);
-            o.times.push(m.swing_up);
-            o.bounces += m.bounces;
-        }
-    }
-    Ok(out)
-}
-
 pub fn run(a: &ClosedLoopArgs) -> Result<()> {
     if a.plant != "cartpole" {
         return Err(Error::new(
@@ -175,8 +100,8 @@ pub fn run(a: &ClosedLoopArgs) -> Result<()> {
             format!("--plant `{}`: the only plant is cartpole", a.plant),
         ));
     }
-    let net = crate::cli::load(&a.model, &a.load)?;
-    for w in super::check_cartpole_model(&net)? {
+    let net = super::load(&a.model, &a.load)?;
+    for w in mlp2rtl::closed_loop::check_cartpole_model(&net)? {
         eprintln!("warning: {w}");
     }
     let params = Params::default();
@@ -214,15 +139,14 @@ pub fn run(a: &ClosedLoopArgs) -> Result<()> {
                 ErrorKind::Usage,
                 format!(
                     "--target is required for the RTL in the loop (one of: {}), or pass --no-rtl",
-                    crate::target::names()
+                    mlp2rtl::target::names()
                 ),
             ));
         }
-        let art = crate::cmd::build_artifacts(&net, &hw)?;
-        let cache = std::env::current_dir()
-            .unwrap_or_default()
-            .join("rtl-out")
-            .join(".cache");
+        let mut opts = CompileOptions::try_from(&hw)?;
+        opts.backend = Backend::Verilog;
+        let art = mlp2rtl::compile(&net, &opts)?;
+        let cache = mlp2rtl::output::cache_dir();
         ctrls.push(Controller::rtl(&net, &art.sched.dp, &art.verilog, &cache)?);
         target = Some((art.dev.name, a.clock_mhz));
     }
@@ -277,7 +201,7 @@ pub fn run(a: &ClosedLoopArgs) -> Result<()> {
         ("trace.csv".to_string(), csv),
         ("plot.svg".to_string(), svg),
     ];
-    crate::cmd::write_dir(&dir, &files, a.force)?;
+    mlp2rtl::output::write_dir(&dir, &files, a.force)?;
     print!("{text}");
     println!(
         "wrote metrics.txt, trace.csv, plot.svg to {}",

@@ -7,14 +7,14 @@
 //! `--quantize-inputs` on edge values; the float API; the bus cycle counts of the report.
 
 use super::{Geometry, Interface};
-use crate::cmd::Artifacts;
+use crate::Artifacts;
 use crate::error::{Error, ErrorKind, Result};
 use crate::model::Network;
 use crate::quant::Format;
 use crate::reference::Reference;
-use crate::vectors::{CsvOptions, parse_value};
+use crate::vector_csv::{CsvOptions, parse_value};
 use crate::verif::rtl::{self, tool_error};
-use crate::verif::vectors::{SplitMix, VectorSet};
+use crate::verif::stimulus::{SplitMix, VectorSet};
 use num_bigint::BigInt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -1,11 +1,20 @@
-//! The command line: clap derive, one function per subcommand, each a thin call into the library.
+//! The command line: clap derive, one module per subcommand, each a thin call into the library
+//! (`mlp2rtl::compile` and friends). The library never sees clap: `options` turns the arguments
+//! into typed `CompileOptions`.
 
-use crate::error::{Error, ErrorKind, Result};
-use crate::model::{self, ActFunc, LayerKind, LoadOptions, Network};
-use crate::reference::Reference;
-use crate::target;
-use crate::vectors::{self, CsvOptions};
+mod check;
+mod closed_loop;
+mod compile;
+mod explore;
+mod export_hls4ml;
+mod options;
+mod sim;
+mod targets;
+mod verify;
+
 use clap::{Args, Parser, Subcommand};
+use mlp2rtl::error::{Error, ErrorKind, Result};
+use mlp2rtl::model::{self, LoadOptions, Network};
 use std::path::PathBuf;
 
 const ABOUT: &str = "Compile a trained, quantized multilayer perceptron (model.json v1) into bit-exact, pipelined FPGA hardware.";
@@ -65,7 +74,7 @@ pub enum Command {
     /// --float-weights), the fixed-point reference and the Verilated generated RTL, side by side
     /// from the same start; the RTL must equal the reference at every control step. Prints a
     /// metrics table and writes metrics.txt, trace.csv and plot.svg (see docs/closed-loop.md).
-    ClosedLoop(crate::closed_loop::command::ClosedLoopArgs),
+    ClosedLoop(closed_loop::ClosedLoopArgs),
     /// Write the Keras model, weights and hls4ml 1.3.0 config under which hls4ml computes exactly
     /// this model's arithmetic, plus build_hls4ml.py (builds model.keras / model.h5, converts,
     /// runs hls4ml's C simulation on raw codes). Where hls4ml cannot express the model (exact
@@ -243,23 +252,18 @@ pub fn load(path: &std::path::Path, args: &LoadArgs) -> Result<Network> {
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Some(Command::Check { model, load: l }) => cmd_check(&load(&model, &l)?),
-        Some(Command::Sim(a)) => cmd_sim(&a),
-        Some(Command::Targets) => cmd_targets(),
-        Some(Command::Passes) => {
-            for p in crate::passes::PASSES {
-                println!("{:<10} {}", p.name, p.description);
-            }
-            Ok(())
-        }
-        Some(Command::Verify(a)) => cmd_verify(&a),
-        Some(Command::ClosedLoop(a)) => crate::closed_loop::command::run(&a),
+        Some(Command::Check { model, load: l }) => check::run(&load(&model, &l)?),
+        Some(Command::Sim(a)) => sim::run(&a),
+        Some(Command::Targets) => targets::run(),
+        Some(Command::Passes) => targets::passes(),
+        Some(Command::Verify(a)) => verify::run(&a),
+        Some(Command::ClosedLoop(a)) => closed_loop::run(&a),
         Some(Command::ExportHls4ml {
             model,
             out,
             force,
             load: l,
-        }) => crate::cmd::export_hls4ml(&model, &load(&model, &l)?, out, force),
+        }) => export_hls4ml::run(&model, &load(&model, &l)?, out, force),
         Some(Command::Explore {
             model,
             target,
@@ -267,15 +271,15 @@ pub fn run(cli: Cli) -> Result<()> {
             svg,
             json,
             load: l,
-        }) => cmd_explore(&load(&model, &l)?, target, clock_mhz, svg, json),
+        }) => explore::run(&load(&model, &l)?, target, clock_mhz, svg, json),
         Some(Command::Estimate { model, hw, json }) => {
             let net = load(&model, &hw.load)?;
-            crate::cmd::estimate(&net, &hw, json)
+            compile::estimate(&net, &hw, json)
         }
         None => match cli.model {
             Some(model) => {
                 let net = load(&model, &cli.hw.load)?;
-                crate::cmd::compile(&net, &cli.hw)
+                compile::compile(&net, &cli.hw)
             }
             None => Err(Error::new(
                 ErrorKind::Usage,
@@ -283,275 +287,4 @@ pub fn run(cli: Cli) -> Result<()> {
             )),
         },
     }
-}
-
-fn cmd_check(net: &Network) -> Result<()> {
-    println!(
-        "model {} (hash {}), from {}",
-        net.name, net.hash, net.source
-    );
-    println!("input: {} × {}", net.input.size, net.input.fmt);
-    println!(
-        "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  {}",
-        "#", "name", "type", "shape", "formats", "nonzero", "accumulator"
-    );
-    for l in &net.layers {
-        let shape = format!("{}→{}", l.n_in, l.n_out);
-        match &l.kind {
-            LayerKind::Dense(d) => {
-                let formats = format!(
-                    "w {} b {} → {}",
-                    d.w_fmt,
-                    if d.bias.is_some() {
-                        d.b_fmt.to_string()
-                    } else {
-                        "-".into()
-                    },
-                    d.result
-                );
-                println!(
-                    "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  {} ({})",
-                    l.index,
-                    l.name,
-                    "dense",
-                    shape,
-                    formats,
-                    format!("{}/{}", d.nonzero_weights(), l.n_in * l.n_out),
-                    d.acc,
-                    if d.acc_auto {
-                        "auto, exact"
-                    } else {
-                        "explicit, wraps"
-                    }
-                );
-            }
-            LayerKind::Act(a) => {
-                let f = match &a.func {
-                    ActFunc::Table(t) => format!(
-                        "→ {} (table {}×{}, range 2^{})",
-                        a.out, t.size, t.fmt, t.range_log2
-                    ),
-                    ActFunc::Exact(_) => format!("→ {} (exact)", a.out),
-                    _ => format!("→ {}", a.out),
-                };
-                println!(
-                    "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  -",
-                    l.index,
-                    l.name,
-                    l.type_name(),
-                    shape,
-                    f,
-                    "-"
-                );
-            }
-        }
-    }
-    println!("output: {} × {}", net.output_size(), net.output_fmt());
-    let total: usize = net
-        .layers
-        .iter()
-        .map(|l| {
-            if let LayerKind::Dense(d) = &l.kind {
-                d.nonzero_weights()
-            } else {
-                0
-            }
-        })
-        .sum();
-    println!("non-zero weights: {total}");
-    Ok(())
-}
-
-fn cmd_sim(a: &SimArgs) -> Result<()> {
-    let net = load(&a.model, &a.load)?;
-    let text = std::fs::read_to_string(&a.input).map_err(|e| Error::io(&a.input, e))?;
-    let xs = vectors::parse_csv(
-        &text,
-        &a.input.display().to_string(),
-        net.input.size,
-        &net.input.fmt,
-        CsvOptions {
-            raw: a.raw,
-            quantize: a.quantize_inputs,
-        },
-    )?;
-    let out = if a.cycle {
-        let hw = HwArgs {
-            target: a.target.clone(),
-            budget: a.budget.clone(),
-            clock_mhz: a.clock_mhz,
-            objective: a.objective.clone(),
-            load: a.load.clone(),
-            ..Default::default()
-        };
-        let art = crate::cmd::build_artifacts(&net, &hw)?;
-        let dp = &art.sched.dp;
-        let (outs, vcd) = crate::sim::run_traced(dp, &xs, a.trace.is_some());
-        if let (Some(p), Some(v)) = (&a.trace, vcd) {
-            vectors::write_atomic(p, v.as_bytes())?;
-        }
-        eprintln!(
-            "cycle-accurate: LATENCY {} cycles, II {}, {} vectors, last result at cycle {}",
-            dp.latency,
-            dp.ii,
-            outs.len(),
-            outs.last().map(|o| o.cycle).unwrap_or(0)
-        );
-        let f = net.output_fmt();
-        let mut s = String::new();
-        for o in &outs {
-            let vals: Vec<String> = o
-                .data
-                .iter()
-                .map(|&v| if a.raw { v.to_string() } else { f.decimal(v) })
-                .collect();
-            s.push_str(&format!("{},{}\n", o.cycle, vals.join(",")));
-        }
-        s
-    } else {
-        if a.trace.is_some() {
-            return Err(Error::new(
-                ErrorKind::Usage,
-                "--trace needs --cycle (the trace is of the hardware's cycles)",
-            ));
-        }
-        let r = Reference::new(&net);
-        let ys: Vec<Vec<i128>> = xs.iter().map(|x| r.eval(x)).collect();
-        vectors::format_csv(&ys, &net.output_fmt(), a.raw)
-    };
-    match &a.output {
-        Some(p) => vectors::write_atomic(p, out.as_bytes()),
-        None => {
-            use std::io::Write;
-            let _ = std::io::stdout().lock().write_all(out.as_bytes());
-            Ok(())
-        }
-    }
-}
-
-fn cmd_verify(a: &VerifyArgs) -> Result<()> {
-    let net = load(&a.model, &a.hw.load)?;
-    let simulator = crate::verif::Simulator::parse(&a.simulator).ok_or_else(|| {
-        Error::new(
-            ErrorKind::Usage,
-            format!(
-                "--simulator `{}`: expected verilator or icarus",
-                a.simulator
-            ),
-        )
-    })?;
-    let extra = match &a.input {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
-            vectors::parse_csv(
-                &text,
-                &p.display().to_string(),
-                net.input.size,
-                &net.input.fmt,
-                CsvOptions {
-                    raw: a.raw,
-                    quantize: false,
-                },
-            )?
-        }
-        None => vec![],
-    };
-    let art = crate::cmd::build_artifacts(&net, &a.hw)?;
-    if art.interface != crate::zynq::Interface::None {
-        if simulator != crate::verif::Simulator::Verilator {
-            return Err(Error::new(
-                ErrorKind::Usage,
-                "--interface: the bus test (C driver and wrapper) runs on Verilator only",
-            ));
-        }
-        return crate::zynq::cmd_verify_bus(&net, &art, extra, a.vectors, a.seed, a.hw.clock_mhz);
-    }
-    let opts = crate::verif::VerifyOptions {
-        vectors: a.vectors,
-        seed: a.seed,
-        extra,
-        quiet: a.quiet,
-        cache_dir: std::env::current_dir()
-            .unwrap_or_default()
-            .join("rtl-out")
-            .join(".cache"),
-        simulator,
-    };
-    let s = crate::verif::verify(&net, &art.sched.dp, &art.verilog, &opts)?;
-    let ns = 1000.0 / a.hw.clock_mhz;
-    let build = if s.cached {
-        "build cached".to_string()
-    } else {
-        format!("{:.1} s build", s.build_seconds)
-    };
-    println!(
-        "verify {}: {} vectors, {} mismatches, latency {} cycles ({:.1} ns), II {} ({:.2} M vectors/s at {} MHz); {}, {}, {:.1} s run",
-        net.name,
-        s.vectors,
-        s.mismatches,
-        s.latency,
-        s.latency as f64 * ns,
-        s.ii,
-        a.hw.clock_mhz / s.ii as f64,
-        a.hw.clock_mhz,
-        simulator.name(),
-        build,
-        s.run_seconds
-    );
-    Ok(())
-}
-
-fn cmd_targets() -> Result<()> {
-    println!(
-        "{:<12} {:<22} {:>8} {:>8} {:>6} {:>7} {:>7}  {}",
-        "target", "part", "LUT", "FF", "DSP", "BRAM36", "LUTRAM", "family"
-    );
-    for d in target::DEVICES {
-        println!(
-            "{:<12} {:<22} {:>8} {:>8} {:>6} {:>7} {:>7}  {}",
-            d.name, d.part, d.lut, d.ff, d.dsp, d.bram36, d.lutram, d.family
-        );
-    }
-    Ok(())
-}
-
-fn cmd_explore(
-    net: &Network,
-    target: Option<String>,
-    clock_mhz: f64,
-    svg: Option<PathBuf>,
-    json: bool,
-) -> Result<()> {
-    let hw = HwArgs {
-        target,
-        clock_mhz,
-        objective: "latency".into(),
-        ..Default::default()
-    };
-    let (dev, _) = crate::cmd::options(&hw)?;
-    let (all, front) = crate::explore::explore(net, dev, clock_mhz)?;
-    if let Some(p) = &svg {
-        let text = crate::explore::svg(&net.name, dev, &all, &front);
-        let tmp = p.with_extension("svg.tmp");
-        std::fs::write(&tmp, text)
-            .and_then(|_| std::fs::rename(&tmp, p))
-            .map_err(|e| Error::new(ErrorKind::Io, format!("cannot write {}: {e}", p.display())))?;
-    }
-    if json {
-        let v = serde_json::json!({ "model": net.name, "target": dev.name, "clock_mhz": clock_mhz, "front": front, "points": all });
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-    } else {
-        println!(
-            "{} on {} at {clock_mhz} MHz: {} distinct points swept, {} on the latency-LUT-DSP front (estimates)",
-            net.name,
-            dev.name,
-            all.len(),
-            front.len()
-        );
-        print!("{}", crate::explore::table(&front, dev));
-        if let Some(p) = &svg {
-            println!("plot: {}", p.display());
-        }
-    }
-    Ok(())
 }
