@@ -140,10 +140,9 @@ fn corrupted_datapath_is_caught() {
     let c = dp
         .graph
         .node_indices()
-        .filter(|&n| {
+        .rfind(|&n| {
             matches!(dp.graph[n].op, mlp2rtl::hw::Op::Const { .. }) && dp.graph[n].layer == Some(2)
         })
-        .last()
         .unwrap();
     if let mlp2rtl::hw::Op::Const { value } = &mut dp.graph[c].op {
         *value += 64;

@@ -244,7 +244,7 @@ fn source_for(f: Format) -> impl Strategy<Value = (i128, i32)> {
                         let cap = 127 - d as u32; // t in [-2^cap, 2^cap)
                         let t_full = r >> (d as u32);
                         let t = if u & 1 == 0 {
-                            let s = (r % 1000) as i128;
+                            let s = r % 1000;
                             s.clamp(-(1i128 << cap), (1i128 << cap) - 1)
                         } else {
                             t_full
@@ -607,13 +607,13 @@ fn most_negative_128_bit_code_reached_by_a_127_bit_left_shift() {
 
 fn signed_width_oracle(lo: i128, hi: i128) -> u32 {
     (1u32..=128)
-        .find(|&w| big(lo) >= -pow2(w - 1) && big(hi) <= pow2(w - 1) - 1)
+        .find(|&w| big(lo) >= -pow2(w - 1) && big(hi) < pow2(w - 1))
         .expect("128 bits hold every i128")
 }
 
 fn unsigned_width_oracle(hi: i128) -> u32 {
     (1u32..=127)
-        .find(|&w| big(hi) <= pow2(w) - 1)
+        .find(|&w| big(hi) < pow2(w))
         .expect("127 bits hold every non-negative i128")
 }
 
@@ -831,7 +831,7 @@ fn exp_neg_unit(r: &BigRational, w: u32) -> Iv {
     let mut n = 0u32;
     loop {
         n += 1;
-        term = (&term * &rr >> (w as usize)) / BigInt::from(n);
+        term = ((&term * &rr) >> (w as usize)) / BigInt::from(n);
         if term.is_zero() {
             break;
         }
@@ -1027,7 +1027,7 @@ fn act_f64_check(kind: ActKind, raw: i128, frac: i32, f: &Format) -> Option<BigI
     } else {
         (y - fl).min(fl + 1.0 - y)
     };
-    if !(dist > tol) {
+    if dist <= tol || dist.is_nan() {
         return None;
     }
     let k = match f.rounding {
