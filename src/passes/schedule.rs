@@ -93,6 +93,15 @@ pub struct Options {
     pub max_latency_ns: Option<f64>,
 }
 
+/// What the search picked for one layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pick {
+    /// Option i of the layer's candidates (which may span more layers).
+    Option(usize),
+    /// Built by the DSP chain of an earlier layer.
+    Chained,
+}
+
 /// One evaluated option for one layer.
 #[derive(Debug, Clone)]
 struct Cand {
@@ -112,21 +121,41 @@ pub struct Scheduled {
     pub reasons: Vec<String>,
 }
 
-fn describe(c: &LayerChoice, reuse: u32) -> String {
+/// What the option of layer `k` is, in the figures of the datapath it was built into (the DSPs,
+/// lanes and ports that got work, which the report's table shows), not those it asked for.
+fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
+    let lp = &dp.layers[k];
+    let reuse = lp.reuse;
     match c {
         LayerChoice::Lut { ternary: false } => "LUT shift-add".into(),
         LayerChoice::Lut { ternary: true } => "LUT shift-add, ternary adders".into(),
-        LayerChoice::Dsp { dsps } => format!("{dsps} DSP MAC(s), R={reuse}"),
-        LayerChoice::Act { lanes, block } => format!(
-            "{lanes} lane(s), {} ROM, R={reuse}",
+        LayerChoice::Dsp { .. } => format!("{} DSP MAC(s), R={reuse}", lp.parallel),
+        LayerChoice::Act { block, .. } => format!(
+            "{} lane(s), {} ROM, R={reuse}",
+            lp.parallel,
             if *block { "block" } else { "distributed" }
         ),
-        LayerChoice::Chain { dsps, ports, block } => format!(
-            "{dsps} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {ports} {} ROM port(s), overlapped; R={reuse}",
+        LayerChoice::Chain { block, .. } => format!(
+            "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {} ROM port(s), overlapped; R={reuse}",
+            lp.parallel,
+            dp.layers[k + 1].parallel,
             if *block { "block" } else { "distributed" }
         ),
-        LayerChoice::Chained => "on the DSP chain of an earlier layer".into(),
+        LayerChoice::Chained => CHAINED.into(),
     }
+}
+
+const CHAINED: &str = "on the DSP chain of an earlier layer";
+
+/// The resources and latency of the layers `k..k + span` of a built datapath (`per`: its
+/// per-layer estimate).
+fn span_figures(dp: &Datapath, per: &[Resources], k: usize, span: usize) -> (Resources, u32) {
+    let mut res = Resources::default();
+    for r in &per[k..k + span] {
+        res.add(r);
+    }
+    let (first, last) = (&dp.layers[k], &dp.layers[k + span - 1]);
+    (res, last.start_cycle + last.latency - first.start_cycle)
 }
 
 fn choices(
@@ -323,14 +352,13 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             let dp = build(net, &p, dev, opts.clock_mhz)?;
             let (_, per) = estimate(&dp, dev);
             top = per[nl];
-            let lp = &dp.layers[k];
             v.push(Cand {
                 choice: c,
                 span: 1,
                 res: per[k],
-                latency: lp.latency,
-                reuse: lp.reuse,
-                desc: describe(&c, lp.reuse),
+                latency: dp.layers[k].latency,
+                reuse: dp.layers[k].reuse,
+                desc: describe(&c, &dp, k),
             });
         }
         cands.push(v);
@@ -350,17 +378,14 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             p.layers[k + 2] = LayerChoice::Chained;
             let dp = build(net, &p, dev, opts.clock_mhz)?;
             let (_, per) = estimate(&dp, dev);
-            let mut res = per[k];
-            res.add(&per[k + 1]);
-            res.add(&per[k + 2]);
-            let (l0, l2) = (&dp.layers[k], &dp.layers[k + 2]);
+            let (res, latency) = span_figures(&dp, &per, k, 3);
             cands[k].push(Cand {
                 choice: c,
                 span: 3,
                 res,
-                latency: l2.start_cycle + l2.latency - l0.start_cycle,
-                reuse: l0.reuse,
-                desc: describe(&c, l0.reuse),
+                latency,
+                reuse: dp.layers[k].reuse,
+                desc: describe(&c, &dp, k),
             });
         }
     }
@@ -374,8 +399,8 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
     let nl = net.layers.len();
     // search: exhaustive with branch and bound
     let lat_bound = opts.max_latency_ns.map(|ns| (ns / period).floor() as u32);
-    let mut best: Option<(f64, Vec<usize>)> = None;
-    let mut pick = vec![0usize; nl];
+    let mut best: Option<(f64, Vec<Pick>)> = None;
+    let mut pick = vec![Pick::Option(0); nl];
     let mut smallest: Option<(f64, Resources)> = None;
     search(
         cands,
@@ -422,24 +447,25 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
         layers: sel
             .iter()
             .enumerate()
-            .map(|(k, &i)| {
-                if i == usize::MAX {
-                    LayerChoice::Chained
-                } else {
-                    cands[k][i].choice
-                }
+            .map(|(k, p)| match *p {
+                Pick::Chained => LayerChoice::Chained,
+                Pick::Option(i) => cands[k][i].choice,
             })
             .collect(),
     };
     let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
+    // the chosen options in the figures of the design as built (the report's table)
+    let (_, per) = estimate(&dp, dev);
     let mut reasons = Vec::new();
-    for (k, &i) in sel.iter().enumerate() {
-        if i == usize::MAX {
-            let why = "on the DSP chain of an earlier layer".to_string();
-            reasons.push(format!("{}: {why}", net.layers[k].name));
-            dp.layers[k].reason = why;
-            continue;
-        }
+    for (k, p) in sel.iter().enumerate() {
+        let i = match *p {
+            Pick::Chained => {
+                reasons.push(format!("{}: {CHAINED}", net.layers[k].name));
+                dp.layers[k].reason = CHAINED.to_string();
+                continue;
+            }
+            Pick::Option(i) => i,
+        };
         let c = &cands[k][i];
         // compared with the options that build as many layers (a DSP chain builds three)
         let same: Vec<&Cand> = cands[k].iter().filter(|o| o.span == c.span).collect();
@@ -466,9 +492,16 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
                 fastest.desc, fastest.latency, fastest.res.lut, fastest.res.dsp
             )
         };
+        let (res, latency) = span_figures(&dp, &per, k, c.span);
         let r = format!(
             "{}: {} — {} cycles, {} LUT, {} DSP, {} BRAM18: {}",
-            net.layers[k].name, c.desc, c.latency, c.res.lut, c.res.dsp, c.res.bram18, why
+            net.layers[k].name,
+            describe(&c.choice, &dp, k),
+            latency,
+            res.lut,
+            res.dsp,
+            res.bram18,
+            why
         );
         dp.layers[k].reason = why.clone();
         reasons.push(r);
@@ -484,13 +517,13 @@ fn area_score(r: &Resources) -> f64 {
 fn search(
     c: &[Vec<Cand>],
     k: usize,
-    pick: &mut Vec<usize>,
+    pick: &mut Vec<Pick>,
     acc: Resources,
     lat: u32,
     budget: &Budget,
     obj: Objective,
     lat_bound: Option<u32>,
-    best: &mut Option<(f64, Vec<usize>)>,
+    best: &mut Option<(f64, Vec<Pick>)>,
     smallest: &mut Option<(f64, Resources)>,
 ) {
     if k == c.len() {
@@ -504,8 +537,10 @@ fn search(
         let ii = pick
             .iter()
             .enumerate()
-            .filter(|(_, j)| **j != usize::MAX)
-            .map(|(i, &j)| c[i][j].reuse)
+            .filter_map(|(i, p)| match *p {
+                Pick::Option(j) => Some(c[i][j].reuse),
+                Pick::Chained => None,
+            })
             .max()
             .unwrap_or(1) as f64;
         let score = match obj {
@@ -535,9 +570,9 @@ fn search(
         {
             continue;
         }
-        pick[k] = i;
+        pick[k] = Pick::Option(i);
         for p in pick.iter_mut().take(k + cand.span).skip(k + 1) {
-            *p = usize::MAX;
+            *p = Pick::Chained;
         }
         search(
             c,
