@@ -4,7 +4,23 @@ mod cli;
 
 use clap::Parser;
 
+/// A closed pipe ends the program quietly, as it does other command-line tools
+/// (`mlp2rtl check model.json | head -1`): writing to it raises SIGPIPE, whose default action
+/// ends the process, instead of an error that `println!` turns into a panic.
+#[cfg(unix)]
+fn quiet_on_closed_pipe() {
+    // SAFETY: sets the disposition of one signal to its default, at start-up, before any
+    // thread exists; no handler runs Rust code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn quiet_on_closed_pipe() {}
+
 fn main() {
+    quiet_on_closed_pipe();
     let args = cli::Cli::parse();
     if let Err(e) = cli::run(args) {
         eprintln!("error: {e}");

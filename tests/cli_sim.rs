@@ -327,3 +327,47 @@ fn compile_form_is_accepted_by_the_parser() {
         assert!(e.contains("cartpole.json"), "{e}");
     }
 }
+
+/// A reader that goes away (`mlp2rtl ... | head -1`) ends the program quietly: no panic, no
+/// message, ended by SIGPIPE as other command-line tools are.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    for args in [
+        vec!["check", "models/f1tenth.json"],
+        vec![
+            "estimate",
+            "models/small/tiny_tanh.json",
+            "--target",
+            "zynq7020",
+        ],
+        vec!["targets"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mlp2rtl"))
+            .current_dir(root())
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // close the reading end before the program writes its first line
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !e.contains("panicked") && !e.contains("Broken pipe"),
+            "{args:?}: {e}"
+        );
+        assert!(
+            o.status.success() || o.status.signal() == Some(SIGPIPE),
+            "{args:?}: {:?} {e}",
+            o.status
+        );
+    }
+}
+
+/// The signal number of SIGPIPE on Linux and the BSDs.
+#[cfg(unix)]
+const SIGPIPE: i32 = 13;
