@@ -23,6 +23,7 @@ pub mod model;
 pub mod output;
 pub mod passes;
 pub mod plant;
+pub mod progress;
 pub mod quant;
 pub mod reference;
 pub mod sim;

@@ -344,9 +344,15 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
     let base = base_plan(net);
     let mut cands: Vec<Vec<Cand>> = Vec::with_capacity(nl);
     let mut top = Resources::default();
-    for k in 0..nl {
+    let options: Vec<Vec<LayerChoice>> = (0..nl)
+        .map(|k| choices(net, k, dev, period, &opts.budget))
+        .collect();
+    let mut progress =
+        crate::progress::Progress::new("pricing", options.iter().map(|o| o.len() as u64).sum());
+    for (k, layer_options) in options.into_iter().enumerate() {
         let mut v = Vec::new();
-        for c in choices(net, k, dev, period, &opts.budget) {
+        for c in layer_options {
+            progress.inc(&net.layers[k].name);
             let mut p = base.clone();
             p.layers[k] = c;
             let dp = build(net, &p, dev, opts.clock_mhz)?;
@@ -371,7 +377,10 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
         {
             continue;
         }
-        for c in chain_choices(net, k, dev, period) {
+        let chain_options = chain_choices(net, k, dev, period);
+        progress.add_total(chain_options.len() as u64);
+        for c in chain_options {
+            progress.inc(&format!("{} (DSP chain)", net.layers[k].name));
             let mut p = base.clone();
             p.layers[k] = c;
             p.layers[k + 1] = LayerChoice::Chained;
