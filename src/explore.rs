@@ -6,7 +6,7 @@
 use crate::error::Result;
 use crate::estimate::estimate;
 use crate::model::Network;
-use crate::passes::schedule::{Budget, Objective, Options, candidates, choose};
+use crate::passes::schedule::{Budget, Candidates, Objective, Options, candidates, choose};
 use crate::target::Device;
 
 /// One reachable design point.
@@ -31,8 +31,19 @@ const DSP_PCT: [f64; 12] = [
 /// LUT shares swept (percent).
 const LUT_PCT: [f64; 4] = [12.5, 25.0, 50.0, 100.0];
 
-/// Every distinct point of the sweep, and the Pareto front among them (latency, LUT, DSP).
-pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<(Vec<Point>, Vec<Point>)> {
+/// What `explore` finds.
+pub struct Exploration {
+    /// Every distinct point of the sweep.
+    pub all: Vec<Point>,
+    /// The Pareto front among them (latency, LUT, DSP).
+    pub front: Vec<Point>,
+    /// The design a compile with the default budget and objective gives (None: it does not fit).
+    pub default: Option<Point>,
+}
+
+/// Every distinct point of the sweep, the Pareto front among them (latency, LUT, DSP), and the
+/// default design.
+pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<Exploration> {
     let full = Budget {
         lut: dev.lut,
         ff: dev.ff,
@@ -62,23 +73,14 @@ pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<(Vec<Point
                     ..base.clone()
                 };
                 // a budget nothing fits is simply not a point
-                let Ok(s) = choose(net, dev, &opts, &cands) else {
+                let Some(p) = point(
+                    net,
+                    dev,
+                    &opts,
+                    &cands,
+                    format!("lut={lp}%,dsp={dp}%,bram=100%,ff=100%"),
+                ) else {
                     continue;
-                };
-                let (r, _) = estimate(&s.dp, dev);
-                let p = Point {
-                    budget: format!("lut={lp}%,dsp={dp}%,bram=100%,ff=100%"),
-                    objective: match obj {
-                        Objective::Latency => "latency".into(),
-                        Objective::Area => "area".into(),
-                    },
-                    latency_cycles: s.dp.latency,
-                    latency_ns: s.dp.latency as f64 * 1000.0 / clock_mhz,
-                    ii: s.dp.ii,
-                    lut: r.lut,
-                    ff: r.ff,
-                    dsp: r.dsp,
-                    bram18: r.bram18,
                 };
                 let same = |q: &Point| {
                     (q.latency_cycles, q.lut, q.dsp, q.bram18, q.ff)
@@ -91,7 +93,47 @@ pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<(Vec<Point
         }
     }
     let front = pareto(&all);
-    Ok((all, front))
+    let default = point(
+        net,
+        dev,
+        &Options {
+            budget: Budget::default_for(dev),
+            ..base.clone()
+        },
+        &cands,
+        "default".into(),
+    );
+    Ok(Exploration {
+        all,
+        front,
+        default,
+    })
+}
+
+/// The design `choose` picks under `opts`, as a point (None when nothing fits).
+fn point(
+    net: &Network,
+    dev: &Device,
+    opts: &Options,
+    cands: &Candidates,
+    budget: String,
+) -> Option<Point> {
+    let s = choose(net, dev, opts, cands).ok()?;
+    let (r, _) = estimate(&s.dp, dev);
+    Some(Point {
+        budget,
+        objective: match opts.objective {
+            Objective::Latency => "latency".into(),
+            Objective::Area => "area".into(),
+        },
+        latency_cycles: s.dp.latency,
+        latency_ns: s.dp.latency as f64 * 1000.0 / opts.clock_mhz,
+        ii: s.dp.ii,
+        lut: r.lut,
+        ff: r.ff,
+        dsp: r.dsp,
+        bram18: r.bram18,
+    })
 }
 
 /// The points that no other point matches or beats in latency, LUTs and DSPs with one of them
@@ -141,11 +183,65 @@ pub fn table(front: &[Point], dev: &Device) -> String {
     s
 }
 
-/// An SVG plot of latency (ns, log scale) against LUTs; each front point is labelled with its
-/// DSP count, the other points of the sweep are grey.
-pub fn svg(name: &str, dev: &Device, all: &[Point], front: &[Point]) -> String {
-    let (w, h, ml, mr, mt, mb) = (720.0, 480.0, 70.0, 20.0, 40.0, 50.0);
-    let xmax = all.iter().map(|p| p.lut).max().unwrap_or(1).max(1) as f64 * 1.05;
+/// One DSP cap of the plot: the fastest design for each LUT count among the swept points with at
+/// most `max_dsp` DSP slices, as a staircase (LUTs ascending, latency strictly falling).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Staircase {
+    pub label: String,
+    pub max_dsp: u64,
+    pub steps: Vec<Point>,
+}
+
+/// The staircases for no DSPs, a quarter, half and all of the device's DSP slices (caps that
+/// give the same staircase as a smaller cap are left out).
+pub fn staircases(all: &[Point], dev: &Device) -> Vec<Staircase> {
+    let caps = [
+        ("no DSP".to_string(), 0),
+        (format!("≤ {} DSP (¼)", dev.dsp / 4), dev.dsp / 4),
+        (format!("≤ {} DSP (½)", dev.dsp / 2), dev.dsp / 2),
+        (format!("≤ {} DSP (all)", dev.dsp), dev.dsp),
+    ];
+    let mut out: Vec<Staircase> = Vec::new();
+    for (label, max_dsp) in caps {
+        let mut pts: Vec<&Point> = all.iter().filter(|p| p.dsp <= max_dsp).collect();
+        pts.sort_by(|a, b| (a.lut, a.latency_cycles, a.dsp).cmp(&(b.lut, b.latency_cycles, b.dsp)));
+        let mut steps: Vec<Point> = Vec::new();
+        for p in pts {
+            if steps
+                .last()
+                .is_none_or(|q| p.latency_cycles < q.latency_cycles)
+            {
+                steps.push(p.clone());
+            }
+        }
+        if steps.is_empty() || out.last().is_some_and(|o| o.steps == steps) {
+            continue;
+        }
+        out.push(Staircase {
+            label,
+            max_dsp,
+            steps,
+        });
+    }
+    out
+}
+
+const COLOURS: [&str; 4] = ["#d62728", "#ff7f0e", "#2ca02c", "#1f77b4"];
+
+/// An SVG plot of latency (ns, log scale) against LUTs: per DSP cap the staircase of the fastest
+/// design for each LUT count (coloured, with a legend), every swept point in grey, the device's
+/// LUT capacity and the default budget's LUTs as vertical lines, the default design ringed.
+/// Each step is labelled with its DSP count where the label does not cover another.
+pub fn svg(name: &str, dev: &Device, all: &[Point], default: Option<&Point>) -> String {
+    let (w, h, ml, mr, mt, mb) = (760.0, 500.0, 70.0, 190.0, 40.0, 50.0);
+    let xmax = all
+        .iter()
+        .map(|p| p.lut)
+        .chain([dev.lut])
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64
+        * 1.05;
     let lat: Vec<f64> = all.iter().map(|p| p.latency_ns.max(0.1)).collect();
     let lmin = lat.iter().cloned().fold(f64::MAX, f64::min).min(1e9);
     let lmax = lat.iter().cloned().fold(0.0, f64::max).max(lmin * 1.5);
@@ -158,8 +254,8 @@ pub fn svg(name: &str, dev: &Device, all: &[Point], front: &[Point]) -> String {
     ));
     s.push_str("<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
     s.push_str(&format!(
-        "<text x=\"{}\" y=\"20\" font-size=\"14\" text-anchor=\"middle\">{} on {}: latency against LUTs (labels: DSP48 slices)</text>\n",
-        w / 2.0,
+        "<text x=\"{}\" y=\"20\" font-size=\"14\" text-anchor=\"middle\">{} on {}: the fastest design for a LUT count, per DSP cap</text>\n",
+        (ml + w - mr) / 2.0,
         xml(name),
         xml(dev.name)
     ));
@@ -171,8 +267,16 @@ pub fn svg(name: &str, dev: &Device, all: &[Point], front: &[Point]) -> String {
         h - mb,
         h - mb
     ));
-    for k in 0..=5 {
-        let v = (xmax / 5.0 * k as f64) as u64;
+    // ticks at round numbers: a step of 1, 2 or 5 times a power of ten, five to ten of them
+    let mut step = 10f64.powf((xmax / 10.0).log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if xmax / (step * m) <= 10.0 {
+            step *= m;
+            break;
+        }
+    }
+    for k in 0..=((xmax / step) as u64) {
+        let v = (step * k as f64) as u64;
         let x = px(v);
         s.push_str(&format!(
             "<line x1=\"{x:.1}\" y1=\"{}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"black\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{v}</text>\n",
@@ -204,28 +308,107 @@ pub fn svg(name: &str, dev: &Device, all: &[Point], front: &[Point]) -> String {
         h / 2.0,
         h / 2.0
     ));
+    // capacity lines: the device, and the default budget's half of it
+    for (lut, what) in [(dev.lut, "device LUTs"), (dev.lut / 2, "default budget")] {
+        let x = px(lut);
+        s.push_str(&format!(
+            "<line x1=\"{x:.1}\" y1=\"{mt}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#888\" stroke-dasharray=\"2 3\"/><text x=\"{:.1}\" y=\"{}\" fill=\"#555\" transform=\"rotate(-90 {:.1} {})\" text-anchor=\"end\">{what} ({lut})</text>\n",
+            h - mb,
+            x - 3.0,
+            mt + 4.0,
+            x - 3.0,
+            mt + 4.0
+        ));
+    }
     for p in all {
         s.push_str(&format!(
-            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"#bbb\"/>\n",
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"2.5\" fill=\"#ccc\"/>\n",
             px(p.lut),
             py(p.latency_ns)
         ));
     }
-    let pts: Vec<String> = front
-        .iter()
-        .map(|p| format!("{:.1},{:.1}", px(p.lut), py(p.latency_ns)))
-        .collect();
-    s.push_str(&format!(
-        "<polyline points=\"{}\" fill=\"none\" stroke=\"#1f77b4\" stroke-dasharray=\"4 3\"/>\n",
-        pts.join(" ")
-    ));
-    for p in front {
+    // label boxes placed so far (x0, y0, x1, y1), and the markers they must not cover
+    let mut boxes: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let stairs = staircases(all, dev);
+    // the widest cap first, so that where a tighter cap's staircase is the same it shows on top
+    for (i, st) in stairs.iter().enumerate().rev() {
+        let c = COLOURS[i % COLOURS.len()];
+        let mut path = String::new();
+        for (j, p) in st.steps.iter().enumerate() {
+            let (x, y) = (px(p.lut), py(p.latency_ns));
+            if j == 0 {
+                path.push_str(&format!("M{x:.1},{y:.1}"));
+            } else {
+                path.push_str(&format!(" H{x:.1} V{y:.1}"));
+            }
+        }
+        // the last step holds on to the right edge
+        path.push_str(&format!(" H{:.1}", w - mr));
+        s.push_str(&format!(
+            "<path d=\"{path}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>\n"
+        ));
+        for p in &st.steps {
+            let (x, y) = (px(p.lut), py(p.latency_ns));
+            s.push_str(&format!(
+                "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"3.5\" fill=\"{c}\"/>\n"
+            ));
+            boxes.push((x - 3.5, y - 3.5, x + 3.5, y + 3.5));
+        }
+    }
+    for (i, st) in stairs.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        for p in &st.steps {
+            let (x, y) = (px(p.lut), py(p.latency_ns));
+            let text = format!("{} DSP", p.dsp);
+            let tw = 6.2 * text.chars().count() as f64;
+            let b = (x + 5.0, y - 16.0, x + 5.0 + tw, y - 4.0);
+            let overlaps =
+                |o: &(f64, f64, f64, f64)| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3;
+            if b.2 > w - mr || boxes.iter().any(overlaps) {
+                continue;
+            }
+            boxes.push(b);
+            s.push_str(&format!(
+                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"{c}\">{text}</text>\n",
+                b.0,
+                b.3 - 2.0
+            ));
+        }
+    }
+    if let Some(p) = default {
         let (x, y) = (px(p.lut), py(p.latency_ns));
         s.push_str(&format!(
-            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"#1f77b4\"/><text x=\"{:.1}\" y=\"{:.1}\">{} DSP</text>\n",
-            x + 6.0,
-            y - 6.0,
-            p.dsp
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"7\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>\n"
+        ));
+    }
+    // legend
+    let lx = w - mr + 15.0;
+    let mut ly = mt + 10.0;
+    for (i, st) in stairs.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        s.push_str(&format!(
+            "<line x1=\"{lx}\" y1=\"{ly}\" x2=\"{}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"2\"/><circle cx=\"{}\" cy=\"{ly}\" r=\"3.5\" fill=\"{c}\"/><text x=\"{}\" y=\"{}\">{}</text>\n",
+            lx + 24.0,
+            lx + 12.0,
+            lx + 30.0,
+            ly + 4.0,
+            xml(&st.label)
+        ));
+        ly += 18.0;
+    }
+    s.push_str(&format!(
+        "<circle cx=\"{}\" cy=\"{ly}\" r=\"2.5\" fill=\"#ccc\"/><text x=\"{}\" y=\"{}\">other swept points</text>\n",
+        lx + 12.0,
+        lx + 30.0,
+        ly + 4.0
+    ));
+    ly += 18.0;
+    if default.is_some() {
+        s.push_str(&format!(
+            "<circle cx=\"{}\" cy=\"{ly}\" r=\"7\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/><text x=\"{}\" y=\"{}\">default design</text>\n",
+            lx + 12.0,
+            lx + 30.0,
+            ly + 4.0
         ));
     }
     s.push_str("</svg>\n");

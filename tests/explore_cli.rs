@@ -79,7 +79,51 @@ fn front_is_non_dominated_and_reproducible() {
     assert_eq!(r["resources"]["lut"].as_u64(), p["lut"].as_u64());
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
-    assert_eq!(text.matches("DSP</text>").count(), front.len());
+    check_staircases(&v);
+    let stairs = v["staircases"].as_array().unwrap();
+    // one path and one legend entry per staircase, the default design ringed and in the legend
+    assert_eq!(text.matches("<path ").count(), stairs.len());
+    assert!(text.contains(">default design</text>"));
+    assert!(v["default"]["latency_cycles"].as_u64().is_some());
+    for st in stairs {
+        let label = st["label"].as_str().unwrap().replace('<', "&lt;");
+        assert!(
+            text.contains(&format!(">{label}</text>")),
+            "legend lacks {label}"
+        );
+    }
+}
+
+/// Every staircase: its steps within its DSP cap, LUTs rising and latency falling, and no swept
+/// point within the cap faster at no more LUTs than a step.
+fn check_staircases(v: &serde_json::Value) {
+    let points = v["points"].as_array().unwrap();
+    let stairs = v["staircases"].as_array().unwrap();
+    assert!(!stairs.is_empty());
+    let u = |p: &serde_json::Value, k: &str| p[k].as_u64().unwrap();
+    for st in stairs {
+        let cap = u(st, "max_dsp");
+        let steps = st["steps"].as_array().unwrap();
+        assert!(!steps.is_empty());
+        for w in steps.windows(2) {
+            assert!(u(&w[0], "lut") <= u(&w[1], "lut"), "{st}");
+            assert!(
+                u(&w[0], "latency_cycles") > u(&w[1], "latency_cycles"),
+                "{st}"
+            );
+        }
+        for p in steps {
+            assert!(u(p, "dsp") <= cap);
+            for q in points.iter().filter(|q| u(q, "dsp") <= cap) {
+                assert!(
+                    !(u(q, "lut") <= u(p, "lut")
+                        && u(q, "latency_cycles") < u(p, "latency_cycles")),
+                    "step {p} of {} is beaten by {q}",
+                    st["label"]
+                );
+            }
+        }
+    }
 }
 
 #[test]
