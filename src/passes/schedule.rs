@@ -408,63 +408,60 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
     let nl = net.layers.len();
     // search: exhaustive with branch and bound
     let lat_bound = opts.max_latency_ns.map(|ns| (ns / period).floor() as u32);
-    let mut best: Option<(f64, Vec<Pick>)> = None;
-    let mut pick = vec![Pick::Option(0); nl];
-    let mut smallest: Option<(f64, Resources)> = None;
-    search(
-        cands,
-        0,
-        &mut pick,
-        top,
-        1, // the input capture register: layer 0 starts at cycle 1
-        &opts.budget,
-        opts.objective,
-        lat_bound,
-        &mut best,
-        &mut smallest,
-    );
-    let Some((_, sel)) = best else {
-        let s = smallest.map(|s| s.1).unwrap_or_default();
-        return Err(Error::new(
-            ErrorKind::Hardware,
-            format!(
-                "{}: no design fits the budget (lut={}, ff={}, dsp={}, bram18={}){}. The smallest design found needs lut={} ({:.0}%), ff={} ({:.0}%), dsp={} ({:.0}%), bram18={} ({:.0}%): use at least --budget lut={},ff={},dsp={},bram={}",
-                net.source,
-                opts.budget.lut,
-                opts.budget.ff,
-                opts.budget.dsp,
-                opts.budget.bram18,
-                lat_bound
-                    .map(|l| format!(" within {l} cycles"))
-                    .unwrap_or_default(),
-                s.lut,
-                pct(s.lut, dev.lut),
-                s.ff,
-                pct(s.ff, dev.ff),
-                s.dsp,
-                pct(s.dsp, dev.dsp),
-                s.bram18,
-                pct(s.bram18, dev.bram18()),
-                s.lut,
-                s.ff,
-                s.dsp,
-                s.bram18
-            ),
-        ));
+    // The search adds up the layers' options as priced one at a time; the design as built can
+    // come out a little larger (shared control, the II of the whole design). When its estimate
+    // exceeds the budget, the search runs again with the budget reduced by the excess, so a
+    // chosen design always fits the budget in the estimate.
+    let mut search_budget = opts.budget;
+    let mut attempt = 0;
+    let (sel, plan, mut dp, per) = loop {
+        attempt += 1;
+        let mut best: Option<(f64, Vec<Pick>)> = None;
+        let mut pick = vec![Pick::Option(0); nl];
+        let mut smallest: Option<(f64, Resources)> = None;
+        search(
+            cands,
+            0,
+            &mut pick,
+            top,
+            1, // the input capture register: layer 0 starts at cycle 1
+            &search_budget,
+            opts.objective,
+            lat_bound,
+            &mut best,
+            &mut smallest,
+        );
+        let Some((_, sel)) = best else {
+            return Err(no_fit(net, dev, opts, lat_bound, smallest.map(|s| s.1)));
+        };
+        let plan = Plan {
+            layers: sel
+                .iter()
+                .enumerate()
+                .map(|(k, p)| match *p {
+                    Pick::Chained => LayerChoice::Chained,
+                    Pick::Option(i) => cands[k][i].choice,
+                })
+                .collect(),
+        };
+        let dp = build(net, &plan, dev, opts.clock_mhz)?;
+        let (total, per) = estimate(&dp, dev);
+        if opts.budget.fits(&total) {
+            break (sel, plan, dp, per);
+        }
+        if attempt == MAX_BUDGET_ROUNDS {
+            return Err(no_fit(net, dev, opts, lat_bound, Some(total)));
+        }
+        let b = &mut search_budget;
+        let o = &opts.budget;
+        b.lut = b.lut.saturating_sub(total.lut.saturating_sub(o.lut));
+        b.ff = b.ff.saturating_sub(total.ff.saturating_sub(o.ff));
+        b.dsp = b.dsp.saturating_sub(total.dsp.saturating_sub(o.dsp));
+        b.bram18 = b
+            .bram18
+            .saturating_sub(total.bram18.saturating_sub(o.bram18));
     };
-    let plan = Plan {
-        layers: sel
-            .iter()
-            .enumerate()
-            .map(|(k, p)| match *p {
-                Pick::Chained => LayerChoice::Chained,
-                Pick::Option(i) => cands[k][i].choice,
-            })
-            .collect(),
-    };
-    let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
-    // the chosen options in the figures of the design as built (the report's table)
-    let (_, per) = estimate(&dp, dev);
+    // the chosen options are described in the figures of the design as built (the table's)
     let mut reasons = Vec::new();
     for (k, p) in sel.iter().enumerate() {
         let i = match *p {
@@ -516,6 +513,46 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
         reasons.push(r);
     }
     Ok(Scheduled { dp, plan, reasons })
+}
+
+/// How many times `choose` reduces the budget by what a built design exceeds it.
+const MAX_BUDGET_ROUNDS: usize = 8;
+
+/// The error when no design fits: the budget, and the smallest design found (`smallest`).
+fn no_fit(
+    net: &Network,
+    dev: &Device,
+    opts: &Options,
+    lat_bound: Option<u32>,
+    smallest: Option<Resources>,
+) -> Error {
+    let s = smallest.unwrap_or_default();
+    Error::new(
+        ErrorKind::Hardware,
+        format!(
+            "{}: no design fits the budget (lut={}, ff={}, dsp={}, bram18={}){}. The smallest design found needs lut={} ({:.0}%), ff={} ({:.0}%), dsp={} ({:.0}%), bram18={} ({:.0}%): use at least --budget lut={},ff={},dsp={},bram={}",
+            net.source,
+            opts.budget.lut,
+            opts.budget.ff,
+            opts.budget.dsp,
+            opts.budget.bram18,
+            lat_bound
+                .map(|l| format!(" within {l} cycles"))
+                .unwrap_or_default(),
+            s.lut,
+            pct(s.lut, dev.lut),
+            s.ff,
+            pct(s.ff, dev.ff),
+            s.dsp,
+            pct(s.dsp, dev.dsp),
+            s.bram18,
+            pct(s.bram18, dev.bram18()),
+            s.lut,
+            s.ff,
+            s.dsp,
+            s.bram18
+        ),
+    )
 }
 
 fn area_score(r: &Resources) -> f64 {

@@ -1,6 +1,7 @@
-//! The report's "why" lines are written from the same figures as its table: for every layer that
-//! got an option of its own, the DSP/lane count, cycles and resources the line states are those of
-//! the table's rows it covers (one row, or three for a DSP chain).
+//! What the scheduler reports holds: the "why" lines are written from the same figures as the
+//! table (for every layer that got an option of its own, the DSP/lane count, cycles and resources
+//! the line states are those of the table's rows it covers: one row, or three for a DSP chain),
+//! and a chosen design fits its budget in the estimate.
 
 mod common;
 
@@ -99,4 +100,36 @@ fn why_lines_state_the_table_figures() {
         }
     }
     assert!(checked > 50, "only {checked} lines checked");
+}
+
+#[test]
+fn chosen_designs_fit_their_budget_in_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut compiled = 0;
+    let budgets = [
+        "lut=2%,dsp=2",
+        "lut=1%,dsp=4",
+        "lut=3%,dsp=0,bram=0",
+        "lut=600,ff=800,dsp=1",
+        "lut=5%,dsp=1%",
+    ];
+    for seed in 100..130u64 {
+        let p = dir.path().join(format!("r{seed}.json"));
+        std::fs::write(&p, common::random_model(seed, 16, 12)).unwrap();
+        let net = load_file(&p, &LoadOptions::default()).unwrap();
+        for b in budgets {
+            let opts = common::compile_options("zynq7020", Some(b));
+            let Ok(a) = mlp2rtl::compile(&net, &opts) else {
+                continue;
+            };
+            let r = a.total;
+            let o = opts.budget;
+            assert!(
+                r.lut <= o.lut && r.ff <= o.ff && r.dsp <= o.dsp && r.bram18 <= o.bram18,
+                "random model {seed}, --budget {b}: {r:?} exceeds {o:?}"
+            );
+            compiled += 1;
+        }
+    }
+    assert!(compiled > 40, "only {compiled} designs compiled");
 }
