@@ -241,6 +241,63 @@ fn bare_nan_is_invalid_json() {
 }
 
 #[test]
+fn bare_non_finite_literals_are_named_where_they_sit() {
+    // what Python's json.dump writes for numpy NaN / inf, in a kernel and in a bias
+    let text = mutate("-1.25", "NaN");
+    refused(
+        "nan_kernel.json",
+        &text,
+        &[
+            "`NaN`",
+            "layer 0 (`fc1`)",
+            "field `kernel`",
+            "row 0, column 1",
+            "line 8",
+            "finite",
+        ],
+    );
+    let text = mutate("[0.125, -0.5, 0.0]", "[0.125, -Infinity, 0.0]");
+    refused(
+        "inf_bias.json",
+        &text,
+        &[
+            "`-Infinity`",
+            "layer 0 (`fc1`)",
+            "field `bias`",
+            "element 1",
+        ],
+    );
+    // inside a string it is just text: a model named NaN is fine
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("nan_name.json");
+    std::fs::write(&p, mutate("\"name\": \"base\"", "\"name\": \"NaN\"")).unwrap();
+    let o = bin().args(["check", p.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_top_level_that_is_not_an_object_is_named() {
+    for (file, text, what) in [
+        ("array.json", "[1, 2, 3]", "an array"),
+        ("number.json", "42", "a number"),
+        ("string.json", "\"model\"", "a string"),
+    ] {
+        refused(
+            file,
+            text,
+            &[
+                what,
+                "JSON object",
+                "`format`",
+                "`name`",
+                "`input`",
+                "`layers`",
+            ],
+        );
+    }
+}
+
+#[test]
 fn unknown_format_version() {
     let text = mutate("mlp2rtl.model/1", "mlp2rtl.model/2");
     refused(

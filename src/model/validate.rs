@@ -66,7 +66,25 @@ pub fn load_str(text: &str, source: &str, opts: &LoadOptions) -> Result<Network>
 /// Names the layer (index and name) when a schema error sits inside one.
 fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
     if e.syntax {
+        if let Some(m) = non_finite_literal(text) {
+            return m;
+        }
         return format!("invalid JSON: {}", e.message);
+    }
+    if let Ok(v) = serde_json::from_str::<Value>(text)
+        && !v.is_object()
+    {
+        let what = match v {
+            Value::Array(_) => "an array",
+            Value::String(_) => "a string",
+            Value::Number(_) => "a number",
+            Value::Bool(_) => "a boolean",
+            _ => "null",
+        };
+        return format!(
+            "the top level of the file is {what}; a model file is a JSON object with the fields `format` (\"{}\"), `name`, `input` and `layers` (see docs/model-format.md)",
+            FORMAT_TAG
+        );
     }
     let layer = e
         .path
@@ -123,6 +141,94 @@ fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
     } else {
         format!("field `{}`: {}", e.path, e.message)
     }
+}
+
+/// The bare literals Python's `json.dump` writes for numpy's NaN and infinities, which are not
+/// JSON.
+const NON_FINITE: [&str; 3] = ["NaN", "-Infinity", "Infinity"];
+
+/// When the file holds a bare `NaN` / `Infinity` / `-Infinity` (outside strings), the message
+/// naming the first one: its line and column, and where it can be told, the layer, the field and
+/// the row and column of the kernel (or the element of the bias) it sits in.
+fn non_finite_literal(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let (mut in_str, mut esc) = (false, false);
+    let mut found: Option<(usize, &str)> = None;
+    let mut marked = String::with_capacity(text.len());
+    let mut copied = 0;
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if in_str {
+            if esc {
+                esc = false;
+            } else if c == b'\\' {
+                esc = true;
+            } else if c == b'"' {
+                in_str = false;
+            }
+        } else if c == b'"' {
+            in_str = true;
+        } else if let Some(lit) = NON_FINITE.iter().find(|l| text[i..].starts_with(**l)) {
+            found.get_or_insert((i, lit));
+            // a string no model holds stands in for it, so the rest of the file can be read
+            marked.push_str(&text[copied..i]);
+            marked.push_str("\"\\u0000non-finite\"");
+            i += lit.len();
+            copied = i;
+            continue;
+        }
+        i += 1;
+    }
+    marked.push_str(&text[copied..]);
+    let (pos, lit) = found?;
+    let line = text[..pos].matches('\n').count() + 1;
+    let col = pos - text[..pos].rfind('\n').map(|p| p + 1).unwrap_or(0) + 1;
+    let mut msg = format!("`{lit}` at line {line} column {col} is not a JSON number");
+    if let Ok(v) = serde_json::from_str::<Value>(&marked)
+        && let Some(path) = find_marker(&v)
+    {
+        msg = format!("{}: {msg}", describe_path(&v, &path));
+    }
+    Some(format!(
+        "{msg} (Python's json.dump writes numpy's NaN and infinities so); every weight and bias must be a finite number on its format's grid: check the trained network for NaN or inf before exporting it"
+    ))
+}
+
+/// The path (object keys and array indices) of the first stand-in string of `non_finite_literal`.
+fn find_marker(v: &Value) -> Option<Vec<String>> {
+    match v {
+        Value::String(s) if s == "\u{0}non-finite" => Some(vec![]),
+        Value::Array(a) => a.iter().enumerate().find_map(|(i, x)| {
+            let mut p = find_marker(x)?;
+            p.insert(0, i.to_string());
+            Some(p)
+        }),
+        Value::Object(o) => o.iter().find_map(|(k, x)| {
+            let mut p = find_marker(x)?;
+            p.insert(0, k.clone());
+            Some(p)
+        }),
+        _ => None,
+    }
+}
+
+/// `layer 2 (`fc2`), field `kernel`, row 3, column 5` for a path into a layer, else the path.
+fn describe_path(v: &Value, path: &[String]) -> String {
+    if path.len() >= 3
+        && path[0] == "layers"
+        && let Ok(i) = path[1].parse::<usize>()
+    {
+        let name = v["layers"][i]["name"].as_str().unwrap_or("unnamed");
+        let mut s = format!("layer {i} (`{}`), field `{}`", name.escape_debug(), path[2]);
+        match &path[3..] {
+            [r, c] => s.push_str(&format!(", row {r}, column {c}")),
+            [e] => s.push_str(&format!(", element {e}")),
+            _ => {}
+        }
+        return s;
+    }
+    format!("field `{}`", path.join("."))
 }
 
 struct Validator {
