@@ -43,10 +43,6 @@ impl Progress {
             self.bar.set_message(msg.to_string());
         }
     }
-    /// Grows the step by `more` units (known only as it goes).
-    pub fn add_total(&mut self, more: u64) {
-        self.bar.inc_length(more);
-    }
 }
 
 impl Drop for Progress {

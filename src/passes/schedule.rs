@@ -340,36 +340,14 @@ pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled
 pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candidates> {
     let period = 1000.0 / opts.clock_mhz;
     let nl = net.layers.len();
-    // evaluate every option of every layer once, with the other layers at the base plan
-    let base = base_plan(net);
-    let mut cands: Vec<Vec<Cand>> = Vec::with_capacity(nl);
-    let mut top = Resources::default();
-    let options: Vec<Vec<LayerChoice>> = (0..nl)
-        .map(|k| choices(net, k, dev, period, &opts.budget))
-        .collect();
-    let mut progress =
-        crate::progress::Progress::new("pricing", options.iter().map(|o| o.len() as u64).sum());
-    for (k, layer_options) in options.into_iter().enumerate() {
-        let mut v = Vec::new();
-        for c in layer_options {
-            progress.inc(&net.layers[k].name);
-            let mut p = base.clone();
-            p.layers[k] = c;
-            let dp = build(net, &p, dev, opts.clock_mhz)?;
-            let (_, per) = estimate(&dp, dev);
-            top = per[nl];
-            v.push(Cand {
-                choice: c,
-                span: 1,
-                res: per[k],
-                latency: dp.layers[k].latency,
-                reuse: dp.layers[k].reuse,
-                desc: describe(&c, &dp, k),
-            });
+    // every option of every layer, then the DSP chains (dense, table activation, dense on one
+    // DSP pool), each evaluated once with the other layers at the base plan
+    let mut jobs: Vec<Job> = Vec::new();
+    for k in 0..nl {
+        for choice in choices(net, k, dev, period, &opts.budget) {
+            jobs.push(Job { k, choice, span: 1 });
         }
-        cands.push(v);
     }
-    // dense, table activation, dense on one DSP pool
     for k in 0..nl {
         if !crate::hw::build::chainable(net, k)
             || !dsp_ok(net, k, dev, period)
@@ -377,28 +355,108 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
         {
             continue;
         }
-        let chain_options = chain_choices(net, k, dev, period);
-        progress.add_total(chain_options.len() as u64);
-        for c in chain_options {
-            progress.inc(&format!("{} (DSP chain)", net.layers[k].name));
-            let mut p = base.clone();
-            p.layers[k] = c;
-            p.layers[k + 1] = LayerChoice::Chained;
-            p.layers[k + 2] = LayerChoice::Chained;
-            let dp = build(net, &p, dev, opts.clock_mhz)?;
-            let (_, per) = estimate(&dp, dev);
-            let (res, latency) = span_figures(&dp, &per, k, 3);
-            cands[k].push(Cand {
-                choice: c,
-                span: 3,
-                res,
-                latency,
-                reuse: dp.layers[k].reuse,
-                desc: describe(&c, &dp, k),
-            });
+        for choice in chain_choices(net, k, dev, period) {
+            jobs.push(Job { k, choice, span: 3 });
         }
     }
+    let base = base_plan(net);
+    let priced = price_all(net, dev, opts.clock_mhz, &base, &jobs);
+    let mut cands: Vec<Vec<Cand>> = vec![Vec::new(); nl];
+    let mut top = Resources::default();
+    for (job, r) in jobs.iter().zip(priced) {
+        let (cand, t) = r?;
+        if job.span == 1 {
+            top = t;
+        }
+        cands[job.k].push(cand);
+    }
     Ok(Candidates { cands, top })
+}
+
+/// One option to price: `choice` for layer `k`, building `span` layers.
+struct Job {
+    k: usize,
+    choice: LayerChoice,
+    span: usize,
+}
+
+/// Prices every job, on as many threads as the machine has cores (each build is independent;
+/// the results come back in the jobs' order, so the outcome does not depend on the threads).
+fn price_all(
+    net: &Network,
+    dev: &Device,
+    clock_mhz: f64,
+    base: &Plan,
+    jobs: &[Job],
+) -> Vec<Result<(Cand, Resources)>> {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let progress = Mutex::new(crate::progress::Progress::new("pricing", jobs.len() as u64));
+    let results: Vec<Mutex<Option<Result<(Cand, Resources)>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, jobs.len().max(1));
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(job) = jobs.get(i) else { break };
+            let r = price(net, dev, clock_mhz, base, job);
+            *results[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            let what = if job.span > 1 { " (DSP chain)" } else { "" };
+            progress
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .inc(&format!("{}{what}", net.layers[job.k].name));
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(work);
+        }
+        work();
+    });
+    results
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every job is priced")
+        })
+        .collect()
+}
+
+/// Builds the datapath of `job` (the other layers at `base`) and returns the option's figures
+/// and the top level's resources.
+fn price(
+    net: &Network,
+    dev: &Device,
+    clock_mhz: f64,
+    base: &Plan,
+    job: &Job,
+) -> Result<(Cand, Resources)> {
+    let (k, c) = (job.k, job.choice);
+    let mut p = base.clone();
+    p.layers[k] = c;
+    for l in &mut p.layers[k + 1..k + job.span] {
+        *l = LayerChoice::Chained;
+    }
+    let dp = build(net, &p, dev, clock_mhz)?;
+    let (_, per) = estimate(&dp, dev);
+    let (res, latency) = span_figures(&dp, &per, k, job.span);
+    Ok((
+        Cand {
+            choice: c,
+            span: job.span,
+            res,
+            latency,
+            reuse: dp.layers[k].reuse,
+            desc: describe(&c, &dp, k),
+        },
+        per[net.layers.len()],
+    ))
 }
 
 /// The best plan among `c` under `opts` (budget, objective, latency bound), built.
