@@ -1076,3 +1076,63 @@ fn missing_model_file() {
     let o = run(&["check", p.to_str().unwrap()]);
     assert_clean_refusal(&o, "missing file", &["does_not_exist.json"]);
 }
+
+/// A network far beyond the device is refused before any design is built: exit 2, naming the
+/// LUTs its weights need, the budget, and that no listed device is big enough.
+#[test]
+fn a_model_far_too_big_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("huge.json");
+    // 256 inputs, 1024 units of 8-bit weights, every weight non-zero and varying
+    let mut rng = 0x2545f4914f6cdd1du64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng % 255) as i64 - 127
+    };
+    let kernel: Vec<Vec<i64>> = (0..256)
+        .map(|_| {
+            (0..1024)
+                .map(|_| match next() {
+                    0 => 1,
+                    v => v,
+                })
+                .collect()
+        })
+        .collect();
+    let doc = serde_json::json!({
+        "format": "mlp2rtl.model/1",
+        "name": "huge",
+        "input": {"size": 256, "quant": "Q16.6"},
+        "layers": [{"type": "dense", "name": "fc1", "units": 1024, "weight_quant": "Q8.1",
+            "bias_quant": "Q8.1", "accum_quant": "auto", "result_quant": "Q16.6",
+            "kernel_raw": kernel, "bias_raw": vec![0; 1024]}]
+    });
+    std::fs::write(&p, doc.to_string()).unwrap();
+    let o = bin()
+        .args(["estimate", p.to_str().unwrap(), "--target", "zynq7020"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    for needle in [
+        "huge.json",
+        "does not fit",
+        "LUTs",
+        "lut=26600",
+        "262144 non-zero weights",
+    ] {
+        assert!(e.contains(needle), "`{needle}` missing: {e}");
+    }
+    // the lower bound's message, not the search's: refused before any design was priced
+    assert!(!e.contains("smallest design found"), "{e}");
+    // on a budget of the whole device it is still too big, and the zu3eg is named or none is
+    let o = bin()
+        .args(["estimate", p.to_str().unwrap(), "--target", "zynq7010"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("zu3eg") || e.contains("no device"), "{e}");
+}

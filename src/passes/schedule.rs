@@ -331,8 +331,82 @@ pub struct Candidates {
 
 /// Chooses the plan and builds its datapath.
 pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled> {
+    check_lower_bound(net, dev, opts)?;
     let c = candidates(net, dev, opts)?;
     choose(net, dev, opts, &c)
+}
+
+/// The fewest LUTs dense layer `k` can take under `budget`: as shift-add logic, a quarter of one
+/// adder bit per input bit for every CSD digit beyond a unit's first (shared subexpressions and
+/// ternary adders bring the paper models' matrices to about a third of the unshared count); on
+/// DSP MACs, its non-zero weights in LUT ROMs, 64 bits a LUT, counting only the weight bits that
+/// are not the same in every weight. 0 for element-wise layers.
+fn lut_lower_bound(net: &Network, k: usize, dev: &Device, period: f64, budget: &Budget) -> u64 {
+    let l = &net.layers[k];
+    let LayerKind::Dense(d) = &l.kind else {
+        return 0;
+    };
+    let nz: Vec<i128> = d.w.iter().flatten().copied().filter(|w| *w != 0).collect();
+    let terms: usize = nz.iter().map(|&w| crate::hw::csd::csd(w).len()).sum();
+    let lut = terms.saturating_sub(d.units()) as u64 * l.in_fmt.bits as u64 / 4;
+    if budget.dsp == 0 || !dsp_ok(net, k, dev, period) {
+        return lut;
+    }
+    let bits = d.w_fmt.bits.min(127);
+    let varying = (0..bits)
+        .filter(|&b| {
+            let first = (nz.first().copied().unwrap_or(0) >> b) & 1;
+            nz.iter().any(|&w| (w >> b) & 1 != first)
+        })
+        .count() as u64;
+    lut.min(nz.len() as u64 * varying / 64)
+}
+
+/// Refuses at once a model whose dense layers need more LUTs than the budget under any binding
+/// (`lut_lower_bound`), naming the shortfall and the smallest device whose default budget
+/// would hold it, before any candidate is built.
+fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<()> {
+    let period = 1000.0 / opts.clock_mhz;
+    let need = |d: &Device, b: &Budget| -> u64 {
+        (0..net.layers.len())
+            .map(|k| lut_lower_bound(net, k, d, period, b))
+            .sum()
+    };
+    let least = need(dev, &opts.budget);
+    if least <= opts.budget.lut {
+        return Ok(());
+    }
+    let weights: usize = net
+        .layers
+        .iter()
+        .map(|l| match &l.kind {
+            LayerKind::Dense(d) => d.nonzero_weights(),
+            _ => 0,
+        })
+        .sum();
+    let mut devices: Vec<&Device> = crate::target::DEVICES.iter().collect();
+    devices.sort_by_key(|d| d.lut);
+    let fits = devices.iter().find(|d| {
+        let b = Budget::default_for(d);
+        need(d, &b) <= b.lut
+    });
+    Err(Error::new(
+        ErrorKind::Hardware,
+        format!(
+            "{}: the model does not fit the budget: its {weights} non-zero weights need at least about {least} LUTs ({:.0}% of the {}), as weight ROMs of DSP MACs or as shift-add logic, and the budget has lut={}; {}",
+            net.source,
+            pct(least, dev.lut),
+            dev.name,
+            opts.budget.lut,
+            match fits {
+                Some(d) => format!(
+                    "at its default budget it could fit the {} (`--target {}`, {} LUTs), or raise --budget lut",
+                    d.part, d.name, d.lut
+                ),
+                None => "no device of `mlp2rtl targets` has that many: prune or quantize the network further".to_string(),
+            }
+        ),
+    ))
 }
 
 /// Evaluates every option of every layer once (the LUT option only where `opts.budget` could
