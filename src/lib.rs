@@ -1,16 +1,22 @@
 //! mlp2rtl: compile trained, quantized multilayer perceptrons into bit-exact FPGA hardware.
 //!
 //! ```no_run
+//! use mlp2rtl::passes::schedule::{Budget, Objective};
 //! use mlp2rtl::{CompileOptions, compile, model, output, target};
+//!
 //! let net = model::load_file("models/cartpole.json".as_ref(), &Default::default())?;
-//! let opts = CompileOptions::new(target::find("zynq7020").unwrap());
-//! let art = compile(&net, &opts)?;
+//! let dev = target::find("zynq7020").unwrap();
+//! let mut opts = CompileOptions::new(dev); // the command line's defaults
+//! opts.budget = Budget::parse(Some("lut=13300,dsp=20,bram=15"), dev)?;
+//! opts.objective = Objective::Latency;
+//! let art = compile(&net, &opts)?; // every file, the report, the Datapath
+//! println!("{} cycles", art.sched.dp.latency);
 //! output::write_dir("rtl-out/cartpole_nc".as_ref(), &art.files, false)?;
 //! # Ok::<(), mlp2rtl::error::Error>(())
 //! ```
 //!
-//! The command line (src/cli, the `mlp2rtl` binary) is a user of this library; nothing here
-//! depends on it.
+//! (The same example is in the README.) The command line (src/cli, the `mlp2rtl` binary) is a
+//! user of this library; nothing here depends on it.
 pub mod closed_loop;
 pub mod compile;
 pub mod emit;
