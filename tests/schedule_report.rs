@@ -133,3 +133,44 @@ fn chosen_designs_fit_their_budget_in_the_estimate() {
     }
     assert!(compiled > 40, "only {compiled} designs compiled");
 }
+
+/// When no design fits, the error names the smallest design as a compile of it reports it: with
+/// the budget it suggests, `--objective area` compiles, within that budget.
+#[test]
+fn the_smallest_design_of_the_error_compiles_within_its_figures() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut nets =
+        vec![load_file(&root.join("models/f1tenth.json"), &LoadOptions::default()).unwrap()];
+    for seed in 200..212u64 {
+        let p = dir.path().join(format!("r{seed}.json"));
+        std::fs::write(&p, common::random_model(seed, 16, 12)).unwrap();
+        nets.push(load_file(&p, &LoadOptions::default()).unwrap());
+    }
+    let mut checked = 0;
+    for net in &nets {
+        let e = match mlp2rtl::compile(
+            net,
+            &common::compile_options("zynq7020", Some("lut=100%,ff=20,dsp=1,bram=0")),
+        ) {
+            Ok(_) => continue,
+            Err(e) => e.message,
+        };
+        let Some(suggested) = e.split("use at least --budget ").nth(1) else {
+            continue;
+        };
+        let mut opts = common::compile_options("zynq7020", Some(suggested.trim()));
+        opts.objective = mlp2rtl::passes::schedule::Objective::Area;
+        let a = mlp2rtl::compile(net, &opts).unwrap_or_else(|e| {
+            panic!("{}: the suggested budget {suggested} fails: {e}", net.name)
+        });
+        let (r, b) = (a.total, opts.budget);
+        assert!(
+            r.lut <= b.lut && r.ff <= b.ff && r.dsp <= b.dsp && r.bram18 <= b.bram18,
+            "{}: {r:?} over the suggested {b:?}",
+            net.name
+        );
+        checked += 1;
+    }
+    assert!(checked >= 5, "only {checked} models checked");
+}

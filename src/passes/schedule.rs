@@ -550,7 +550,7 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
         attempt += 1;
         let mut best: Option<(f64, Vec<Pick>)> = None;
         let mut pick = vec![Pick::Option(0); nl];
-        let mut smallest: Option<(f64, Resources)> = None;
+        let mut smallest: Option<(f64, Resources, Vec<Pick>)> = None;
         search(
             cands,
             0,
@@ -563,19 +563,27 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             &mut best,
             &mut smallest,
         );
-        let Some((_, sel)) = best else {
-            return Err(no_fit(net, dev, opts, lat_bound, smallest.map(|s| s.1)));
+        let sel = match best {
+            Some((_, sel)) => sel,
+            None => {
+                // the smallest design in the figures of its build, as a compile of it reports
+                // them: taken when those fit (the priced sum can be a little above), else named
+                let Some((_, acc, pick)) = smallest else {
+                    return Err(no_fit(net, dev, opts, lat_bound, None));
+                };
+                match build(net, &plan_of(cands, &pick), dev, opts.clock_mhz) {
+                    Ok(dp) => {
+                        let t = estimate(&dp, dev).0;
+                        if !opts.budget.fits(&t) {
+                            return Err(no_fit(net, dev, opts, lat_bound, Some(t)));
+                        }
+                        pick
+                    }
+                    Err(_) => return Err(no_fit(net, dev, opts, lat_bound, Some(acc))),
+                }
+            }
         };
-        let plan = Plan {
-            layers: sel
-                .iter()
-                .enumerate()
-                .map(|(k, p)| match *p {
-                    Pick::Chained => LayerChoice::Chained,
-                    Pick::Option(i) => cands[k][i].choice,
-                })
-                .collect(),
-        };
+        let plan = plan_of(cands, &sel);
         let dp = build(net, &plan, dev, opts.clock_mhz)?;
         let (total, per) = estimate(&dp, dev);
         if opts.budget.fits(&total) {
@@ -647,6 +655,20 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
     Ok(Scheduled { dp, plan, reasons })
 }
 
+/// The plan of a pick.
+fn plan_of(cands: &[Vec<Cand>], pick: &[Pick]) -> Plan {
+    Plan {
+        layers: pick
+            .iter()
+            .enumerate()
+            .map(|(k, p)| match *p {
+                Pick::Chained => LayerChoice::Chained,
+                Pick::Option(i) => cands[k][i].choice,
+            })
+            .collect(),
+    }
+}
+
 /// How many times `choose` reduces the budget by what a built design exceeds it.
 const MAX_BUDGET_ROUNDS: usize = 8;
 
@@ -658,7 +680,22 @@ fn no_fit(
     lat_bound: Option<u32>,
     smallest: Option<Resources>,
 ) -> Error {
-    let s = smallest.unwrap_or_default();
+    let Some(s) = smallest else {
+        return Error::new(
+            ErrorKind::Hardware,
+            format!(
+                "{}: no design of the options this budget allows meets the latency bound{}: raise --max-latency-ns or the budget (lut={}, ff={}, dsp={}, bram18={})",
+                net.source,
+                lat_bound
+                    .map(|l| format!(" of {l} cycles ({} ns)", opts.max_latency_ns.unwrap_or(0.0)))
+                    .unwrap_or_default(),
+                opts.budget.lut,
+                opts.budget.ff,
+                opts.budget.dsp,
+                opts.budget.bram18
+            ),
+        );
+    };
     Error::new(
         ErrorKind::Hardware,
         format!(
@@ -702,14 +739,17 @@ fn search(
     obj: Objective,
     lat_bound: Option<u32>,
     best: &mut Option<(f64, Vec<Pick>)>,
-    smallest: &mut Option<(f64, Resources)>,
+    smallest: &mut Option<(f64, Resources, Vec<Pick>)>,
 ) {
     if k == c.len() {
         let a = area_score(&acc);
-        if smallest.as_ref().map(|s| a < s.0).unwrap_or(true) {
-            *smallest = Some((a, acc));
+        let in_time = lat_bound.is_none_or(|b| lat <= b);
+        // the smallest design that meets the latency bound (what `--objective area` would
+        // pick with budget enough), for the error message
+        if in_time && smallest.as_ref().is_none_or(|s| a < s.0) {
+            *smallest = Some((a, acc, pick.clone()));
         }
-        if !budget.fits(&acc) || lat_bound.map(|b| lat > b).unwrap_or(false) {
+        if !budget.fits(&acc) || !in_time {
             return;
         }
         let ii = pick
@@ -733,7 +773,11 @@ fn search(
     for (i, cand) in c[k].iter().enumerate() {
         let mut r = acc;
         r.add(&cand.res);
-        // prune: over budget already (resources only grow), or cannot beat the best latency
+        // prune: past the latency bound (latency only grows), over budget already (resources
+        // only grow), or cannot beat the best latency
+        if lat_bound.is_some_and(|b| lat + cand.latency > b) {
+            continue;
+        }
         if !budget.fits(&r) {
             let a = area_score(&r);
             // still track the smallest design for the error message
