@@ -13,8 +13,8 @@
 //!
 //! Then every node is costed on its own (LUTs, flip-flops, DSP48 slices, block RAM).
 
-use crate::hw::{Datapath, Op, RomStyle};
-use crate::quant::{self, Format, Overflow, Rounding};
+use crate::hw::{Datapath, Op, RomStyle, rules};
+use crate::quant::{self, Format, Overflow, Rounding, mask};
 use crate::target::Device;
 use serde::Serialize;
 
@@ -91,25 +91,9 @@ fn or_luts(k: u64) -> u64 {
     if k <= 1 { 0 } else { (k - 1).div_ceil(5) }
 }
 
-fn mask(w: u32) -> u128 {
-    if w >= 128 {
-        u128::MAX
-    } else {
-        (1u128 << w) - 1
-    }
-}
-
-/// Two's-complement wrap of `v` to `w` bits.
+/// Two's-complement wrap of `v` to `w` bits (none at 0 bits).
 fn wrap(v: i128, w: u32) -> i128 {
-    if w >= 128 || w == 0 {
-        return v;
-    }
-    let m = (v as u128) & mask(w);
-    if m >> (w - 1) & 1 == 1 {
-        (m | !mask(w)) as i128
-    } else {
-        m as i128
-    }
+    if w == 0 { v } else { quant::wrap_bits(v, w, true) }
 }
 
 /// The bits of a `sw`-bit source that `ext(src, w)` reads to produce the bits `m`: the bits
@@ -400,15 +384,7 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
             Op::Clamp { src, lo, hi } => {
                 if f.konst.is_none() {
                     let s = src.index();
-                    let cw = (e.w(s) + 1)
-                        .max(
-                            [lo, hi]
-                                .iter()
-                                .filter_map(|v| v.map(|v| quant::signed_width(v, v)))
-                                .max()
-                                .unwrap_or(1),
-                        )
-                        .max(w);
+                    let cw = rules::clamp_cmp_width(e.w(s), *lo, *hi, w);
                     let used = (128 - e.need[i].leading_zeros()).min(w) as f64;
                     // bounds the source's structure cannot reach need no comparison
                     let (smin, smax) = e.struct_range(s);
@@ -431,18 +407,14 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
                     let s = src.index();
                     // the bits of the source that are not copies of its sign
                     let sw = e.port_bits(s);
-                    let log2n = size.trailing_zeros();
-                    let (tw, round) = if *shift >= 0 {
-                        (sw + *shift as u32, 0)
+                    let (_, cw) = rules::table_index_widths(sw, *shift, *size);
+                    // rounding toward zero: an OR of the bits shifted out
+                    let d = shift.unsigned_abs();
+                    let round = if *shift < 0 && d < sw {
+                        or_luts(d as u64 + 1)
                     } else {
-                        let d = (-*shift) as u32;
-                        if d >= sw {
-                            (2, 0)
-                        } else {
-                            (sw - d + 1, or_luts(d as u64 + 1))
-                        }
+                        0
                     };
-                    let cw = tw.max(log2n + 2) + 1;
                     // no clamping logic when the source's structure keeps it inside the table
                     let (smin, smax) = e.struct_range(s);
                     let scale = |v: i128| {
@@ -461,10 +433,7 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
             Op::RangeIndex { src, lo, hi } => {
                 if f.konst.is_none() {
                     let s = src.index();
-                    let cw = (e.port_bits(s) + 1)
-                        .max(quant::signed_width(*lo, *hi))
-                        .max(quant::signed_width(0, hi - lo))
-                        + 1;
+                    let cw = rules::range_index_width(e.port_bits(s), *lo, *hi);
                     let (smin, smax) = e.struct_range(s);
                     let clamps = (smin < *lo) as u32 + (smax > *hi) as u32;
                     // x − lo: a constant add (inverters at the one bits of −lo above the
@@ -579,19 +548,7 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
     }
     // valid pipe, out_valid, in_ready and the accept
     let top = &mut per[nl];
-    let mut used_tap = 0u32;
-    for nd in dp.graph.node_weights() {
-        let m = match &nd.op {
-            Op::Mux { cases, .. } => cases.iter().flat_map(|c| c.0.iter()).max().copied(),
-            Op::Phase { base, n } => Some((base + n).saturating_sub(1)),
-            Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => t.iter().max().copied(),
-            _ => None,
-        };
-        used_tap = used_tap.max(m.unwrap_or(0));
-    }
-    let vp_len = used_tap
-        .max(dp.latency.saturating_sub(1))
-        .max(dp.ii.saturating_sub(1));
+    let vp_len = dp.vp_len();
     top.ff += vp_len as u64 + 1;
     top.lut += 1 + or_luts(dp.ii as u64 + 1);
     let mut total = Resources::default();

@@ -2,7 +2,7 @@
 //! with no notion of time. It is the executable form of the model format's arithmetic.
 
 use crate::model::{ActFunc, Dense, Layer, LayerKind, Network};
-use crate::quant::{self, Format, Overflow, Rounding, cast, exact_act_cast, wrap_bits};
+use crate::quant::{Format, Overflow, Rounding, cast, exact_act_cast, wrap_bits};
 
 /// A network prepared for fast evaluation (sparse weights, precomputed shifts).
 pub struct Reference<'a> {
@@ -78,12 +78,7 @@ fn prepare(l: &Layer) -> Prepared {
     if d.acc_auto {
         let f = d.acc.frac();
         let prod_shift = (f - pf) as u32;
-        let bias: Vec<i128> = (0..d.units())
-            .map(|j| {
-                quant::align(d.bias_raw(j), d.b_fmt.frac(), f)
-                    .expect("validated: the auto accumulator holds the bias")
-            })
-            .collect();
+        let bias: Vec<i128> = (0..d.units()).map(|j| d.acc_bias(j)).collect();
         if d.acc.bits <= 64 && l.in_fmt.bits + d.w_fmt.bits <= 64 && prod_shift < 64 {
             // (x·w) << s ≡ x·(w << s) modulo 2^64, and the exact sum fits: fold the shift into
             // the weights
@@ -113,9 +108,7 @@ fn prepare(l: &Layer) -> Prepared {
             result: d.result,
         };
     }
-    let bias: Vec<i128> = (0..d.units())
-        .map(|j| cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc))
-        .collect();
+    let bias: Vec<i128> = (0..d.units()).map(|j| d.acc_bias(j)).collect();
     Prepared::Narrow {
         units: bias.into_iter().zip(sparse).collect(),
         in_frac: l.in_fmt.frac(),

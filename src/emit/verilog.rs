@@ -2,8 +2,8 @@
 //! template; ROMs become modules of their own. Every bit a node does not read is collected into
 //! an `*_unused` sink, the Verilator idiom, so the output is clean under `-Wall` without waivers.
 
-use crate::hw::{Datapath, NodeId, Op, RomStyle, Term};
-use crate::quant::{Format, Overflow, Rounding};
+use crate::hw::{Datapath, NodeId, Op, RomStyle, Term, rules};
+use crate::quant::{Format, Overflow, Rounding, mask};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -30,14 +30,6 @@ struct E<'a> {
     mux16_module: bool,
     /// the binary phase wires of windowed muxes, by (base, n)
     phases: BTreeMap<(u32, u32), String>,
-}
-
-fn mask(w: u32) -> u128 {
-    if w >= 128 {
-        u128::MAX
-    } else {
-        (1u128 << w) - 1
-    }
 }
 
 /// A W-bit two's-complement literal.
@@ -206,13 +198,7 @@ impl<'a> E<'a> {
                 fmt,
             } => self.cast(n, *src, *from_frac, fmt),
             Op::Clamp { src, lo, hi } => {
-                let sw = dp.graph[*src].width + 1;
-                let bw = [lo, hi]
-                    .iter()
-                    .filter_map(|v| v.map(|v| crate::quant::signed_width(v, v)))
-                    .max()
-                    .unwrap_or(1);
-                let cw = sw.max(bw).max(w);
+                let cw = rules::clamp_cmp_width(dp.graph[*src].width, *lo, *hi, w);
                 let x = self.ext(*src, cw);
                 let mut e = x.clone();
                 if let Some(h) = hi {
@@ -229,10 +215,9 @@ impl<'a> E<'a> {
             Op::TableIndex { src, shift, size } => {
                 let sw = dp.graph[*src].width + (!dp.graph[*src].signed) as u32;
                 let half = (*size / 2) as i128;
-                let log2n = size.trailing_zeros();
+                let (tw, cw) = rules::table_index_widths(sw, *shift, *size);
                 // t = trunc_toward_zero(x · 2^shift)
-                let (t, tw) = if *shift >= 0 {
-                    let tw = sw + *shift as u32;
+                let t = if *shift >= 0 {
                     let x = self.ext(*src, tw);
                     let e = if *shift == 0 {
                         x
@@ -241,18 +226,17 @@ impl<'a> E<'a> {
                     };
                     self.lines
                         .push(format!("wire signed [{}:0] {nm}_t = {e};", tw - 1));
-                    (format!("{nm}_t"), tw)
+                    format!("{nm}_t")
                 } else {
                     let dsh = (-*shift) as u32;
                     if dsh >= sw {
                         self.lines
                             .push(format!("wire signed [1:0] {nm}_t = {};", slit(0, 2)));
-                        (format!("{nm}_t"), 2)
+                        format!("{nm}_t")
                     } else {
                         let x = self.ext(*src, sw);
                         self.lines
                             .push(format!("wire signed [{}:0] {nm}_x = {x};", sw - 1));
-                        let tw = sw - dsh + 1;
                         let nz = format!("(|{nm}_x[{}:0])", dsh - 1);
                         self.lines.push(format!(
                             "wire signed [{}:0] {nm}_t = $signed({{{nm}_x[{}], {nm}_x[{}:{dsh}]}}) + $signed({{{}'d0, {nm}_x[{}] & {nz}}});",
@@ -262,10 +246,9 @@ impl<'a> E<'a> {
                             tw - 1,
                             sw - 1
                         ));
-                        (format!("{nm}_t"), tw)
+                        format!("{nm}_t")
                     }
                 };
-                let cw = tw.max(log2n + 2) + 1;
                 self.lines.push(format!(
                     "wire signed [{}:0] {nm}_w = {};",
                     cw - 1,
@@ -284,11 +267,7 @@ impl<'a> E<'a> {
                 self.read_sink(&format!("{nm}_i"), cw, w);
             }
             Op::RangeIndex { src, lo, hi } => {
-                let sw = dp.graph[*src].width + 1;
-                let cw = sw
-                    .max(crate::quant::signed_width(*lo, *hi))
-                    .max(crate::quant::signed_width(0, hi - lo))
-                    + 1;
+                let cw = rules::range_index_width(dp.graph[*src].width, *lo, *hi);
                 let x = self.ext(*src, cw);
                 self.lines
                     .push(format!("wire signed [{}:0] {nm}_x = {x};", cw - 1));
@@ -866,9 +845,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
     lines.extend(sinks);
     // valid pipe
     let lat = dp.latency;
-    let vp_len = used_vp_len(dp)
-        .max(lat.saturating_sub(1))
-        .max(dp.ii.saturating_sub(1));
+    let vp_len = dp.vp_len();
     let vp_shift = if vp_len == 1 {
         "n_accept".to_string()
     } else {
@@ -942,13 +919,4 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
     }
     files.extend(e.rom_files);
     files
-}
-
-/// Highest valid-pipe tap any node reads.
-fn used_vp_len(dp: &Datapath) -> u32 {
-    dp.graph
-        .node_weights()
-        .flat_map(|n| n.op.taps())
-        .max()
-        .unwrap_or(0)
 }

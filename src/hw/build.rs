@@ -912,7 +912,6 @@ fn dense_lut(
             pending.push(None);
             continue;
         }
-        let bias = d.bias_raw(j);
         let mut leaves: Vec<(Term, f64)> = Vec::new();
         if d.acc_auto {
             for (i, row) in d.w.iter().enumerate() {
@@ -931,7 +930,7 @@ fn dense_lut(
                     ));
                 }
             }
-            let bv = quant::align(bias, d.b_fmt.frac(), ua.f).expect("validated");
+            let bv = d.acc_bias(j);
             if bv != 0 || leaves.is_empty() {
                 let c = b.konst(bv, Some(li), format!("{label}_bias"));
                 leaves.push((
@@ -976,7 +975,7 @@ fn dense_lut(
                     arr + b.dev.t_lut,
                 ));
             }
-            let bv = quant::cast(bias, d.b_fmt.frac(), &d.acc);
+            let bv = d.acc_bias(j);
             if bv != 0 || leaves.is_empty() {
                 let c = b.konst(bv, Some(li), format!("{label}_bias"));
                 leaves.push((
@@ -1332,13 +1331,7 @@ fn dense_dsp(
     let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
     // exact interval of unit j's full sum, and of a segment's partial sum
     let seg_iv = |b: &Builder, j: usize, from: usize, n: usize, with_bias: bool| -> Iv {
-        let bv = if !with_bias {
-            0
-        } else if d.acc_auto {
-            quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
-        } else {
-            quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
-        };
+        let bv = if with_bias { d.acc_bias(j) } else { 0 };
         let (mut lo, mut hi) = (bv, bv);
         for &(i, w) in &ops[j][from..from + n] {
             let v = b.ivl(x[i]);
@@ -1467,13 +1460,7 @@ fn dense_dsp(
         // feedback: the bias at a unit's first phase, else the running sum
         let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
         for &(j, ph, with_bias) in &first {
-            let bv = if !with_bias {
-                0
-            } else if d.acc_auto {
-                quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
-            } else {
-                quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
-            };
+            let bv = if with_bias { d.acc_bias(j) } else { 0 };
             let c = b.konst(bv, Some(li), format!("{label}_b{j}"));
             add_case(&mut bcases, o + ph + 1, c);
         }
@@ -1550,13 +1537,7 @@ fn dense_dsp(
             outs[j] = Some(unused(b, li, format!("{}_y{j}", l.name)));
         }
         if outs[j].is_none() {
-            let v = if d.acc_auto {
-                let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
-                quant::cast(bv, ua.f, &d.result)
-            } else {
-                let bv = quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc);
-                quant::cast(bv, d.acc.frac(), &d.result)
-            };
+            let v = d.bias_result(j);
             let c = b.add_w(
                 Op::Const { value: v },
                 (v, v),
@@ -1839,12 +1820,7 @@ fn act(
                 data: data.clone(),
                 en: Some(en),
                 style,
-                // block RAMs have two read ports: lanes 2g and 2g+1 share one
-                group: if block {
-                    Some(b.rom_groups + (lane / 2) as u32)
-                } else {
-                    None
-                },
+                group: block.then(|| rules::bram_group(b.rom_groups, lane)),
             },
             oiv,
             out.bits,
@@ -1872,7 +1848,7 @@ fn act(
             outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
         }
     }
-    b.rom_groups += lanes.div_ceil(2) as u32;
+    b.rom_groups += rules::bram_groups(lanes);
     let latency = if m == 1 { 1 } else { m + 1 };
     Ok((
         outs.into_iter()

@@ -13,6 +13,7 @@
 pub mod build;
 pub mod csd;
 pub mod dump;
+pub mod rules;
 
 use crate::quant::Format;
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -213,15 +214,6 @@ impl Datapath {
         }
         assert_eq!(order.len(), n, "combinational loop in the datapath");
         order
-    }
-    /// Largest tap used anywhere (the length of the valid pipe).
-    pub fn max_tap(&self) -> u32 {
-        self.graph
-            .node_weights()
-            .flat_map(|n| n.op.taps())
-            .max()
-            .unwrap_or(0)
-            .max(self.latency)
     }
 }
 

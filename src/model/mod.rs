@@ -78,6 +78,22 @@ impl Dense {
     pub fn nonzero_weights(&self) -> usize {
         self.w.iter().flatten().filter(|v| **v != 0).count()
     }
+    /// Unit j's bias as the accumulator starts from it: a code of A's grid, shifted exactly
+    /// onto it under an automatic A (validation guarantees it fits), cast to A otherwise. The
+    /// reference and the hardware builders both start their sums here (the reference does not
+    /// depend on the hardware IR, so the rule lives with the layer).
+    pub fn acc_bias(&self, j: usize) -> i128 {
+        if self.acc_auto {
+            crate::quant::align(self.bias_raw(j), self.b_fmt.frac(), self.acc.frac())
+                .expect("validated: the auto accumulator holds the bias")
+        } else {
+            crate::quant::cast(self.bias_raw(j), self.b_fmt.frac(), &self.acc)
+        }
+    }
+    /// Unit j's result when it has no non-zero weight: cast_R of its bias.
+    pub fn bias_result(&self, j: usize) -> i128 {
+        crate::quant::cast(self.acc_bias(j), self.acc.frac(), &self.result)
+    }
     /// Unit j's non-zero weights as (input, raw weight), inputs in order.
     pub fn unit_weights(&self, j: usize) -> Vec<(usize, i128)> {
         self.w

@@ -337,12 +337,21 @@ pub fn max_unsigned(bits: u32) -> i128 {
     }
 }
 
+/// The low `bits` bits set (all 128 from 128 bits on).
+pub fn mask(bits: u32) -> u128 {
+    if bits >= 128 {
+        u128::MAX
+    } else {
+        (1u128 << bits) - 1
+    }
+}
+
 /// Two's-complement wrap of `v` into `bits` bits (signed or unsigned interpretation).
 pub fn wrap_bits(v: i128, bits: u32, signed: bool) -> i128 {
     if bits >= 128 {
         return v;
     }
-    let m = (1u128 << bits) - 1;
+    let m = mask(bits);
     let low = (v as u128) & m;
     if signed && (low >> (bits - 1)) & 1 == 1 {
         (low | !m) as i128

@@ -175,11 +175,7 @@ pub fn tb_icarus(dp: &Datapath, probes: &[IcarusProbe]) -> String {
 /// Packs a vector of codes into 32-bit words, element 0 in the low bits.
 pub fn pack(x: &[i128], bits: u32, out: &mut [u32]) {
     out.iter_mut().for_each(|w| *w = 0);
-    let m: u128 = if bits >= 128 {
-        u128::MAX
-    } else {
-        (1u128 << bits) - 1
-    };
+    let m = crate::quant::mask(bits);
     for (e, &c) in x.iter().enumerate() {
         let v = (c as u128) & m;
         let pos = e * bits as usize;

@@ -201,10 +201,7 @@ pub(super) fn dense_chain(
         }
         (lo, hi)
     };
-    let bias_of = |li: usize, j: usize| -> i128 {
-        let d = ds[li];
-        quant::align(d.bias_raw(j), d.b_fmt.frac(), uas[li].f).expect("validated")
-    };
+    let bias_of = |li: usize, j: usize| -> i128 { ds[li].acc_bias(j) };
     // exact interval of a run of products (plus the bias)
     let run_iv = |b: &Builder, li: usize, j: usize, ops: &[(usize, i128)], bias: bool| -> Iv {
         let bv = if bias { bias_of(li, j) } else { 0 };
@@ -309,7 +306,7 @@ pub(super) fn dense_chain(
                     if !need[j] {
                         return unused(b, l.index, name);
                     }
-                    let v = quant::cast(bias_of(li, j), uas[li].f, &d.result);
+                    let v = d.bias_result(j);
                     return b.add_w(
                         Op::Const { value: v },
                         (v, v),
@@ -411,11 +408,7 @@ pub(super) fn dense_chain(
                 data: data.clone(),
                 en: Some(pe.iter().map(|e| e.1).collect()),
                 style,
-                group: if block {
-                    Some(b.rom_groups + (pq / 2) as u32)
-                } else {
-                    None
-                },
+                group: block.then(|| rules::bram_group(b.rom_groups, pq)),
             },
             oiv,
             out.bits,
@@ -432,7 +425,7 @@ pub(super) fn dense_chain(
             });
         }
     }
-    b.rom_groups += q.div_ceil(2) as u32;
+    b.rom_groups += rules::bram_groups(q);
     let ya: Vec<NodeId> = ya
         .into_iter()
         .enumerate()

@@ -1,0 +1,106 @@
+//! Lowering rules that more than one reader of the IR needs: the builder, the estimator, the
+//! Verilog emitter and the interpreter must agree on them, so each is written once, here.
+
+use super::Datapath;
+use crate::quant::signed_width;
+
+impl Datapath {
+    /// Highest valid-pipe tap any node reads (enables, mux selects, phase counters).
+    pub fn used_tap(&self) -> u32 {
+        self.graph
+            .node_weights()
+            .flat_map(|n| n.op.taps())
+            .max()
+            .unwrap_or(0)
+    }
+    /// Largest tap the design can observe: the taps nodes read and the output's (the latency).
+    /// The interpreter keeps this many taps.
+    pub fn max_tap(&self) -> u32 {
+        self.used_tap().max(self.latency)
+    }
+    /// Length of the valid shift register the RTL builds (`vp[1..=vp_len]`): the taps nodes
+    /// read, the tap before the output valid (`vp[latency − 1]`), and the taps the ready
+    /// signal ORs (`vp[1..II − 1]`).
+    pub fn vp_len(&self) -> u32 {
+        self.used_tap()
+            .max(self.latency.saturating_sub(1))
+            .max(self.ii.saturating_sub(1))
+    }
+}
+
+/// Width of the signed comparisons of `Op::Clamp`: the source (`src_bits` bits, one more for an
+/// unsigned source's zero sign bit), the bounds and the result (`w`) all fit.
+pub fn clamp_cmp_width(src_bits: u32, lo: Option<i128>, hi: Option<i128>, w: u32) -> u32 {
+    let bounds = [lo, hi]
+        .iter()
+        .filter_map(|v| v.map(|v| signed_width(v, v)))
+        .max()
+        .unwrap_or(1);
+    (src_bits + 1).max(bounds).max(w)
+}
+
+/// Widths of `Op::TableIndex` over a signed source of `src_bits` bits: `(tw, cw)`, the width
+/// of `t = trunc_toward_zero(x · 2^shift)` and of the comparisons against ±size/2 (one bit
+/// more than t or the index needs). A right shift by at least the source's width leaves t = 0
+/// (two bits).
+pub fn table_index_widths(src_bits: u32, shift: i32, size: usize) -> (u32, u32) {
+    let log2n = size.trailing_zeros();
+    let tw = if shift >= 0 {
+        src_bits + shift as u32
+    } else {
+        let d = (-shift) as u32;
+        if d >= src_bits { 2 } else { src_bits - d + 1 }
+    };
+    (tw, tw.max(log2n + 2) + 1)
+}
+
+/// Width of the comparisons and the subtraction of `Op::RangeIndex` over a source of
+/// `src_bits` bits: the source, the range's bounds and the address `hi − lo` fit, plus one.
+pub fn range_index_width(src_bits: u32, lo: i128, hi: i128) -> u32 {
+    (src_bits + 1)
+        .max(signed_width(lo, hi))
+        .max(signed_width(0, hi - lo))
+        + 1
+}
+
+/// Read ports of one block RAM.
+pub const BRAM_READ_PORTS: usize = 2;
+
+/// The block-RAM group (`Op::Rom::group`) of read port `port` of a ROM whose ports take the
+/// groups from `base` on: ports 2g and 2g + 1 share one block RAM.
+pub fn bram_group(base: u32, port: usize) -> u32 {
+    base + (port / BRAM_READ_PORTS) as u32
+}
+
+/// Block-RAM groups taken by a ROM with `ports` read ports.
+pub fn bram_groups(ports: usize) -> u32 {
+    ports.div_ceil(BRAM_READ_PORTS) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bram_ports_pair_up() {
+        let groups: Vec<u32> = (0..5).map(|p| bram_group(3, p)).collect();
+        assert_eq!(groups, vec![3, 3, 4, 4, 5]);
+        assert_eq!(bram_groups(5), 3);
+        assert_eq!(bram_groups(4), 2);
+        assert_eq!(bram_groups(1), 1);
+    }
+
+    #[test]
+    fn comparison_widths_hold_their_operands() {
+        // an 8-bit source against 0: the source plus a sign bit
+        assert_eq!(clamp_cmp_width(8, Some(0), None, 8), 9);
+        // a bound wider than the source decides
+        assert_eq!(clamp_cmp_width(4, Some(-1000), Some(1000), 4), 11);
+        // a 10-bit source read for a 1024-entry table, no shift: t 10 bits, index 12 + 1
+        assert_eq!(table_index_widths(10, 0, 1024), (10, 13));
+        // a right shift past the source: t is zero
+        assert_eq!(table_index_widths(6, -6, 16).0, 2);
+        assert_eq!(table_index_widths(6, -2, 16), (5, 7));
+        assert_eq!(range_index_width(8, -100, 100), 10);
+    }
+}
