@@ -507,7 +507,7 @@ impl Gen<'_> {
         let lp = &self.dp.layers[k];
         let (ii, block) = match self.plan.layers[k] {
             LayerChoice::Act { block, .. } => (lp.reuse.max(1), block),
-            LayerChoice::Chained => (lp.reuse.max(1), lp.binding == "rom-block"),
+            LayerChoice::Chained => (lp.reuse.max(1), lp.binding == crate::hw::Binding::RomBlock),
             _ => (1, false),
         };
         let n = l.n_in;

@@ -1062,7 +1062,7 @@ fn dense_lut(
             index: li,
             name: l.name.clone(),
             kind: "dense".into(),
-            binding: "lut-shift-add".into(),
+            binding: Binding::LutShiftAdd,
             reuse: 1,
             parallel: d.units() as u32,
             multipliers: mults,
@@ -1557,7 +1557,7 @@ fn dense_dsp(
             index: li,
             name: l.name.clone(),
             kind: "dense".into(),
-            binding: "dsp-mac".into(),
+            binding: Binding::DspMac,
             reuse: r,
             parallel: used_dsps,
             multipliers: used_dsps,
@@ -1756,7 +1756,7 @@ fn act(
                 index: li,
                 name: l.name.clone(),
                 kind: l.type_name().into(),
-                binding: "logic".into(),
+                binding: Binding::Logic,
                 reuse: 1,
                 parallel: n as u32,
                 multipliers: 0,
@@ -1859,11 +1859,7 @@ fn act(
             index: li,
             name: l.name.clone(),
             kind: l.type_name().into(),
-            binding: if block {
-                "rom-block".into()
-            } else {
-                "rom-distributed".into()
-            },
+            binding: Binding::rom(block),
             reuse: m,
             parallel: lanes as u32,
             multipliers: 0,

@@ -135,14 +135,61 @@ pub struct Node {
     pub label: String,
 }
 
+/// The hardware a layer was bound to. Reports (report.json, report.txt, the dump) show it by
+/// the names below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Binding {
+    /// Constant shift-add adder trees in LUTs.
+    #[serde(rename = "lut-shift-add")]
+    LutShiftAdd,
+    /// Time-shared DSP multiply-accumulate units.
+    #[serde(rename = "dsp-mac")]
+    DspMac,
+    /// Table ROMs in block RAM.
+    #[serde(rename = "rom-block")]
+    RomBlock,
+    /// Table ROMs in LUTs.
+    #[serde(rename = "rom-distributed")]
+    RomDistributed,
+    /// Element-wise logic (clamp and cast).
+    #[serde(rename = "logic")]
+    Logic,
+}
+
+impl Binding {
+    pub fn name(self) -> &'static str {
+        match self {
+            Binding::LutShiftAdd => "lut-shift-add",
+            Binding::DspMac => "dsp-mac",
+            Binding::RomBlock => "rom-block",
+            Binding::RomDistributed => "rom-distributed",
+            Binding::Logic => "logic",
+        }
+    }
+    /// The table ROM binding in block RAM (`block`) or in LUTs.
+    pub fn rom(block: bool) -> Binding {
+        if block {
+            Binding::RomBlock
+        } else {
+            Binding::RomDistributed
+        }
+    }
+}
+
+impl std::fmt::Display for Binding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // pad, so that width and alignment in format strings apply as to a &str
+        f.pad(self.name())
+    }
+}
+
 /// How one layer was bound, for reports.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LayerPlan {
     pub index: usize,
     pub name: String,
     pub kind: String,
-    /// "lut-shift-add", "dsp-mac", "rom-block", "rom-distributed", "logic"
-    pub binding: String,
+    pub binding: Binding,
     /// Cycles the layer's hardware is busy per vector (its reuse factor).
     pub reuse: u32,
     /// Parallel units: DSP slices, ROM lanes, ...
@@ -328,5 +375,29 @@ impl Datapath {
             sub,
             low,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Binding;
+
+    #[test]
+    fn binding_names_are_the_report_strings() {
+        let all = [
+            (Binding::LutShiftAdd, "lut-shift-add"),
+            (Binding::DspMac, "dsp-mac"),
+            (Binding::RomBlock, "rom-block"),
+            (Binding::RomDistributed, "rom-distributed"),
+            (Binding::Logic, "logic"),
+        ];
+        for (b, s) in all {
+            assert_eq!(serde_json::to_string(&b).unwrap(), format!("\"{s}\""));
+            assert_eq!(b.to_string(), s);
+            // padded like a &str in the text report's columns
+            assert_eq!(format!("{b:<16}|"), format!("{s:<16}|"));
+        }
+        assert_eq!(Binding::rom(true), Binding::RomBlock);
+        assert_eq!(Binding::rom(false), Binding::RomDistributed);
     }
 }

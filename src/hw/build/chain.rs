@@ -494,11 +494,11 @@ pub(super) fn dense_chain(
         .iter()
         .filter(|pr| pr.iter().any(|s| s.is_some()))
         .count() as u32;
-    let mk = |l: &Layer, binding: &str, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
+    let mk = |l: &Layer, binding: Binding, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
         index: l.index,
         name: l.name.clone(),
         kind: l.type_name().into(),
-        binding: binding.into(),
+        binding,
         reuse,
         parallel: par,
         multipliers: mults,
@@ -513,17 +513,13 @@ pub(super) fn dense_chain(
     Ok(vec![
         (
             y1,
-            mk(l1, "dsp-mac", nph, used, used, o, end1, d1.result.bits),
+            mk(l1, Binding::DspMac, nph, used, used, o, end1, d1.result.bits),
         ),
         (
             ya,
             mk(
                 la,
-                if block {
-                    "rom-block"
-                } else {
-                    "rom-distributed"
-                },
+                Binding::rom(block),
                 last_read + 1 - first_read.min(last_read),
                 q as u32,
                 0,
@@ -536,7 +532,7 @@ pub(super) fn dense_chain(
             y2,
             mk(
                 l2,
-                "dsp-mac",
+                Binding::DspMac,
                 nph,
                 used,
                 used,
