@@ -93,7 +93,11 @@ fn or_luts(k: u64) -> u64 {
 
 /// Two's-complement wrap of `v` to `w` bits (none at 0 bits).
 fn wrap(v: i128, w: u32) -> i128 {
-    if w == 0 { v } else { quant::wrap_bits(v, w, true) }
+    if w == 0 {
+        v
+    } else {
+        quant::wrap_bits(v, w, true)
+    }
 }
 
 /// The bits of a `sw`-bit source that `ext(src, w)` reads to produce the bits `m`: the bits

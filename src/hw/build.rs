@@ -320,6 +320,9 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         layers: plans,
         clock_mhz,
     };
+    // the IR's invariants (linear; about 2% of a compile, see `verify`)
+    super::verify::verify(&dp)
+        .map_err(|e| Error::new(ErrorKind::Hardware, format!("internal: {e}")))?;
     Ok(dp)
 }
 

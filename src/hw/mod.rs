@@ -14,6 +14,7 @@ pub mod build;
 pub mod csd;
 pub mod dump;
 pub mod rules;
+pub mod verify;
 
 use crate::quant::Format;
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -89,24 +90,32 @@ pub enum RomStyle {
 }
 
 impl Op {
-    /// The nodes this one reads.
-    pub fn sources(&self) -> Vec<NodeId> {
+    /// The nodes this one reads, in the order `sources` lists them, without allocating.
+    pub fn for_each_source(&self, mut f: impl FnMut(NodeId)) {
         match self {
-            Op::Input { .. } | Op::Const { .. } | Op::Phase { .. } => vec![],
-            Op::Add { terms } => terms.iter().map(|t| t.src).collect(),
-            Op::Mul { a, b } => vec![*a, *b],
+            Op::Input { .. } | Op::Const { .. } | Op::Phase { .. } => {}
+            Op::Add { terms } => terms.iter().for_each(|t| f(t.src)),
+            Op::Mul { a, b } => {
+                f(*a);
+                f(*b);
+            }
             Op::Cast { src, .. }
             | Op::Clamp { src, .. }
             | Op::TableIndex { src, .. }
-            | Op::RangeIndex { src, .. } => vec![*src],
-            Op::Mux { cases, default } => cases
-                .iter()
-                .map(|c| c.1)
-                .chain(default.iter().copied())
-                .collect(),
-            Op::Rom { addr, .. } => vec![*addr],
-            Op::Reg { src, .. } => vec![*src],
+            | Op::RangeIndex { src, .. }
+            | Op::Rom { addr: src, .. }
+            | Op::Reg { src, .. } => f(*src),
+            Op::Mux { cases, default } => {
+                cases.iter().for_each(|c| f(c.1));
+                default.iter().for_each(|&d| f(d));
+            }
         }
+    }
+    /// The nodes this one reads.
+    pub fn sources(&self) -> Vec<NodeId> {
+        let mut v = Vec::new();
+        self.for_each_source(|s| v.push(s));
+        v
     }
     pub fn is_sequential(&self) -> bool {
         matches!(self, Op::Rom { .. } | Op::Reg { .. })

@@ -513,7 +513,16 @@ pub(super) fn dense_chain(
     Ok(vec![
         (
             y1,
-            mk(l1, Binding::DspMac, nph, used, used, o, end1, d1.result.bits),
+            mk(
+                l1,
+                Binding::DspMac,
+                nph,
+                used,
+                used,
+                o,
+                end1,
+                d1.result.bits,
+            ),
         ),
         (
             ya,
