@@ -822,18 +822,43 @@ fn dsp_accumulator(
     acc
 }
 
-fn dense_dsp(
-    b: &mut Builder,
-    l: &Layer,
-    d: &Dense,
-    x: &[NodeId],
-    o: u32,
-    dsps: usize,
-    need: &[bool],
-) -> Result<(Vec<NodeId>, LayerPlan)> {
-    let ua = unit_arith(l, d);
-    let li = l.index;
-    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+/// A dense layer's program on time-shared DSP MAC units: which DSP does which product at which
+/// phase (phase p runs at tap o + p of the layer's first cycle o). Plain data, decided from the
+/// weights alone (`dsp_plan`); `dense_dsp` builds it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct DspPlan {
+    /// Every unit's products as (input, weight), in the order the DSPs take them (a ring: all
+    /// inputs, zero weights included).
+    ops: Vec<Vec<(usize, i128)>>,
+    /// The inputs come from a rotating ring of registers instead of one multiplexer per DSP.
+    ring: bool,
+    /// The programs of the DSPs that do something.
+    dsps: Vec<DspProgram>,
+    /// Runs of each unit (a unit split over several DSPs adds its partial sums at the end).
+    segs_of: Vec<usize>,
+    /// Phases per vector (the reuse factor): the longest program.
+    r: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct DspProgram {
+    /// The DSP's number among all shares (its label).
+    k: usize,
+    /// (unit, input, weight) per phase.
+    prog: Vec<(usize, usize, i128)>,
+    /// Runs: (unit, first op of the unit, op count).
+    runs: Vec<(usize, usize, usize)>,
+    /// Per run: (unit, first phase, carries the bias).
+    first: Vec<(usize, u32, bool)>,
+    /// Per run: (unit, last phase).
+    last: Vec<(usize, u32)>,
+    /// The ring position this DSP reads, when every phase's input follows the rotation.
+    ring_pos: Option<usize>,
+}
+
+/// The DSP program of dense layer `d` on at most `dsps` DSPs (units with `need[j]` only).
+/// `ring_ok`: the inputs may be held in a ring (none is a constant stand-in).
+fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, ring_ok: bool) -> DspPlan {
     let units = d.units();
     // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
     // a unit that does not fit the rest of a DSP's share continues on the next one, and its
@@ -848,17 +873,113 @@ fn dense_dsp(
     // a (nearly) dense matrix on several DSPs reads its inputs from a rotating ring of registers
     // instead of one multiplexer per DSP: every unit goes over all inputs in order (zero weights
     // included), so the DSP that starts at input i reads ring position i at every phase
-    let n_in = x.len();
-    let nz: usize = order.iter().map(|&j| ops[j].len()).sum();
-    let ring = p >= 3
-        && n_in >= 2
-        && x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }))
-        && nz * 10 >= 9 * order.len() * n_in;
+    let n_in = d.w.len();
+    let ring = p >= 3 && n_in >= 2 && ring_ok && nz_ops * 10 >= 9 * order.len() * n_in;
     if ring {
         for &j in &order {
             ops[j] = (0..n_in).map(|i| (i, d.w[i][j])).collect();
         }
     }
+    let total: usize = order.iter().map(|&j| ops[j].len()).sum();
+    let share = total.div_ceil(p).max(1);
+    // segments per DSP: (unit, first op, op count)
+    let mut bins: Vec<Vec<(usize, usize, usize)>> = vec![vec![]];
+    let mut room = share;
+    for &j in &order {
+        let mut at = 0;
+        while at < ops[j].len() {
+            if room == 0 {
+                bins.push(vec![]);
+                room = share;
+            }
+            let n = (ops[j].len() - at).min(room);
+            bins.last_mut().unwrap().push((j, at, n));
+            at += n;
+            room -= n;
+        }
+    }
+    let mut segs_of: Vec<usize> = vec![0; units];
+    for bin in &bins {
+        for &(j, _, _) in bin {
+            segs_of[j] += 1;
+        }
+    }
+    let r = bins
+        .iter()
+        .map(|b| b.iter().map(|s| s.2).sum::<usize>())
+        .max()
+        .unwrap_or(0)
+        .max(1) as u32;
+    let mut programs = Vec::new();
+    for (k, bin) in bins.into_iter().enumerate() {
+        if bin.is_empty() {
+            continue;
+        }
+        // the phase program: (unit, input, weight) in order
+        let mut prog: Vec<(usize, usize, i128)> = Vec::new();
+        let mut first: Vec<(usize, u32, bool)> = Vec::new();
+        let mut last: Vec<(usize, u32)> = Vec::new();
+        for &(j, from, n) in &bin {
+            first.push((j, prog.len() as u32, from == 0));
+            for &(i, w) in &ops[j][from..from + n] {
+                prog.push((j, i, w));
+            }
+            last.push((j, prog.len() as u32 - 1));
+        }
+        let ring_pos = prog.first().map(|f| f.1).filter(|&i0| {
+            ring && prog
+                .iter()
+                .enumerate()
+                .all(|(ph, q)| q.1 == (i0 + ph) % n_in)
+        });
+        // past its program a DSP must add nothing: a ring keeps rotating, so a short program
+        // runs on with zero weights until the common capture
+        if let Some(i0) = ring_pos {
+            while (prog.len() as u32) < r {
+                let (j, _, _) = *prog.last().unwrap();
+                prog.push((j, (i0 + prog.len()) % n_in, 0));
+            }
+        }
+        programs.push(DspProgram {
+            k,
+            prog,
+            runs: bin,
+            first,
+            last,
+            ring_pos,
+        });
+    }
+    DspPlan {
+        ops,
+        ring,
+        dsps: programs,
+        segs_of,
+        r,
+    }
+}
+
+fn dense_dsp(
+    b: &mut Builder,
+    l: &Layer,
+    d: &Dense,
+    x: &[NodeId],
+    o: u32,
+    dsps: usize,
+    need: &[bool],
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let ua = unit_arith(l, d);
+    let li = l.index;
+    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+    let units = d.units();
+    let n_in = x.len();
+    let ring_ok = x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }));
+    let DspPlan {
+        ops,
+        ring,
+        dsps: programs,
+        segs_of,
+        r,
+    } = dsp_plan(d, need, dsps, ring_ok);
     let ring_regs: Vec<NodeId> = if ring {
         let riv = x.iter().fold((0i128, 0i128), |a, &v| {
             let t = b.ivl(v);
@@ -909,36 +1030,6 @@ fn dense_dsp(
     } else {
         vec![]
     };
-    let total: usize = order.iter().map(|&j| ops[j].len()).sum();
-    let share = total.div_ceil(p).max(1);
-    // segments per DSP: (unit, first op, op count)
-    let mut bins: Vec<Vec<(usize, usize, usize)>> = vec![vec![]];
-    let mut room = share;
-    for &j in &order {
-        let mut at = 0;
-        while at < ops[j].len() {
-            if room == 0 {
-                bins.push(vec![]);
-                room = share;
-            }
-            let n = (ops[j].len() - at).min(room);
-            bins.last_mut().unwrap().push((j, at, n));
-            at += n;
-            room -= n;
-        }
-    }
-    let mut segs_of: Vec<usize> = vec![0; units];
-    for bin in &bins {
-        for &(j, _, _) in bin {
-            segs_of[j] += 1;
-        }
-    }
-    let r = bins
-        .iter()
-        .map(|b| b.iter().map(|s| s.2).sum::<usize>())
-        .max()
-        .unwrap_or(0)
-        .max(1) as u32;
     let mut outs: Vec<Option<NodeId>> = vec![None; units];
     let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
     // exact interval of unit j's full sum, and of a segment's partial sum
@@ -955,39 +1046,11 @@ fn dense_dsp(
     };
     let mut partials: Vec<Vec<NodeId>> = vec![vec![]; units];
     let mut used_dsps = 0u32;
-    for (k, bin) in bins.iter().enumerate() {
-        if bin.is_empty() {
-            continue;
-        }
+    for pr in &programs {
+        let (k, bin, prog, first, last) = (pr.k, &pr.runs, &pr.prog, &pr.first, &pr.last);
         used_dsps += 1;
         let label = format!("{}_d{k}", l.name);
-        // the phase program: (unit, input, weight) in order
-        let mut prog: Vec<(usize, usize, i128)> = Vec::new();
-        let mut first: Vec<(usize, u32, bool)> = Vec::new(); // (unit, first phase, carries the bias)
-        let mut last: Vec<(usize, u32)> = Vec::new();
-        for &(j, from, n) in bin {
-            first.push((j, prog.len() as u32, from == 0));
-            for &(i, w) in &ops[j][from..from + n] {
-                prog.push((j, i, w));
-            }
-            last.push((j, prog.len() as u32 - 1));
-        }
-        // the ring position this DSP reads, when every phase's input follows the rotation
-        let ring_pos = prog.first().map(|f| f.1).filter(|&i0| {
-            ring && prog
-                .iter()
-                .enumerate()
-                .all(|(ph, q)| q.1 == (i0 + ph) % n_in)
-        });
-        // past its program a DSP must add nothing: a ring keeps rotating, so a short program
-        // runs on with zero weights until the common capture
-        if let Some(i0) = ring_pos {
-            while (prog.len() as u32) < r {
-                let (j, _, _) = *prog.last().unwrap();
-                prog.push((j, (i0 + prog.len()) % n_in, 0));
-            }
-        }
-        let (xr, xiv) = if let Some(i0) = ring_pos {
+        let (xr, xiv) = if let Some(i0) = pr.ring_pos {
             let r = ring_regs[i0];
             let v = b.ivl(r);
             (r, (v.0.min(0), v.1.max(0)))
@@ -1071,14 +1134,14 @@ fn dense_dsp(
         };
         // feedback: the bias at a unit's first phase, else the running sum
         let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
-        for &(j, ph, with_bias) in &first {
+        for &(j, ph, with_bias) in first {
             let bv = if with_bias { d.acc_bias(j) } else { 0 };
             let c = b.konst(bv, Some(li), format!("{label}_b{j}"));
             add_case(&mut bcases, o + ph + 1, c);
         }
         let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li, o, &label);
         let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));
-        for &(j, ph) in &last {
+        for &(j, ph) in last {
             let is_last = ph + 1 == prog.len() as u32;
             if segs_of[j] > 1 {
                 // a partial sum: raw, added to the unit's other partials at the end
@@ -1483,4 +1546,204 @@ fn act(
             reason: String::new(),
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dense layer with weights `w[i][j]` (the formats do not matter to the plans).
+    pub(super) fn dense(w: Vec<Vec<i128>>) -> Dense {
+        let f = Format::q(8, 4);
+        Dense {
+            w,
+            w_fmt: f,
+            bias: None,
+            b_fmt: f,
+            acc: Format::q(24, 12),
+            acc_auto: true,
+            result: f,
+        }
+    }
+
+    /// A small deterministic generator (64-bit LCG, high bits).
+    pub(super) struct Lcg(pub u64);
+    impl Lcg {
+        pub fn next(&mut self, n: u64) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 33) % n
+        }
+    }
+
+    /// A matrix of `n_in` × `units` with about `zeros` in 10 weights zero.
+    pub(super) fn random_matrix(
+        r: &mut Lcg,
+        n_in: usize,
+        units: usize,
+        zeros: u64,
+    ) -> Vec<Vec<i128>> {
+        (0..n_in)
+            .map(|_| {
+                (0..units)
+                    .map(|_| {
+                        if r.next(10) < zeros {
+                            0
+                        } else {
+                            r.next(15) as i128 - 7
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The properties every DSP plan has (derived from its definition, not its code).
+    fn check_dsp_plan(d: &Dense, need: &[bool], dsps: usize, plan: &DspPlan) {
+        let n_in = d.w.len();
+        // every needed non-zero product exactly once; zero weights only as ring padding
+        let mut seen = vec![vec![0u32; d.units()]; n_in];
+        for pr in &plan.dsps {
+            let end = pr.last.last().map(|l| l.1 as usize + 1).unwrap_or(0);
+            for (ph, &(j, i, w)) in pr.prog.iter().enumerate() {
+                assert!(need[j], "unit {j} is not needed");
+                if ph >= end {
+                    // past the runs: a ring's rotation, adding nothing
+                    assert!(plan.ring && w == 0, "phase {ph} past the program");
+                    continue;
+                }
+                assert_eq!(w, d.w[i][j], "the weight of product ({i}, {j})");
+                if w != 0 {
+                    seen[i][j] += 1;
+                } else {
+                    assert!(plan.ring, "a zero weight outside a ring");
+                }
+            }
+        }
+        for (i, row) in d.w.iter().enumerate() {
+            for (j, &w) in row.iter().enumerate() {
+                let want = (need[j] && w != 0) as u32;
+                assert_eq!(
+                    seen[i][j], want,
+                    "product ({i}, {j}) scheduled {} times",
+                    seen[i][j]
+                );
+            }
+        }
+        // at most `dsps` DSPs, each one product a phase, R phases at most
+        assert!(plan.dsps.len() <= dsps.max(1));
+        let longest = plan.dsps.iter().map(|p| p.prog.len()).max().unwrap_or(0);
+        assert_eq!(plan.r, longest.max(1) as u32);
+        let mut runs_of = vec![0usize; d.units()];
+        let mut bias_runs = vec![0usize; d.units()];
+        let mut covered: Vec<Vec<(usize, i128)>> = vec![vec![]; d.units()];
+        for pr in &plan.dsps {
+            assert_eq!(pr.first.len(), pr.runs.len());
+            assert_eq!(pr.last.len(), pr.runs.len());
+            // the runs follow each other from phase 0, one unit each
+            let mut next = 0u32;
+            for (n, &(j, from, cnt)) in pr.runs.iter().enumerate() {
+                let (fj, f, bias) = pr.first[n];
+                let (lj, last) = pr.last[n];
+                assert_eq!((fj, lj), (j, j));
+                assert_eq!(f, next);
+                assert_eq!(last + 1 - f, cnt as u32);
+                assert_eq!(bias, from == 0);
+                bias_runs[j] += bias as usize;
+                assert!(pr.prog[f as usize..=last as usize].iter().all(|s| s.0 == j));
+                // the result is in the accumulator two cycles after the last product, by the
+                // common capture at o + R + 1
+                assert!(last + 2 <= plan.r + 1);
+                covered[j].extend(&plan.ops[j][from..from + cnt]);
+                runs_of[j] += 1;
+                next = last + 1;
+            }
+            assert!(
+                pr.runs.windows(2).all(|w| w[0].0 != w[1].0),
+                "a unit twice on one DSP"
+            );
+            if let Some(i0) = pr.ring_pos {
+                assert_eq!(
+                    pr.prog.len() as u32,
+                    plan.r,
+                    "a ring program runs all R phases"
+                );
+                for (ph, s) in pr.prog.iter().enumerate() {
+                    assert_eq!(s.1, (i0 + ph) % n_in, "ring position at phase {ph}");
+                }
+            }
+        }
+        for j in 0..d.units() {
+            assert_eq!(plan.segs_of[j], runs_of[j]);
+            // a unit's runs, in DSP order, are its products in order
+            if runs_of[j] > 0 {
+                assert_eq!(covered[j], plan.ops[j]);
+                assert_eq!(bias_runs[j], 1, "unit {j} starts from its bias once");
+            }
+        }
+    }
+
+    #[test]
+    fn dsp_plan_schedules_every_product_once() {
+        let mut r = Lcg(7);
+        for case in 0..60 {
+            let n_in = 1 + r.next(9) as usize;
+            let units = 1 + r.next(9) as usize;
+            let zeros = r.next(6);
+            let d = dense(random_matrix(&mut r, n_in, units, zeros));
+            let need: Vec<bool> = (0..units).map(|j| case % 4 != 0 || j % 3 != 1).collect();
+            let dsps = 1 + r.next(8) as usize;
+            for ring_ok in [false, true] {
+                let plan = dsp_plan(&d, &need, dsps, ring_ok);
+                check_dsp_plan(&d, &need, dsps, &plan);
+                assert!(ring_ok || !plan.ring);
+            }
+        }
+    }
+
+    #[test]
+    fn dsp_plan_equal_shares() {
+        // 4 units of 3 products on 2 DSPs: 6 phases each, two whole units per DSP (units
+        // longest first, equal ones by index)
+        let d = dense(vec![vec![1; 4], vec![2; 4], vec![3; 4]]);
+        let plan = dsp_plan(&d, &[true; 4], 2, false);
+        assert_eq!(plan.r, 6);
+        assert_eq!(plan.dsps.len(), 2);
+        let units: Vec<Vec<usize>> = plan
+            .dsps
+            .iter()
+            .map(|p| p.runs.iter().map(|r| r.0).collect())
+            .collect();
+        assert_eq!(units, vec![vec![0, 1], vec![2, 3]]);
+        // on 3 DSPs: 4 phases each, units 1 and 2 split
+        let plan = dsp_plan(&d, &[true; 4], 3, false);
+        assert_eq!(plan.r, 4);
+        assert_eq!(plan.segs_of, vec![1, 2, 2, 1]);
+        check_dsp_plan(&d, &[true; 4], 3, &plan);
+    }
+
+    #[test]
+    fn dsp_plan_ring_for_a_dense_matrix() {
+        let d = dense(vec![
+            vec![1, 2, 3],
+            vec![4, 5, 6],
+            vec![7, 8, 9],
+            vec![1, 1, 1],
+        ]);
+        let plan = dsp_plan(&d, &[true; 3], 3, true);
+        assert!(plan.ring);
+        assert!(plan.dsps.iter().all(|p| p.ring_pos.is_some()));
+        check_dsp_plan(&d, &[true; 3], 3, &plan);
+        // constant inputs: no ring
+        assert!(!dsp_plan(&d, &[true; 3], 3, false).ring);
+        // a unit without weights and an unneeded one take no DSP time; the two products left
+        // go on two DSPs (at most one DSP per product)
+        let d = dense(vec![vec![1, 0, 3], vec![4, 0, 6]]);
+        let plan = dsp_plan(&d, &[true, true, false], 4, false);
+        assert_eq!(plan.segs_of, vec![2, 0, 0]);
+        assert_eq!(plan.r, 1);
+        check_dsp_plan(&d, &[true, true, false], 4, &plan);
+    }
 }
