@@ -14,7 +14,7 @@ use super::*;
 type Slot = (usize, usize, usize, i128);
 
 /// A run of one unit's products on one DSP.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Seg {
     dsp: usize,
     first: u32,
@@ -51,36 +51,65 @@ pub fn chainable(net: &Network, k: usize) -> bool {
         && unit_arith(l1, d1).prod_shift == unit_arith(l2, d2).prod_shift
 }
 
-#[allow(clippy::too_many_arguments)]
-pub(super) fn dense_chain(
-    b: &mut Builder,
-    net: &Network,
-    k: usize,
-    x: &[NodeId],
-    o: u32,
+/// The programs of a chain (dense, table activation, dense on one DSP pool): which DSP does
+/// which product at which phase (phase p at tap o + p), which read port looks up which first-
+/// layer result when, and when every result is ready. Plain data, decided from the weights
+/// and the liveness alone (`chain_plan`); `dense_chain` builds it.
+#[derive(Debug, Clone)]
+struct ChainPlan {
+    /// Every needed unit's non-zero products, per layer of the pair.
+    ops: [Vec<Vec<(usize, i128)>>; 2],
+    /// The DSP programs (DSPs without a product dropped), all `nph` phases long.
+    progs: Vec<Vec<Option<Slot>>>,
+    /// The runs of every unit of each layer of the pair.
+    segs: [Vec<Vec<Seg>>; 2],
+    /// When each first-layer result is ready.
+    #[cfg_attr(not(test), allow(dead_code))]
+    ready1: Vec<u32>,
+    /// The activation's elements somebody reads.
+    #[cfg_attr(not(test), allow(dead_code))]
+    live_a: Vec<usize>,
+    /// Read ports.
+    q: usize,
+    /// Per read port: (element, read tap), in time order.
+    port_elems: Vec<Vec<(usize, u32)>>,
+    /// When each activation value is ready for the second layer.
+    #[cfg_attr(not(test), allow(dead_code))]
+    ready2: Vec<u32>,
+    /// Phases per vector (every program's length).
+    nph: u32,
+    spans: ChainSpans,
+}
+
+/// The cycles the reports give the chain's three layers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ChainSpans {
+    /// The first layer's last result, the activation's, the second layer's.
+    end1: u32,
+    enda: u32,
+    end2: u32,
+    /// The first and the last table read.
+    first_read: u32,
+    last_read: u32,
+    /// The second layer's first product.
+    first2: u32,
+    /// DSPs with a product.
+    used: u32,
+}
+
+/// The chain's plan for dense layers `ds` with `needs` = (the first layer's outputs, the
+/// activation's, the second layer's), an activation of `n_act` elements, at most `dsps` DSPs
+/// and `ports` table read ports, starting at cycle `o`.
+fn chain_plan(
+    ds: [&Dense; 2],
+    needs: [&[bool]; 3],
+    n_act: usize,
     dsps: usize,
     ports: usize,
-    block: bool,
-    needed: &[Vec<bool>],
-) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
-    if !chainable(net, k) {
-        return Err(Error::new(
-            ErrorKind::Hardware,
-            format!("internal: layers {k}..{} cannot share DSPs", k + 2),
-        ));
-    }
-    let (l1, la, l2) = (&net.layers[k], &net.layers[k + 1], &net.layers[k + 2]);
-    let (LayerKind::Dense(d1), LayerKind::Act(act), LayerKind::Dense(d2)) =
-        (&l1.kind, &la.kind, &l2.kind)
-    else {
-        unreachable!()
-    };
-    let (need1, need2) = (&needed[k + 1], &needed[k + 3]);
-    let ds = [d1, d2];
-    let ls = [l1, l2];
-    let uas = [unit_arith(l1, d1), unit_arith(l2, d2)];
-    let prod_shift = uas[0].prod_shift;
-    let (li1, lia, li2) = (l1.index, la.index, l2.index);
+    o: u32,
+) -> ChainPlan {
+    let [d1, d2] = ds;
+    let [need1, need_a, need2] = needs;
     // every unit's non-zero products
     let ops_of = |d: &Dense, need: &[bool]| -> Vec<Vec<(usize, i128)>> {
         (0..d.units())
@@ -127,7 +156,7 @@ pub(super) fn dense_chain(
     let ready1: Vec<u32> = (0..d1.units()).map(|j| ready_of(o, &segs[0][j])).collect();
 
     // ---- the activation: each result through the first free read port once it is ready ----
-    let live_a: Vec<usize> = (0..la.n_in).filter(|&e| needed[k + 2][e]).collect();
+    let live_a: Vec<usize> = (0..n_act).filter(|&e| need_a[e]).collect();
     let q = ports.clamp(1, live_a.len().max(1));
     let mut by_ready = live_a.clone();
     by_ready.sort_by_key(|&e| (ready1[e], e));
@@ -142,7 +171,7 @@ pub(super) fn dense_chain(
         port_free[pq] = s + 1;
         port_elems[pq].push((e, s));
     }
-    let mut ready2 = vec![o; la.n_in];
+    let mut ready2 = vec![o; n_act];
     for pe in &port_elems {
         for (n, &(e, s)) in pe.iter().enumerate() {
             ready2[e] = if n + 1 == pe.len() { s + 1 } else { s + 2 };
@@ -186,13 +215,114 @@ pub(super) fn dense_chain(
         pr.resize(nph as usize, None);
     }
 
+    let end1 = (0..d1.units())
+        .filter(|&j| !segs[0][j].is_empty())
+        .map(|j| ready1[j])
+        .max()
+        .unwrap_or(o);
+    let enda = live_a
+        .iter()
+        .map(|&e| ready2[e])
+        .max()
+        .unwrap_or(end1)
+        .max(end1);
+    let end2 = (0..d2.units())
+        .filter(|&j| !segs[1][j].is_empty())
+        .map(|j| ready_of(o, &segs[1][j]))
+        .max()
+        .unwrap_or(enda)
+        .max(enda);
+    let first_read = port_elems
+        .iter()
+        .filter_map(|pe| pe.first().map(|e| e.1))
+        .min()
+        .unwrap_or(end1);
+    let last_read = port_elems
+        .iter()
+        .filter_map(|pe| pe.last().map(|e| e.1))
+        .max()
+        .unwrap_or(end1);
+    let first2 = segs[1]
+        .iter()
+        .flatten()
+        .map(|s| o + s.first)
+        .min()
+        .unwrap_or(o);
+    let used = progs
+        .iter()
+        .filter(|pr| pr.iter().any(|s| s.is_some()))
+        .count() as u32;
+    ChainPlan {
+        ops: [ops1, ops2],
+        progs,
+        segs,
+        ready1,
+        live_a,
+        q,
+        port_elems,
+        ready2,
+        nph,
+        spans: ChainSpans {
+            end1,
+            enda,
+            end2,
+            first_read,
+            last_read,
+            first2,
+            used,
+        },
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn dense_chain(
+    b: &mut Builder,
+    net: &Network,
+    k: usize,
+    x: &[NodeId],
+    o: u32,
+    dsps: usize,
+    ports: usize,
+    block: bool,
+    needed: &[Vec<bool>],
+) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
+    if !chainable(net, k) {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            format!("internal: layers {k}..{} cannot share DSPs", k + 2),
+        ));
+    }
+    let (l1, la, l2) = (&net.layers[k], &net.layers[k + 1], &net.layers[k + 2]);
+    let (LayerKind::Dense(d1), LayerKind::Act(act), LayerKind::Dense(d2)) =
+        (&l1.kind, &la.kind, &l2.kind)
+    else {
+        unreachable!()
+    };
+    let (need1, need2) = (&needed[k + 1], &needed[k + 3]);
+    let ds = [d1, d2];
+    let ls = [l1, l2];
+    let uas = [unit_arith(l1, d1), unit_arith(l2, d2)];
+    let prod_shift = uas[0].prod_shift;
+    let (li1, lia, li2) = (l1.index, la.index, l2.index);
+    let plan = chain_plan(
+        [d1, d2],
+        [need1, &needed[k + 2], need2],
+        la.n_in,
+        dsps,
+        ports,
+        o,
+    );
+    let [ops1, ops2] = &plan.ops;
+    let (progs, segs, port_elems) = (&plan.progs, &plan.segs, &plan.port_elems);
+    let (p, q, nph) = (progs.len(), plan.q, plan.nph);
+
     // ---- intervals ----
     let x1iv = |b: &Builder, i: usize| b.ivl(x[i]);
     let table = act_rom_iv(act);
     let xiv_all = {
         let mut lo = 0i128;
         let mut hi = 0i128;
-        for pr in &progs {
+        for pr in progs {
             for s in pr.iter().flatten() {
                 let v = if s.0 == 0 { x1iv(b, s.2) } else { table };
                 lo = lo.min(v.0);
@@ -457,43 +587,15 @@ pub(super) fn dense_chain(
     let y2 = results(b, 1);
 
     // ---- reports ----
-    let end1 = (0..d1.units())
-        .filter(|&j| !segs[0][j].is_empty())
-        .map(|j| ready1[j])
-        .max()
-        .unwrap_or(o);
-    let enda = live_a
-        .iter()
-        .map(|&e| ready2[e])
-        .max()
-        .unwrap_or(end1)
-        .max(end1);
-    let end2 = (0..d2.units())
-        .filter(|&j| !segs[1][j].is_empty())
-        .map(|j| ready_of(o, &segs[1][j]))
-        .max()
-        .unwrap_or(enda)
-        .max(enda);
-    let first_read = port_elems
-        .iter()
-        .filter_map(|pe| pe.first().map(|e| e.1))
-        .min()
-        .unwrap_or(end1);
-    let last_read = port_elems
-        .iter()
-        .filter_map(|pe| pe.last().map(|e| e.1))
-        .max()
-        .unwrap_or(end1);
-    let first2 = segs[1]
-        .iter()
-        .flatten()
-        .map(|s| o + s.first)
-        .min()
-        .unwrap_or(o);
-    let used = progs
-        .iter()
-        .filter(|pr| pr.iter().any(|s| s.is_some()))
-        .count() as u32;
+    let ChainSpans {
+        end1,
+        enda,
+        end2,
+        first_read,
+        last_read,
+        first2,
+        used,
+    } = plan.spans;
     let mk = |l: &Layer, binding: Binding, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
         index: l.index,
         name: l.name.clone(),
@@ -655,4 +757,180 @@ fn run_ops(li: usize, j: usize, progs: &[Vec<Option<Slot>>], s: &Seg) -> Vec<(us
 /// The interval of a table activation's results: its output format's codes.
 fn act_rom_iv(a: &crate::model::Activation) -> Iv {
     (a.out.min_raw(), a.out.max_raw())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{Lcg, dense, random_matrix};
+    use super::*;
+
+    /// The properties every chain plan has (derived from its definition, not its code).
+    #[allow(clippy::too_many_arguments)]
+    fn check_chain_plan(
+        d1: &Dense,
+        d2: &Dense,
+        needs: [&[bool]; 3],
+        dsps: usize,
+        ports: usize,
+        o: u32,
+        pl: &ChainPlan,
+    ) {
+        let ds = [d1, d2];
+        let [need1, need_a, need2] = needs;
+        // every needed non-zero product of both layers exactly once, with its weight
+        for (li, (d, need)) in ds.iter().zip([need1, need2]).enumerate() {
+            for j in 0..d.units() {
+                for (i, row) in d.w.iter().enumerate() {
+                    let n = pl
+                        .progs
+                        .iter()
+                        .flatten()
+                        .flatten()
+                        .filter(|s| (s.0, s.1, s.2) == (li, j, i))
+                        .inspect(|s| assert_eq!(s.3, row[j]))
+                        .count();
+                    assert_eq!(n, (need[j] && row[j] != 0) as usize, "({li}, {j}, {i})");
+                }
+            }
+        }
+        // at most `dsps` DSPs, all busy, all programs nph phases
+        assert!(pl.progs.len() <= dsps.max(1));
+        let any = pl.ops.iter().flatten().any(|v| !v.is_empty());
+        assert_eq!(pl.progs.is_empty(), !any);
+        for pr in &pl.progs {
+            assert_eq!(pr.len() as u32, pl.nph);
+            assert!(pr.iter().any(|s| s.is_some()));
+            // the first layer's share first, then the second layer's
+            let l1_last = pr.iter().rposition(|s| matches!(s, Some((0, ..))));
+            let l2_first = pr.iter().position(|s| matches!(s, Some((1, ..))));
+            if let (Some(a), Some(b)) = (l1_last, l2_first) {
+                assert!(a < b);
+            }
+        }
+        assert_eq!(pl.spans.used as usize, pl.progs.len());
+        // runs: their slots are the unit's, they do not overlap on a DSP, one starts the sum
+        let mut by_dsp: Vec<Vec<(u32, u32)>> = vec![vec![]; pl.progs.len()];
+        for li in 0..2 {
+            for (j, ss) in pl.segs[li].iter().enumerate() {
+                for s in ss {
+                    let pr = &pl.progs[s.dsp];
+                    assert!(s.first <= s.last);
+                    for ph in [s.first, s.last] {
+                        assert!(matches!(pr[ph as usize], Some((l, u, ..)) if l == li && u == j));
+                    }
+                    for slot in pr[s.first as usize..=s.last as usize].iter().flatten() {
+                        assert_eq!((slot.0, slot.1), (li, j));
+                    }
+                    by_dsp[s.dsp].push((s.first, s.last));
+                }
+                let products: usize = ss.iter().map(|s| run_ops(li, j, &pl.progs, s).len()).sum();
+                assert_eq!(products, pl.ops[li][j].len());
+                if !ss.is_empty() {
+                    assert_eq!(
+                        ss.iter().filter(|s| s.bias).count(),
+                        1,
+                        "bias of ({li}, {j})"
+                    );
+                }
+            }
+        }
+        for runs in &mut by_dsp {
+            runs.sort_unstable();
+            assert!(runs.windows(2).all(|w| w[0].1 < w[1].0), "overlapping runs");
+        }
+        // the table: every live element read once, once its result is ready, one read per port
+        // and cycle, on at most `ports` ports
+        assert!(pl.q <= ports.max(1) && pl.port_elems.len() == pl.q);
+        let mut reads = vec![0; need_a.len()];
+        for pe in &pl.port_elems {
+            assert!(pe.windows(2).all(|w| w[0].1 < w[1].1));
+            for &(e, t) in pe {
+                reads[e] += 1;
+                assert!(t >= pl.ready1[e], "element {e} read before its result");
+                assert!(pl.ready2[e] > t);
+            }
+        }
+        for (e, &n) in reads.iter().enumerate() {
+            assert_eq!(n, need_a[e] as usize, "element {e}");
+        }
+        assert_eq!(
+            pl.live_a,
+            (0..need_a.len()).filter(|&e| need_a[e]).collect::<Vec<_>>()
+        );
+        // the second layer reads each input once its table value is out
+        for pr in &pl.progs {
+            for (ph, s) in pr.iter().enumerate() {
+                if let Some((1, _, i, _)) = s {
+                    assert!(pl.ready2[*i] <= o + ph as u32, "input {i} at phase {ph}");
+                }
+            }
+        }
+        // the first layer's results are ready after their runs
+        for (j, ss) in pl.segs[0].iter().enumerate() {
+            if let Some(last) = ss.iter().map(|s| s.last).max() {
+                assert!(pl.ready1[j] > o + last + 2);
+                assert!(pl.spans.end1 >= pl.ready1[j]);
+            }
+        }
+        assert!(pl.spans.end1 <= pl.spans.enda && pl.spans.enda <= pl.spans.end2);
+    }
+
+    #[test]
+    fn chain_plan_schedules_every_product_once_in_time() {
+        let mut r = Lcg(99);
+        for case in 0..40 {
+            let n_in = 1 + r.next(6) as usize;
+            let hidden = 1 + r.next(8) as usize;
+            let n_out = 1 + r.next(5) as usize;
+            let z1 = r.next(5);
+            let d1 = dense(random_matrix(&mut r, n_in, hidden, z1));
+            let z2 = r.next(5);
+            let d2 = dense(random_matrix(&mut r, hidden, n_out, z2));
+            // the activation's element e is needed when some needed output reads it
+            let need2: Vec<bool> = (0..n_out).map(|j| case % 3 != 0 || j != 0).collect();
+            let need_a: Vec<bool> = (0..hidden)
+                .map(|e| (0..n_out).any(|j| need2[j] && d2.w[e][j] != 0))
+                .collect();
+            let dsps = 1 + r.next(6) as usize;
+            let ports = 1 + r.next(4) as usize;
+            let o = r.next(4) as u32;
+            let pl = chain_plan(
+                [&d1, &d2],
+                [&need_a, &need_a, &need2],
+                hidden,
+                dsps,
+                ports,
+                o,
+            );
+            check_chain_plan(&d1, &d2, [&need_a, &need_a, &need2], dsps, ports, o, &pl);
+        }
+    }
+
+    #[test]
+    fn chain_plan_overlaps_the_layers() {
+        // 4 → 4 → 1 on 2 DSPs and 2 ports: the second layer starts before the first one's
+        // last result, and the DSPs are never both idle for long
+        let d1 = dense(vec![vec![1, 2, 3, 4]; 4]);
+        let d2 = dense(vec![vec![1]; 4]);
+        let need = [true; 4];
+        let pl = chain_plan([&d1, &d2], [&need, &need, &[true]], 4, 2, 2, 1);
+        check_chain_plan(&d1, &d2, [&need, &need, &[true]], 2, 2, 1, &pl);
+        assert_eq!(pl.progs.len(), 2);
+        // 16 first-layer products on 2 DSPs: 8 phases each
+        assert!(
+            pl.progs
+                .iter()
+                .all(|p| p[..8].iter().all(|s| matches!(s, Some((0, ..)))))
+        );
+        // units 0 and 2 are done at o + 3 + 3, read at once on the two ports; units 1 and 3 at
+        // o + 7 + 3
+        assert_eq!(pl.ready1, vec![7, 11, 7, 11]);
+        assert_eq!(pl.spans.first_read, 7);
+        assert_eq!(pl.spans.end1, 11);
+        // the second layer's first products (inputs 0 and 2, out at 9) start before the first
+        // layer's last result, on both DSPs
+        assert_eq!(pl.ready2, vec![9, 12, 9, 12]);
+        assert_eq!(pl.spans.first2, 9);
+        assert_eq!(pl.segs[1][0].len(), 2);
+    }
 }
