@@ -1246,6 +1246,67 @@ fn dense_dsp(
     ))
 }
 
+/// Element-wise logic of an activation over inputs with `fx` fractional bits: the input
+/// shifted left by `shift` (onto a grid that holds the bounds), clamped to [lo, hi], read with
+/// `frac` fractional bits; then cast to the output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LogicAct {
+    shift: u32,
+    lo: Option<i128>,
+    hi: Option<i128>,
+    frac: i32,
+}
+
+/// The clamp of relu and hard_tanh; None for the identity (the cast alone).
+fn logic_act(func: &ActFunc, fx: i32) -> Option<LogicAct> {
+    match func {
+        ActFunc::Relu => Some(LogicAct {
+            shift: 0,
+            lo: Some(0),
+            hi: None,
+            frac: fx,
+        }),
+        ActFunc::HardTanh => {
+            // x is a multiple of 2 here when the grid must grow to hold ±1
+            let (_, f) = hard_tanh_clamp(0, fx);
+            let one = 1i128 << f;
+            Some(LogicAct {
+                shift: (f - fx) as u32,
+                lo: Some(-one),
+                hi: Some(one),
+                frac: f,
+            })
+        }
+        _ => None,
+    }
+}
+
+/// An element-wise ROM layer's lanes: the elements somebody reads dealt round-robin to at most
+/// `lanes` ROMs, lane l looking up its p-th element at tap o + p.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct LanePlan {
+    /// The elements of each lane, in read order.
+    lanes: Vec<Vec<usize>>,
+    /// Phases per lane (the reuse factor).
+    m: u32,
+    /// Cycles from the layer's first to its outputs: the ROM's register, and with more than
+    /// one phase the common copy into the hold registers at o + m.
+    latency: u32,
+}
+
+fn lane_plan(need: &[bool], lanes: usize) -> LanePlan {
+    let live: Vec<usize> = (0..need.len()).filter(|&e| need[e]).collect();
+    let lanes = lanes.clamp(1, live.len().max(1));
+    let m = live.len().div_ceil(lanes).max(1) as u32;
+    LanePlan {
+        lanes: (0..lanes)
+            .map(|lane| live.iter().copied().skip(lane).step_by(lanes).collect())
+            .collect(),
+        m,
+        latency: if m == 1 { 1 } else { m + 1 },
+    }
+}
+
 /// The ROM of a table (or exact-function) activation over the inputs `x` that can occur, and
 /// how its address is formed from an input; None for element-wise logic.
 #[allow(clippy::type_complexity)]
@@ -1359,34 +1420,18 @@ fn act(
     let rom_data = act_rom(b, l, a, x, need)?;
     let Some((data, index)) = rom_data else {
         let mut outs = Vec::new();
+        let logic = logic_act(&a.func, fx);
         for (e, &s) in x.iter().enumerate() {
             if !need[e] {
                 outs.push(unused(b, li, format!("{}_y{e}", l.name)));
                 continue;
             }
-            let (v, f) = match &a.func {
-                ActFunc::Relu => {
-                    let iv = b.ivl(s);
-                    let c = b.add(
-                        Op::Clamp {
-                            src: s,
-                            lo: Some(0),
-                            hi: None,
-                        },
-                        (iv.0.max(0), iv.1.max(0)),
-                        true,
-                        Some(li),
-                        o,
-                        format!("{}_e{e}_c", l.name),
-                    );
-                    (c, fx)
-                }
-                ActFunc::HardTanh => {
-                    let (_, f) = hard_tanh_clamp(0, fx);
-                    let s2 = if f != fx {
-                        // bring x onto a grid that holds ±1 (x is a multiple of 2 here)
+            let (v, f) = match &logic {
+                Some(g) => {
+                    let s2 = if g.shift > 0 {
+                        // bring x onto a grid that holds the bounds
                         let iv = b.ivl(s);
-                        let sh = (f - fx) as u32;
+                        let sh = g.shift;
                         b.add(
                             Op::Add {
                                 terms: vec![Term {
@@ -1404,23 +1449,23 @@ fn act(
                     } else {
                         s
                     };
-                    let one = 1i128 << f;
                     let iv = b.ivl(s2);
+                    let (lo, hi) = (g.lo.unwrap_or(i128::MIN), g.hi.unwrap_or(i128::MAX));
                     let c = b.add(
                         Op::Clamp {
                             src: s2,
-                            lo: Some(-one),
-                            hi: Some(one),
+                            lo: g.lo,
+                            hi: g.hi,
                         },
-                        (iv.0.clamp(-one, one), iv.1.clamp(-one, one)),
+                        (iv.0.clamp(lo, hi), iv.1.clamp(lo, hi)),
                         true,
                         Some(li),
                         o,
                         format!("{}_e{e}_c", l.name),
                     );
-                    (c, f)
+                    (c, g.frac)
                 }
-                _ => (s, fx),
+                None => (s, fx),
             };
             let c = b.cast(v, f, out, li, format!("{}_e{e}_q", l.name));
             outs.push(b.reg(c, Some(vec![o]), o + 1, format!("{}_y{e}", l.name)));
@@ -1444,10 +1489,8 @@ fn act(
             },
         ));
     };
-    // only the elements somebody reads get a lane slot
-    let live: Vec<usize> = (0..n).filter(|&e| need[e]).collect();
-    let lanes = lanes.clamp(1, live.len().max(1));
-    let m = live.len().div_ceil(lanes).max(1) as u32; // phases per lane
+    let plan = lane_plan(need, lanes);
+    let (lanes, m) = (plan.lanes.len(), plan.m);
     let style = if block {
         RomStyle::Block
     } else {
@@ -1458,8 +1501,7 @@ fn act(
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
     let mut outs: Vec<Option<NodeId>> = vec![None; n];
     let cap = o + m; // common copy into the hold registers
-    for lane in 0..lanes {
-        let elems: Vec<usize> = live.iter().copied().skip(lane).step_by(lanes).collect();
+    for (lane, elems) in plan.lanes.iter().enumerate() {
         if elems.is_empty() {
             continue;
         }
@@ -1524,7 +1566,7 @@ fn act(
         }
     }
     b.rom_groups += rules::bram_groups(lanes);
-    let latency = if m == 1 { 1 } else { m + 1 };
+    let latency = plan.latency;
     Ok((
         outs.into_iter()
             .enumerate()
@@ -1745,5 +1787,53 @@ mod tests {
         assert_eq!(plan.segs_of, vec![2, 0, 0]);
         assert_eq!(plan.r, 1);
         check_dsp_plan(&d, &[true, true, false], 4, &plan);
+    }
+
+    #[test]
+    fn lane_plan_reads_every_live_element_once() {
+        for n in 0..12 {
+            for lanes in 1..6 {
+                let need: Vec<bool> = (0..n).map(|e| e % 4 != 3).collect();
+                let live = need.iter().filter(|&&x| x).count();
+                let plan = lane_plan(&need, lanes);
+                assert!(!plan.lanes.is_empty() && plan.lanes.len() <= lanes);
+                let mut seen = vec![0; n];
+                for elems in &plan.lanes {
+                    // one lookup per phase, at most m phases
+                    assert!(elems.len() as u32 <= plan.m);
+                    elems.iter().for_each(|&e| seen[e] += 1);
+                }
+                for e in 0..n {
+                    assert_eq!(seen[e], need[e] as usize, "n {n} lanes {lanes} element {e}");
+                }
+                assert_eq!(plan.m as usize, live.div_ceil(plan.lanes.len()).max(1));
+                assert_eq!(plan.latency, if plan.m == 1 { 1 } else { plan.m + 1 });
+                // no lane left empty while another has two elements
+                if plan.lanes.iter().any(|l| l.len() > 1) {
+                    assert!(plan.lanes.iter().all(|l| !l.is_empty()));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn logic_act_clamps() {
+        assert_eq!(
+            logic_act(&ActFunc::Relu, 3),
+            Some(LogicAct {
+                shift: 0,
+                lo: Some(0),
+                hi: None,
+                frac: 3
+            })
+        );
+        assert_eq!(logic_act(&ActFunc::Linear, 3), None);
+        // hard_tanh clamps to ±1 on a grid that holds it
+        for fx in [-2, 0, 4] {
+            let g = logic_act(&ActFunc::HardTanh, fx).unwrap();
+            assert_eq!(g.frac, fx + g.shift as i32);
+            assert!(g.frac >= 0);
+            assert_eq!((g.lo, g.hi), (Some(-(1 << g.frac)), Some(1 << g.frac)));
+        }
     }
 }
