@@ -502,6 +502,33 @@ fn adder_tree(
 /// A unit's label and the terms of its sum, each with its arrival time (ns).
 type UnitTerms = (String, Vec<(Term, f64)>);
 
+/// One unit of a dense layer as constant shift-add terms: each non-zero product as its input
+/// and the canonical signed digits of its weight (`±2^k`), and the bias constant the sum
+/// starts from (None when it is zero and the sum has other terms).
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct LutUnit {
+    products: Vec<(usize, Vec<(u32, bool)>)>,
+    bias: Option<i128>,
+}
+
+/// The shift-add terms of every unit somebody reads (None for the others).
+fn lut_plan(d: &Dense, need: &[bool]) -> Vec<Option<LutUnit>> {
+    (0..d.units())
+        .map(|j| {
+            need[j].then(|| {
+                let products: Vec<(usize, Vec<(u32, bool)>)> = d
+                    .unit_weights(j)
+                    .into_iter()
+                    .map(|(i, w)| (i, csd(w)))
+                    .collect();
+                let bv = d.acc_bias(j);
+                let bias = (bv != 0 || products.is_empty()).then_some(bv);
+                LutUnit { products, bias }
+            })
+        })
+        .collect()
+}
+
 fn dense_lut(
     b: &mut Builder,
     l: &Layer,
@@ -516,65 +543,34 @@ fn dense_lut(
     let mut adders = 0u32;
     let mut mults = 0u32;
     let mut pending: Vec<Option<UnitTerms>> = Vec::new();
-    for j in 0..d.units() {
+    let plan = lut_plan(d, need);
+    for (j, unit) in plan.iter().enumerate() {
         let label = format!("{}_u{j}", l.name);
-        if !need[j] {
+        let Some(unit) = unit else {
             let u = unused(b, li, label);
             sums.push((u, u32::MAX, 0.0));
             pending.push(None);
             continue;
-        }
+        };
+        mults += unit.products.len() as u32;
+        let digit = |src: NodeId, &(k, neg): &(u32, bool), shift: u32| {
+            (
+                Term {
+                    src,
+                    shift: k + shift,
+                    neg,
+                },
+                0.0,
+            )
+        };
         let mut leaves: Vec<(Term, f64)> = Vec::new();
-        if d.acc_auto {
-            for (i, row) in d.w.iter().enumerate() {
-                if row[j] == 0 {
-                    continue;
-                }
-                mults += 1;
-                for (k, neg) in csd(row[j]) {
-                    leaves.push((
-                        Term {
-                            src: x[i],
-                            shift: k + ua.prod_shift,
-                            neg,
-                        },
-                        0.0,
-                    ));
-                }
-            }
-            let bv = d.acc_bias(j);
-            if bv != 0 || leaves.is_empty() {
-                let c = b.konst(bv, Some(li), format!("{label}_bias"));
-                leaves.push((
-                    Term {
-                        src: c,
-                        shift: 0,
-                        neg: false,
-                    },
-                    0.0,
-                ));
-            }
-        } else {
-            // explicit accumulator A: every product is cast to A (trn, wrap) on its own
-            let pf = l.in_fmt.frac() + d.w_fmt.frac();
-            for (i, row) in d.w.iter().enumerate() {
-                if row[j] == 0 {
-                    continue;
-                }
-                mults += 1;
-                let digits: Vec<(Term, f64)> = csd(row[j])
-                    .into_iter()
-                    .map(|(k, neg)| {
-                        (
-                            Term {
-                                src: x[i],
-                                shift: k,
-                                neg,
-                            },
-                            0.0,
-                        )
-                    })
-                    .collect();
+        for (i, digits) in &unit.products {
+            if d.acc_auto {
+                leaves.extend(digits.iter().map(|dg| digit(x[*i], dg, ua.prod_shift)));
+            } else {
+                // explicit accumulator A: every product is cast to A (trn, wrap) on its own
+                let pf = l.in_fmt.frac() + d.w_fmt.frac();
+                let digits = digits.iter().map(|dg| digit(x[*i], dg, 0)).collect();
                 let (p, _, arr) =
                     adder_tree(b, digits, li, &format!("{label}_m{i}"), None, &mut adders);
                 let c = b.cast(p, pf, d.acc, li, format!("{label}_m{i}_a"));
@@ -587,18 +583,17 @@ fn dense_lut(
                     arr + b.dev.t_lut,
                 ));
             }
-            let bv = d.acc_bias(j);
-            if bv != 0 || leaves.is_empty() {
-                let c = b.konst(bv, Some(li), format!("{label}_bias"));
-                leaves.push((
-                    Term {
-                        src: c,
-                        shift: 0,
-                        neg: false,
-                    },
-                    0.0,
-                ));
-            }
+        }
+        if let Some(bv) = unit.bias {
+            let c = b.konst(bv, Some(li), format!("{label}_bias"));
+            leaves.push((
+                Term {
+                    src: c,
+                    shift: 0,
+                    neg: false,
+                },
+                0.0,
+            ));
         }
         // constant leaves carry no cycle; give them the input's cycle
         for (t, _) in &leaves {
@@ -1812,6 +1807,47 @@ mod tests {
                 if plan.lanes.iter().any(|l| l.len() > 1) {
                     assert!(plan.lanes.iter().all(|l| !l.is_empty()));
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn lut_plan_digits_make_the_weights() {
+        let mut r = Lcg(3);
+        for case in 0..30 {
+            let n_in = 1 + r.next(6) as usize;
+            let units = 1 + r.next(6) as usize;
+            let zeros = r.next(8);
+            let mut d = dense(random_matrix(&mut r, n_in, units, zeros));
+            d.bias = Some((0..units).map(|j| [0, 3, -5][(j + case) % 3]).collect());
+            let need: Vec<bool> = (0..units).map(|j| (j + case) % 5 != 2).collect();
+            let plan = lut_plan(&d, &need);
+            assert_eq!(plan.len(), units);
+            for (j, u) in plan.iter().enumerate() {
+                let Some(u) = u else {
+                    assert!(!need[j]);
+                    continue;
+                };
+                assert!(need[j]);
+                // the non-zero weights, inputs in order
+                let inputs: Vec<usize> = u.products.iter().map(|p| p.0).collect();
+                let want: Vec<usize> = (0..n_in).filter(|&i| d.w[i][j] != 0).collect();
+                assert_eq!(inputs, want);
+                for (i, digits) in &u.products {
+                    let v: i128 = digits
+                        .iter()
+                        .map(|&(k, neg)| if neg { -(1i128 << k) } else { 1i128 << k })
+                        .sum();
+                    assert_eq!(v, d.w[*i][j]);
+                    // canonical: no two digits at neighbouring positions
+                    let mut ks: Vec<u32> = digits.iter().map(|dg| dg.0).collect();
+                    ks.sort_unstable();
+                    assert!(ks.windows(2).all(|w| w[1] > w[0] + 1), "{digits:?}");
+                }
+                // the bias when it is not zero, or when it is all the sum has
+                let bv = d.acc_bias(j);
+                let want = (bv != 0 || u.products.is_empty()).then_some(bv);
+                assert_eq!(u.bias, want);
             }
         }
     }
