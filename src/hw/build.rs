@@ -228,8 +228,8 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let used: Vec<bool> = needed[0].clone();
     let fmt = net.input.fmt;
     let mut cur: Vec<NodeId> = Vec::with_capacity(net.input.size);
-    for e in 0..net.input.size {
-        if used[e] {
+    for (e, &read) in used.iter().enumerate().take(net.input.size) {
+        if read {
             let iv = (fmt.min_raw(), fmt.max_raw());
             let i = b.add_w(
                 Op::Input { elem: e },
@@ -1351,7 +1351,7 @@ fn act_rom(
                 quant::ActKind::Tanh => ((fo + 6.0) * std::f64::consts::LN_2) / 2.0 + 1.0,
                 quant::ActKind::Sigmoid => (fo + 6.0) * std::f64::consts::LN_2 + 1.0,
             };
-            let lim = if fx >= 0 && fx < 100 {
+            let lim = if (0..100).contains(&fx) {
                 (xsat * (fx as f64).exp2()).ceil() as i128
             } else {
                 i128::MAX / 4

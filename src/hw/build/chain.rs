@@ -387,7 +387,7 @@ pub(super) fn dense_chain(
         for li in 0..2 {
             for (j, ss) in segs[li].iter().enumerate() {
                 for s in ss.iter().filter(|s| s.dsp == dk) {
-                    let r = run_iv(b, li, j, &run_ops(li, j, &progs, s), s.bias);
+                    let r = run_iv(b, li, j, &run_ops(li, j, progs, s), s.bias);
                     lo = lo.min(r.0);
                     hi = hi.max(r.1);
                     if ss.len() > 1 {
@@ -587,15 +587,8 @@ pub(super) fn dense_chain(
     let y2 = results(b, 1);
 
     // ---- reports ----
-    let ChainSpans {
-        end1,
-        enda,
-        end2,
-        first_read,
-        last_read,
-        first2,
-        used,
-    } = plan.spans;
+    let sp = plan.spans;
+    let used = sp.used;
     let mk = |l: &Layer, binding: Binding, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
         index: l.index,
         name: l.name.clone(),
@@ -611,7 +604,7 @@ pub(super) fn dense_chain(
         out_width: w,
         reason: String::new(),
     };
-    let first_read = first_read.min(enda);
+    let first_read = sp.first_read.min(sp.enda);
     Ok(vec![
         (
             y1,
@@ -622,7 +615,7 @@ pub(super) fn dense_chain(
                 used,
                 used,
                 o,
-                end1,
+                sp.end1,
                 d1.result.bits,
             ),
         ),
@@ -631,11 +624,11 @@ pub(super) fn dense_chain(
             mk(
                 la,
                 Binding::rom(block),
-                last_read + 1 - first_read.min(last_read),
+                sp.last_read + 1 - first_read.min(sp.last_read),
                 q as u32,
                 0,
-                end1.min(first_read),
-                enda,
+                sp.end1.min(first_read),
+                sp.enda,
                 out.bits,
             ),
         ),
@@ -647,8 +640,8 @@ pub(super) fn dense_chain(
                 nph,
                 used,
                 used,
-                first2.min(end2),
-                end2,
+                sp.first2.min(sp.end2),
+                sp.end2,
                 d2.result.bits,
             ),
         ),

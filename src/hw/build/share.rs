@@ -400,6 +400,7 @@ pub(super) fn share_pairs(
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::Lcg;
     use super::*;
 
     /// The units' sums after the search's steps, with `x` the values of the sources (the shared
@@ -444,18 +445,6 @@ mod tests {
         eval_shared(units, &[], x)
     }
 
-    /// A small deterministic generator (64-bit LCG, high bits).
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self, n: u64) -> u64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 33) % n
-        }
-    }
-
     #[test]
     fn a_repeated_pair_is_shared_once() {
         // x0 + 2·x1 in unit 0, and (x0 + 2·x1)·4 in unit 1
@@ -486,10 +475,7 @@ mod tests {
         let steps = share_search(&units, &[false, false]);
         assert_eq!(steps.len(), 1);
         assert_eq!(steps[0].key, (0, 1, 0, true));
-        assert_eq!(
-            steps[0].hits[1].4, true,
-            "the second unit reads the pair negated"
-        );
+        assert!(steps[0].hits[1].4, "the second unit reads the pair negated");
         let x = [9, 4];
         assert_eq!(eval_shared(&units, &steps, &x), sums(&units, &x));
         // a constant source takes no part
