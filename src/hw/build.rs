@@ -200,10 +200,6 @@ fn add_case(cases: &mut Vec<(Taps, NodeId)>, t: u32, src: NodeId) {
     }
 }
 
-fn taps_range(from: u32, n: u32) -> Taps {
-    (from..from + n).collect()
-}
-
 /// Builds the datapath of `net` under `plan`.
 pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result<Datapath> {
     if plan.layers.len() != net.layers.len() {
@@ -1396,6 +1392,67 @@ fn act_rom(
 /// Builds the ROM address of an activation from its input (cycle given).
 type IndexFn = Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>;
 
+/// One table read port of an element-wise ROM layer: looks up `reads` = (source, tap) in tap
+/// order, through a one-hot mux of the sources when there is more than one, into a ROM of
+/// `data` (values in `oiv`, `out`'s codes) registered at each read tap, in block RAM when
+/// `block` (port `port` of the layer's groups). Returns the ROM (valid from the first tap + 1).
+#[allow(clippy::too_many_arguments)]
+fn table_port(
+    b: &mut Builder,
+    reads: &[(NodeId, u32)],
+    index: &IndexFn,
+    data: &[i128],
+    oiv: Iv,
+    out: Format,
+    block: bool,
+    port: usize,
+    li: usize,
+    label: &str,
+) -> NodeId {
+    let s0 = reads[0].1;
+    let src = if reads.len() == 1 {
+        reads[0].0
+    } else {
+        let cases: Vec<(Taps, NodeId)> = reads.iter().map(|&(x, t)| (vec![t], x)).collect();
+        let iv = reads.iter().fold((i128::MAX, i128::MIN), |acc, &(x, _)| {
+            let v = b.ivl(x);
+            (acc.0.min(v.0), acc.1.max(v.1))
+        });
+        b.add(
+            Op::Mux {
+                cases,
+                default: None,
+            },
+            (iv.0.min(0), iv.1.max(0)),
+            true,
+            Some(li),
+            s0,
+            format!("{label}_l{port}_xm"),
+        )
+    };
+    let addr = index(b, src, s0);
+    let style = if block {
+        RomStyle::Block
+    } else {
+        RomStyle::Distributed
+    };
+    b.add_w(
+        Op::Rom {
+            addr,
+            data: data.to_vec(),
+            en: Some(reads.iter().map(|r| r.1).collect()),
+            style,
+            group: block.then(|| rules::bram_group(b.rom_groups, port)),
+        },
+        oiv,
+        out.bits,
+        out.signed,
+        Some(li),
+        s0 + 1,
+        format!("{label}_l{port}_rom"),
+    )
+}
+
 fn act(
     b: &mut Builder,
     l: &Layer,
@@ -1486,11 +1543,6 @@ fn act(
     };
     let plan = lane_plan(need, lanes);
     let (lanes, m) = (plan.lanes.len(), plan.m);
-    let style = if block {
-        RomStyle::Block
-    } else {
-        RomStyle::Distributed
-    };
     let oiv = data
         .iter()
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
@@ -1500,47 +1552,10 @@ fn act(
         if elems.is_empty() {
             continue;
         }
-        let src = if elems.len() == 1 {
-            x[elems[0]]
-        } else {
-            let cases: Vec<(Taps, NodeId)> = elems
-                .iter()
-                .enumerate()
-                .map(|(p, &e)| (vec![o + p as u32], x[e]))
-                .collect();
-            let iv = elems.iter().fold((i128::MAX, i128::MIN), |acc, &e| {
-                let v = b.ivl(x[e]);
-                (acc.0.min(v.0), acc.1.max(v.1))
-            });
-            b.add(
-                Op::Mux {
-                    cases,
-                    default: None,
-                },
-                (iv.0.min(0), iv.1.max(0)),
-                true,
-                Some(li),
-                o,
-                format!("{}_l{lane}_xm", l.name),
-            )
-        };
-        let addr = index(b, src, o);
-        let en = taps_range(o, elems.len() as u32);
-        let rom = b.add_w(
-            Op::Rom {
-                addr,
-                data: data.clone(),
-                en: Some(en),
-                style,
-                group: block.then(|| rules::bram_group(b.rom_groups, lane)),
-            },
-            oiv,
-            out.bits,
-            out.signed,
-            Some(li),
-            o + 1,
-            format!("{}_l{lane}_rom", l.name),
-        );
+        let reads: Vec<(NodeId, u32)> = (elems.iter().enumerate())
+            .map(|(p, &e)| (x[e], o + p as u32))
+            .collect();
+        let rom = table_port(b, &reads, &index, &data, oiv, out, block, lane, li, &l.name);
         if m == 1 {
             outs[elems[0]] = Some(rom);
             continue;

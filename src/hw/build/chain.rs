@@ -500,53 +500,13 @@ pub(super) fn dense_chain(
         .iter()
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
     let out = act.out;
-    let style = if block {
-        RomStyle::Block
-    } else {
-        RomStyle::Distributed
-    };
     let mut ya: Vec<Option<NodeId>> = vec![None; la.n_in];
     for (pq, pe) in port_elems.iter().enumerate() {
         if pe.is_empty() {
             continue;
         }
-        let s0 = pe[0].1;
-        let src = if pe.len() == 1 {
-            y1[pe[0].0]
-        } else {
-            let cases: Vec<(Taps, NodeId)> = pe.iter().map(|&(e, s)| (vec![s], y1[e])).collect();
-            let iv = pe.iter().fold((i128::MAX, i128::MIN), |acc, &(e, _)| {
-                let v = b.ivl(y1[e]);
-                (acc.0.min(v.0), acc.1.max(v.1))
-            });
-            b.add(
-                Op::Mux {
-                    cases,
-                    default: None,
-                },
-                (iv.0.min(0), iv.1.max(0)),
-                true,
-                Some(lia),
-                s0,
-                format!("{}_l{pq}_xm", la.name),
-            )
-        };
-        let addr = index(b, src, s0);
-        let rom = b.add_w(
-            Op::Rom {
-                addr,
-                data: data.clone(),
-                en: Some(pe.iter().map(|e| e.1).collect()),
-                style,
-                group: block.then(|| rules::bram_group(b.rom_groups, pq)),
-            },
-            oiv,
-            out.bits,
-            out.signed,
-            Some(lia),
-            s0 + 1,
-            format!("{}_l{pq}_rom", la.name),
-        );
+        let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
+        let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
         for (n, &(e, s)) in pe.iter().enumerate() {
             ya[e] = Some(if n + 1 == pe.len() {
                 rom
