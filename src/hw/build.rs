@@ -949,6 +949,72 @@ fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, ring_ok: bool) -> DspPlan {
     }
 }
 
+/// A unit's constant result when it has no product: cast_R of its bias (valid at `cycle`).
+fn bias_output(b: &mut Builder, d: &Dense, j: usize, li: usize, cycle: u32, name: &str) -> NodeId {
+    let v = d.bias_result(j);
+    b.add_w(
+        Op::Const { value: v },
+        (v, v),
+        d.result.bits,
+        d.result.signed,
+        Some(li),
+        cycle,
+        format!("{name}_const"),
+    )
+}
+
+/// The inputs `x` of a DSP layer in a ring of registers: loaded at cycle o, rotated by one
+/// position at every other edge, so position e holds input (e + t) mod n at cycle o + 1 + t.
+fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> Vec<NodeId> {
+    let n_in = x.len();
+    let riv = x.iter().fold((0i128, 0i128), |a, &v| {
+        let t = b.ivl(v);
+        (a.0.min(t.0), a.1.max(t.1))
+    });
+    let rw = signed_width(riv.0, riv.1);
+    // load at the layer's first cycle, rotate by one position at every other edge
+    let muxes: Vec<NodeId> = (0..n_in)
+        .map(|e| {
+            b.add_unique(
+                Op::Mux {
+                    cases: vec![(vec![o], x[e])],
+                    default: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                o,
+                format!("{name}_ring{e}_m"),
+            )
+        })
+        .collect();
+    let regs: Vec<NodeId> = (0..n_in)
+        .map(|e| {
+            b.add_unique(
+                Op::Reg {
+                    src: muxes[e],
+                    en: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                o + 1,
+                format!("{name}_ring{e}"),
+            )
+        })
+        .collect();
+    for e in 0..n_in {
+        let nx = regs[(e + 1) % n_in];
+        if let Op::Mux { default, .. } = &mut b.g[muxes[e]].op {
+            *default = Some(nx);
+        }
+        b.g.add_edge(nx, muxes[e], ());
+    }
+    regs
+}
+
 fn dense_dsp(
     b: &mut Builder,
     l: &Layer,
@@ -962,7 +1028,6 @@ fn dense_dsp(
     let li = l.index;
     let pf = l.in_fmt.frac() + d.w_fmt.frac();
     let units = d.units();
-    let n_in = x.len();
     let ring_ok = x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }));
     let DspPlan {
         ops,
@@ -971,53 +1036,8 @@ fn dense_dsp(
         segs_of,
         r,
     } = dsp_plan(d, need, dsps, ring_ok);
-    let ring_regs: Vec<NodeId> = if ring {
-        let riv = x.iter().fold((0i128, 0i128), |a, &v| {
-            let t = b.ivl(v);
-            (a.0.min(t.0), a.1.max(t.1))
-        });
-        let rw = signed_width(riv.0, riv.1);
-        // load at the layer's first cycle, rotate by one position at every other edge
-        let muxes: Vec<NodeId> = (0..n_in)
-            .map(|e| {
-                b.add_unique(
-                    Op::Mux {
-                        cases: vec![(vec![o], x[e])],
-                        default: None,
-                    },
-                    riv,
-                    rw,
-                    true,
-                    Some(li),
-                    o,
-                    format!("{}_ring{e}_m", l.name),
-                )
-            })
-            .collect();
-        let regs: Vec<NodeId> = (0..n_in)
-            .map(|e| {
-                b.add_unique(
-                    Op::Reg {
-                        src: muxes[e],
-                        en: None,
-                    },
-                    riv,
-                    rw,
-                    true,
-                    Some(li),
-                    o + 1,
-                    format!("{}_ring{e}", l.name),
-                )
-            })
-            .collect();
-        for e in 0..n_in {
-            let nx = regs[(e + 1) % n_in];
-            if let Op::Mux { default, .. } = &mut b.g[muxes[e]].op {
-                *default = Some(nx);
-            }
-            b.g.add_edge(nx, muxes[e], ());
-        }
-        regs
+    let ring_regs = if ring {
+        input_ring(b, x, o, li, &l.name)
     } else {
         vec![]
     };
@@ -1203,17 +1223,14 @@ fn dense_dsp(
             outs[j] = Some(unused(b, li, format!("{}_y{j}", l.name)));
         }
         if outs[j].is_none() {
-            let v = d.bias_result(j);
-            let c = b.add_w(
-                Op::Const { value: v },
-                (v, v),
-                d.result.bits,
-                d.result.signed,
-                Some(li),
+            outs[j] = Some(bias_output(
+                b,
+                d,
+                j,
+                li,
                 cap + 1,
-                format!("{}_y{j}_const", l.name),
-            );
-            outs[j] = Some(c);
+                &format!("{}_y{j}", l.name),
+            ));
         }
     }
     let outs: Vec<NodeId> = outs.into_iter().map(|o| o.unwrap()).collect();

@@ -436,16 +436,7 @@ pub(super) fn dense_chain(
                     if !need[j] {
                         return unused(b, l.index, name);
                     }
-                    let v = d.bias_result(j);
-                    return b.add_w(
-                        Op::Const { value: v },
-                        (v, v),
-                        d.result.bits,
-                        d.result.signed,
-                        Some(l.index),
-                        o,
-                        format!("{name}_const"),
-                    );
+                    return bias_output(b, d, j, l.index, o, &name);
                 }
                 if ss.len() == 1 {
                     let s = ss[0];
