@@ -1,6 +1,11 @@
 //! Builds the `Datapath` for a network under a binding plan: one choice per layer, made by the
 //! scheduler. Widths come from exact interval analysis of every node (the `ranges` pass is the
 //! interval bookkeeping here); zero weights produce no hardware.
+//!
+//! Each layer builder first decides, then builds: a plan function computes plain data from the
+//! layer alone, without the graph (`lut_plan`, `dsp_plan`, `lane_plan` / `logic_act`, and
+//! `chain::chain_plan`), and the builder turns it into nodes (widths from the intervals of the
+//! nodes it reads). The plans are unit-tested on their own.
 
 use super::csd::csd;
 use super::*;
