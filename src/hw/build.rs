@@ -151,6 +151,16 @@ impl<'a> Builder<'a> {
         );
         self.add_w(Op::Reg { src, en }, iv, w, s, layer, cycle, label)
     }
+    /// A time-shared unit's result `src`, kept from tap `at` on: registered there (valid from
+    /// at + 1), unless it is the unit's last result of the vector (`last`), which stays valid
+    /// until the next vector's.
+    fn stage(&mut self, src: NodeId, last: bool, at: u32, label: String) -> NodeId {
+        if last {
+            src
+        } else {
+            self.reg(src, Some(vec![at]), at + 1, label)
+        }
+    }
     /// Delay of an adder of width w (ns).
     fn t_add(&self, w: u32) -> f64 {
         self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
@@ -1161,29 +1171,11 @@ fn dense_dsp(
             let is_last = ph + 1 == prog.len() as u32;
             if segs_of[j] > 1 {
                 // a partial sum: raw, added to the unit's other partials at the end
-                let src = if is_last {
-                    acc
-                } else {
-                    b.reg(
-                        acc,
-                        Some(vec![o + ph + 2]),
-                        o + ph + 3,
-                        format!("{}_u{j}_ps", l.name),
-                    )
-                };
+                let src = b.stage(acc, is_last, o + ph + 2, format!("{}_u{j}_ps", l.name));
                 partials[j].push(src);
                 continue;
             }
-            let src = if is_last {
-                cast
-            } else {
-                b.reg(
-                    cast,
-                    Some(vec![o + ph + 2]),
-                    o + ph + 3,
-                    format!("{}_u{j}_st", l.name),
-                )
-            };
+            let src = b.stage(cast, is_last, o + ph + 2, format!("{}_u{j}_st", l.name));
             outs[j] = Some(b.reg(src, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
         }
     }
@@ -1584,16 +1576,8 @@ fn act(
         }
         for (p, &e) in elems.iter().enumerate() {
             let p = p as u32;
-            let s = if p + 1 == elems.len() as u32 {
-                rom
-            } else {
-                b.reg(
-                    rom,
-                    Some(vec![o + p + 1]),
-                    o + p + 2,
-                    format!("{}_e{e}_st", l.name),
-                )
-            };
+            let last = p + 1 == elems.len() as u32;
+            let s = b.stage(rom, last, o + p + 1, format!("{}_e{e}_st", l.name));
             outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
         }
     }

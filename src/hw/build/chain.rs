@@ -499,11 +499,8 @@ pub(super) fn dense_chain(
         let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
         let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
         for (n, &(e, s)) in pe.iter().enumerate() {
-            ya[e] = Some(if n + 1 == pe.len() {
-                rom
-            } else {
-                b.reg(rom, Some(vec![s + 1]), s + 2, format!("{}_y{e}", la.name))
-            });
+            let last = n + 1 == pe.len();
+            ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
         }
     }
     b.rom_groups += rules::bram_groups(q);
