@@ -1,6 +1,11 @@
 //! Builds the `Datapath` for a network under a binding plan: one choice per layer, made by the
 //! scheduler. Widths come from exact interval analysis of every node (the `ranges` pass is the
 //! interval bookkeeping here); zero weights produce no hardware.
+//!
+//! Each layer builder first decides, then builds: a plan function computes plain data from the
+//! layer alone, without the graph (`lut_plan`, `dsp_plan`, `lane_plan` / `logic_act`, and
+//! `chain::chain_plan`), and the builder turns it into nodes (widths from the intervals of the
+//! nodes it reads). The plans are unit-tested on their own.
 
 use super::csd::csd;
 use super::*;
@@ -11,7 +16,9 @@ use crate::reference::hard_tanh_clamp;
 use crate::target::Device;
 
 mod chain;
+mod share;
 pub use chain::chainable;
+use share::{FxMap, share_pairs};
 
 /// How one layer is bound to hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -144,6 +151,16 @@ impl<'a> Builder<'a> {
         );
         self.add_w(Op::Reg { src, en }, iv, w, s, layer, cycle, label)
     }
+    /// A time-shared unit's result `src`, kept from tap `at` on: registered there (valid from
+    /// at + 1), unless it is the unit's last result of the vector (`last`), which stays valid
+    /// until the next vector's.
+    fn stage(&mut self, src: NodeId, last: bool, at: u32, label: String) -> NodeId {
+        if last {
+            src
+        } else {
+            self.reg(src, Some(vec![at]), at + 1, label)
+        }
+    }
     /// Delay of an adder of width w (ns).
     fn t_add(&self, w: u32) -> f64 {
         self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
@@ -198,10 +215,6 @@ fn add_case(cases: &mut Vec<(Taps, NodeId)>, t: u32, src: NodeId) {
     }
 }
 
-fn taps_range(from: u32, n: u32) -> Taps {
-    (from..from + n).collect()
-}
-
 /// Builds the datapath of `net` under `plan`.
 pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result<Datapath> {
     if plan.layers.len() != net.layers.len() {
@@ -226,8 +239,8 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     let used: Vec<bool> = needed[0].clone();
     let fmt = net.input.fmt;
     let mut cur: Vec<NodeId> = Vec::with_capacity(net.input.size);
-    for e in 0..net.input.size {
-        if used[e] {
+    for (e, &read) in used.iter().enumerate().take(net.input.size) {
+        if read {
             let iv = (fmt.min_raw(), fmt.max_raw());
             let i = b.add_w(
                 Op::Input { elem: e },
@@ -320,6 +333,9 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         layers: plans,
         clock_mhz,
     };
+    // the IR's invariants (linear; about 2% of a compile, see `verify`)
+    super::verify::verify(&dp)
+        .map_err(|e| Error::new(ErrorKind::Hardware, format!("internal: {e}")))?;
     Ok(dp)
 }
 
@@ -494,400 +510,34 @@ fn adder_tree(
     }
 }
 
-/// Most nested adders a shared subexpression may have (the per-unit trees above them add their
-/// own levels; deeper sharing saves adders but lengthens the path).
-const SHARE_DEPTH: u32 = 3;
-
 /// A unit's label and the terms of its sum, each with its arrival time (ns).
 type UnitTerms = (String, Vec<(Term, f64)>);
 
-/// Pair key of two terms of one sum: (first source, second source, shift of the second relative
-/// to the first, opposite signs).
-type PairKey = (u32, u32, i64, bool);
-
-/// A fast multiplicative hasher (the one rustc uses for its own tables) for the builder's maps,
-/// which hash small integer keys millions of times. Only lookups and order-independent choices
-/// (a maximum with a total tie-break) read these maps, so the hasher cannot change the netlist.
-#[derive(Default, Clone, Copy)]
-pub(crate) struct FxHasher(u64);
-
-impl FxHasher {
-    #[inline(always)]
-    fn add(&mut self, w: u64) {
-        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
+/// One unit of a dense layer as constant shift-add terms: each non-zero product as its input
+/// and the canonical signed digits of its weight (`±2^k`), and the bias constant the sum
+/// starts from (None when it is zero and the sum has other terms).
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct LutUnit {
+    products: Vec<(usize, Vec<(u32, bool)>)>,
+    bias: Option<i128>,
 }
 
-impl std::hash::Hasher for FxHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for c in bytes.chunks(8) {
-            let mut b = [0u8; 8];
-            b[..c.len()].copy_from_slice(c);
-            self.add(u64::from_le_bytes(b));
-        }
-    }
-    fn write_u8(&mut self, v: u8) {
-        self.add(v as u64);
-    }
-    fn write_u16(&mut self, v: u16) {
-        self.add(v as u64);
-    }
-    fn write_u32(&mut self, v: u32) {
-        self.add(v as u64);
-    }
-    fn write_u64(&mut self, v: u64) {
-        self.add(v);
-    }
-    fn write_usize(&mut self, v: usize) {
-        self.add(v as u64);
-    }
-}
-
-type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
-type FxMap<K, V> = std::collections::HashMap<K, V, FxBuild>;
-
-/// Pair counts by packed key.
-type KeyMap<V> = FxMap<u64, V>;
-
-/// A pair key packed into one word (sources below 2^24, relative shifts within ±2^14).
-fn pack(k: PairKey) -> u64 {
-    ((k.0 as u64) << 40)
-        | ((k.1 as u64 & 0xff_ffff) << 16)
-        | (((k.2 + (1 << 14)) as u64 & 0x7fff) << 1)
-        | k.3 as u64
-}
-
-/// Priority of a pair that occurs `c` times: each occurrence saves an adder, and a wide relative
-/// shift makes the shared sum (and every adder above it) wider, so two shift positions weigh
-/// about as much as one occurrence. Measured on the paper models' matrices (docs/qor.md).
-fn score(c: u32, k: PairKey) -> i64 {
-    2 * c as i64 - k.2.abs()
-}
-
-/// Pair counts over the live terms of all units, kept up to date as pairs are replaced.
-struct PairCounts {
-    /// pairs of eligible terms (two terms of one sum) per key, overlapping ones included
-    counts: KeyMap<u32>,
-    /// units where the key has occurred (may hold units where it no longer does)
-    units: KeyMap<Vec<u32>>,
-    /// (count, key) pushed whenever a count rises to 2 or more; stale entries are skipped
-    heap: std::collections::BinaryHeap<(
-        i64,
-        u32,
-        std::cmp::Reverse<u64>,
-        std::cmp::Reverse<PairKey>,
-    )>,
-}
-
-impl PairCounts {
-    fn inc(&mut self, k: PairKey, unit: u32, push: bool) {
-        let c = self.counts.entry(pack(k)).or_default();
-        *c += 1;
-        if push && *c >= 2 {
-            self.heap.push((
-                score(*c, k),
-                *c,
-                std::cmp::Reverse(k.2.unsigned_abs()),
-                std::cmp::Reverse(k),
-            ));
-        }
-        let us = self.units.entry(pack(k)).or_default();
-        if us.last() != Some(&unit) {
-            us.push(unit);
-        }
-    }
-    /// Counts a pair without pushing it; true when the key is new.
-    fn inc_new(&mut self, k: PairKey, unit: u32) -> bool {
-        let new = !self.counts.contains_key(&pack(k));
-        self.inc(k, unit, false);
-        new
-    }
-    fn dec(&mut self, k: PairKey) {
-        let p = pack(k);
-        if let Some(c) = self.counts.get_mut(&p) {
-            *c -= 1;
-            if *c == 0 {
-                self.counts.remove(&p);
-                self.units.remove(&p);
-            }
-        }
-    }
-    fn count(&self, k: PairKey) -> Option<u32> {
-        self.counts.get(&pack(k)).copied()
-    }
-}
-
-/// A term of the sharing search: (source ordinal, shift, negated).
-type ATerm = (u32, u32, bool);
-
-/// One shared adder chosen by the search: the pair key (in source ordinals; the adder itself
-/// becomes ordinal `n_sources + step index`) and its occurrences: (unit, first term, second
-/// term, shift and sign of the replacing term).
-struct ShareStep {
-    key: PairKey,
-    hits: Vec<(usize, usize, usize, u32, bool)>,
-}
-
-fn apair_key(t1: &ATerm, t2: &ATerm) -> (PairKey, u32, bool) {
-    let (p, q) = if (t1.0, t1.1) <= (t2.0, t2.1) {
-        (t1, t2)
-    } else {
-        (t2, t1)
-    };
-    (
-        (p.0, q.0, q.1 as i64 - p.1 as i64, p.2 != q.2),
-        p.1.min(q.1),
-        p.2,
-    )
-}
-
-/// Greedy common-subexpression search over the terms of all units of a layer (pairs of terms,
-/// across inputs and units): the pair of sources at a relative shift and sign that occurs most
-/// often becomes one adder that all those sums read, until no pair occurs twice. Pair counts
-/// are updated incrementally, so a step costs the size of the sums it touches, not of the
-/// whole matrix. Sources with `fixed[s]` (constants) and adders `SHARE_DEPTH` deep take no part.
-/// Ties go to the smallest key, so the result depends only on the terms.
-fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
-    let n_src = fixed.len();
-    // depth per source ordinal (inputs 0, shared adders 1 + their operands')
-    let mut depth: Vec<u32> = vec![0; n_src];
-    let eligible = |depth: &[u32], t: &ATerm| {
-        !fixed.get(t.0 as usize).copied().unwrap_or(false) && depth[t.0 as usize] < SHARE_DEPTH
-    };
-    let mut live: Vec<Vec<Option<ATerm>>> = units
-        .iter()
-        .map(|ts| ts.iter().copied().map(Some).collect())
-        .collect();
-    let mut pc = PairCounts {
-        counts: Default::default(),
-        units: Default::default(),
-        heap: Default::default(),
-    };
-    // the keys in the order they first occur, to seed the heap once
-    let mut first: Vec<PairKey> = Vec::new();
-    for (u, ts) in live.iter().enumerate() {
-        let el: Vec<&ATerm> = ts
-            .iter()
-            .flatten()
-            .filter(|t| eligible(&depth, t))
-            .collect();
-        for i in 0..el.len() {
-            for j in i + 1..el.len() {
-                let k = apair_key(el[i], el[j]).0;
-                if pc.inc_new(k, u as u32) {
-                    first.push(k);
-                }
-            }
-        }
-    }
-    for k in first {
-        if let Some(c) = pc.count(k).filter(|&c| c >= 2) {
-            pc.heap.push((
-                score(c, k),
-                c,
-                std::cmp::Reverse(k.2.unsigned_abs()),
-                std::cmp::Reverse(k),
-            ));
-        }
-    }
-    let mut steps: Vec<ShareStep> = Vec::new();
-    while let Some((_, c, _, std::cmp::Reverse(key))) = pc.heap.pop() {
-        match pc.count(key) {
-            Some(now) if now == c => {}
-            // counts only fall without a push: a stale entry stands for the key's lower count
-            Some(now) if now >= 2 => {
-                pc.heap.push((
-                    score(now, key),
-                    now,
-                    std::cmp::Reverse(key.2.unsigned_abs()),
-                    std::cmp::Reverse(key),
-                ));
-                continue;
-            }
-            _ => continue,
-        }
-        // non-overlapping occurrences, unit by unit
-        let mut us = pc.units.get(&pack(key)).cloned().unwrap_or_default();
-        us.sort_unstable();
-        us.dedup();
-        let mut hits: Vec<(usize, usize, usize, u32, bool)> = Vec::new();
-        for &u in &us {
-            let ts = &live[u as usize];
-            // candidates: the live terms on the key's two sources
-            let on: Vec<usize> = (0..ts.len())
-                .filter(|&i| {
-                    ts[i].is_some_and(|t| (t.0 == key.0 || t.0 == key.1) && eligible(&depth, &t))
-                })
-                .collect();
-            let mut used = vec![false; on.len()];
-            for x in 0..on.len() {
-                if used[x] {
-                    continue;
-                }
-                let ti = ts[on[x]].expect("live");
-                for y in x + 1..on.len() {
-                    if used[y] {
-                        continue;
-                    }
-                    let (k, base, neg) = apair_key(&ti, &ts[on[y]].expect("live"));
-                    if k == key {
-                        used[x] = true;
-                        used[y] = true;
-                        hits.push((u as usize, on[x], on[y], base, neg));
-                        break;
-                    }
-                }
-            }
-        }
-        if hits.len() < 2 {
-            // the count held overlapping pairs only; it comes back if it rises again
-            continue;
-        }
-        let node = depth.len() as u32;
-        depth.push(1 + depth[key.0 as usize].max(depth[key.1 as usize]));
-        for &(u, i, j, base, neg) in &hits {
-            let ts = &mut live[u];
-            let ti = ts[i].take().expect("live term");
-            let tj = ts[j].take().expect("live term");
-            pc.dec(apair_key(&ti, &tj).0);
-            let others: Vec<ATerm> = ts
-                .iter()
-                .flatten()
-                .copied()
-                .filter(|t| eligible(&depth, t))
-                .collect();
-            for t in &others {
-                pc.dec(apair_key(&ti, t).0);
-                pc.dec(apair_key(&tj, t).0);
-            }
-            let nt = (node, base, neg);
-            if eligible(&depth, &nt) {
-                for t in &others {
-                    pc.inc(apair_key(&nt, t).0, u as u32, true);
-                }
-            }
-            ts.push(Some(nt));
-        }
-        steps.push(ShareStep { key, hits });
-    }
-    steps
-}
-
-/// Searches already done in this process, by their terms: the scheduler builds a layer's LUT
-/// option many times with the other layers varied, and the search only depends on the terms.
-type ShareMemo =
-    std::collections::HashMap<(Vec<Vec<ATerm>>, Vec<bool>), std::sync::Arc<Vec<ShareStep>>>;
-static SHARE_MEMO: std::sync::LazyLock<std::sync::Mutex<ShareMemo>> =
-    std::sync::LazyLock::new(Default::default);
-
-/// Common subexpressions across a layer's whole constant matrix (see `share_search`): the
-/// shared adders are built and replace their pairs in the units' terms.
-fn share_pairs(
-    b: &mut Builder,
-    units: &mut [Option<UnitTerms>],
-    layer: usize,
-    label: &str,
-    adders: &mut u32,
-) {
-    // sources numbered in the order they first occur
-    let mut ord: FxMap<NodeId, u32> = Default::default();
-    let mut srcs: Vec<NodeId> = Vec::new();
-    let mut abs: Vec<Vec<ATerm>> = Vec::new();
-    for u in units.iter() {
-        let mut v = Vec::new();
-        if let Some((_, ts)) = u {
-            for (t, _) in ts {
-                let o = *ord.entry(t.src).or_insert_with(|| {
-                    srcs.push(t.src);
-                    srcs.len() as u32 - 1
-                });
-                v.push((o, t.shift, t.neg));
-            }
-        }
-        abs.push(v);
-    }
-    let fixed: Vec<bool> = srcs
-        .iter()
-        .map(|&n| matches!(b.g[n].op, Op::Const { .. }))
-        .collect();
-    let key = (abs, fixed);
-    let memo = SHARE_MEMO.lock().ok().and_then(|m| m.get(&key).cloned());
-    let steps = match memo {
-        Some(s) => s,
-        None => {
-            let s = std::sync::Arc::new(share_search(&key.0, &key.1));
-            if let Ok(mut m) = SHARE_MEMO.lock() {
-                m.insert(key, s.clone());
-            }
-            s
-        }
-    };
-    let mut live: Vec<Vec<Option<(Term, f64)>>> = units
-        .iter_mut()
-        .map(|u| match u {
-            Some((_, ts)) => std::mem::take(ts).into_iter().map(Some).collect(),
-            None => Vec::new(),
+/// The shift-add terms of every unit somebody reads (None for the others).
+fn lut_plan(d: &Dense, need: &[bool]) -> Vec<Option<LutUnit>> {
+    (0..d.units())
+        .map(|j| {
+            need[j].then(|| {
+                let products: Vec<(usize, Vec<(u32, bool)>)> = d
+                    .unit_weights(j)
+                    .into_iter()
+                    .map(|(i, w)| (i, csd(w)))
+                    .collect();
+                let bv = d.acc_bias(j);
+                let bias = (bv != 0 || products.is_empty()).then_some(bv);
+                LutUnit { products, bias }
+            })
         })
-        .collect();
-    for (made, st) in steps.iter().enumerate() {
-        let (s1, s2, dsh, sub) = st.key;
-        let (s1, s2) = (srcs[s1 as usize], srcs[s2 as usize]);
-        let (sh1, sh2) = if dsh >= 0 {
-            (0u32, dsh as u32)
-        } else {
-            ((-dsh) as u32, 0u32)
-        };
-        let terms = vec![
-            Term {
-                src: s1,
-                shift: sh1,
-                neg: false,
-            },
-            Term {
-                src: s2,
-                shift: sh2,
-                neg: sub,
-            },
-        ];
-        let iv = terms.iter().fold((0i128, 0i128), |acc, t| {
-            let ti = term_iv(b.ivl(t.src), t.shift, t.neg);
-            (acc.0 + ti.0, acc.1 + ti.1)
-        });
-        let w = signed_width(iv.0, iv.1);
-        let c = b.cycle(s1).max(b.cycle(s2));
-        let node = b.add_w(
-            Op::Add { terms },
-            iv,
-            w,
-            true,
-            Some(layer),
-            c,
-            format!("{label}{made}"),
-        );
-        srcs.push(node);
-        *adders += 1;
-        for &(u, i, j, base, neg) in &st.hits {
-            let ts = &mut live[u];
-            let (_, ai) = ts[i].take().expect("live term");
-            let (_, aj) = ts[j].take().expect("live term");
-            ts.push(Some((
-                Term {
-                    src: node,
-                    shift: base,
-                    neg,
-                },
-                ai.max(aj) + b.t_add(w),
-            )));
-        }
-    }
-    for (u, ts) in units.iter_mut().zip(live) {
-        if let Some((_, dst)) = u {
-            *dst = ts.into_iter().flatten().collect();
-        }
-    }
+        .collect()
 }
 
 fn dense_lut(
@@ -904,66 +554,34 @@ fn dense_lut(
     let mut adders = 0u32;
     let mut mults = 0u32;
     let mut pending: Vec<Option<UnitTerms>> = Vec::new();
-    for j in 0..d.units() {
+    let plan = lut_plan(d, need);
+    for (j, unit) in plan.iter().enumerate() {
         let label = format!("{}_u{j}", l.name);
-        if !need[j] {
+        let Some(unit) = unit else {
             let u = unused(b, li, label);
             sums.push((u, u32::MAX, 0.0));
             pending.push(None);
             continue;
-        }
-        let bias = d.bias_raw(j);
+        };
+        mults += unit.products.len() as u32;
+        let digit = |src: NodeId, &(k, neg): &(u32, bool), shift: u32| {
+            (
+                Term {
+                    src,
+                    shift: k + shift,
+                    neg,
+                },
+                0.0,
+            )
+        };
         let mut leaves: Vec<(Term, f64)> = Vec::new();
-        if d.acc_auto {
-            for (i, row) in d.w.iter().enumerate() {
-                if row[j] == 0 {
-                    continue;
-                }
-                mults += 1;
-                for (k, neg) in csd(row[j]) {
-                    leaves.push((
-                        Term {
-                            src: x[i],
-                            shift: k + ua.prod_shift,
-                            neg,
-                        },
-                        0.0,
-                    ));
-                }
-            }
-            let bv = quant::align(bias, d.b_fmt.frac(), ua.f).expect("validated");
-            if bv != 0 || leaves.is_empty() {
-                let c = b.konst(bv, Some(li), format!("{label}_bias"));
-                leaves.push((
-                    Term {
-                        src: c,
-                        shift: 0,
-                        neg: false,
-                    },
-                    0.0,
-                ));
-            }
-        } else {
-            // explicit accumulator A: every product is cast to A (trn, wrap) on its own
-            let pf = l.in_fmt.frac() + d.w_fmt.frac();
-            for (i, row) in d.w.iter().enumerate() {
-                if row[j] == 0 {
-                    continue;
-                }
-                mults += 1;
-                let digits: Vec<(Term, f64)> = csd(row[j])
-                    .into_iter()
-                    .map(|(k, neg)| {
-                        (
-                            Term {
-                                src: x[i],
-                                shift: k,
-                                neg,
-                            },
-                            0.0,
-                        )
-                    })
-                    .collect();
+        for (i, digits) in &unit.products {
+            if d.acc_auto {
+                leaves.extend(digits.iter().map(|dg| digit(x[*i], dg, ua.prod_shift)));
+            } else {
+                // explicit accumulator A: every product is cast to A (trn, wrap) on its own
+                let pf = l.in_fmt.frac() + d.w_fmt.frac();
+                let digits = digits.iter().map(|dg| digit(x[*i], dg, 0)).collect();
                 let (p, _, arr) =
                     adder_tree(b, digits, li, &format!("{label}_m{i}"), None, &mut adders);
                 let c = b.cast(p, pf, d.acc, li, format!("{label}_m{i}_a"));
@@ -976,18 +594,17 @@ fn dense_lut(
                     arr + b.dev.t_lut,
                 ));
             }
-            let bv = quant::cast(bias, d.b_fmt.frac(), &d.acc);
-            if bv != 0 || leaves.is_empty() {
-                let c = b.konst(bv, Some(li), format!("{label}_bias"));
-                leaves.push((
-                    Term {
-                        src: c,
-                        shift: 0,
-                        neg: false,
-                    },
-                    0.0,
-                ));
-            }
+        }
+        if let Some(bv) = unit.bias {
+            let c = b.konst(bv, Some(li), format!("{label}_bias"));
+            leaves.push((
+                Term {
+                    src: c,
+                    shift: 0,
+                    neg: false,
+                },
+                0.0,
+            ));
         }
         // constant leaves carry no cycle; give them the input's cycle
         for (t, _) in &leaves {
@@ -1063,7 +680,7 @@ fn dense_lut(
             index: li,
             name: l.name.clone(),
             kind: "dense".into(),
-            binding: "lut-shift-add".into(),
+            binding: Binding::LutShiftAdd,
             reuse: 1,
             parallel: d.units() as u32,
             multipliers: mults,
@@ -1211,18 +828,43 @@ fn dsp_accumulator(
     acc
 }
 
-fn dense_dsp(
-    b: &mut Builder,
-    l: &Layer,
-    d: &Dense,
-    x: &[NodeId],
-    o: u32,
-    dsps: usize,
-    need: &[bool],
-) -> Result<(Vec<NodeId>, LayerPlan)> {
-    let ua = unit_arith(l, d);
-    let li = l.index;
-    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+/// A dense layer's program on time-shared DSP MAC units: which DSP does which product at which
+/// phase (phase p runs at tap o + p of the layer's first cycle o). Plain data, decided from the
+/// weights alone (`dsp_plan`); `dense_dsp` builds it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct DspPlan {
+    /// Every unit's products as (input, weight), in the order the DSPs take them (a ring: all
+    /// inputs, zero weights included).
+    ops: Vec<Vec<(usize, i128)>>,
+    /// The inputs come from a rotating ring of registers instead of one multiplexer per DSP.
+    ring: bool,
+    /// The programs of the DSPs that do something.
+    dsps: Vec<DspProgram>,
+    /// Runs of each unit (a unit split over several DSPs adds its partial sums at the end).
+    segs_of: Vec<usize>,
+    /// Phases per vector (the reuse factor): the longest program.
+    r: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct DspProgram {
+    /// The DSP's number among all shares (its label).
+    k: usize,
+    /// (unit, input, weight) per phase.
+    prog: Vec<(usize, usize, i128)>,
+    /// Runs: (unit, first op of the unit, op count).
+    runs: Vec<(usize, usize, usize)>,
+    /// Per run: (unit, first phase, carries the bias).
+    first: Vec<(usize, u32, bool)>,
+    /// Per run: (unit, last phase).
+    last: Vec<(usize, u32)>,
+    /// The ring position this DSP reads, when every phase's input follows the rotation.
+    ring_pos: Option<usize>,
+}
+
+/// The DSP program of dense layer `d` on at most `dsps` DSPs (units with `need[j]` only).
+/// `ring_ok`: the inputs may be held in a ring (none is a constant stand-in).
+fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, ring_ok: bool) -> DspPlan {
     let units = d.units();
     // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
     // a unit that does not fit the rest of a DSP's share continues on the next one, and its
@@ -1237,67 +879,13 @@ fn dense_dsp(
     // a (nearly) dense matrix on several DSPs reads its inputs from a rotating ring of registers
     // instead of one multiplexer per DSP: every unit goes over all inputs in order (zero weights
     // included), so the DSP that starts at input i reads ring position i at every phase
-    let n_in = x.len();
-    let nz: usize = order.iter().map(|&j| ops[j].len()).sum();
-    let ring = p >= 3
-        && n_in >= 2
-        && x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }))
-        && nz * 10 >= 9 * order.len() * n_in;
+    let n_in = d.w.len();
+    let ring = p >= 3 && n_in >= 2 && ring_ok && nz_ops * 10 >= 9 * order.len() * n_in;
     if ring {
         for &j in &order {
             ops[j] = (0..n_in).map(|i| (i, d.w[i][j])).collect();
         }
     }
-    let ring_regs: Vec<NodeId> = if ring {
-        let riv = x.iter().fold((0i128, 0i128), |a, &v| {
-            let t = b.ivl(v);
-            (a.0.min(t.0), a.1.max(t.1))
-        });
-        let rw = signed_width(riv.0, riv.1);
-        // load at the layer's first cycle, rotate by one position at every other edge
-        let muxes: Vec<NodeId> = (0..n_in)
-            .map(|e| {
-                b.add_unique(
-                    Op::Mux {
-                        cases: vec![(vec![o], x[e])],
-                        default: None,
-                    },
-                    riv,
-                    rw,
-                    true,
-                    Some(li),
-                    o,
-                    format!("{}_ring{e}_m", l.name),
-                )
-            })
-            .collect();
-        let regs: Vec<NodeId> = (0..n_in)
-            .map(|e| {
-                b.add_unique(
-                    Op::Reg {
-                        src: muxes[e],
-                        en: None,
-                    },
-                    riv,
-                    rw,
-                    true,
-                    Some(li),
-                    o + 1,
-                    format!("{}_ring{e}", l.name),
-                )
-            })
-            .collect();
-        for e in 0..n_in {
-            let nx = regs[(e + 1) % n_in];
-            if let Op::Mux { default, .. } = &mut b.g[muxes[e]].op {
-                *default = Some(nx);
-            }
-            b.g.add_edge(nx, muxes[e], ());
-        }
-        regs
-    } else {
-        vec![]
-    };
     let total: usize = order.iter().map(|&j| ops[j].len()).sum();
     let share = total.div_ceil(p).max(1);
     // segments per DSP: (unit, first op, op count)
@@ -1328,46 +916,22 @@ fn dense_dsp(
         .max()
         .unwrap_or(0)
         .max(1) as u32;
-    let mut outs: Vec<Option<NodeId>> = vec![None; units];
-    let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
-    // exact interval of unit j's full sum, and of a segment's partial sum
-    let seg_iv = |b: &Builder, j: usize, from: usize, n: usize, with_bias: bool| -> Iv {
-        let bv = if !with_bias {
-            0
-        } else if d.acc_auto {
-            quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
-        } else {
-            quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
-        };
-        let (mut lo, mut hi) = (bv, bv);
-        for &(i, w) in &ops[j][from..from + n] {
-            let v = b.ivl(x[i]);
-            let (p0, p1) = ((w * v.0) << ua.prod_shift, (w * v.1) << ua.prod_shift);
-            lo += p0.min(p1);
-            hi += p0.max(p1);
-        }
-        (lo, hi)
-    };
-    let mut partials: Vec<Vec<NodeId>> = vec![vec![]; units];
-    let mut used_dsps = 0u32;
-    for (k, bin) in bins.iter().enumerate() {
+    let mut programs = Vec::new();
+    for (k, bin) in bins.into_iter().enumerate() {
         if bin.is_empty() {
             continue;
         }
-        used_dsps += 1;
-        let label = format!("{}_d{k}", l.name);
         // the phase program: (unit, input, weight) in order
         let mut prog: Vec<(usize, usize, i128)> = Vec::new();
-        let mut first: Vec<(usize, u32, bool)> = Vec::new(); // (unit, first phase, carries the bias)
+        let mut first: Vec<(usize, u32, bool)> = Vec::new();
         let mut last: Vec<(usize, u32)> = Vec::new();
-        for &(j, from, n) in bin {
+        for &(j, from, n) in &bin {
             first.push((j, prog.len() as u32, from == 0));
             for &(i, w) in &ops[j][from..from + n] {
                 prog.push((j, i, w));
             }
             last.push((j, prog.len() as u32 - 1));
         }
-        // the ring position this DSP reads, when every phase's input follows the rotation
         let ring_pos = prog.first().map(|f| f.1).filter(|&i0| {
             ring && prog
                 .iter()
@@ -1382,7 +946,137 @@ fn dense_dsp(
                 prog.push((j, (i0 + prog.len()) % n_in, 0));
             }
         }
-        let (xr, xiv) = if let Some(i0) = ring_pos {
+        programs.push(DspProgram {
+            k,
+            prog,
+            runs: bin,
+            first,
+            last,
+            ring_pos,
+        });
+    }
+    DspPlan {
+        ops,
+        ring,
+        dsps: programs,
+        segs_of,
+        r,
+    }
+}
+
+/// A unit's constant result when it has no product: cast_R of its bias (valid at `cycle`).
+fn bias_output(b: &mut Builder, d: &Dense, j: usize, li: usize, cycle: u32, name: &str) -> NodeId {
+    let v = d.bias_result(j);
+    b.add_w(
+        Op::Const { value: v },
+        (v, v),
+        d.result.bits,
+        d.result.signed,
+        Some(li),
+        cycle,
+        format!("{name}_const"),
+    )
+}
+
+/// The inputs `x` of a DSP layer in a ring of registers: loaded at cycle o, rotated by one
+/// position at every other edge, so position e holds input (e + t) mod n at cycle o + 1 + t.
+fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> Vec<NodeId> {
+    let n_in = x.len();
+    let riv = x.iter().fold((0i128, 0i128), |a, &v| {
+        let t = b.ivl(v);
+        (a.0.min(t.0), a.1.max(t.1))
+    });
+    let rw = signed_width(riv.0, riv.1);
+    // load at the layer's first cycle, rotate by one position at every other edge
+    let muxes: Vec<NodeId> = (0..n_in)
+        .map(|e| {
+            b.add_unique(
+                Op::Mux {
+                    cases: vec![(vec![o], x[e])],
+                    default: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                o,
+                format!("{name}_ring{e}_m"),
+            )
+        })
+        .collect();
+    let regs: Vec<NodeId> = (0..n_in)
+        .map(|e| {
+            b.add_unique(
+                Op::Reg {
+                    src: muxes[e],
+                    en: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                o + 1,
+                format!("{name}_ring{e}"),
+            )
+        })
+        .collect();
+    for e in 0..n_in {
+        let nx = regs[(e + 1) % n_in];
+        if let Op::Mux { default, .. } = &mut b.g[muxes[e]].op {
+            *default = Some(nx);
+        }
+        b.g.add_edge(nx, muxes[e], ());
+    }
+    regs
+}
+
+fn dense_dsp(
+    b: &mut Builder,
+    l: &Layer,
+    d: &Dense,
+    x: &[NodeId],
+    o: u32,
+    dsps: usize,
+    need: &[bool],
+) -> Result<(Vec<NodeId>, LayerPlan)> {
+    let ua = unit_arith(l, d);
+    let li = l.index;
+    let pf = l.in_fmt.frac() + d.w_fmt.frac();
+    let units = d.units();
+    let ring_ok = x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }));
+    let DspPlan {
+        ops,
+        ring,
+        dsps: programs,
+        segs_of,
+        r,
+    } = dsp_plan(d, need, dsps, ring_ok);
+    let ring_regs = if ring {
+        input_ring(b, x, o, li, &l.name)
+    } else {
+        vec![]
+    };
+    let mut outs: Vec<Option<NodeId>> = vec![None; units];
+    let cap = o + r + 1; // the tap at which every unit's result is copied into its hold register
+    // exact interval of unit j's full sum, and of a segment's partial sum
+    let seg_iv = |b: &Builder, j: usize, from: usize, n: usize, with_bias: bool| -> Iv {
+        let bv = if with_bias { d.acc_bias(j) } else { 0 };
+        let (mut lo, mut hi) = (bv, bv);
+        for &(i, w) in &ops[j][from..from + n] {
+            let v = b.ivl(x[i]);
+            let (p0, p1) = ((w * v.0) << ua.prod_shift, (w * v.1) << ua.prod_shift);
+            lo += p0.min(p1);
+            hi += p0.max(p1);
+        }
+        (lo, hi)
+    };
+    let mut partials: Vec<Vec<NodeId>> = vec![vec![]; units];
+    let mut used_dsps = 0u32;
+    for pr in &programs {
+        let (k, bin, prog, first, last) = (pr.k, &pr.runs, &pr.prog, &pr.first, &pr.last);
+        used_dsps += 1;
+        let label = format!("{}_d{k}", l.name);
+        let (xr, xiv) = if let Some(i0) = pr.ring_pos {
             let r = ring_regs[i0];
             let v = b.ivl(r);
             (r, (v.0.min(0), v.1.max(0)))
@@ -1466,46 +1160,22 @@ fn dense_dsp(
         };
         // feedback: the bias at a unit's first phase, else the running sum
         let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
-        for &(j, ph, with_bias) in &first {
-            let bv = if !with_bias {
-                0
-            } else if d.acc_auto {
-                quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated")
-            } else {
-                quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc)
-            };
+        for &(j, ph, with_bias) in first {
+            let bv = if with_bias { d.acc_bias(j) } else { 0 };
             let c = b.konst(bv, Some(li), format!("{label}_b{j}"));
             add_case(&mut bcases, o + ph + 1, c);
         }
         let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li, o, &label);
         let cast = b.cast(acc, ua.f, d.result, li, format!("{label}_r"));
-        for &(j, ph) in &last {
+        for &(j, ph) in last {
             let is_last = ph + 1 == prog.len() as u32;
             if segs_of[j] > 1 {
                 // a partial sum: raw, added to the unit's other partials at the end
-                let src = if is_last {
-                    acc
-                } else {
-                    b.reg(
-                        acc,
-                        Some(vec![o + ph + 2]),
-                        o + ph + 3,
-                        format!("{}_u{j}_ps", l.name),
-                    )
-                };
+                let src = b.stage(acc, is_last, o + ph + 2, format!("{}_u{j}_ps", l.name));
                 partials[j].push(src);
                 continue;
             }
-            let src = if is_last {
-                cast
-            } else {
-                b.reg(
-                    cast,
-                    Some(vec![o + ph + 2]),
-                    o + ph + 3,
-                    format!("{}_u{j}_st", l.name),
-                )
-            };
+            let src = b.stage(cast, is_last, o + ph + 2, format!("{}_u{j}_st", l.name));
             outs[j] = Some(b.reg(src, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
         }
     }
@@ -1550,23 +1220,14 @@ fn dense_dsp(
             outs[j] = Some(unused(b, li, format!("{}_y{j}", l.name)));
         }
         if outs[j].is_none() {
-            let v = if d.acc_auto {
-                let bv = quant::align(d.bias_raw(j), d.b_fmt.frac(), ua.f).expect("validated");
-                quant::cast(bv, ua.f, &d.result)
-            } else {
-                let bv = quant::cast(d.bias_raw(j), d.b_fmt.frac(), &d.acc);
-                quant::cast(bv, d.acc.frac(), &d.result)
-            };
-            let c = b.add_w(
-                Op::Const { value: v },
-                (v, v),
-                d.result.bits,
-                d.result.signed,
-                Some(li),
+            outs[j] = Some(bias_output(
+                b,
+                d,
+                j,
+                li,
                 cap + 1,
-                format!("{}_y{j}_const", l.name),
-            );
-            outs[j] = Some(c);
+                &format!("{}_y{j}", l.name),
+            ));
         }
     }
     let outs: Vec<NodeId> = outs.into_iter().map(|o| o.unwrap()).collect();
@@ -1576,7 +1237,7 @@ fn dense_dsp(
             index: li,
             name: l.name.clone(),
             kind: "dense".into(),
-            binding: "dsp-mac".into(),
+            binding: Binding::DspMac,
             reuse: r,
             parallel: used_dsps,
             multipliers: used_dsps,
@@ -1588,6 +1249,67 @@ fn dense_dsp(
             reason: String::new(),
         },
     ))
+}
+
+/// Element-wise logic of an activation over inputs with `fx` fractional bits: the input
+/// shifted left by `shift` (onto a grid that holds the bounds), clamped to [lo, hi], read with
+/// `frac` fractional bits; then cast to the output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LogicAct {
+    shift: u32,
+    lo: Option<i128>,
+    hi: Option<i128>,
+    frac: i32,
+}
+
+/// The clamp of relu and hard_tanh; None for the identity (the cast alone).
+fn logic_act(func: &ActFunc, fx: i32) -> Option<LogicAct> {
+    match func {
+        ActFunc::Relu => Some(LogicAct {
+            shift: 0,
+            lo: Some(0),
+            hi: None,
+            frac: fx,
+        }),
+        ActFunc::HardTanh => {
+            // x is a multiple of 2 here when the grid must grow to hold ±1
+            let (_, f) = hard_tanh_clamp(0, fx);
+            let one = 1i128 << f;
+            Some(LogicAct {
+                shift: (f - fx) as u32,
+                lo: Some(-one),
+                hi: Some(one),
+                frac: f,
+            })
+        }
+        _ => None,
+    }
+}
+
+/// An element-wise ROM layer's lanes: the elements somebody reads dealt round-robin to at most
+/// `lanes` ROMs, lane l looking up its p-th element at tap o + p.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct LanePlan {
+    /// The elements of each lane, in read order.
+    lanes: Vec<Vec<usize>>,
+    /// Phases per lane (the reuse factor).
+    m: u32,
+    /// Cycles from the layer's first to its outputs: the ROM's register, and with more than
+    /// one phase the common copy into the hold registers at o + m.
+    latency: u32,
+}
+
+fn lane_plan(need: &[bool], lanes: usize) -> LanePlan {
+    let live: Vec<usize> = (0..need.len()).filter(|&e| need[e]).collect();
+    let lanes = lanes.clamp(1, live.len().max(1));
+    let m = live.len().div_ceil(lanes).max(1) as u32;
+    LanePlan {
+        lanes: (0..lanes)
+            .map(|lane| live.iter().copied().skip(lane).step_by(lanes).collect())
+            .collect(),
+        m,
+        latency: if m == 1 { 1 } else { m + 1 },
+    }
 }
 
 /// The ROM of a table (or exact-function) activation over the inputs `x` that can occur, and
@@ -1639,7 +1361,7 @@ fn act_rom(
                 quant::ActKind::Tanh => ((fo + 6.0) * std::f64::consts::LN_2) / 2.0 + 1.0,
                 quant::ActKind::Sigmoid => (fo + 6.0) * std::f64::consts::LN_2 + 1.0,
             };
-            let lim = if fx >= 0 && fx < 100 {
+            let lim = if (0..100).contains(&fx) {
                 (xsat * (fx as f64).exp2()).ceil() as i128
             } else {
                 i128::MAX / 4
@@ -1684,6 +1406,67 @@ fn act_rom(
 /// Builds the ROM address of an activation from its input (cycle given).
 type IndexFn = Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>;
 
+/// One table read port of an element-wise ROM layer: looks up `reads` = (source, tap) in tap
+/// order, through a one-hot mux of the sources when there is more than one, into a ROM of
+/// `data` (values in `oiv`, `out`'s codes) registered at each read tap, in block RAM when
+/// `block` (port `port` of the layer's groups). Returns the ROM (valid from the first tap + 1).
+#[allow(clippy::too_many_arguments)]
+fn table_port(
+    b: &mut Builder,
+    reads: &[(NodeId, u32)],
+    index: &IndexFn,
+    data: &[i128],
+    oiv: Iv,
+    out: Format,
+    block: bool,
+    port: usize,
+    li: usize,
+    label: &str,
+) -> NodeId {
+    let s0 = reads[0].1;
+    let src = if reads.len() == 1 {
+        reads[0].0
+    } else {
+        let cases: Vec<(Taps, NodeId)> = reads.iter().map(|&(x, t)| (vec![t], x)).collect();
+        let iv = reads.iter().fold((i128::MAX, i128::MIN), |acc, &(x, _)| {
+            let v = b.ivl(x);
+            (acc.0.min(v.0), acc.1.max(v.1))
+        });
+        b.add(
+            Op::Mux {
+                cases,
+                default: None,
+            },
+            (iv.0.min(0), iv.1.max(0)),
+            true,
+            Some(li),
+            s0,
+            format!("{label}_l{port}_xm"),
+        )
+    };
+    let addr = index(b, src, s0);
+    let style = if block {
+        RomStyle::Block
+    } else {
+        RomStyle::Distributed
+    };
+    b.add_w(
+        Op::Rom {
+            addr,
+            data: data.to_vec(),
+            en: Some(reads.iter().map(|r| r.1).collect()),
+            style,
+            group: block.then(|| rules::bram_group(b.rom_groups, port)),
+        },
+        oiv,
+        out.bits,
+        out.signed,
+        Some(li),
+        s0 + 1,
+        format!("{label}_l{port}_rom"),
+    )
+}
+
 fn act(
     b: &mut Builder,
     l: &Layer,
@@ -1703,34 +1486,18 @@ fn act(
     let rom_data = act_rom(b, l, a, x, need)?;
     let Some((data, index)) = rom_data else {
         let mut outs = Vec::new();
+        let logic = logic_act(&a.func, fx);
         for (e, &s) in x.iter().enumerate() {
             if !need[e] {
                 outs.push(unused(b, li, format!("{}_y{e}", l.name)));
                 continue;
             }
-            let (v, f) = match &a.func {
-                ActFunc::Relu => {
-                    let iv = b.ivl(s);
-                    let c = b.add(
-                        Op::Clamp {
-                            src: s,
-                            lo: Some(0),
-                            hi: None,
-                        },
-                        (iv.0.max(0), iv.1.max(0)),
-                        true,
-                        Some(li),
-                        o,
-                        format!("{}_e{e}_c", l.name),
-                    );
-                    (c, fx)
-                }
-                ActFunc::HardTanh => {
-                    let (_, f) = hard_tanh_clamp(0, fx);
-                    let s2 = if f != fx {
-                        // bring x onto a grid that holds ±1 (x is a multiple of 2 here)
+            let (v, f) = match &logic {
+                Some(g) => {
+                    let s2 = if g.shift > 0 {
+                        // bring x onto a grid that holds the bounds
                         let iv = b.ivl(s);
-                        let sh = (f - fx) as u32;
+                        let sh = g.shift;
                         b.add(
                             Op::Add {
                                 terms: vec![Term {
@@ -1748,23 +1515,23 @@ fn act(
                     } else {
                         s
                     };
-                    let one = 1i128 << f;
                     let iv = b.ivl(s2);
+                    let (lo, hi) = (g.lo.unwrap_or(i128::MIN), g.hi.unwrap_or(i128::MAX));
                     let c = b.add(
                         Op::Clamp {
                             src: s2,
-                            lo: Some(-one),
-                            hi: Some(one),
+                            lo: g.lo,
+                            hi: g.hi,
                         },
-                        (iv.0.clamp(-one, one), iv.1.clamp(-one, one)),
+                        (iv.0.clamp(lo, hi), iv.1.clamp(lo, hi)),
                         true,
                         Some(li),
                         o,
                         format!("{}_e{e}_c", l.name),
                     );
-                    (c, f)
+                    (c, g.frac)
                 }
-                _ => (s, fx),
+                None => (s, fx),
             };
             let c = b.cast(v, f, out, li, format!("{}_e{e}_q", l.name));
             outs.push(b.reg(c, Some(vec![o]), o + 1, format!("{}_y{e}", l.name)));
@@ -1775,7 +1542,7 @@ fn act(
                 index: li,
                 name: l.name.clone(),
                 kind: l.type_name().into(),
-                binding: "logic".into(),
+                binding: Binding::Logic,
                 reuse: 1,
                 parallel: n as u32,
                 multipliers: 0,
@@ -1788,92 +1555,34 @@ fn act(
             },
         ));
     };
-    // only the elements somebody reads get a lane slot
-    let live: Vec<usize> = (0..n).filter(|&e| need[e]).collect();
-    let lanes = lanes.clamp(1, live.len().max(1));
-    let m = live.len().div_ceil(lanes).max(1) as u32; // phases per lane
-    let style = if block {
-        RomStyle::Block
-    } else {
-        RomStyle::Distributed
-    };
+    let plan = lane_plan(need, lanes);
+    let (lanes, m) = (plan.lanes.len(), plan.m);
     let oiv = data
         .iter()
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
     let mut outs: Vec<Option<NodeId>> = vec![None; n];
     let cap = o + m; // common copy into the hold registers
-    for lane in 0..lanes {
-        let elems: Vec<usize> = live.iter().copied().skip(lane).step_by(lanes).collect();
+    for (lane, elems) in plan.lanes.iter().enumerate() {
         if elems.is_empty() {
             continue;
         }
-        let src = if elems.len() == 1 {
-            x[elems[0]]
-        } else {
-            let cases: Vec<(Taps, NodeId)> = elems
-                .iter()
-                .enumerate()
-                .map(|(p, &e)| (vec![o + p as u32], x[e]))
-                .collect();
-            let iv = elems.iter().fold((i128::MAX, i128::MIN), |acc, &e| {
-                let v = b.ivl(x[e]);
-                (acc.0.min(v.0), acc.1.max(v.1))
-            });
-            b.add(
-                Op::Mux {
-                    cases,
-                    default: None,
-                },
-                (iv.0.min(0), iv.1.max(0)),
-                true,
-                Some(li),
-                o,
-                format!("{}_l{lane}_xm", l.name),
-            )
-        };
-        let addr = index(b, src, o);
-        let en = taps_range(o, elems.len() as u32);
-        let rom = b.add_w(
-            Op::Rom {
-                addr,
-                data: data.clone(),
-                en: Some(en),
-                style,
-                // block RAMs have two read ports: lanes 2g and 2g+1 share one
-                group: if block {
-                    Some(b.rom_groups + (lane / 2) as u32)
-                } else {
-                    None
-                },
-            },
-            oiv,
-            out.bits,
-            out.signed,
-            Some(li),
-            o + 1,
-            format!("{}_l{lane}_rom", l.name),
-        );
+        let reads: Vec<(NodeId, u32)> = (elems.iter().enumerate())
+            .map(|(p, &e)| (x[e], o + p as u32))
+            .collect();
+        let rom = table_port(b, &reads, &index, &data, oiv, out, block, lane, li, &l.name);
         if m == 1 {
             outs[elems[0]] = Some(rom);
             continue;
         }
         for (p, &e) in elems.iter().enumerate() {
             let p = p as u32;
-            let s = if p + 1 == elems.len() as u32 {
-                rom
-            } else {
-                b.reg(
-                    rom,
-                    Some(vec![o + p + 1]),
-                    o + p + 2,
-                    format!("{}_e{e}_st", l.name),
-                )
-            };
+            let last = p + 1 == elems.len() as u32;
+            let s = b.stage(rom, last, o + p + 1, format!("{}_e{e}_st", l.name));
             outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
         }
     }
-    b.rom_groups += lanes.div_ceil(2) as u32;
-    let latency = if m == 1 { 1 } else { m + 1 };
+    b.rom_groups += rules::bram_groups(lanes);
+    let latency = plan.latency;
     Ok((
         outs.into_iter()
             .enumerate()
@@ -1883,11 +1592,7 @@ fn act(
             index: li,
             name: l.name.clone(),
             kind: l.type_name().into(),
-            binding: if block {
-                "rom-block".into()
-            } else {
-                "rom-distributed".into()
-            },
+            binding: Binding::rom(block),
             reuse: m,
             parallel: lanes as u32,
             multipliers: 0,
@@ -1899,4 +1604,293 @@ fn act(
             reason: String::new(),
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dense layer with weights `w[i][j]` (the formats do not matter to the plans).
+    pub(super) fn dense(w: Vec<Vec<i128>>) -> Dense {
+        let f = Format::q(8, 4);
+        Dense {
+            w,
+            w_fmt: f,
+            bias: None,
+            b_fmt: f,
+            acc: Format::q(24, 12),
+            acc_auto: true,
+            result: f,
+        }
+    }
+
+    /// A small deterministic generator (64-bit LCG, high bits).
+    pub(super) struct Lcg(pub u64);
+    impl Lcg {
+        pub fn next(&mut self, n: u64) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 33) % n
+        }
+    }
+
+    /// A matrix of `n_in` × `units` with about `zeros` in 10 weights zero.
+    pub(super) fn random_matrix(
+        r: &mut Lcg,
+        n_in: usize,
+        units: usize,
+        zeros: u64,
+    ) -> Vec<Vec<i128>> {
+        (0..n_in)
+            .map(|_| {
+                (0..units)
+                    .map(|_| {
+                        if r.next(10) < zeros {
+                            0
+                        } else {
+                            r.next(15) as i128 - 7
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The properties every DSP plan has (derived from its definition, not its code).
+    fn check_dsp_plan(d: &Dense, need: &[bool], dsps: usize, plan: &DspPlan) {
+        let n_in = d.w.len();
+        // every needed non-zero product exactly once; zero weights only as ring padding
+        let mut seen = vec![vec![0u32; d.units()]; n_in];
+        for pr in &plan.dsps {
+            let end = pr.last.last().map(|l| l.1 as usize + 1).unwrap_or(0);
+            for (ph, &(j, i, w)) in pr.prog.iter().enumerate() {
+                assert!(need[j], "unit {j} is not needed");
+                if ph >= end {
+                    // past the runs: a ring's rotation, adding nothing
+                    assert!(plan.ring && w == 0, "phase {ph} past the program");
+                    continue;
+                }
+                assert_eq!(w, d.w[i][j], "the weight of product ({i}, {j})");
+                if w != 0 {
+                    seen[i][j] += 1;
+                } else {
+                    assert!(plan.ring, "a zero weight outside a ring");
+                }
+            }
+        }
+        for (i, row) in d.w.iter().enumerate() {
+            for (j, &w) in row.iter().enumerate() {
+                let want = (need[j] && w != 0) as u32;
+                assert_eq!(
+                    seen[i][j], want,
+                    "product ({i}, {j}) scheduled {} times",
+                    seen[i][j]
+                );
+            }
+        }
+        // at most `dsps` DSPs, each one product a phase, R phases at most
+        assert!(plan.dsps.len() <= dsps.max(1));
+        let longest = plan.dsps.iter().map(|p| p.prog.len()).max().unwrap_or(0);
+        assert_eq!(plan.r, longest.max(1) as u32);
+        let mut runs_of = vec![0usize; d.units()];
+        let mut bias_runs = vec![0usize; d.units()];
+        let mut covered: Vec<Vec<(usize, i128)>> = vec![vec![]; d.units()];
+        for pr in &plan.dsps {
+            assert_eq!(pr.first.len(), pr.runs.len());
+            assert_eq!(pr.last.len(), pr.runs.len());
+            // the runs follow each other from phase 0, one unit each
+            let mut next = 0u32;
+            for (n, &(j, from, cnt)) in pr.runs.iter().enumerate() {
+                let (fj, f, bias) = pr.first[n];
+                let (lj, last) = pr.last[n];
+                assert_eq!((fj, lj), (j, j));
+                assert_eq!(f, next);
+                assert_eq!(last + 1 - f, cnt as u32);
+                assert_eq!(bias, from == 0);
+                bias_runs[j] += bias as usize;
+                assert!(pr.prog[f as usize..=last as usize].iter().all(|s| s.0 == j));
+                // the result is in the accumulator two cycles after the last product, by the
+                // common capture at o + R + 1
+                assert!(last + 2 <= plan.r + 1);
+                covered[j].extend(&plan.ops[j][from..from + cnt]);
+                runs_of[j] += 1;
+                next = last + 1;
+            }
+            assert!(
+                pr.runs.windows(2).all(|w| w[0].0 != w[1].0),
+                "a unit twice on one DSP"
+            );
+            if let Some(i0) = pr.ring_pos {
+                assert_eq!(
+                    pr.prog.len() as u32,
+                    plan.r,
+                    "a ring program runs all R phases"
+                );
+                for (ph, s) in pr.prog.iter().enumerate() {
+                    assert_eq!(s.1, (i0 + ph) % n_in, "ring position at phase {ph}");
+                }
+            }
+        }
+        for j in 0..d.units() {
+            assert_eq!(plan.segs_of[j], runs_of[j]);
+            // a unit's runs, in DSP order, are its products in order
+            if runs_of[j] > 0 {
+                assert_eq!(covered[j], plan.ops[j]);
+                assert_eq!(bias_runs[j], 1, "unit {j} starts from its bias once");
+            }
+        }
+    }
+
+    #[test]
+    fn dsp_plan_schedules_every_product_once() {
+        let mut r = Lcg(7);
+        for case in 0..60 {
+            let n_in = 1 + r.next(9) as usize;
+            let units = 1 + r.next(9) as usize;
+            let zeros = r.next(6);
+            let d = dense(random_matrix(&mut r, n_in, units, zeros));
+            let need: Vec<bool> = (0..units).map(|j| case % 4 != 0 || j % 3 != 1).collect();
+            let dsps = 1 + r.next(8) as usize;
+            for ring_ok in [false, true] {
+                let plan = dsp_plan(&d, &need, dsps, ring_ok);
+                check_dsp_plan(&d, &need, dsps, &plan);
+                assert!(ring_ok || !plan.ring);
+            }
+        }
+    }
+
+    #[test]
+    fn dsp_plan_equal_shares() {
+        // 4 units of 3 products on 2 DSPs: 6 phases each, two whole units per DSP (units
+        // longest first, equal ones by index)
+        let d = dense(vec![vec![1; 4], vec![2; 4], vec![3; 4]]);
+        let plan = dsp_plan(&d, &[true; 4], 2, false);
+        assert_eq!(plan.r, 6);
+        assert_eq!(plan.dsps.len(), 2);
+        let units: Vec<Vec<usize>> = plan
+            .dsps
+            .iter()
+            .map(|p| p.runs.iter().map(|r| r.0).collect())
+            .collect();
+        assert_eq!(units, vec![vec![0, 1], vec![2, 3]]);
+        // on 3 DSPs: 4 phases each, units 1 and 2 split
+        let plan = dsp_plan(&d, &[true; 4], 3, false);
+        assert_eq!(plan.r, 4);
+        assert_eq!(plan.segs_of, vec![1, 2, 2, 1]);
+        check_dsp_plan(&d, &[true; 4], 3, &plan);
+    }
+
+    #[test]
+    fn dsp_plan_ring_for_a_dense_matrix() {
+        let d = dense(vec![
+            vec![1, 2, 3],
+            vec![4, 5, 6],
+            vec![7, 8, 9],
+            vec![1, 1, 1],
+        ]);
+        let plan = dsp_plan(&d, &[true; 3], 3, true);
+        assert!(plan.ring);
+        assert!(plan.dsps.iter().all(|p| p.ring_pos.is_some()));
+        check_dsp_plan(&d, &[true; 3], 3, &plan);
+        // constant inputs: no ring
+        assert!(!dsp_plan(&d, &[true; 3], 3, false).ring);
+        // a unit without weights and an unneeded one take no DSP time; the two products left
+        // go on two DSPs (at most one DSP per product)
+        let d = dense(vec![vec![1, 0, 3], vec![4, 0, 6]]);
+        let plan = dsp_plan(&d, &[true, true, false], 4, false);
+        assert_eq!(plan.segs_of, vec![2, 0, 0]);
+        assert_eq!(plan.r, 1);
+        check_dsp_plan(&d, &[true, true, false], 4, &plan);
+    }
+
+    #[test]
+    fn lane_plan_reads_every_live_element_once() {
+        for n in 0..12 {
+            for lanes in 1..6 {
+                let need: Vec<bool> = (0..n).map(|e| e % 4 != 3).collect();
+                let live = need.iter().filter(|&&x| x).count();
+                let plan = lane_plan(&need, lanes);
+                assert!(!plan.lanes.is_empty() && plan.lanes.len() <= lanes);
+                let mut seen = vec![0; n];
+                for elems in &plan.lanes {
+                    // one lookup per phase, at most m phases
+                    assert!(elems.len() as u32 <= plan.m);
+                    elems.iter().for_each(|&e| seen[e] += 1);
+                }
+                for e in 0..n {
+                    assert_eq!(seen[e], need[e] as usize, "n {n} lanes {lanes} element {e}");
+                }
+                assert_eq!(plan.m as usize, live.div_ceil(plan.lanes.len()).max(1));
+                assert_eq!(plan.latency, if plan.m == 1 { 1 } else { plan.m + 1 });
+                // no lane left empty while another has two elements
+                if plan.lanes.iter().any(|l| l.len() > 1) {
+                    assert!(plan.lanes.iter().all(|l| !l.is_empty()));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lut_plan_digits_make_the_weights() {
+        let mut r = Lcg(3);
+        for case in 0..30 {
+            let n_in = 1 + r.next(6) as usize;
+            let units = 1 + r.next(6) as usize;
+            let zeros = r.next(8);
+            let mut d = dense(random_matrix(&mut r, n_in, units, zeros));
+            d.bias = Some((0..units).map(|j| [0, 3, -5][(j + case) % 3]).collect());
+            let need: Vec<bool> = (0..units).map(|j| (j + case) % 5 != 2).collect();
+            let plan = lut_plan(&d, &need);
+            assert_eq!(plan.len(), units);
+            for (j, u) in plan.iter().enumerate() {
+                let Some(u) = u else {
+                    assert!(!need[j]);
+                    continue;
+                };
+                assert!(need[j]);
+                // the non-zero weights, inputs in order
+                let inputs: Vec<usize> = u.products.iter().map(|p| p.0).collect();
+                let want: Vec<usize> = (0..n_in).filter(|&i| d.w[i][j] != 0).collect();
+                assert_eq!(inputs, want);
+                for (i, digits) in &u.products {
+                    let v: i128 = digits
+                        .iter()
+                        .map(|&(k, neg)| if neg { -(1i128 << k) } else { 1i128 << k })
+                        .sum();
+                    assert_eq!(v, d.w[*i][j]);
+                    // canonical: no two digits at neighbouring positions
+                    let mut ks: Vec<u32> = digits.iter().map(|dg| dg.0).collect();
+                    ks.sort_unstable();
+                    assert!(ks.windows(2).all(|w| w[1] > w[0] + 1), "{digits:?}");
+                }
+                // the bias when it is not zero, or when it is all the sum has
+                let bv = d.acc_bias(j);
+                let want = (bv != 0 || u.products.is_empty()).then_some(bv);
+                assert_eq!(u.bias, want);
+            }
+        }
+    }
+
+    #[test]
+    fn logic_act_clamps() {
+        assert_eq!(
+            logic_act(&ActFunc::Relu, 3),
+            Some(LogicAct {
+                shift: 0,
+                lo: Some(0),
+                hi: None,
+                frac: 3
+            })
+        );
+        assert_eq!(logic_act(&ActFunc::Linear, 3), None);
+        // hard_tanh clamps to ±1 on a grid that holds it
+        for fx in [-2, 0, 4] {
+            let g = logic_act(&ActFunc::HardTanh, fx).unwrap();
+            assert_eq!(g.frac, fx + g.shift as i32);
+            assert!(g.frac >= 0);
+            assert_eq!((g.lo, g.hi), (Some(-(1 << g.frac)), Some(1 << g.frac)));
+        }
+    }
 }

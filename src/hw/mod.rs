@@ -13,6 +13,8 @@
 pub mod build;
 pub mod csd;
 pub mod dump;
+pub mod rules;
+pub mod verify;
 
 use crate::quant::Format;
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -88,24 +90,32 @@ pub enum RomStyle {
 }
 
 impl Op {
-    /// The nodes this one reads.
-    pub fn sources(&self) -> Vec<NodeId> {
+    /// The nodes this one reads, in the order `sources` lists them, without allocating.
+    pub fn for_each_source(&self, mut f: impl FnMut(NodeId)) {
         match self {
-            Op::Input { .. } | Op::Const { .. } | Op::Phase { .. } => vec![],
-            Op::Add { terms } => terms.iter().map(|t| t.src).collect(),
-            Op::Mul { a, b } => vec![*a, *b],
+            Op::Input { .. } | Op::Const { .. } | Op::Phase { .. } => {}
+            Op::Add { terms } => terms.iter().for_each(|t| f(t.src)),
+            Op::Mul { a, b } => {
+                f(*a);
+                f(*b);
+            }
             Op::Cast { src, .. }
             | Op::Clamp { src, .. }
             | Op::TableIndex { src, .. }
-            | Op::RangeIndex { src, .. } => vec![*src],
-            Op::Mux { cases, default } => cases
-                .iter()
-                .map(|c| c.1)
-                .chain(default.iter().copied())
-                .collect(),
-            Op::Rom { addr, .. } => vec![*addr],
-            Op::Reg { src, .. } => vec![*src],
+            | Op::RangeIndex { src, .. }
+            | Op::Rom { addr: src, .. }
+            | Op::Reg { src, .. } => f(*src),
+            Op::Mux { cases, default } => {
+                cases.iter().for_each(|c| f(c.1));
+                default.iter().for_each(|&d| f(d));
+            }
         }
+    }
+    /// The nodes this one reads.
+    pub fn sources(&self) -> Vec<NodeId> {
+        let mut v = Vec::new();
+        self.for_each_source(|s| v.push(s));
+        v
     }
     pub fn is_sequential(&self) -> bool {
         matches!(self, Op::Rom { .. } | Op::Reg { .. })
@@ -134,14 +144,61 @@ pub struct Node {
     pub label: String,
 }
 
+/// The hardware a layer was bound to. Reports (report.json, report.txt, the dump) show it by
+/// the names below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Binding {
+    /// Constant shift-add adder trees in LUTs.
+    #[serde(rename = "lut-shift-add")]
+    LutShiftAdd,
+    /// Time-shared DSP multiply-accumulate units.
+    #[serde(rename = "dsp-mac")]
+    DspMac,
+    /// Table ROMs in block RAM.
+    #[serde(rename = "rom-block")]
+    RomBlock,
+    /// Table ROMs in LUTs.
+    #[serde(rename = "rom-distributed")]
+    RomDistributed,
+    /// Element-wise logic (clamp and cast).
+    #[serde(rename = "logic")]
+    Logic,
+}
+
+impl Binding {
+    pub fn name(self) -> &'static str {
+        match self {
+            Binding::LutShiftAdd => "lut-shift-add",
+            Binding::DspMac => "dsp-mac",
+            Binding::RomBlock => "rom-block",
+            Binding::RomDistributed => "rom-distributed",
+            Binding::Logic => "logic",
+        }
+    }
+    /// The table ROM binding in block RAM (`block`) or in LUTs.
+    pub fn rom(block: bool) -> Binding {
+        if block {
+            Binding::RomBlock
+        } else {
+            Binding::RomDistributed
+        }
+    }
+}
+
+impl std::fmt::Display for Binding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // pad, so that width and alignment in format strings apply as to a &str
+        f.pad(self.name())
+    }
+}
+
 /// How one layer was bound, for reports.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LayerPlan {
     pub index: usize,
     pub name: String,
     pub kind: String,
-    /// "lut-shift-add", "dsp-mac", "rom-block", "rom-distributed", "logic"
-    pub binding: String,
+    pub binding: Binding,
     /// Cycles the layer's hardware is busy per vector (its reuse factor).
     pub reuse: u32,
     /// Parallel units: DSP slices, ROM lanes, ...
@@ -213,15 +270,6 @@ impl Datapath {
         }
         assert_eq!(order.len(), n, "combinational loop in the datapath");
         order
-    }
-    /// Largest tap used anywhere (the length of the valid pipe).
-    pub fn max_tap(&self) -> u32 {
-        self.graph
-            .node_weights()
-            .flat_map(|n| n.op.taps())
-            .max()
-            .unwrap_or(0)
-            .max(self.latency)
     }
 }
 
@@ -336,5 +384,29 @@ impl Datapath {
             sub,
             low,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Binding;
+
+    #[test]
+    fn binding_names_are_the_report_strings() {
+        let all = [
+            (Binding::LutShiftAdd, "lut-shift-add"),
+            (Binding::DspMac, "dsp-mac"),
+            (Binding::RomBlock, "rom-block"),
+            (Binding::RomDistributed, "rom-distributed"),
+            (Binding::Logic, "logic"),
+        ];
+        for (b, s) in all {
+            assert_eq!(serde_json::to_string(&b).unwrap(), format!("\"{s}\""));
+            assert_eq!(b.to_string(), s);
+            // padded like a &str in the text report's columns
+            assert_eq!(format!("{b:<16}|"), format!("{s:<16}|"));
+        }
+        assert_eq!(Binding::rom(true), Binding::RomBlock);
+        assert_eq!(Binding::rom(false), Binding::RomDistributed);
     }
 }
