@@ -204,7 +204,7 @@ pub fn staircases(all: &[Point], dev: &Device) -> Vec<Staircase> {
     let mut out: Vec<Staircase> = Vec::new();
     for (label, max_dsp) in caps {
         let mut pts: Vec<&Point> = all.iter().filter(|p| p.dsp <= max_dsp).collect();
-        pts.sort_by(|a, b| (a.lut, a.latency_cycles, a.dsp).cmp(&(b.lut, b.latency_cycles, b.dsp)));
+        pts.sort_by_key(|p| (p.lut, p.latency_cycles, p.dsp));
         let mut steps: Vec<Point> = Vec::new();
         for p in pts {
             if steps

@@ -454,6 +454,9 @@ struct Job {
     span: usize,
 }
 
+/// A priced option and the top level's resources.
+type Priced = Result<(Cand, Resources)>;
+
 /// Prices every job, on as many threads as the machine has cores (each build is independent;
 /// the results come back in the jobs' order, so the outcome does not depend on the threads).
 fn price_all(
@@ -462,12 +465,11 @@ fn price_all(
     clock_mhz: f64,
     base: &Plan,
     jobs: &[Job],
-) -> Vec<Result<(Cand, Resources)>> {
+) -> Vec<Priced> {
     use std::sync::Mutex;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let progress = Mutex::new(crate::progress::Progress::new("pricing", jobs.len() as u64));
-    let results: Vec<Mutex<Option<Result<(Cand, Resources)>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let results: Vec<Mutex<Option<Priced>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -504,13 +506,7 @@ fn price_all(
 
 /// Builds the datapath of `job` (the other layers at `base`) and returns the option's figures
 /// and the top level's resources.
-fn price(
-    net: &Network,
-    dev: &Device,
-    clock_mhz: f64,
-    base: &Plan,
-    job: &Job,
-) -> Result<(Cand, Resources)> {
+fn price(net: &Network, dev: &Device, clock_mhz: f64, base: &Plan, job: &Job) -> Priced {
     let (k, c) = (job.k, job.choice);
     let mut p = base.clone();
     p.layers[k] = c;
