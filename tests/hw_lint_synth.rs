@@ -57,9 +57,40 @@ fn models_lint_clean_under_all_bindings() {
                     lint(&dir, &net.name);
                 }
                 // a budget the model cannot meet must say so, naming the smallest that fits
-                Err(e) => assert!(e.message.contains("smallest design"), "{p} {budget:?}: {e}"),
+                Err(e) => assert!(
+                    e.message.contains("smallest design")
+                        || e.message.contains("does not fit the budget"),
+                    "{p} {budget:?}: {e}"
+                ),
             }
         }
+    }
+}
+
+/// A long time-shared design (f1tenth at the area objective: about 1 600 cycles on two DSPs)
+/// has tap sets of hundreds of valid-pipe taps and one-hot muxes of hundreds of cases. They are
+/// written as runs and over several lines, so no line comes near what tools read (Verilator
+/// 5.006 stops at 40 000 preprocessor tokens on a line; the design once had a 98 718-character
+/// line), and the design lints clean.
+#[test]
+fn long_designs_keep_their_lines_short() {
+    let net = load_file(Path::new("models/f1tenth.json"), &LoadOptions::default()).unwrap();
+    let mut opts = hw(None);
+    opts.objective = mlp2rtl::passes::schedule::Objective::Area;
+    let a = mlp2rtl::compile(&net, &opts).unwrap();
+    assert!(
+        a.sched.dp.latency > 1000,
+        "the area design is long: {}",
+        a.sched.dp.latency
+    );
+    for (name, text) in &a.files {
+        let longest = text.lines().map(str::len).max().unwrap_or(0);
+        assert!(longest <= 2000, "{name}: a line of {longest} characters");
+    }
+    if tool("verilator") {
+        let tmp = tempfile::tempdir().unwrap();
+        mlp2rtl::output::write_dir(tmp.path(), &a.files, true).unwrap();
+        lint(tmp.path(), &net.name);
     }
 }
 

@@ -32,6 +32,13 @@ struct E<'a> {
     phases: BTreeMap<(u32, u32), String>,
 }
 
+/// Tap sets at least this long are written as runs and over several lines (see `E::taps`).
+const LONG_TAPS: usize = 8;
+/// Terms of a long OR per line.
+const TERMS_PER_LINE: usize = 16;
+/// Cases of a one-hot mux per line.
+const MUX_CASES_PER_LINE: usize = 8;
+
 /// A W-bit two's-complement literal.
 fn lit(v: i128, w: u32) -> String {
     let m = (v as u128) & mask(w);
@@ -116,13 +123,42 @@ impl<'a> E<'a> {
             format!("n_vp[{t}]")
         }
     }
+    /// The OR of the taps `ts`. Long sets (at least `LONG_TAPS`) are written compactly: each
+    /// run of three or more consecutive valid-pipe taps as one reduction `|n_vp[hi:lo]`, and
+    /// the terms `TERMS_PER_LINE` to a line, so that no line outgrows what simulators and
+    /// synthesis front ends read (Verilator 5.006 stops at 40 000 preprocessor tokens on a line).
     fn taps(&self, ts: &[u32]) -> String {
-        let v: Vec<String> = ts.iter().map(|&t| self.tap(t)).collect();
-        if v.len() == 1 {
-            v[0].clone()
-        } else {
-            format!("({})", v.join(" | "))
+        if ts.len() < LONG_TAPS {
+            let v: Vec<String> = ts.iter().map(|&t| self.tap(t)).collect();
+            return if v.len() == 1 {
+                v[0].clone()
+            } else {
+                format!("({})", v.join(" | "))
+            };
         }
+        let mut sorted = ts.to_vec();
+        sorted.sort_unstable();
+        sorted.dedup();
+        let mut v: Vec<String> = Vec::new();
+        let mut i = 0;
+        while i < sorted.len() {
+            let mut j = i;
+            while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
+                j += 1;
+            }
+            let lo = sorted[i].max(1);
+            if sorted[i] == 0 {
+                v.push(self.tap(0));
+            }
+            if j >= i && sorted[j] >= lo && sorted[j] - lo + 1 >= 3 {
+                v.push(format!("(|n_vp[{}:{lo}])", sorted[j]));
+            } else {
+                v.extend((lo..=sorted[j]).filter(|&t| t >= 1).map(|t| self.tap(t)));
+            }
+            i = j + 1;
+        }
+        let lines: Vec<String> = v.chunks(TERMS_PER_LINE).map(|c| c.join(" | ")).collect();
+        format!("({})", lines.join("\n        | "))
     }
     fn decl(&self, n: NodeId) -> String {
         let node = &self.dp.graph[n];
@@ -375,8 +411,17 @@ impl<'a> E<'a> {
                     let e = self.ext(*dflt, w);
                     parts.push(format!("({{{w}{{~{}}}}} & {e})", self.taps(&all)));
                 }
-                self.lines
-                    .push(format!("wire {d} = {};", parts.join(" | ")));
+                // long case lists over several lines (see `E::taps`)
+                let sep = if parts.len() > MUX_CASES_PER_LINE {
+                    " |\n        "
+                } else {
+                    " | "
+                };
+                let lines: Vec<String> = parts
+                    .chunks(MUX_CASES_PER_LINE)
+                    .map(|c| c.join(" | "))
+                    .collect();
+                self.lines.push(format!("wire {d} = {};", lines.join(sep)));
             }
             Op::Rom { group: Some(g), .. } => {
                 let ports: Vec<NodeId> = self.groups.get(g).cloned().unwrap_or_default();
