@@ -165,6 +165,48 @@ fn random_models_lint_and_match_the_reference() {
     }
 }
 
+/// Unsigned activations (`ap_ufixed` relu) feeding shift-add adders of the same width: the
+/// adder operands are never `$signed()` of a bare register in a port connection, which makes
+/// Yosys 0.23's Verilog front end abort; the design synthesizes and matches the reference.
+#[test]
+fn unsigned_operands_of_adder_modules_synthesize() {
+    let net = load_file(
+        Path::new("tests/fixtures/unsigned_relu_8_16_8_3.json"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let a = mlp2rtl::compile(&net, &hw(None)).unwrap();
+    let pattern = |t: &str| {
+        t.match_indices("($signed(").any(|(i, _)| {
+            let rest = &t[i + 9..];
+            let end = rest.find(')').unwrap_or(0);
+            end > 0
+                && rest[..end]
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && t[..i].ends_with(['a', 'b', 'c'])
+                && t[..i - 1].ends_with('.')
+        })
+    };
+    assert!(
+        !a.files.iter().any(|(_, t)| pattern(t)),
+        "a bare $signed() port connection"
+    );
+    // the pattern is there to be caught: the adder operand wires hold it
+    assert!(
+        a.files
+            .iter()
+            .any(|(_, t)| t.contains("_pa = $signed(n") || t.contains("_pb = $signed(n"))
+    );
+    if !tool("yosys") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    mlp2rtl::output::write_dir(tmp.path(), &a.files, true).unwrap();
+    // Yosys runs to its end (the helper asserts it, and that there are no latches)
+    synth(tmp.path(), &net.name);
+}
+
 #[test]
 fn small_models_synthesize_without_latches() {
     if !tool("yosys") {

@@ -550,6 +550,24 @@ impl<'a> E<'a> {
         format!("{wire}[{}:{d}]", w + d - 1)
     }
 
+    /// An adder-module operand as a port connection: `$signed(reg)` of an unsigned register
+    /// goes through a wire first, since Yosys 0.23's Verilog front end aborts on a
+    /// `$signed()` of an unsigned signal in a port connection ("Assert `arg->is_signed ==
+    /// sig.as_wire()->is_signed' failed").
+    fn port_operand(&mut self, nm: &str, tag: &str, e: String, w: u32) -> String {
+        let bare = e
+            .strip_prefix("$signed(")
+            .and_then(|r| r.strip_suffix(')'))
+            .is_some_and(|inner| inner.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
+        if !bare {
+            return e;
+        }
+        let wire = format!("{nm}_{tag}");
+        self.lines
+            .push(format!("wire signed [{}:0] {wire} = {e};", w - 1));
+        wire
+    }
+
     /// A two-operand adder as an instance of the adder module (see `hw::SplitAdd`).
     fn split_add(&mut self, n: NodeId, sa: &crate::hw::SplitAdd) {
         let w = self.dp.graph[n].width;
@@ -558,11 +576,14 @@ impl<'a> E<'a> {
         let k = sa.low;
         let aw = w - k;
         let a = self.shifted(n, "sa", sa.a.src, sa.a.shift as i64 - k as i64, aw);
+        let a = self.port_operand(&nm, "pa", a, aw);
         let b = self.shifted(n, "sb", sa.b.src, sa.b.shift as i64 - k as i64, aw);
+        let b = self.port_operand(&nm, "pb", b, aw);
         self.add_module = true;
         self.lines.push(format!("wire [{}:0] {nm}_h;", aw - 1));
         if let Some(c) = &sa.c {
             let c = self.shifted(n, "sc", c.src, c.shift as i64 - k as i64, aw);
+            let c = self.port_operand(&nm, "pc", c, aw);
             self.add3_module = true;
             self.lines.push(format!(
                 "{}_add3 #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .c({c}), .s({nm}_h));",
