@@ -136,26 +136,17 @@ impl<'a> E<'a> {
                 format!("({})", v.join(" | "))
             };
         }
-        let mut sorted = ts.to_vec();
-        sorted.sort_unstable();
-        sorted.dedup();
         let mut v: Vec<String> = Vec::new();
-        let mut i = 0;
-        while i < sorted.len() {
-            let mut j = i;
-            while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
-                j += 1;
-            }
-            let lo = sorted[i].max(1);
-            if sorted[i] == 0 {
+        for (first, last) in crate::hw::rules::tap_runs(ts) {
+            if first == 0 {
                 v.push(self.tap(0));
             }
-            if j >= i && sorted[j] >= lo && sorted[j] - lo + 1 >= 3 {
-                v.push(format!("(|n_vp[{}:{lo}])", sorted[j]));
+            let lo = first.max(1);
+            if last >= lo && last - lo + 1 >= 3 {
+                v.push(format!("(|n_vp[{last}:{lo}])"));
             } else {
-                v.extend((lo..=sorted[j]).filter(|&t| t >= 1).map(|t| self.tap(t)));
+                v.extend((lo..=last).map(|t| self.tap(t)));
             }
-            i = j + 1;
         }
         let lines: Vec<String> = v.chunks(TERMS_PER_LINE).map(|c| c.join(" | ")).collect();
         format!("({})", lines.join("\n        | "))

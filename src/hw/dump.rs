@@ -11,23 +11,16 @@ use super::{Datapath, Op, RomStyle, Taps, Term};
 use std::fmt::Write;
 
 fn taps(t: &Taps) -> String {
-    let mut v = t.clone();
-    v.sort_unstable();
-    v.dedup();
-    let mut parts: Vec<String> = Vec::new();
-    let mut i = 0;
-    while i < v.len() {
-        let mut j = i;
-        while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
-            j += 1;
-        }
-        if j > i {
-            parts.push(format!("{}..={}", v[i], v[j]));
-        } else {
-            parts.push(v[i].to_string());
-        }
-        i = j + 1;
-    }
+    let parts: Vec<String> = super::rules::tap_runs(t)
+        .into_iter()
+        .map(|(a, b)| {
+            if b > a {
+                format!("{a}..={b}")
+            } else {
+                a.to_string()
+            }
+        })
+        .collect();
     format!("{{{}}}", parts.join(","))
 }
 

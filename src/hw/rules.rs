@@ -104,3 +104,34 @@ mod tests {
         assert_eq!(range_index_width(8, -100, 100), 10);
     }
 }
+
+/// The runs of consecutive numbers in a tap set, `(first, last)` in ascending order (the set
+/// sorted and without repeats). The dump and the Verilog writer both print tap sets by runs.
+pub fn tap_runs(taps: &[u32]) -> Vec<(u32, u32)> {
+    let mut v = taps.to_vec();
+    v.sort_unstable();
+    v.dedup();
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    for t in v {
+        match runs.last_mut() {
+            Some(r) if r.1 + 1 == t => r.1 = t,
+            _ => runs.push((t, t)),
+        }
+    }
+    runs
+}
+
+#[cfg(test)]
+mod tap_run_tests {
+    use super::tap_runs;
+
+    #[test]
+    fn runs_of_consecutive_taps() {
+        assert_eq!(
+            tap_runs(&[5, 1, 2, 3, 9, 10, 2]),
+            vec![(1, 3), (5, 5), (9, 10)]
+        );
+        assert!(tap_runs(&[]).is_empty());
+        assert_eq!(tap_runs(&[0]), vec![(0, 0)]);
+    }
+}
