@@ -73,11 +73,10 @@ fn prepare(l: &Layer) -> Prepared {
     let LayerKind::Dense(d) = &l.kind else {
         return Prepared::Act;
     };
-    let pf = l.in_fmt.frac() + d.w_fmt.frac();
     let sparse = sparse_units(d);
     if d.acc_auto {
         let f = d.acc.frac();
-        let prod_shift = (f - pf) as u32;
+        let prod_shift = d.product_shift(l.in_fmt.frac());
         let bias: Vec<i128> = (0..d.units()).map(|j| d.acc_bias(j)).collect();
         if d.acc.bits <= 64 && l.in_fmt.bits + d.w_fmt.bits <= 64 && prod_shift < 64 {
             // (x·w) << s ≡ x·(w << s) modulo 2^64, and the exact sum fits: fold the shift into

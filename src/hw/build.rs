@@ -372,17 +372,9 @@ struct UnitArith {
 }
 
 fn unit_arith(l: &Layer, d: &Dense) -> UnitArith {
-    let pf = l.in_fmt.frac() + d.w_fmt.frac();
-    if d.acc_auto {
-        UnitArith {
-            f: d.acc.frac(),
-            prod_shift: (d.acc.frac() - pf) as u32,
-        }
-    } else {
-        UnitArith {
-            f: d.acc.frac(),
-            prod_shift: 0,
-        }
+    UnitArith {
+        f: d.acc.frac(),
+        prod_shift: d.product_shift(l.in_fmt.frac()),
     }
 }
 

@@ -90,6 +90,17 @@ impl Dense {
             crate::quant::cast(self.bias_raw(j), self.b_fmt.frac(), &self.acc)
         }
     }
+    /// The left shift that puts a product x·w (x with `in_frac` fractional bits) on the grid of
+    /// an automatic accumulator (whose frac is never below the product's); 0 for an explicit
+    /// accumulator, to which each product is cast instead. The reference and the hardware
+    /// builders both shift by this.
+    pub fn product_shift(&self, in_frac: i32) -> u32 {
+        if self.acc_auto {
+            (self.acc.frac() - (in_frac + self.w_fmt.frac())) as u32
+        } else {
+            0
+        }
+    }
     /// Unit j's result when it has no non-zero weight: cast_R of its bias.
     pub fn bias_result(&self, j: usize) -> i128 {
         crate::quant::cast(self.acc_bias(j), self.acc.frac(), &self.result)
