@@ -6,7 +6,9 @@
 use crate::error::Result;
 use crate::estimate::estimate;
 use crate::model::Network;
-use crate::passes::schedule::{Budget, Candidates, Objective, Options, candidates, choose};
+use crate::passes::schedule::{
+    Budget, Candidates, Objective, Options, candidates, check_lower_bound, choose,
+};
 use crate::target::Device;
 
 /// One reachable design point.
@@ -56,6 +58,8 @@ pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<Exploratio
         budget: full,
         max_latency_ns: None,
     };
+    // a model that cannot fit even the whole device is refused before anything is priced
+    check_lower_bound(net, dev, &base)?;
     let cands = candidates(net, dev, &base)?;
     let mut all: Vec<Point> = Vec::new();
     for obj in [Objective::Latency, Objective::Area] {

@@ -365,7 +365,7 @@ fn lut_lower_bound(net: &Network, k: usize, dev: &Device, period: f64, budget: &
 /// Refuses at once a model whose dense layers need more LUTs than the budget under any binding
 /// (`lut_lower_bound`), naming the shortfall and the smallest device whose default budget
 /// would hold it, before any candidate is built.
-fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<()> {
+pub fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<()> {
     let period = 1000.0 / opts.clock_mhz;
     let need = |d: &Device, b: &Budget| -> u64 {
         (0..net.layers.len())
