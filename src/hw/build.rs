@@ -1068,34 +1068,13 @@ fn dense_dsp(
         let (k, bin, prog, first, last) = (pr.k, &pr.runs, &pr.prog, &pr.first, &pr.last);
         used_dsps += 1;
         let label = format!("{}_d{k}", l.name);
-        let (xr, xiv) = if let Some(i0) = pr.ring_pos {
-            let r = ring_regs[i0];
-            let v = b.ivl(r);
-            (r, (v.0.min(0), v.1.max(0)))
-        } else {
-            // the input mux, cases grouped by source
-            let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
-            for (ph, &(_, i, _)) in prog.iter().enumerate() {
-                add_case(&mut xcases, o + ph as u32, x[i]);
+        let (xr, xiv) = match pr.ring_pos {
+            Some(i0) => {
+                let r = ring_regs[i0];
+                let v = b.ivl(r);
+                (r, (v.0.min(0), v.1.max(0)))
             }
-            let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
-                let v = b.ivl(c.1);
-                (a.0.min(v.0), a.1.max(v.1))
-            });
-            let xiv = (xiv.0.min(0), xiv.1.max(0));
-            let xm = b.add(
-                Op::Mux {
-                    cases: xcases,
-                    default: None,
-                },
-                xiv,
-                true,
-                Some(li),
-                o,
-                format!("{label}_xm"),
-            );
-            let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
-            (xr, xiv)
+            None => dsp_input_mux(b, x, prog.iter().map(|p| p.1), o, li, &label),
         };
         // the weights come from a small ROM addressed by the phase (one LUT per bit up to 64 phases)
         let phase = b.add(
@@ -1175,34 +1154,8 @@ fn dense_dsp(
     for j in 0..units {
         if partials[j].len() > 1 {
             let iv = seg_iv(b, j, 0, ops[j].len(), true);
-            let w = if d.acc_auto {
-                signed_width(iv.0, iv.1)
-            } else {
-                d.acc.bits
-            };
-            let iv = if d.acc_auto {
-                iv
-            } else {
-                (quant::min_signed(w), quant::max_signed(w))
-            };
-            let terms = partials[j]
-                .iter()
-                .map(|&s| Term {
-                    src: s,
-                    shift: 0,
-                    neg: false,
-                })
-                .collect();
-            let sum = b.add_w(
-                Op::Add { terms },
-                iv,
-                w,
-                true,
-                Some(li),
-                cap,
-                format!("{}_u{j}_sum", l.name),
-            );
-            let c = b.cast(sum, ua.f, d.result, li, format!("{}_u{j}_r", l.name));
+            let label = format!("{}_u{j}", l.name);
+            let c = split_unit_sum(b, d, &partials[j], iv, ua.f, li, cap, &label);
             outs[j] = Some(b.reg(c, Some(vec![cap]), cap + 1, format!("{}_y{j}", l.name)));
         }
     }
@@ -1241,6 +1194,81 @@ fn dense_dsp(
             reason: String::new(),
         },
     ))
+}
+
+/// A DSP's input operand when it is not fed by the input ring: a mux over the inputs the
+/// program reads in its phases (`inputs`, one per phase from tap `o`), cases grouped by source,
+/// registered. Returns the register and the operand's interval (zero included: the mux gives 0
+/// between vectors).
+fn dsp_input_mux(
+    b: &mut Builder,
+    x: &[NodeId],
+    inputs: impl Iterator<Item = usize>,
+    o: u32,
+    li: usize,
+    label: &str,
+) -> (NodeId, Iv) {
+    let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
+    for (ph, i) in inputs.enumerate() {
+        add_case(&mut xcases, o + ph as u32, x[i]);
+    }
+    let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
+        let v = b.ivl(c.1);
+        (a.0.min(v.0), a.1.max(v.1))
+    });
+    let xiv = (xiv.0.min(0), xiv.1.max(0));
+    let xm = b.add(
+        Op::Mux {
+            cases: xcases,
+            default: None,
+        },
+        xiv,
+        true,
+        Some(li),
+        o,
+        format!("{label}_xm"),
+    );
+    let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
+    (xr, xiv)
+}
+
+/// The exact sum of a split unit's partial sums (`iv`: the full sum's interval; an explicit
+/// accumulator's width and wrap-around otherwise), cast to the layer's result.
+#[allow(clippy::too_many_arguments)]
+fn split_unit_sum(
+    b: &mut Builder,
+    d: &Dense,
+    partials: &[NodeId],
+    iv: Iv,
+    acc_frac: i32,
+    li: usize,
+    cap: u32,
+    label: &str,
+) -> NodeId {
+    let (w, iv) = if d.acc_auto {
+        (signed_width(iv.0, iv.1), iv)
+    } else {
+        let w = d.acc.bits;
+        (w, (quant::min_signed(w), quant::max_signed(w)))
+    };
+    let terms = partials
+        .iter()
+        .map(|&s| Term {
+            src: s,
+            shift: 0,
+            neg: false,
+        })
+        .collect();
+    let sum = b.add_w(
+        Op::Add { terms },
+        iv,
+        w,
+        true,
+        Some(li),
+        cap,
+        format!("{label}_sum"),
+    );
+    b.cast(sum, acc_frac, d.result, li, format!("{label}_r"))
 }
 
 /// Element-wise logic of an activation over inputs with `fx` fractional bits: the input
