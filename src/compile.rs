@@ -77,8 +77,6 @@ impl CompileOptions {
 
 /// Everything a compile produces, in memory.
 pub struct Artifacts {
-    /// The options the design was compiled with.
-    pub options: CompileOptions,
     pub sched: Scheduled,
     pub dev: &'static Device,
     pub total: Resources,
@@ -317,7 +315,6 @@ fn compile_rtl(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
     files.push(("report.txt".into(), report_txt.clone()));
     files.push(("report.json".into(), report_json.clone()));
     Ok(Artifacts {
-        options: options.clone(),
         sched,
         dev,
         total,
