@@ -228,6 +228,16 @@ fn macc_may_overflow(sizes: &mut [u32], width: u32) -> bool {
 /// The estimate per layer (index = model layer; the last entry is the top level: input capture,
 /// valid pipe).
 pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
+    let (total, per, _) = estimate_with_facts(dp, dev, &[]);
+    (total, per)
+}
+
+/// `estimate`, and what it knows of the bits of `nodes`.
+pub fn estimate_with_facts(
+    dp: &Datapath,
+    dev: &Device,
+    nodes: &[crate::hw::NodeId],
+) -> (Resources, Vec<Resources>, Vec<crate::hw::BitFacts>) {
     let n = dp.graph.node_count();
     let nl = dp.layers.len();
     let mut e = Est {
@@ -559,7 +569,18 @@ pub fn estimate(dp: &Datapath, dev: &Device) -> (Resources, Vec<Resources>) {
     for r in &per {
         total.add(r);
     }
-    (total, per)
+    let facts = nodes
+        .iter()
+        .map(|n| {
+            let f = e.facts[n.index()];
+            crate::hw::BitFacts {
+                lz: f.lz,
+                sig: f.sig,
+                hz: f.hz,
+            }
+        })
+        .collect();
+    (total, per, facts)
 }
 
 /// Whether adder `s` (read by one adder of width `w` through an unshifted term) is merged into
@@ -1185,7 +1206,15 @@ fn forward_facts(e: &mut Est) {
             ..dflt
         };
         let f = match e.op(i) {
-            Op::Input { .. } => dflt,
+            Op::Input { elem } => match e.dp.input_facts.get(*elem) {
+                Some(Some(f)) => Facts {
+                    konst: None,
+                    lz: f.lz,
+                    sig: f.sig,
+                    hz: f.hz,
+                },
+                _ => dflt,
+            },
             Op::Const { value } => kf(*value),
             Op::Phase { n, .. } => {
                 if *n <= 1 {

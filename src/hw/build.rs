@@ -62,6 +62,8 @@ struct Builder<'a> {
     avail: f64,
     /// The layer being built uses ternary adders in its trees.
     ternary: bool,
+    /// The layer being built: registers it adds are its own, whichever layer they read.
+    layer: Option<usize>,
 }
 
 /// Width and signedness of a node holding values in `iv`.
@@ -147,7 +149,7 @@ impl<'a> Builder<'a> {
             self.ivl(src),
             self.g[src].width,
             self.g[src].signed,
-            self.g[src].layer,
+            self.g[src].layer.max(self.layer),
         );
         self.add_w(Op::Reg { src, en }, iv, w, s, layer, cycle, label)
     }
@@ -223,20 +225,186 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
             "internal: plan does not match the network",
         ));
     }
-    let period = 1000.0 / clock_mhz;
-    let mut b = Builder {
-        g: DiGraph::new(),
-        memo: Default::default(),
-        rom_groups: 0,
-        iv: vec![],
-        dev,
-        avail: (period - dev.t_reg).max(0.2),
-        ternary: false,
-    };
+    let mut b = Builder::new(dev, clock_mhz);
     // prune: which values anybody needs, from the outputs back to the inputs
     let needed = needed_values(net);
-    // input capture: one register per used input, enabled by the accept (tap 0)
-    let used: Vec<bool> = needed[0].clone();
+    let cur = input_capture(&mut b, net, &needed[0]);
+    let mut built = Built::default();
+    let cur = build_layers(
+        &mut b,
+        net,
+        plan,
+        0..net.layers.len(),
+        cur,
+        1,
+        &needed,
+        &mut built,
+    )?;
+    let dp = datapath(net, b.g, cur, built, net.output_fmt(), &needed, clock_mhz);
+    // the IR's invariants (linear; about 2% of a compile, see `verify`)
+    super::verify::verify(&dp)
+        .map_err(|e| Error::new(ErrorKind::Hardware, format!("internal: {e}")))?;
+    Ok(dp)
+}
+
+/// The values entering a layer, as a build of the layers before it leaves them: the cycle the
+/// layer starts, and per element its interval, width, signedness and the cycle it is valid
+/// from (None: nobody reads it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Entry {
+    pub start: u32,
+    pub elems: Vec<Option<EntryValue>>,
+}
+
+/// One value entering a layer (`Entry`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EntryValue {
+    pub iv: (i128, i128),
+    pub width: u32,
+    pub signed: bool,
+    pub cycle: u32,
+    /// A constant (its interval's one value).
+    pub konst: bool,
+    /// What the estimate of the layers before knows of its bits.
+    pub facts: Option<BitFacts>,
+}
+
+/// A build of some layers of a network alone (`build_part`).
+pub struct Part {
+    /// The layers built; the others have empty plans and no nodes.
+    pub dp: Datapath,
+    /// What each layer built hands on to the next (index: layer − the range's start).
+    pub exits: Vec<Entry>,
+}
+
+/// Builds the layers `range` of `net` under `plan` alone, their input standing in for the layers
+/// before (`entry`: as they leave it; None for the network's inputs), their output the design's.
+/// What the scheduler prices an option of a layer with: the cost of the layers' hardware does
+/// not depend on how the layers around them are built, only on the values they read.
+pub fn build_part(
+    net: &Network,
+    plan: &Plan,
+    dev: &Device,
+    clock_mhz: f64,
+    range: std::ops::Range<usize>,
+    entry: Option<&Entry>,
+) -> Result<Part> {
+    let nl = net.layers.len();
+    if plan.layers.len() != nl || range.start >= range.end || range.end > nl {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            "internal: plan or range does not match the network",
+        ));
+    }
+    let mut b = Builder::new(dev, clock_mhz);
+    let needed = needed_values(net);
+    let (cur, start) = match entry {
+        None => (input_capture(&mut b, net, &needed[0]), 1),
+        Some(en) => {
+            let cur = en
+                .elems
+                .iter()
+                .enumerate()
+                .map(|(e, v)| match v {
+                    // a constant stands in as that constant
+                    Some(v) if needed[range.start].get(e) == Some(&true) && v.konst => b.add_w(
+                        Op::Const { value: v.iv.0 },
+                        v.iv,
+                        v.width,
+                        v.signed,
+                        None,
+                        v.cycle,
+                        format!("x{e}_const"),
+                    ),
+                    Some(v) if needed[range.start].get(e) == Some(&true) => {
+                        let i = b.add_w(
+                            Op::Input { elem: e },
+                            v.iv,
+                            v.width,
+                            v.signed,
+                            None,
+                            0,
+                            format!("x{e}"),
+                        );
+                        let c = v.cycle.max(1);
+                        b.reg(i, Some(vec![c - 1]), c, format!("x{e}_q"))
+                    }
+                    _ => b.konst(0, None, format!("x{e}_unused")),
+                })
+                .collect();
+            (cur, en.start)
+        }
+    };
+    let mut built = Built::default();
+    let end = range.end;
+    let cur = build_layers(&mut b, net, plan, range, cur, start, &needed, &mut built)?;
+    let exits = built
+        .plans
+        .iter()
+        .zip(&built.outputs)
+        .map(|(p, out)| Entry {
+            start: p.start_cycle + p.latency,
+            elems: out
+                .iter()
+                .zip(&needed[p.index + 1])
+                .map(|(&n, &live)| {
+                    live.then(|| EntryValue {
+                        iv: b.ivl(n),
+                        width: b.g[n].width,
+                        signed: b.g[n].signed,
+                        cycle: b.g[n].cycle,
+                        konst: matches!(b.g[n].op, Op::Const { .. }),
+                        facts: None,
+                    })
+                })
+                .collect(),
+        })
+        .collect();
+    let out_fmt = net.layers[end - 1].out_fmt;
+    let mut dp = datapath(net, b.g, cur, built, out_fmt, &needed, clock_mhz);
+    dp.n_in = entry.map_or(net.input.size, |e| e.elems.len());
+    if let Some(en) = entry {
+        dp.input_facts = en.elems.iter().map(|v| v.and_then(|v| v.facts)).collect();
+    }
+    dp.n_out = dp.outputs.len();
+    // the layers not built: empty plans, so the per-layer estimate keeps the model's indices
+    let mut layers: Vec<LayerPlan> = Vec::with_capacity(nl);
+    let mut it = std::mem::take(&mut dp.layers).into_iter().peekable();
+    for (k, l) in net.layers.iter().enumerate() {
+        match it.peek() {
+            Some(p) if p.index == k => layers.push(it.next().expect("peeked")),
+            _ => layers.push(LayerPlan::empty(l)),
+        }
+    }
+    dp.layers = layers;
+    Ok(Part { dp, exits })
+}
+
+/// The layer plans and output vectors of the layers built so far.
+#[derive(Default)]
+struct Built {
+    plans: Vec<LayerPlan>,
+    outputs: Vec<Vec<NodeId>>,
+}
+
+impl<'a> Builder<'a> {
+    fn new(dev: &'a Device, clock_mhz: f64) -> Self {
+        let period = 1000.0 / clock_mhz;
+        Builder {
+            g: DiGraph::new(),
+            memo: Default::default(),
+            rom_groups: 0,
+            iv: vec![],
+            dev,
+            avail: (period - dev.t_reg).max(0.2),
+            ternary: false,
+            layer: None,
+        }
+    }
+}
+
+/// Input capture: one register per used input, enabled by the accept (tap 0).
+fn input_capture(b: &mut Builder, net: &Network, used: &[bool]) -> Vec<NodeId> {
     let fmt = net.input.fmt;
     let mut cur: Vec<NodeId> = Vec::with_capacity(net.input.size);
     for (e, &read) in used.iter().enumerate().take(net.input.size) {
@@ -257,11 +425,63 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
             cur.push(b.konst(0, None, format!("in{e}_unused")));
         }
     }
-    let mut start = 1u32;
-    let mut plans = Vec::new();
-    let mut layer_outputs = Vec::new();
-    for (k, (l, choice)) in net.layers.iter().zip(&plan.layers).enumerate() {
+    cur
+}
+
+/// The datapath of what `b` built.
+fn datapath(
+    net: &Network,
+    graph: DiGraph<Node, ()>,
+    outputs: Vec<NodeId>,
+    built: Built,
+    out_fmt: Format,
+    needed: &[Vec<bool>],
+    clock_mhz: f64,
+) -> Datapath {
+    let latency = built.plans.last().map_or(1, |p| p.start_cycle + p.latency);
+    let ii = built
+        .plans
+        .iter()
+        .map(|p| p.reuse)
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    Datapath {
+        name: net.name.clone(),
+        graph,
+        in_fmt: net.input.fmt,
+        out_fmt,
+        n_in: net.input.size,
+        n_out: net.output_size(),
+        outputs,
+        layer_outputs: built.outputs,
+        layer_live: needed[1..].to_vec(),
+        latency,
+        ii,
+        layers: built.plans,
+        clock_mhz,
+        input_facts: Vec::new(),
+    }
+}
+
+/// Builds the layers `range` from their input `cur` (starting at cycle `start`) and returns
+/// the last one's output.
+#[allow(clippy::too_many_arguments)]
+fn build_layers(
+    b: &mut Builder,
+    net: &Network,
+    plan: &Plan,
+    range: std::ops::Range<usize>,
+    mut cur: Vec<NodeId>,
+    mut start: u32,
+    needed: &[Vec<bool>],
+    built: &mut Built,
+) -> Result<Vec<NodeId>> {
+    let first = range.start;
+    for k in range {
+        let (l, choice) = (&net.layers[k], &plan.layers[k]);
         let need = &needed[k + 1];
+        b.layer = Some(k);
         if let LayerChoice::Chain { dsps, ports, block } = *choice {
             if !matches!(
                 plan.layers.get(k + 1..k + 3),
@@ -272,18 +492,17 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
                     "internal: a DSP chain must be followed by its two layers",
                 ));
             }
-            for (out, lp) in
-                chain::dense_chain(&mut b, net, k, &cur, start, dsps, ports, block, &needed)?
+            for (out, lp) in chain::dense_chain(b, net, k, &cur, start, dsps, ports, block, needed)?
             {
                 start = lp.start_cycle + lp.latency;
-                plans.push(lp);
-                layer_outputs.push(out.clone());
+                built.plans.push(lp);
+                built.outputs.push(out.clone());
                 cur = out;
             }
             continue;
         }
         if *choice == LayerChoice::Chained {
-            if plans.len() > k {
+            if first + built.plans.len() > k {
                 continue;
             }
             return Err(Error::new(
@@ -294,15 +513,15 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
         let (out, lp) = match (&l.kind, choice) {
             (LayerKind::Dense(d), LayerChoice::Lut { ternary }) => {
                 b.ternary = *ternary && b.dev.ternary;
-                let r = dense_lut(&mut b, l, d, &cur, start, need);
+                let r = dense_lut(b, l, d, &cur, start, need);
                 b.ternary = false;
                 r?
             }
             (LayerKind::Dense(d), LayerChoice::Dsp { dsps }) => {
-                dense_dsp(&mut b, l, d, &cur, start, *dsps, need)?
+                dense_dsp(b, l, d, &cur, start, *dsps, need)?
             }
             (LayerKind::Act(_), LayerChoice::Act { lanes, block }) => {
-                act(&mut b, l, &cur, start, *lanes, *block, need)?
+                act(b, l, &cur, start, *lanes, *block, need)?
             }
             _ => {
                 return Err(Error::new(
@@ -312,31 +531,11 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
             }
         };
         start = lp.start_cycle + lp.latency;
-        plans.push(lp);
-        layer_outputs.push(out.clone());
+        built.plans.push(lp);
+        built.outputs.push(out.clone());
         cur = out;
     }
-    let latency = start;
-    let ii = plans.iter().map(|p| p.reuse).max().unwrap_or(1).max(1);
-    let dp = Datapath {
-        name: net.name.clone(),
-        graph: b.g,
-        in_fmt: net.input.fmt,
-        out_fmt: net.output_fmt(),
-        n_in: net.input.size,
-        n_out: net.output_size(),
-        outputs: cur,
-        layer_outputs,
-        layer_live: needed[1..].to_vec(),
-        latency,
-        ii,
-        layers: plans,
-        clock_mhz,
-    };
-    // the IR's invariants (linear; about 2% of a compile, see `verify`)
-    super::verify::verify(&dp)
-        .map_err(|e| Error::new(ErrorKind::Hardware, format!("internal: {e}")))?;
-    Ok(dp)
+    Ok(cur)
 }
 
 /// `needed[k][e]`: whether element e of layer k's input (k = layers: the network output) is read

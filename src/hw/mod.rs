@@ -213,6 +213,36 @@ pub struct LayerPlan {
     pub reason: String,
 }
 
+impl LayerPlan {
+    /// The plan of a layer that was not built (`build::build_part`): no hardware.
+    pub fn empty(l: &crate::model::Layer) -> Self {
+        LayerPlan {
+            index: l.index,
+            name: l.name.clone(),
+            kind: String::new(),
+            binding: Binding::Logic,
+            reuse: 1,
+            parallel: 0,
+            multipliers: 0,
+            adders: 0,
+            start_cycle: 0,
+            latency: 0,
+            stages: 0,
+            out_width: 0,
+            reason: String::new(),
+        }
+    }
+}
+
+/// What is known of a value's bits beyond its width: bits [0, lz) are zero, bits [sig, width)
+/// copies of bit sig − 1 (or zero when `hz`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BitFacts {
+    pub lz: u32,
+    pub sig: u32,
+    pub hz: bool,
+}
+
 #[derive(Debug, Clone)]
 pub struct Datapath {
     pub name: String,
@@ -232,6 +262,9 @@ pub struct Datapath {
     pub ii: u32,
     pub layers: Vec<LayerPlan>,
     pub clock_mhz: f64,
+    /// What is known of each input's bits (empty: nothing beyond its format; a partial build's
+    /// inputs stand in for the values of the layers before).
+    pub input_facts: Vec<Option<BitFacts>>,
 }
 
 impl Datapath {

@@ -353,6 +353,7 @@ mod tests {
             ii: 1,
             layers: vec![],
             clock_mhz: 100.0,
+            input_facts: vec![],
         };
         (dp, [i, r, a, y])
     }

@@ -3,11 +3,12 @@
 //! bound) while the whole design fits the budget.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::estimate::{Resources, estimate, pct};
+use crate::estimate::{Resources, estimate, estimate_with_facts, pct};
 use crate::hw::Datapath;
-use crate::hw::build::{LayerChoice, Plan, build};
+use crate::hw::build::{Entry, LayerChoice, Plan, build, build_part};
 use crate::model::{ActFunc, LayerKind, Network};
 use crate::target::Device;
+use std::sync::Mutex;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Objective {
@@ -112,6 +113,11 @@ struct Cand {
     latency: u32,
     reuse: u32,
     desc: String,
+    /// The top level's resources in its build (the input capture, for an option of the first
+    /// layer; the valid pipe not counted).
+    top: Resources,
+    /// What its layers hand on to the next.
+    exit: Entry,
 }
 
 pub struct Scheduled {
@@ -326,14 +332,53 @@ fn base_plan(net: &Network) -> Plan {
 /// Every layer's evaluated options (for one clock), to choose plans from under many budgets.
 pub struct Candidates {
     cands: Vec<Vec<Cand>>,
+    /// What each layer's options were priced from (None: the network's inputs).
+    entries: Vec<Option<Entry>>,
     top: Resources,
+    base: Plan,
 }
+
+impl Candidates {
+    /// The options of layer `k` as priced: the choice, the layers it builds, its resources and
+    /// cycles.
+    pub fn priced(&self, k: usize) -> Vec<(LayerChoice, usize, Resources, u32)> {
+        self.cands
+            .get(k)
+            .map(|v| {
+                v.iter()
+                    .map(|c| (c.choice, c.span, c.res, c.latency))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+}
+
+/// How many times `schedule` prices layers again from a chosen plan.
+const SETTLE_ROUNDS: usize = 3;
 
 /// Chooses the plan and builds its datapath.
 pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled> {
+    Ok(schedule_priced(net, dev, opts)?.1)
+}
+
+/// `schedule`, with the options as they were priced for the plan chosen.
+pub fn schedule_priced(
+    net: &Network,
+    dev: &Device,
+    opts: &Options,
+) -> Result<(Candidates, Scheduled)> {
     check_lower_bound(net, dev, opts)?;
-    let c = candidates(net, dev, opts)?;
-    choose(net, dev, opts, &c)
+    let mut c = candidates(net, dev, opts)?;
+    // price again from what the chosen plan's layers hand on, until the plan reads what its
+    // options were priced from (a few rounds at most)
+    for _ in 0..SETTLE_ROUNDS {
+        let s = choose(net, dev, opts, &c)?;
+        if !c.settle(net, dev, opts, &s.plan)? {
+            return Ok((c, s));
+        }
+    }
+    let s = choose(net, dev, opts, &c)?;
+    Ok((c, s))
 }
 
 /// The fewest LUTs dense layer `k` can take under `budget`: as shift-add logic, a quarter of one
@@ -410,19 +455,22 @@ pub fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<
 }
 
 /// Evaluates every option of every layer once (the LUT option only where `opts.budget` could
-/// hold it).
+/// hold it). Each option is built alone (`build_part`): the layers it builds from the values
+/// the layers before hand on, and no other layer, so pricing grows with the model's size, not
+/// with its size times its options. A layer's options read what the first option of the layer
+/// before hands on; `settle` prices them again from what a chosen plan hands on.
 pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candidates> {
     let period = 1000.0 / opts.clock_mhz;
     let nl = net.layers.len();
     // every option of every layer, then the DSP chains (dense, table activation, dense on one
-    // DSP pool), each evaluated once with the other layers at the base plan
-    let mut jobs: Vec<Job> = Vec::new();
-    for k in 0..nl {
+    // DSP pool)
+    let mut jobs: Vec<Vec<Job>> = (0..nl).map(|_| Vec::new()).collect();
+    for (k, js) in jobs.iter_mut().enumerate() {
         for choice in choices(net, k, dev, period, &opts.budget) {
-            jobs.push(Job { k, choice, span: 1 });
+            js.push(Job { k, choice, span: 1 });
         }
     }
-    for k in 0..nl {
+    for (k, js) in jobs.iter_mut().enumerate() {
         if !crate::hw::build::chainable(net, k)
             || !dsp_ok(net, k, dev, period)
             || !dsp_ok(net, k + 2, dev, period)
@@ -430,21 +478,112 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             continue;
         }
         for choice in chain_choices(net, k, dev, period) {
-            jobs.push(Job { k, choice, span: 3 });
+            js.push(Job { k, choice, span: 3 });
         }
     }
-    let base = base_plan(net);
-    let priced = price_all(net, dev, opts.clock_mhz, &base, &jobs);
-    let mut cands: Vec<Vec<Cand>> = vec![Vec::new(); nl];
-    let mut top = Resources::default();
-    for (job, r) in jobs.iter().zip(priced) {
-        let (cand, t) = r?;
-        if job.span == 1 {
-            top = t;
+    let total = jobs.iter().map(Vec::len).sum::<usize>() as u64;
+    let progress = Mutex::new(crate::progress::Progress::new("pricing", total));
+    let mut c = Candidates {
+        cands: vec![Vec::new(); nl],
+        entries: vec![None; nl],
+        top: Resources::default(),
+        base: base_plan(net),
+    };
+    // layer by layer: a layer's options read what its first option hands on
+    let mut entry: Option<Entry> = None;
+    for (k, js) in jobs.iter().enumerate() {
+        c.price_layer(net, dev, opts.clock_mhz, js, entry, &progress)?;
+        if k == 0 {
+            c.top = c.cands[0]
+                .iter()
+                .find(|o| o.span == 1)
+                .map_or(c.top, |o| o.top);
         }
-        cands[job.k].push(cand);
+        entry = c.cands[k]
+            .iter()
+            .find(|o| o.span == 1)
+            .map(|o| o.exit.clone());
+        if entry.is_none() {
+            return Err(Error::new(
+                ErrorKind::Hardware,
+                format!("internal: {} has no binding", net.layers[k].label()),
+            ));
+        }
     }
-    Ok(Candidates { cands, top })
+    Ok(c)
+}
+
+impl Candidates {
+    /// Prices `jobs` (the options of one layer) from `entry` and keeps them as the layer's.
+    fn price_layer(
+        &mut self,
+        net: &Network,
+        dev: &Device,
+        clock_mhz: f64,
+        jobs: &[Job],
+        entry: Option<Entry>,
+        progress: &Mutex<crate::progress::Progress>,
+    ) -> Result<()> {
+        let Some(k) = jobs.first().map(|j| j.k) else {
+            return Ok(());
+        };
+        let priced = price_all(
+            net,
+            dev,
+            clock_mhz,
+            &self.base,
+            jobs,
+            entry.as_ref(),
+            progress,
+        );
+        self.cands[k] = priced.into_iter().collect::<Result<Vec<Cand>>>()?;
+        self.entries[k] = entry;
+        Ok(())
+    }
+
+    /// Prices again, along `plan`, every layer whose input differs from what the plan's layers
+    /// before it hand on (a DSP layer hands on its results over several cycles, a LUT layer
+    /// all at once). Returns whether any layer was priced again.
+    pub fn settle(
+        &mut self,
+        net: &Network,
+        dev: &Device,
+        opts: &Options,
+        plan: &Plan,
+    ) -> Result<bool> {
+        let total = self.cands.iter().map(Vec::len).sum::<usize>() as u64;
+        let progress = Mutex::new(crate::progress::Progress::new("pricing", total));
+        let mut entry: Option<Entry> = None;
+        let mut changed = false;
+        let mut k = 0;
+        while k < plan.layers.len() {
+            if self.entries[k] != entry {
+                let jobs: Vec<Job> = self.cands[k]
+                    .iter()
+                    .map(|o| Job {
+                        k,
+                        choice: o.choice,
+                        span: o.span,
+                    })
+                    .collect();
+                self.price_layer(net, dev, opts.clock_mhz, &jobs, entry, &progress)?;
+                changed = true;
+            }
+            let Some(o) = self.cands[k].iter().find(|o| o.choice == plan.layers[k]) else {
+                return Err(Error::new(
+                    ErrorKind::Hardware,
+                    format!(
+                        "internal: {} has no option {:?}",
+                        net.layers[k].label(),
+                        plan.layers[k]
+                    ),
+                ));
+            };
+            entry = Some(o.exit.clone());
+            k += o.span;
+        }
+        Ok(changed)
+    }
 }
 
 /// One option to price: `choice` for layer `k`, building `span` layers.
@@ -454,10 +593,7 @@ struct Job {
     span: usize,
 }
 
-/// A priced option and the top level's resources.
-type Priced = Result<(Cand, Resources)>;
-
-/// Prices every job, on as many threads as the machine has cores (each build is independent;
+/// Prices `jobs`, on as many threads as the machine has cores (each build is independent;
 /// the results come back in the jobs' order, so the outcome does not depend on the threads).
 fn price_all(
     net: &Network,
@@ -465,11 +601,11 @@ fn price_all(
     clock_mhz: f64,
     base: &Plan,
     jobs: &[Job],
-) -> Vec<Priced> {
-    use std::sync::Mutex;
+    entry: Option<&Entry>,
+    progress: &Mutex<crate::progress::Progress>,
+) -> Vec<Result<Cand>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
-    let progress = Mutex::new(crate::progress::Progress::new("pricing", jobs.len() as u64));
-    let results: Vec<Mutex<Option<Priced>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let results: Vec<Mutex<Option<Result<Cand>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -479,7 +615,7 @@ fn price_all(
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
             let Some(job) = jobs.get(i) else { break };
-            let r = price(net, dev, clock_mhz, base, job);
+            let r = price(net, dev, clock_mhz, base, job, entry);
             *results[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
             let what = if job.span > 1 { " (DSP chain)" } else { "" };
             progress
@@ -504,29 +640,55 @@ fn price_all(
         .collect()
 }
 
-/// Builds the datapath of `job` (the other layers at `base`) and returns the option's figures
-/// and the top level's resources.
-fn price(net: &Network, dev: &Device, clock_mhz: f64, base: &Plan, job: &Job) -> Priced {
+/// Builds the layers of `job` alone, from `entry`, and returns the option's figures. A layer
+/// after them that may read only some bits of their results (an activation, a dense layer with
+/// an explicit accumulator) is built too, as in `base` and not counted: which bits it reads
+/// decides what they must compute.
+fn price(
+    net: &Network,
+    dev: &Device,
+    clock_mhz: f64,
+    base: &Plan,
+    job: &Job,
+    entry: Option<&Entry>,
+) -> Result<Cand> {
     let (k, c) = (job.k, job.choice);
     let mut p = base.clone();
     p.layers[k] = c;
     for l in &mut p.layers[k + 1..k + job.span] {
         *l = LayerChoice::Chained;
     }
-    let dp = build(net, &p, dev, clock_mhz)?;
-    let (_, per) = estimate(&dp, dev);
-    let (res, latency) = span_figures(&dp, &per, k, job.span);
-    Ok((
-        Cand {
-            choice: c,
-            span: job.span,
-            res,
-            latency,
-            reuse: dp.layers[k].reuse,
-            desc: describe(&c, &dp, k),
-        },
-        per[net.layers.len()],
-    ))
+    let mut end = k + job.span;
+    let reads_part = |l: &crate::model::Layer| match &l.kind {
+        LayerKind::Act(_) => true,
+        LayerKind::Dense(d) => !d.acc_auto,
+    };
+    if net.layers.get(end).is_some_and(reads_part) {
+        end += 1;
+    }
+    let part = build_part(net, &p, dev, clock_mhz, k..end, entry)?;
+    let dp = &part.dp;
+    let (_, per, facts) = estimate_with_facts(dp, dev, &dp.layer_outputs[job.span - 1]);
+    let (res, latency) = span_figures(dp, &per, k, job.span);
+    let mut top = per[net.layers.len()];
+    top.ff = top.ff.saturating_sub(dp.vp_len() as u64 + 1);
+    // what the job's own layers hand on (not the activation after them)
+    let mut exit = part.exits[job.span - 1].clone();
+    for (v, f) in exit.elems.iter_mut().zip(facts) {
+        if let Some(v) = v {
+            v.facts = Some(f);
+        }
+    }
+    Ok(Cand {
+        choice: c,
+        span: job.span,
+        res,
+        latency,
+        reuse: dp.layers[k].reuse,
+        desc: describe(&c, dp, k),
+        top,
+        exit,
+    })
 }
 
 /// The best plan among `c` under `opts` (budget, objective, latency bound), built.
@@ -738,6 +900,9 @@ fn search(
     smallest: &mut Option<(f64, Resources, Vec<Pick>)>,
 ) {
     if k == c.len() {
+        // the valid pipe: about a flip-flop per cycle of latency
+        let mut acc = acc;
+        acc.ff += lat as u64;
         let a = area_score(&acc);
         let in_time = lat_bound.is_none_or(|b| lat <= b);
         // the smallest design that meets the latency bound (what `--objective area` would
