@@ -1669,7 +1669,8 @@ fn table_port(
     } else {
         RomStyle::Distributed
     };
-    b.add_w(
+    // (each port reads its own address: nothing to share, and not worth hashing the table)
+    b.add_unique(
         Op::Rom {
             addr,
             data: data.to_vec(),

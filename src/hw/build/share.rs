@@ -284,10 +284,13 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
     steps
 }
 
-/// Searches already done in this process, by their terms: the scheduler builds a layer's LUT
-/// option many times with the other layers varied, and the search only depends on the terms.
-type ShareMemo =
-    std::collections::HashMap<(Vec<Vec<ATerm>>, Vec<bool>), std::sync::Arc<Vec<ShareStep>>>;
+/// Searches done in this process, by their terms: a layer's LUT option is built several times
+/// (both adder styles, priced again, the chosen design), and the search only depends on the
+/// terms.
+type ShareMemo = std::collections::HashMap<
+    (Vec<Vec<ATerm>>, Vec<bool>),
+    std::sync::Arc<std::sync::OnceLock<std::sync::Arc<Vec<ShareStep>>>>,
+>;
 static SHARE_MEMO: std::sync::LazyLock<std::sync::Mutex<ShareMemo>> =
     std::sync::LazyLock::new(Default::default);
 
@@ -322,17 +325,16 @@ pub(super) fn share_pairs(
         .map(|&n| matches!(b.g[n].op, Op::Const { .. }))
         .collect();
     let key = (abs, fixed);
-    let memo = SHARE_MEMO.lock().ok().and_then(|m| m.get(&key).cloned());
-    let steps = match memo {
-        Some(s) => s,
-        None => {
-            let s = std::sync::Arc::new(share_search(&key.0, &key.1));
-            if let Ok(mut m) = SHARE_MEMO.lock() {
-                m.insert(key, s.clone());
-            }
-            s
-        }
-    };
+    // one search per matrix: a thread asking for a matrix another is searching waits for it
+    let cell = SHARE_MEMO
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .entry(key.clone())
+        .or_default()
+        .clone();
+    let steps = cell
+        .get_or_init(|| std::sync::Arc::new(share_search(&key.0, &key.1)))
+        .clone();
     let mut live: Vec<Vec<Option<(Term, f64)>>> = units
         .iter_mut()
         .map(|u| match u {
