@@ -291,7 +291,9 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
     let mut v = Vec::new();
     for &dsps in &counts {
         for ports in [1usize, 2, 4, 8, 16] {
-            if ports > la.n_in.max(1) {
+            // (more ports than DSPs, or than the activation has elements, have nothing to do:
+            // each DSP finishes at most one result a cycle)
+            if ports > la.n_in.max(1) || ports > dsps {
                 break;
             }
             if ports <= 2 {
