@@ -494,6 +494,11 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
     // layer by layer: a layer's options read what its first option hands on
     let mut entry: Option<Entry> = None;
     for (k, js) in jobs.iter().enumerate() {
+        if js.is_empty() {
+            // no binding of this layer fits the budget or the clock
+            let lat_bound = opts.max_latency_ns.map(|ns| (ns / period).floor() as u32);
+            return Err(no_fit(net, dev, opts, lat_bound, None));
+        }
         c.price_layer(net, dev, opts.clock_mhz, js, entry, &progress)?;
         if k == 0 {
             c.top = c.cands[0]
