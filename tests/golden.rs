@@ -86,6 +86,11 @@ const CASES: &[Case] = &[
         how: How::Plan("dsp3,act4,dsp1"),
     },
     Case {
+        name: "sparse_4_8_2-plan-ring3-act4-dsp1",
+        model: "models/small/sparse_4_8_2.json",
+        how: How::Plan("ring3,act4,dsp1"),
+    },
+    Case {
         name: "tiny_sigmoid_exact-plan-dsp1-act1",
         model: "models/small/tiny_sigmoid_exact.json",
         how: How::Plan("dsp1,act1"),
@@ -142,8 +147,16 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                 LayerChoice::Lut { ternary: true }
             } else if c == "chained" {
                 LayerChoice::Chained
+            } else if let Some(n) = c.strip_prefix("ring") {
+                LayerChoice::Dsp {
+                    dsps: num(n),
+                    ring: true,
+                }
             } else if let Some(n) = c.strip_prefix("dsp") {
-                LayerChoice::Dsp { dsps: num(n) }
+                LayerChoice::Dsp {
+                    dsps: num(n),
+                    ring: false,
+                }
             } else if let Some(n) = c.strip_prefix("act") {
                 let block = n.ends_with('b');
                 LayerChoice::Act {

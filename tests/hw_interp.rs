@@ -26,7 +26,10 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
             .iter()
             .map(|l| match &l.kind {
                 LayerKind::Dense(_) => match dsp {
-                    Some(p) => LayerChoice::Dsp { dsps: p },
+                    Some(p) => LayerChoice::Dsp {
+                        dsps: p,
+                        ring: false,
+                    },
                     // both adder-tree kinds: ternary on every other layer
                     None => LayerChoice::Lut {
                         ternary: l.index % 2 == 0,
@@ -39,6 +42,16 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
             })
             .collect(),
     }
+}
+
+/// `p` with every DSP layer's inputs on a ring, however sparse its matrix.
+fn ring(mut p: Plan) -> Plan {
+    for c in &mut p.layers {
+        if let LayerChoice::Dsp { ring, .. } = c {
+            *ring = true;
+        }
+    }
+    p
 }
 
 /// Small deterministic generator (xorshift) so the test needs no extra crate.
@@ -117,6 +130,9 @@ fn small_models_all_bindings() {
         ] {
             check(&net, &plan(&net, dsp, lanes), 300, 7);
         }
+        for dsp in [3, 5] {
+            check(&net, &ring(plan(&net, Some(dsp), Some(2))), 300, 7);
+        }
     }
 }
 
@@ -127,6 +143,16 @@ fn paper_models_lut_and_dsp() {
         check(&net, &plan(&net, None, None), 200, 3);
         check(&net, &plan(&net, Some(64), Some(4)), 100, 5);
         check(&net, &plan(&net, Some(8), Some(1)), 30, 9);
+        let p = ring(plan(&net, Some(12), Some(4)));
+        let dev = target::find("zynq7020").unwrap();
+        let dp = build(&net, &p, dev, 200.0).unwrap();
+        let rings = dp
+            .graph
+            .node_weights()
+            .filter(|n| n.label.contains("_ring"))
+            .count();
+        assert!(rings > 0, "{m}: no DSP layer on a ring");
+        check(&net, &p, 60, 11);
     }
 }
 

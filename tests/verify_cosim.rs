@@ -35,7 +35,10 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
             .iter()
             .map(|l| match &l.kind {
                 LayerKind::Dense(_) => match dsp {
-                    Some(p) => LayerChoice::Dsp { dsps: p },
+                    Some(p) => LayerChoice::Dsp {
+                        dsps: p,
+                        ring: false,
+                    },
                     // both adder-tree kinds: ternary on every other layer
                     None => LayerChoice::Lut {
                         ternary: l.index % 2 == 0,
@@ -48,6 +51,16 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
             })
             .collect(),
     }
+}
+
+/// `p` with every DSP layer's inputs on a ring, however sparse its matrix.
+fn ring(mut p: Plan) -> Plan {
+    for c in &mut p.layers {
+        if let LayerChoice::Dsp { ring, .. } = c {
+            *ring = true;
+        }
+    }
+    p
 }
 
 fn datapath(net: &Network, p: &Plan) -> Datapath {
@@ -152,6 +165,39 @@ fn small_all(sim: Simulator, plans: &[(&str, Option<usize>, Option<usize>)]) {
 #[test]
 fn small_models_verilator() {
     small_all(Simulator::Verilator, &PLANS);
+}
+
+/// DSP layers with their inputs on a ring, however sparse the matrix (the small models on 3
+/// DSPs, the paper models on 12), through Verilator.
+#[test]
+fn sparse_rings_verilator() {
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    let mut cases: Vec<(String, Plan)> = Vec::new();
+    for m in SMALL {
+        let net = load(&format!("models/small/{m}.json"));
+        cases.push((m.to_string(), ring(plan(&net, Some(3), Some(2)))));
+    }
+    for m in ["cartpole", "f1tenth"] {
+        let net = load(&format!("models/{m}.json"));
+        cases.push((m.to_string(), ring(plan(&net, Some(12), Some(4)))));
+    }
+    for (m, p) in cases {
+        let path = if m == "cartpole" || m == "f1tenth" {
+            format!("models/{m}.json")
+        } else {
+            format!("models/small/{m}.json")
+        };
+        let net = load(&path);
+        let dp = datapath(&net, &p);
+        run_ok(
+            &net,
+            &dp,
+            &opts(1500, Simulator::Verilator),
+            &format!("{m} ring"),
+        );
+    }
 }
 
 // Icarus is about a hundred times slower per cycle: one test per plan, so they run in parallel

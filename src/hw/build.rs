@@ -27,7 +27,10 @@ pub enum LayerChoice {
     /// `ternary`, the trees add three operands per adder where the target allows.
     Lut { ternary: bool },
     /// Dense layer on `dsps` time-shared DSP multiply-accumulate units.
-    Dsp { dsps: usize },
+    /// Time-shared DSP MACs; `ring`: their inputs from a rotating ring of registers even when
+    /// the matrix is sparse (every unit then goes over all inputs, zero weights included,
+    /// instead of a multiplexer per DSP picking its inputs).
+    Dsp { dsps: usize, ring: bool },
     /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
     Act { lanes: usize, block: bool },
     /// This dense layer, the table activation after it and the dense layer after that on one
@@ -517,8 +520,8 @@ fn build_layers(
                 b.ternary = false;
                 r?
             }
-            (LayerKind::Dense(d), LayerChoice::Dsp { dsps }) => {
-                dense_dsp(b, l, d, &cur, start, *dsps, need)?
+            (LayerKind::Dense(d), LayerChoice::Dsp { dsps, ring }) => {
+                dense_dsp(b, l, d, &cur, start, *dsps, *ring, need)?
             }
             (LayerKind::Act(_), LayerChoice::Act { lanes, block }) => {
                 act(b, l, &cur, start, *lanes, *block, need)?
@@ -1054,8 +1057,8 @@ struct DspProgram {
 }
 
 /// The DSP program of dense layer `d` on at most `dsps` DSPs (units with `need[j]` only).
-/// `ring_ok`: the inputs may be held in a ring (none is a constant stand-in).
-fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, ring_ok: bool) -> DspPlan {
+/// `sparse_ring`: the inputs are on a ring (three DSPs or more) however many weights are zero.
+fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, sparse_ring: bool) -> DspPlan {
     let units = d.units();
     // the work: every unit's non-zero products. The DSPs get equal shares (R = ⌈ops / DSPs⌉);
     // a unit that does not fit the rest of a DSP's share continues on the next one, and its
@@ -1071,7 +1074,7 @@ fn dsp_plan(d: &Dense, need: &[bool], dsps: usize, ring_ok: bool) -> DspPlan {
     // instead of one multiplexer per DSP: every unit goes over all inputs in order (zero weights
     // included), so the DSP that starts at input i reads ring position i at every phase
     let n_in = d.w.len();
-    let ring = p >= 3 && n_in >= 2 && ring_ok && nz_ops * 10 >= 9 * order.len() * n_in;
+    let ring = p >= 3 && n_in >= 2 && (sparse_ring || nz_ops * 10 >= 9 * order.len() * n_in);
     if ring {
         for &j in &order {
             ops[j] = (0..n_in).map(|i| (i, d.w[i][j])).collect();
@@ -1179,6 +1182,24 @@ fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> V
     });
     let rw = signed_width(riv.0, riv.1);
     // load at the layer's first cycle, rotate by one position at every other edge
+    // a constant input (a stand-in for one nobody reads, or a unit without weights) enters the
+    // ring as a constant of its own: the ring reads it
+    let x: Vec<NodeId> = x
+        .iter()
+        .enumerate()
+        .map(|(e, &v)| match b.g[v].op {
+            Op::Const { value } => b.add_unique(
+                Op::Const { value },
+                (value, value),
+                b.g[v].width,
+                b.g[v].signed,
+                Some(li),
+                0,
+                format!("{name}_ring{e}_k"),
+            ),
+            _ => v,
+        })
+        .collect();
     let muxes: Vec<NodeId> = (0..n_in)
         .map(|e| {
             b.add_unique(
@@ -1228,20 +1249,20 @@ fn dense_dsp(
     x: &[NodeId],
     o: u32,
     dsps: usize,
+    ring: bool,
     need: &[bool],
 ) -> Result<(Vec<NodeId>, LayerPlan)> {
     let ua = unit_arith(l, d);
     let li = l.index;
     let pf = l.in_fmt.frac() + d.w_fmt.frac();
     let units = d.units();
-    let ring_ok = x.iter().all(|&v| !matches!(b.g[v].op, Op::Const { .. }));
     let DspPlan {
         ops,
         ring,
         dsps: programs,
         segs_of,
         r,
-    } = dsp_plan(d, need, dsps, ring_ok);
+    } = dsp_plan(d, need, dsps, ring);
     let ring_regs = if ring {
         input_ring(b, x, o, li, &l.name)
     } else {
@@ -1973,10 +1994,13 @@ mod tests {
             let d = dense(random_matrix(&mut r, n_in, units, zeros));
             let need: Vec<bool> = (0..units).map(|j| case % 4 != 0 || j % 3 != 1).collect();
             let dsps = 1 + r.next(8) as usize;
-            for ring_ok in [false, true] {
-                let plan = dsp_plan(&d, &need, dsps, ring_ok);
+            for sparse_ring in [false, true] {
+                let plan = dsp_plan(&d, &need, dsps, sparse_ring);
                 check_dsp_plan(&d, &need, dsps, &plan);
-                assert!(ring_ok || !plan.ring);
+                // asked for, on three DSPs or more: every DSP follows the rotation
+                if sparse_ring && plan.ring {
+                    assert!(plan.dsps.iter().all(|p| p.ring_pos.is_some()));
+                }
             }
         }
     }
@@ -2010,12 +2034,22 @@ mod tests {
             vec![7, 8, 9],
             vec![1, 1, 1],
         ]);
+        let plan = dsp_plan(&d, &[true; 3], 3, false);
+        assert!(plan.ring);
+        assert!(plan.dsps.iter().all(|p| p.ring_pos.is_some()));
+        check_dsp_plan(&d, &[true; 3], 3, &plan);
+        // a sparse matrix: a ring only when asked for, every product (zeros too) once
+        let d = dense(vec![
+            vec![1, 0, 0],
+            vec![0, 5, 0],
+            vec![0, 0, 9],
+            vec![1, 0, 0],
+        ]);
+        assert!(!dsp_plan(&d, &[true; 3], 3, false).ring);
         let plan = dsp_plan(&d, &[true; 3], 3, true);
         assert!(plan.ring);
         assert!(plan.dsps.iter().all(|p| p.ring_pos.is_some()));
         check_dsp_plan(&d, &[true; 3], 3, &plan);
-        // constant inputs: no ring
-        assert!(!dsp_plan(&d, &[true; 3], 3, false).ring);
         // a unit without weights and an unneeded one take no DSP time; the two products left
         // go on two DSPs (at most one DSP per product)
         let d = dense(vec![vec![1, 0, 3], vec![4, 0, 6]]);

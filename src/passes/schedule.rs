@@ -135,7 +135,11 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
     match c {
         LayerChoice::Lut { ternary: false } => "LUT shift-add".into(),
         LayerChoice::Lut { ternary: true } => "LUT shift-add, ternary adders".into(),
-        LayerChoice::Dsp { .. } => format!("{} DSP MAC(s), R={reuse}", lp.parallel),
+        LayerChoice::Dsp { ring: false, .. } => format!("{} DSP MAC(s), R={reuse}", lp.parallel),
+        LayerChoice::Dsp { ring: true, .. } => format!(
+            "{} DSP MAC(s), inputs on a ring (zero weights too), R={reuse}",
+            lp.parallel
+        ),
         LayerChoice::Act { block, .. } => format!(
             "{} lane(s), {} ROM, R={reuse}",
             lp.parallel,
@@ -202,18 +206,35 @@ fn choices(
                 // most one per product and no more than the device has
                 let nz = d.w.iter().flatten().filter(|w| **w != 0).count();
                 let most = (4 * working).min(nz).min(dev.dsp as usize).max(1);
+                let mut counts = Vec::new();
                 let mut p = most;
                 loop {
                     if p > 32 {
-                        v.push(LayerChoice::Dsp { dsps: p });
+                        counts.push(p);
                     }
                     if p == 1 {
                         break;
                     }
                     p = ((p as f64 / 1.1).floor() as usize).min(p - 1).max(1);
                 }
-                for p in (1..=most.min(32)).rev() {
-                    v.push(LayerChoice::Dsp { dsps: p });
+                counts.extend((1..=most.min(32)).rev());
+                for &p in &counts {
+                    v.push(LayerChoice::Dsp {
+                        dsps: p,
+                        ring: false,
+                    });
+                }
+                // a sparse matrix's inputs on a ring (zero weights take phases, but no DSP needs
+                // a multiplexer over the inputs: what lets many DSPs fit a LUT budget); a
+                // nearly dense one (90%) is on a ring anyway
+                let n_in = d.w.len();
+                if n_in >= 8 && nz * 10 < 9 * working * n_in {
+                    for &p in counts.iter().filter(|&&p| p >= 3) {
+                        v.push(LayerChoice::Dsp {
+                            dsps: p,
+                            ring: true,
+                        });
+                    }
                 }
             }
         }

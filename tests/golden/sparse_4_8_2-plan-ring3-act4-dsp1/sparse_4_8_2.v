@@ -1,0 +1,193 @@
+// golden case sparse_4_8_2-plan-ring3-act4-dsp1
+// Model sparse_4_8_2 (hash a904d26cdd9eb6a2), target xc7z020clg400-1, scheduled for 200 MHz.
+// LATENCY = 20 cycles, II = 7 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
+// in_data: 4 x Q4.2 (4 bits each, element 0 in the least significant bits).
+// out_data: 2 x Q8.4 (8 bits each, element 0 in the least significant bits).
+`timescale 1ns / 1ps
+`default_nettype none
+module sparse_4_8_2 (
+    input  wire                  clk,
+    input  wire                  rst,
+    input  wire                  in_valid,
+    output wire                  in_ready,
+    input  wire [15:0] in_data,
+    output reg                   out_valid,
+    output wire [15:0] out_data
+);
+    // ---- valid pipe: tap k is high k cycles after a vector was taken ----
+    wire n_accept = in_valid & in_ready;
+    reg [19:1] n_vp;
+    always @(posedge clk) begin
+        if (rst) n_vp <= 19'd0;
+        else n_vp <= {n_vp[18:1], n_accept};
+    end
+    assign in_ready = ~rst & ~(|n_vp[6:1]);
+    always @(posedge clk) begin
+        if (rst) out_valid <= 1'b0;
+        else out_valid <= n_vp[19];
+    end
+
+    // ---- datapath ----
+    wire signed [3:0] n0_in0 = in_data[3:0];
+    reg signed [3:0] n1_in0_q;
+    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    wire signed [3:0] n2_in1 = in_data[7:4];
+    reg signed [3:0] n3_in1_q;
+    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    wire signed [0:0] n4_in2_unused = $signed(1'h0);
+    wire signed [3:0] n5_in3 = in_data[15:12];
+    reg signed [3:0] n6_in3_q;
+    always @(posedge clk) if (n_accept) n6_in3_q <= n5_in3;
+    wire signed [0:0] n7_fc1_ring2_k = $signed(1'h0);
+    wire signed [3:0] n8_fc1_ring0_m = ({4{n_vp[1]}} & n1_in0_q) | ({4{~n_vp[1]}} & n13_fc1_ring1);
+    wire signed [3:0] n9_fc1_ring1_m = ({4{n_vp[1]}} & n3_in1_q) | ({4{~n_vp[1]}} & n14_fc1_ring2);
+    wire signed [3:0] n10_fc1_ring2_m = ({4{n_vp[1]}} & $signed({{3{n7_fc1_ring2_k[0]}}, n7_fc1_ring2_k})) | ({4{~n_vp[1]}} & n15_fc1_ring3);
+    wire signed [3:0] n11_fc1_ring3_m = ({4{n_vp[1]}} & n6_in3_q) | ({4{~n_vp[1]}} & n12_fc1_ring0);
+    reg signed [3:0] n12_fc1_ring0;
+    always @(posedge clk) n12_fc1_ring0 <= n8_fc1_ring0_m;
+    reg signed [3:0] n13_fc1_ring1;
+    always @(posedge clk) n13_fc1_ring1 <= n9_fc1_ring1_m;
+    reg signed [3:0] n14_fc1_ring2;
+    always @(posedge clk) n14_fc1_ring2 <= n10_fc1_ring2_m;
+    reg signed [3:0] n15_fc1_ring3;
+    always @(posedge clk) n15_fc1_ring3 <= n11_fc1_ring3_m;
+    wire [2:0] n16_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7]), (n_vp[3] | n_vp[4] | n_vp[7]), (n_vp[2] | n_vp[4] | n_vp[6])};
+    wire signed [4:0] n17_fc1_d0_wr;
+    sparse_4_8_2_rom0 u_n17_fc1_d0_wr (.clk(clk), .en(1'b1), .addr(n16_fc1_phase), .q(n17_fc1_d0_wr));
+    wire signed [6:0] n18_fc1_d0_m = $signed({{3{n12_fc1_ring0[3]}}, n12_fc1_ring0}) * $signed({{2{n17_fc1_d0_wr[4]}}, n17_fc1_d0_wr});
+    wire signed [3:0] n19_fc1_d0_b2 = $signed(4'h4);
+    wire signed [7:0] n20_fc1_d0_fb = ({8{n_vp[2]}} & $signed({{7{n4_in2_unused[0]}}, n4_in2_unused})) | ({8{n_vp[6]}} & $signed({{4{n19_fc1_d0_b2[3]}}, n19_fc1_d0_b2})) | ({8{~(n_vp[2] | n_vp[6])}} & n22_fc1_d0_acc);
+    wire signed [7:0] n21_fc1_d0_s = $signed({{1{n18_fc1_d0_m[6]}}, n18_fc1_d0_m}) + n20_fc1_d0_fb;
+    reg signed [7:0] n22_fc1_d0_acc;
+    always @(posedge clk) n22_fc1_d0_acc <= n21_fc1_d0_s;
+    wire signed [7:0] n23_fc1_d0_r_q = n22_fc1_d0_acc;
+    wire signed [8:0] n23_fc1_d0_r = $signed({{1{n23_fc1_d0_r_q[7]}}, n23_fc1_d0_r_q});
+    reg signed [8:0] n24_fc1_u0_st;
+    always @(posedge clk) if (n_vp[6]) n24_fc1_u0_st <= n23_fc1_d0_r;
+    reg signed [8:0] n25_fc1_y0;
+    always @(posedge clk) if (n_vp[9]) n25_fc1_y0 <= n24_fc1_u0_st;
+    wire signed [5:0] n26_fc1_d1_wr;
+    sparse_4_8_2_rom1 u_n26_fc1_d1_wr (.clk(clk), .en(1'b1), .addr(n16_fc1_phase), .q(n26_fc1_d1_wr));
+    wire signed [7:0] n27_fc1_d1_m = $signed({{4{n15_fc1_ring3[3]}}, n15_fc1_ring3}) * $signed({{2{n26_fc1_d1_wr[5]}}, n26_fc1_d1_wr});
+    wire signed [2:0] n28_fc1_d1_b7 = $signed(3'h4);
+    wire signed [3:0] n29_fc1_d1_b1 = $signed(4'h8);
+    wire signed [8:0] n30_fc1_d1_fb = ({9{n_vp[2]}} & $signed({{8{n4_in2_unused[0]}}, n4_in2_unused})) | ({9{n_vp[3]}} & $signed({{6{n28_fc1_d1_b7[2]}}, n28_fc1_d1_b7})) | ({9{n_vp[7]}} & $signed({{5{n29_fc1_d1_b1[3]}}, n29_fc1_d1_b1})) | ({9{~(n_vp[2] | n_vp[3] | n_vp[7])}} & n32_fc1_d1_acc);
+    wire signed [8:0] n31_fc1_d1_s = $signed({{1{n27_fc1_d1_m[7]}}, n27_fc1_d1_m}) + n30_fc1_d1_fb;
+    reg signed [8:0] n32_fc1_d1_acc;
+    always @(posedge clk) n32_fc1_d1_acc <= n31_fc1_d1_s;
+    wire signed [8:0] n33_fc1_d1_r_q = n32_fc1_d1_acc;
+    wire signed [8:0] n33_fc1_d1_r = n33_fc1_d1_r_q[8:0];
+    reg signed [8:0] n34_fc1_u2_ps;
+    always @(posedge clk) if (n_vp[3]) n34_fc1_u2_ps <= n32_fc1_d1_acc;
+    reg signed [8:0] n35_fc1_u7_st;
+    always @(posedge clk) if (n_vp[7]) n35_fc1_u7_st <= n33_fc1_d1_r;
+    reg signed [8:0] n36_fc1_y7;
+    always @(posedge clk) if (n_vp[9]) n36_fc1_y7 <= n35_fc1_u7_st;
+    wire signed [2:0] n37_fc1_d2_wr;
+    sparse_4_8_2_rom2 u_n37_fc1_d2_wr (.clk(clk), .en(1'b1), .addr(n16_fc1_phase), .q(n37_fc1_d2_wr));
+    wire signed [6:0] n38_fc1_d2_m = $signed({{3{n14_fc1_ring2[3]}}, n14_fc1_ring2}) * $signed({{4{n37_fc1_d2_wr[2]}}, n37_fc1_d2_wr});
+    wire signed [5:0] n39_fc1_d2_b3 = $signed(6'h10);
+    wire signed [6:0] n40_fc1_d2_fb = ({7{n_vp[2]}} & $signed({{6{n4_in2_unused[0]}}, n4_in2_unused})) | ({7{n_vp[4]}} & $signed({{1{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3})) | ({7{~(n_vp[2] | n_vp[4])}} & n42_fc1_d2_acc);
+    wire signed [6:0] n41_fc1_d2_s = n38_fc1_d2_m + n40_fc1_d2_fb;
+    reg signed [6:0] n42_fc1_d2_acc;
+    always @(posedge clk) n42_fc1_d2_acc <= n41_fc1_d2_s;
+    wire signed [6:0] n43_fc1_d2_r_q = n42_fc1_d2_acc;
+    wire signed [8:0] n43_fc1_d2_r = $signed({{2{n43_fc1_d2_r_q[6]}}, n43_fc1_d2_r_q});
+    reg signed [6:0] n44_fc1_u1_ps;
+    always @(posedge clk) if (n_vp[4]) n44_fc1_u1_ps <= n42_fc1_d2_acc;
+    reg signed [8:0] n45_fc1_u3_st;
+    always @(posedge clk) if (n_vp[8]) n45_fc1_u3_st <= n43_fc1_d2_r;
+    reg signed [8:0] n46_fc1_y3;
+    always @(posedge clk) if (n_vp[9]) n46_fc1_y3 <= n45_fc1_u3_st;
+    wire [6:0] n47_fc1_u1_sum_h;
+    sparse_4_8_2_add #(.W(7), .SUB(0)) u_n47_fc1_u1_sum (.a($signed(n32_fc1_d1_acc[6:0])), .b(n44_fc1_u1_ps), .s(n47_fc1_u1_sum_h));
+    wire signed [6:0] n47_fc1_u1_sum = n47_fc1_u1_sum_h;
+    wire signed [6:0] n48_fc1_u1_r_q = n47_fc1_u1_sum;
+    wire signed [8:0] n48_fc1_u1_r = $signed({{2{n48_fc1_u1_r_q[6]}}, n48_fc1_u1_r_q});
+    reg signed [8:0] n49_fc1_y1;
+    always @(posedge clk) if (n_vp[9]) n49_fc1_y1 <= n48_fc1_u1_r;
+    wire [7:0] n50_fc1_u2_sum_h;
+    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n50_fc1_u2_sum (.a(n22_fc1_d0_acc), .b($signed(n34_fc1_u2_ps[7:0])), .s(n50_fc1_u2_sum_h));
+    wire signed [7:0] n50_fc1_u2_sum = n50_fc1_u2_sum_h;
+    wire signed [7:0] n51_fc1_u2_r_q = n50_fc1_u2_sum;
+    wire signed [8:0] n51_fc1_u2_r = $signed({{1{n51_fc1_u2_r_q[7]}}, n51_fc1_u2_r_q});
+    reg signed [8:0] n52_fc1_y2;
+    always @(posedge clk) if (n_vp[9]) n52_fc1_y2 <= n51_fc1_u2_r;
+    wire signed [8:0] n53_fc1_y5_const = $signed(9'h18);
+    wire signed [9:0] n54_fc1_hard_tanh_e0_c_c = (($signed({{1{n25_fc1_y0[8]}}, n25_fc1_y0}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n25_fc1_y0[8]}}, n25_fc1_y0}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n25_fc1_y0[8]}}, n25_fc1_y0})));
+    wire signed [6:0] n54_fc1_hard_tanh_e0_c = n54_fc1_hard_tanh_e0_c_c[6:0];
+    wire n54_fc1_hard_tanh_e0_c_c_unused = &{1'b0, n54_fc1_hard_tanh_e0_c_c[9:7]};
+    wire signed [6:0] n55_fc1_hard_tanh_e0_q_x = n54_fc1_hard_tanh_e0_c;
+    wire signed [6:0] n55_fc1_hard_tanh_e0_q_q = $signed({n55_fc1_hard_tanh_e0_q_x[6], n55_fc1_hard_tanh_e0_q_x[6:1]}) + $signed({6'd0, n55_fc1_hard_tanh_e0_q_x[0] & (1'b0 | n55_fc1_hard_tanh_e0_q_x[1])});
+    wire signed [4:0] n55_fc1_hard_tanh_e0_q = (~((&n55_fc1_hard_tanh_e0_q_q[6:4]) | ~(|n55_fc1_hard_tanh_e0_q_q[6:4]))) ? (n55_fc1_hard_tanh_e0_q_q[6] ? 5'h10 : 5'hf) : n55_fc1_hard_tanh_e0_q_q[4:0];
+    reg signed [4:0] n56_fc1_hard_tanh_y0;
+    always @(posedge clk) if (n_vp[10]) n56_fc1_hard_tanh_y0 <= n55_fc1_hard_tanh_e0_q;
+    wire signed [9:0] n57_fc1_hard_tanh_e1_c_c = (($signed({{1{n49_fc1_y1[8]}}, n49_fc1_y1}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n49_fc1_y1[8]}}, n49_fc1_y1}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n49_fc1_y1[8]}}, n49_fc1_y1})));
+    wire signed [6:0] n57_fc1_hard_tanh_e1_c = n57_fc1_hard_tanh_e1_c_c[6:0];
+    wire n57_fc1_hard_tanh_e1_c_c_unused = &{1'b0, n57_fc1_hard_tanh_e1_c_c[9:7]};
+    wire signed [6:0] n58_fc1_hard_tanh_e1_q_x = n57_fc1_hard_tanh_e1_c;
+    wire signed [6:0] n58_fc1_hard_tanh_e1_q_q = $signed({n58_fc1_hard_tanh_e1_q_x[6], n58_fc1_hard_tanh_e1_q_x[6:1]}) + $signed({6'd0, n58_fc1_hard_tanh_e1_q_x[0] & (1'b0 | n58_fc1_hard_tanh_e1_q_x[1])});
+    wire signed [4:0] n58_fc1_hard_tanh_e1_q = (~((&n58_fc1_hard_tanh_e1_q_q[6:4]) | ~(|n58_fc1_hard_tanh_e1_q_q[6:4]))) ? (n58_fc1_hard_tanh_e1_q_q[6] ? 5'h10 : 5'hf) : n58_fc1_hard_tanh_e1_q_q[4:0];
+    reg signed [4:0] n59_fc1_hard_tanh_y1;
+    always @(posedge clk) if (n_vp[10]) n59_fc1_hard_tanh_y1 <= n58_fc1_hard_tanh_e1_q;
+    wire signed [9:0] n60_fc1_hard_tanh_e2_c_c = (($signed({{1{n52_fc1_y2[8]}}, n52_fc1_y2}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n52_fc1_y2[8]}}, n52_fc1_y2}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n52_fc1_y2[8]}}, n52_fc1_y2})));
+    wire signed [6:0] n60_fc1_hard_tanh_e2_c = n60_fc1_hard_tanh_e2_c_c[6:0];
+    wire n60_fc1_hard_tanh_e2_c_c_unused = &{1'b0, n60_fc1_hard_tanh_e2_c_c[9:7]};
+    wire signed [6:0] n61_fc1_hard_tanh_e2_q_x = n60_fc1_hard_tanh_e2_c;
+    wire signed [6:0] n61_fc1_hard_tanh_e2_q_q = $signed({n61_fc1_hard_tanh_e2_q_x[6], n61_fc1_hard_tanh_e2_q_x[6:1]}) + $signed({6'd0, n61_fc1_hard_tanh_e2_q_x[0] & (1'b0 | n61_fc1_hard_tanh_e2_q_x[1])});
+    wire signed [4:0] n61_fc1_hard_tanh_e2_q = (~((&n61_fc1_hard_tanh_e2_q_q[6:4]) | ~(|n61_fc1_hard_tanh_e2_q_q[6:4]))) ? (n61_fc1_hard_tanh_e2_q_q[6] ? 5'h10 : 5'hf) : n61_fc1_hard_tanh_e2_q_q[4:0];
+    reg signed [4:0] n62_fc1_hard_tanh_y2;
+    always @(posedge clk) if (n_vp[10]) n62_fc1_hard_tanh_y2 <= n61_fc1_hard_tanh_e2_q;
+    wire signed [9:0] n63_fc1_hard_tanh_e3_c_c = (($signed({{1{n46_fc1_y3[8]}}, n46_fc1_y3}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n46_fc1_y3[8]}}, n46_fc1_y3}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n46_fc1_y3[8]}}, n46_fc1_y3})));
+    wire signed [6:0] n63_fc1_hard_tanh_e3_c = n63_fc1_hard_tanh_e3_c_c[6:0];
+    wire n63_fc1_hard_tanh_e3_c_c_unused = &{1'b0, n63_fc1_hard_tanh_e3_c_c[9:7]};
+    wire signed [6:0] n64_fc1_hard_tanh_e3_q_x = n63_fc1_hard_tanh_e3_c;
+    wire signed [6:0] n64_fc1_hard_tanh_e3_q_q = $signed({n64_fc1_hard_tanh_e3_q_x[6], n64_fc1_hard_tanh_e3_q_x[6:1]}) + $signed({6'd0, n64_fc1_hard_tanh_e3_q_x[0] & (1'b0 | n64_fc1_hard_tanh_e3_q_x[1])});
+    wire signed [4:0] n64_fc1_hard_tanh_e3_q = (~((&n64_fc1_hard_tanh_e3_q_q[6:4]) | ~(|n64_fc1_hard_tanh_e3_q_q[6:4]))) ? (n64_fc1_hard_tanh_e3_q_q[6] ? 5'h10 : 5'hf) : n64_fc1_hard_tanh_e3_q_q[4:0];
+    reg signed [4:0] n65_fc1_hard_tanh_y3;
+    always @(posedge clk) if (n_vp[10]) n65_fc1_hard_tanh_y3 <= n64_fc1_hard_tanh_e3_q;
+    wire signed [9:0] n66_fc1_hard_tanh_e5_c_c = (($signed({{1{n53_fc1_y5_const[8]}}, n53_fc1_y5_const}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n53_fc1_y5_const[8]}}, n53_fc1_y5_const}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n53_fc1_y5_const[8]}}, n53_fc1_y5_const})));
+    wire signed [5:0] n66_fc1_hard_tanh_e5_c = n66_fc1_hard_tanh_e5_c_c[5:0];
+    wire n66_fc1_hard_tanh_e5_c_c_unused = &{1'b0, n66_fc1_hard_tanh_e5_c_c[9:6]};
+    wire signed [5:0] n67_fc1_hard_tanh_e5_q_x = n66_fc1_hard_tanh_e5_c;
+    wire signed [5:0] n67_fc1_hard_tanh_e5_q_q = $signed({n67_fc1_hard_tanh_e5_q_x[5], n67_fc1_hard_tanh_e5_q_x[5:1]}) + $signed({5'd0, n67_fc1_hard_tanh_e5_q_x[0] & (1'b0 | n67_fc1_hard_tanh_e5_q_x[1])});
+    wire signed [4:0] n67_fc1_hard_tanh_e5_q = (~((&n67_fc1_hard_tanh_e5_q_q[5:4]) | ~(|n67_fc1_hard_tanh_e5_q_q[5:4]))) ? (n67_fc1_hard_tanh_e5_q_q[5] ? 5'h10 : 5'hf) : n67_fc1_hard_tanh_e5_q_q[4:0];
+    reg signed [4:0] n68_fc1_hard_tanh_y5;
+    always @(posedge clk) if (n_vp[10]) n68_fc1_hard_tanh_y5 <= n67_fc1_hard_tanh_e5_q;
+    wire signed [9:0] n69_fc1_hard_tanh_e7_c_c = (($signed({{1{n36_fc1_y7[8]}}, n36_fc1_y7}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n36_fc1_y7[8]}}, n36_fc1_y7}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n36_fc1_y7[8]}}, n36_fc1_y7})));
+    wire signed [6:0] n69_fc1_hard_tanh_e7_c = n69_fc1_hard_tanh_e7_c_c[6:0];
+    wire n69_fc1_hard_tanh_e7_c_c_unused = &{1'b0, n69_fc1_hard_tanh_e7_c_c[9:7]};
+    wire signed [6:0] n70_fc1_hard_tanh_e7_q_x = n69_fc1_hard_tanh_e7_c;
+    wire signed [6:0] n70_fc1_hard_tanh_e7_q_q = $signed({n70_fc1_hard_tanh_e7_q_x[6], n70_fc1_hard_tanh_e7_q_x[6:1]}) + $signed({6'd0, n70_fc1_hard_tanh_e7_q_x[0] & (1'b0 | n70_fc1_hard_tanh_e7_q_x[1])});
+    wire signed [4:0] n70_fc1_hard_tanh_e7_q = (~((&n70_fc1_hard_tanh_e7_q_q[6:4]) | ~(|n70_fc1_hard_tanh_e7_q_q[6:4]))) ? (n70_fc1_hard_tanh_e7_q_q[6] ? 5'h10 : 5'hf) : n70_fc1_hard_tanh_e7_q_q[4:0];
+    reg signed [4:0] n71_fc1_hard_tanh_y7;
+    always @(posedge clk) if (n_vp[10]) n71_fc1_hard_tanh_y7 <= n70_fc1_hard_tanh_e7_q;
+    wire signed [4:0] n72_fc2_d0_xm = ({5{n_vp[11]}} & n59_fc1_hard_tanh_y1) | ({5{n_vp[12]}} & n62_fc1_hard_tanh_y2) | ({5{(n_vp[13] | n_vp[17])}} & n68_fc1_hard_tanh_y5) | ({5{n_vp[14]}} & n71_fc1_hard_tanh_y7) | ({5{n_vp[15]}} & n56_fc1_hard_tanh_y0) | ({5{n_vp[16]}} & n65_fc1_hard_tanh_y3);
+    reg signed [4:0] n73_fc2_d0_xr;
+    always @(posedge clk) n73_fc2_d0_xr <= n72_fc2_d0_xm;
+    wire [2:0] n74_fc2_phase = {(n_vp[15] | n_vp[16] | n_vp[17]), (n_vp[13] | n_vp[14] | n_vp[17]), (n_vp[12] | n_vp[14] | n_vp[16])};
+    wire signed [4:0] n75_fc2_d0_wr;
+    sparse_4_8_2_rom3 u_n75_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n74_fc2_phase), .q(n75_fc2_d0_wr));
+    wire signed [8:0] n76_fc2_d0_m = $signed({{4{n73_fc2_d0_xr[4]}}, n73_fc2_d0_xr}) * $signed({{4{n75_fc2_d0_wr[4]}}, n75_fc2_d0_wr});
+    wire signed [5:0] n77_fc2_d0_b1 = $signed(6'h20);
+    wire signed [9:0] n78_fc2_d0_fb = ({10{n_vp[12]}} & $signed({{4{n77_fc2_d0_b1[5]}}, n77_fc2_d0_b1})) | ({10{n_vp[16]}} & $signed({{4{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3})) | ({10{~(n_vp[12] | n_vp[16])}} & n80_fc2_d0_acc);
+    wire signed [9:0] n79_fc2_d0_s = $signed({{1{n76_fc2_d0_m[8]}}, n76_fc2_d0_m}) + n78_fc2_d0_fb;
+    reg signed [9:0] n80_fc2_d0_acc;
+    always @(posedge clk) n80_fc2_d0_acc <= n79_fc2_d0_s;
+    wire signed [9:0] n81_fc2_d0_r_x = n80_fc2_d0_acc;
+    wire signed [6:0] n81_fc2_d0_r_q = $signed(n81_fc2_d0_r_x[9:3]);
+    wire n81_fc2_d0_r_x_unused = &{1'b0, n81_fc2_d0_r_x[2:0]};
+    wire signed [7:0] n81_fc2_d0_r = $signed({{1{n81_fc2_d0_r_q[6]}}, n81_fc2_d0_r_q});
+    reg signed [7:0] n82_fc2_u1_st;
+    always @(posedge clk) if (n_vp[16]) n82_fc2_u1_st <= n81_fc2_d0_r;
+    reg signed [7:0] n83_fc2_y1;
+    always @(posedge clk) if (n_vp[19]) n83_fc2_y1 <= n82_fc2_u1_st;
+    reg signed [7:0] n84_fc2_y0;
+    always @(posedge clk) if (n_vp[19]) n84_fc2_y0 <= n81_fc2_d0_r;
+    wire n34_fc1_u2_ps_unused = &{1'b0, n34_fc1_u2_ps[8]};
+    wire n_in_data_unused = &{1'b0, in_data[11:8]};
+
+    assign out_data = {n83_fc2_y1, n84_fc2_y0};
+endmodule
+`default_nettype wire
