@@ -1242,6 +1242,7 @@ fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> V
     regs
 }
 
+#[allow(clippy::too_many_arguments)]
 fn dense_dsp(
     b: &mut Builder,
     l: &Layer,
