@@ -77,10 +77,9 @@ fn score(c: u32, k: PairKey) -> i64 {
 
 /// Pair counts over the live terms of all units, kept up to date as pairs are replaced.
 struct PairCounts {
-    /// pairs of eligible terms (two terms of one sum) per key, overlapping ones included
-    counts: KeyMap<u32>,
-    /// units where the key has occurred (may hold units where it no longer does)
-    units: KeyMap<Vec<u32>>,
+    /// per key: the pairs of eligible terms (two terms of one sum), overlapping ones included,
+    /// and the units where the key has occurred (may hold units where it no longer does)
+    counts: KeyMap<(u32, Units)>,
     /// (count, key) pushed whenever a count rises to 2 or more; stale entries are skipped
     heap: std::collections::BinaryHeap<(
         i64,
@@ -90,41 +89,71 @@ struct PairCounts {
     )>,
 }
 
+/// The units where a key has occurred, in the order they were counted: most keys occur in one
+/// unit only, and are kept without an allocation.
+#[derive(Default, Clone)]
+enum Units {
+    #[default]
+    None,
+    One(u32),
+    Many(Vec<u32>),
+}
+
+impl Units {
+    fn push(&mut self, u: u32) {
+        match self {
+            Units::None => *self = Units::One(u),
+            Units::One(v) if *v == u => {}
+            Units::One(v) => *self = Units::Many(vec![*v, u]),
+            Units::Many(vs) => {
+                if vs.last() != Some(&u) {
+                    vs.push(u);
+                }
+            }
+        }
+    }
+    fn to_vec(&self) -> Vec<u32> {
+        match self {
+            Units::None => vec![],
+            Units::One(v) => vec![*v],
+            Units::Many(vs) => vs.clone(),
+        }
+    }
+}
+
 impl PairCounts {
     fn inc(&mut self, k: PairKey, unit: u32, push: bool) {
-        let c = self.counts.entry(pack(k)).or_default();
+        let (c, us) = self.counts.entry(pack(k)).or_default();
         *c += 1;
+        us.push(unit);
         if push && *c >= 2 {
+            let c = *c;
             self.heap.push((
-                score(*c, k),
-                *c,
+                score(c, k),
+                c,
                 std::cmp::Reverse(k.2.unsigned_abs()),
                 std::cmp::Reverse(k),
             ));
         }
-        let us = self.units.entry(pack(k)).or_default();
-        if us.last() != Some(&unit) {
-            us.push(unit);
-        }
     }
     /// Counts a pair without pushing it; true when the key is new.
     fn inc_new(&mut self, k: PairKey, unit: u32) -> bool {
-        let new = !self.counts.contains_key(&pack(k));
-        self.inc(k, unit, false);
-        new
+        let (c, us) = self.counts.entry(pack(k)).or_default();
+        *c += 1;
+        us.push(unit);
+        *c == 1
     }
     fn dec(&mut self, k: PairKey) {
         let p = pack(k);
-        if let Some(c) = self.counts.get_mut(&p) {
+        if let Some((c, _)) = self.counts.get_mut(&p) {
             *c -= 1;
             if *c == 0 {
                 self.counts.remove(&p);
-                self.units.remove(&p);
             }
         }
     }
     fn count(&self, k: PairKey) -> Option<u32> {
-        self.counts.get(&pack(k)).copied()
+        self.counts.get(&pack(k)).map(|e| e.0)
     }
 }
 
@@ -171,7 +200,6 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
         .collect();
     let mut pc = PairCounts {
         counts: Default::default(),
-        units: Default::default(),
         heap: Default::default(),
     };
     // the keys in the order they first occur, to seed the heap once
@@ -218,7 +246,11 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
             _ => continue,
         }
         // non-overlapping occurrences, unit by unit
-        let mut us = pc.units.get(&pack(key)).cloned().unwrap_or_default();
+        let mut us = pc
+            .counts
+            .get(&pack(key))
+            .map(|e| e.1.to_vec())
+            .unwrap_or_default();
         us.sort_unstable();
         us.dedup();
         let mut hits: Vec<(usize, usize, usize, u32, bool)> = Vec::new();
