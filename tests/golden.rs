@@ -91,6 +91,11 @@ const CASES: &[Case] = &[
         how: How::Plan("ring3,act4,dsp1"),
     },
     Case {
+        name: "sparse_4_8_2-plan-chain3.8",
+        model: "models/small/sparse_4_8_2.json",
+        how: How::Plan("chain3.8,chained,chained"),
+    },
+    Case {
         name: "tiny_sigmoid_exact-plan-dsp1-act1",
         model: "models/small/tiny_sigmoid_exact.json",
         how: How::Plan("dsp1,act1"),

@@ -585,6 +585,18 @@ fn dsp_chains_verilator_and_icarus() {
             let space = 1usize << (net.input.fmt.bits as usize * net.input.size);
             assert!(s.vectors >= space, "{} vectors < {space}", s.vectors);
         }
+        // a logic activation (hard_tanh) between the chained layers
+        let net = load("models/small/sparse_4_8_2.json");
+        for (dsps, ports) in [(1, 8), (3, 8), (4, 2)] {
+            let dp = datapath(&net, &chain_plan(&net, dsps, ports, false));
+            assert_eq!(dp.layers[1].binding, mlp2rtl::hw::Binding::Logic);
+            run_ok(
+                &net,
+                &dp,
+                &opts(2000, sim),
+                &format!("sparse_4_8_2 chain dsp{dsps}/ports{ports} {}", sim.name()),
+            );
+        }
     }
     if !have(Simulator::Verilator) {
         return;

@@ -1709,6 +1709,63 @@ fn table_port(
     )
 }
 
+/// Element `e` of a logic activation `a` (layer `l`) of the value `s`, computed at cycle `o`:
+/// the clamp of `logic_act` (on a grid that holds its bounds) and the cast to the output format.
+fn logic_elem(
+    b: &mut Builder,
+    l: &Layer,
+    a: &crate::model::Activation,
+    s: NodeId,
+    o: u32,
+    e: usize,
+) -> NodeId {
+    let li = l.index;
+    let fx = l.in_fmt.frac();
+    let logic = logic_act(&a.func, fx);
+    let (v, f) = match &logic {
+        Some(g) => {
+            let s2 = if g.shift > 0 {
+                // bring x onto a grid that holds the bounds
+                let iv = b.ivl(s);
+                let sh = g.shift;
+                b.add(
+                    Op::Add {
+                        terms: vec![Term {
+                            src: s,
+                            shift: sh,
+                            neg: false,
+                        }],
+                    },
+                    (iv.0 << sh, iv.1 << sh),
+                    true,
+                    Some(li),
+                    o,
+                    format!("{}_e{e}_al", l.name),
+                )
+            } else {
+                s
+            };
+            let iv = b.ivl(s2);
+            let (lo, hi) = (g.lo.unwrap_or(i128::MIN), g.hi.unwrap_or(i128::MAX));
+            let c = b.add(
+                Op::Clamp {
+                    src: s2,
+                    lo: g.lo,
+                    hi: g.hi,
+                },
+                (iv.0.clamp(lo, hi), iv.1.clamp(lo, hi)),
+                true,
+                Some(li),
+                o,
+                format!("{}_e{e}_c", l.name),
+            );
+            (c, g.frac)
+        }
+        None => (s, fx),
+    };
+    b.cast(v, f, a.out, li, format!("{}_e{e}_q", l.name))
+}
+
 fn act(
     b: &mut Builder,
     l: &Layer,
@@ -1723,59 +1780,16 @@ fn act(
     };
     let li = l.index;
     let n = l.n_in;
-    let fx = l.in_fmt.frac();
     let out = a.out;
     let rom_data = act_rom(b, l, a, x, need)?;
     let Some((data, index)) = rom_data else {
         let mut outs = Vec::new();
-        let logic = logic_act(&a.func, fx);
         for (e, &s) in x.iter().enumerate() {
             if !need[e] {
                 outs.push(unused(b, li, format!("{}_y{e}", l.name)));
                 continue;
             }
-            let (v, f) = match &logic {
-                Some(g) => {
-                    let s2 = if g.shift > 0 {
-                        // bring x onto a grid that holds the bounds
-                        let iv = b.ivl(s);
-                        let sh = g.shift;
-                        b.add(
-                            Op::Add {
-                                terms: vec![Term {
-                                    src: s,
-                                    shift: sh,
-                                    neg: false,
-                                }],
-                            },
-                            (iv.0 << sh, iv.1 << sh),
-                            true,
-                            Some(li),
-                            o,
-                            format!("{}_e{e}_al", l.name),
-                        )
-                    } else {
-                        s
-                    };
-                    let iv = b.ivl(s2);
-                    let (lo, hi) = (g.lo.unwrap_or(i128::MIN), g.hi.unwrap_or(i128::MAX));
-                    let c = b.add(
-                        Op::Clamp {
-                            src: s2,
-                            lo: g.lo,
-                            hi: g.hi,
-                        },
-                        (iv.0.clamp(lo, hi), iv.1.clamp(lo, hi)),
-                        true,
-                        Some(li),
-                        o,
-                        format!("{}_e{e}_c", l.name),
-                    );
-                    (c, g.frac)
-                }
-                None => (s, fx),
-            };
-            let c = b.cast(v, f, out, li, format!("{}_e{e}_q", l.name));
+            let c = logic_elem(b, l, a, s, o, e);
             outs.push(b.reg(c, Some(vec![o]), o + 1, format!("{}_y{e}", l.name)));
         }
         return Ok((

@@ -145,6 +145,12 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             lp.parallel,
             if *block { "block" } else { "distributed" }
         ),
+        LayerChoice::Chain { .. } if dp.layers[k + 1].binding == crate::hw::Binding::Logic => {
+            format!(
+                "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between as logic, overlapped; R={reuse}",
+                lp.parallel
+            )
+        }
         LayerChoice::Chain { block, .. } => format!(
             "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {} ROM port(s), overlapped; R={reuse}",
             lp.parallel,
@@ -291,6 +297,11 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
     };
     let total = nz(&net.layers[k]) + nz(&net.layers[k + 2]);
     let la = &net.layers[k + 1];
+    // a logic activation (relu, ...): each element its own logic, as soon as it is ready
+    let logic = !matches!(
+        &la.kind,
+        LayerKind::Act(a) if matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
+    );
     let big = match &la.kind {
         LayerKind::Act(a) => match &a.func {
             ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
@@ -311,6 +322,14 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
     // cost a table each: at most two)
     let mut v = Vec::new();
     for &dsps in &counts {
+        if logic {
+            v.push(LayerChoice::Chain {
+                dsps,
+                ports: la.n_in.max(1),
+                block: false,
+            });
+            continue;
+        }
         for ports in [1usize, 2, 4, 8, 16] {
             // (more ports than DSPs, or than the activation has elements, have nothing to do:
             // each DSP finishes at most one result a cycle)

@@ -1,11 +1,11 @@
-//! Two dense layers and the table activation between them on one pool of DSP48 MAC units.
+//! Two dense layers and the activation between them on one pool of DSP48 MAC units.
 //!
 //! Every DSP runs one program: first its share of the first layer's products, then, on the same
 //! multiplier and accumulator, its share of the second layer's. The activation does not wait
-//! for the whole first layer: each unit's result goes through one of a few table read ports as
-//! soon as its last product is in, and the second layer's programs read each input only once
-//! its table value is out (inputs ordered by the time they are ready, an idle phase where none
-//! is). The layers overlap, and the DSPs are busy from the first layer's first product to the
+//! for the whole first layer: each unit's result goes through one of a few table read ports (or,
+//! for a logic activation such as relu, its own clamp and cast) as soon as its last product is
+//! in, and the second layer's programs read each input only once its activation is out (inputs
+//! ordered by the time they are ready, an idle phase where none is). The layers overlap, and the DSPs are busy from the first layer's first product to the
 //! second layer's last.
 
 use super::*;
@@ -30,8 +30,8 @@ fn ready_of(o: u32, segs: &[Seg]) -> u32 {
     if segs.len() > 1 { t + 1 } else { t }
 }
 
-/// Whether layers k, k+1, k+2 of `net` can share one DSP pool: dense, table activation, dense,
-/// with automatic accumulators whose products are aligned alike.
+/// Whether layers k, k+1, k+2 of `net` can share one DSP pool: dense, activation (a table or
+/// logic), dense, with automatic accumulators whose products are aligned alike.
 pub fn chainable(net: &Network, k: usize) -> bool {
     let (Some(l1), Some(la), Some(l2)) = (
         net.layers.get(k),
@@ -40,15 +40,12 @@ pub fn chainable(net: &Network, k: usize) -> bool {
     ) else {
         return false;
     };
-    let (LayerKind::Dense(d1), LayerKind::Act(a), LayerKind::Dense(d2)) =
+    let (LayerKind::Dense(d1), LayerKind::Act(_), LayerKind::Dense(d2)) =
         (&l1.kind, &la.kind, &l2.kind)
     else {
         return false;
     };
-    d1.acc_auto
-        && d2.acc_auto
-        && matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
-        && unit_arith(l1, d1).prod_shift == unit_arith(l2, d2).prod_shift
+    d1.acc_auto && d2.acc_auto && unit_arith(l1, d1).prod_shift == unit_arith(l2, d2).prod_shift
 }
 
 /// The programs of a chain (dense, table activation, dense on one DSP pool): which DSP does
@@ -484,37 +481,47 @@ pub(super) fn dense_chain(
     };
     let y1 = results(b, 0);
 
-    // ---- the activation's read ports ----
-    let (data, index) =
-        act_rom(b, la, act, &y1, &needed[k + 2])?.expect("chainable: a table activation");
-    let oiv = data
-        .iter()
-        .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+    // ---- the activation: through its table's read ports, or each element's own logic ----
+    let rom = act_rom(b, la, act, &y1, &needed[k + 2])?;
+    let logic = rom.is_none();
     let out = act.out;
     let mut ya: Vec<Option<NodeId>> = vec![None; la.n_in];
-    for (pq, pe) in port_elems.iter().enumerate() {
-        if pe.is_empty() {
-            continue;
+    if let Some((data, index)) = rom {
+        let oiv = data
+            .iter()
+            .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+        for (pq, pe) in port_elems.iter().enumerate() {
+            if pe.is_empty() {
+                continue;
+            }
+            let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
+            let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
+            for (n, &(e, s)) in pe.iter().enumerate() {
+                let last = n + 1 == pe.len();
+                ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
+            }
         }
-        let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
-        let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
-        for (n, &(e, s)) in pe.iter().enumerate() {
-            let last = n + 1 == pe.len();
-            ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
+        b.rom_groups += rules::bram_groups(q);
+        if oiv.0 < table.0 || oiv.1 > table.1 {
+            return Err(Error::new(
+                ErrorKind::Hardware,
+                format!("internal: {} table outside its format", la.name),
+            ));
+        }
+    } else {
+        // registered at the tap a read port would have read it (one cycle, as a table's)
+        for pe in port_elems {
+            for &(e, s) in pe {
+                let v = logic_elem(b, la, act, y1[e], s, e);
+                ya[e] = Some(b.reg(v, Some(vec![s]), s + 1, format!("{}_y{e}", la.name)));
+            }
         }
     }
-    b.rom_groups += rules::bram_groups(q);
     let ya: Vec<NodeId> = ya
         .into_iter()
         .enumerate()
         .map(|(e, n)| n.unwrap_or_else(|| unused(b, lia, format!("{}_y{e}", la.name))))
         .collect();
-    if oiv.0 < table.0 || oiv.1 > table.1 {
-        return Err(Error::new(
-            ErrorKind::Hardware,
-            format!("internal: {} table outside its format", la.name),
-        ));
-    }
 
     // ---- the second layer's operands join each DSP's input multiplexer ----
     for (dk, prog) in progs.iter().enumerate() {
@@ -571,7 +578,11 @@ pub(super) fn dense_chain(
             ya,
             mk(
                 la,
-                Binding::rom(block),
+                if logic {
+                    Binding::Logic
+                } else {
+                    Binding::rom(block)
+                },
                 sp.last_read + 1 - first_read.min(sp.last_read),
                 q as u32,
                 0,

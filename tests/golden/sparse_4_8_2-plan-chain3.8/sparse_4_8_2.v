@@ -1,0 +1,190 @@
+// golden case sparse_4_8_2-plan-chain3.8
+// Model sparse_4_8_2 (hash a904d26cdd9eb6a2), target xc7z020clg400-1, scheduled for 200 MHz.
+// LATENCY = 12 cycles, II = 8 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
+// in_data: 4 x Q4.2 (4 bits each, element 0 in the least significant bits).
+// out_data: 2 x Q8.4 (8 bits each, element 0 in the least significant bits).
+`timescale 1ns / 1ps
+`default_nettype none
+module sparse_4_8_2 (
+    input  wire                  clk,
+    input  wire                  rst,
+    input  wire                  in_valid,
+    output wire                  in_ready,
+    input  wire [15:0] in_data,
+    output reg                   out_valid,
+    output wire [15:0] out_data
+);
+    // ---- valid pipe: tap k is high k cycles after a vector was taken ----
+    wire n_accept = in_valid & in_ready;
+    reg [11:1] n_vp;
+    always @(posedge clk) begin
+        if (rst) n_vp <= 11'd0;
+        else n_vp <= {n_vp[10:1], n_accept};
+    end
+    assign in_ready = ~rst & ~(|n_vp[7:1]);
+    always @(posedge clk) begin
+        if (rst) out_valid <= 1'b0;
+        else out_valid <= n_vp[11];
+    end
+
+    // ---- datapath ----
+    wire signed [3:0] n0_in0 = in_data[3:0];
+    reg signed [3:0] n1_in0_q;
+    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    wire signed [3:0] n2_in1 = in_data[7:4];
+    reg signed [3:0] n3_in1_q;
+    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    wire signed [0:0] n4_in2_unused = $signed(1'h0);
+    wire signed [3:0] n5_in3 = in_data[15:12];
+    reg signed [3:0] n6_in3_q;
+    always @(posedge clk) if (n_accept) n6_in3_q <= n5_in3;
+    wire [2:0] n7_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
+    wire signed [4:0] n8_fc1_fc2_d0_xm = ({5{(n_vp[1] | n_vp[3])}} & $signed({{1{n1_in0_q[3]}}, n1_in0_q})) | ({5{n_vp[2]}} & $signed({{1{n6_in3_q[3]}}, n6_in3_q})) | ({5{n_vp[4]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n55_fc1_hard_tanh_y1) | ({5{n_vp[8]}} & n64_fc1_hard_tanh_y2);
+    reg signed [4:0] n9_fc1_fc2_d0_xr;
+    always @(posedge clk) n9_fc1_fc2_d0_xr <= n8_fc1_fc2_d0_xm;
+    wire signed [4:0] n10_fc1_fc2_d0_wr;
+    sparse_4_8_2_rom0 u_n10_fc1_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n7_fc1_phase), .q(n10_fc1_fc2_d0_wr));
+    wire signed [7:0] n11_fc1_fc2_d0_m = $signed({{3{n9_fc1_fc2_d0_xr[4]}}, n9_fc1_fc2_d0_xr}) * $signed({{3{n10_fc1_fc2_d0_wr[4]}}, n10_fc1_fc2_d0_wr});
+    wire signed [3:0] n12_fc1_fc2_d0_b0_2 = $signed(4'h4);
+    wire signed [5:0] n13_fc1_fc2_d0_b1_1 = $signed(6'h20);
+    wire signed [9:0] n14_fc1_fc2_d0_fb = ({10{n_vp[2]}} & $signed({{9{n4_in2_unused[0]}}, n4_in2_unused})) | ({10{n_vp[4]}} & $signed({{6{n12_fc1_fc2_d0_b0_2[3]}}, n12_fc1_fc2_d0_b0_2})) | ({10{n_vp[5]}} & $signed({{4{n13_fc1_fc2_d0_b1_1[5]}}, n13_fc1_fc2_d0_b1_1})) | ({10{~(n_vp[2] | n_vp[4] | n_vp[5])}} & n16_fc1_fc2_d0_acc);
+    wire signed [9:0] n15_fc1_fc2_d0_s = $signed({{2{n11_fc1_fc2_d0_m[7]}}, n11_fc1_fc2_d0_m}) + n14_fc1_fc2_d0_fb;
+    reg signed [9:0] n16_fc1_fc2_d0_acc;
+    always @(posedge clk) n16_fc1_fc2_d0_acc <= n15_fc1_fc2_d0_s;
+    wire signed [9:0] n17_fc1_fc2_d0_r1_q = n16_fc1_fc2_d0_acc;
+    wire signed [8:0] n17_fc1_fc2_d0_r1 = n17_fc1_fc2_d0_r1_q[8:0];
+    wire n17_fc1_fc2_d0_r1_q_unused = &{1'b0, n17_fc1_fc2_d0_r1_q[9:9]};
+    wire signed [9:0] n18_fc1_fc2_d0_r2_x = n16_fc1_fc2_d0_acc;
+    wire signed [6:0] n18_fc1_fc2_d0_r2_q = $signed(n18_fc1_fc2_d0_r2_x[9:3]);
+    wire n18_fc1_fc2_d0_r2_x_unused = &{1'b0, n18_fc1_fc2_d0_r2_x[2:0]};
+    wire signed [7:0] n18_fc1_fc2_d0_r2 = $signed({{1{n18_fc1_fc2_d0_r2_q[6]}}, n18_fc1_fc2_d0_r2_q});
+    wire signed [4:0] n19_fc1_fc2_d1_xm = ({5{(n_vp[1] | n_vp[3])}} & $signed({{1{n6_in3_q[3]}}, n6_in3_q})) | ({5{n_vp[2]}} & $signed({{1{n3_in1_q[3]}}, n3_in1_q})) | ({5{n_vp[8]}} & n61_fc1_hard_tanh_y7);
+    reg signed [4:0] n20_fc1_fc2_d1_xr;
+    always @(posedge clk) n20_fc1_fc2_d1_xr <= n19_fc1_fc2_d1_xm;
+    wire signed [5:0] n21_fc1_fc2_d1_wr;
+    sparse_4_8_2_rom1 u_n21_fc1_fc2_d1_wr (.clk(clk), .en(1'b1), .addr(n7_fc1_phase), .q(n21_fc1_fc2_d1_wr));
+    wire signed [8:0] n22_fc1_fc2_d1_m = $signed({{4{n20_fc1_fc2_d1_xr[4]}}, n20_fc1_fc2_d1_xr}) * $signed({{3{n21_fc1_fc2_d1_wr[5]}}, n21_fc1_fc2_d1_wr});
+    wire signed [2:0] n23_fc1_fc2_d1_b0_7 = $signed(3'h4);
+    wire signed [9:0] n24_fc1_fc2_d1_fb = ({10{(n_vp[2] | n_vp[9])}} & $signed({{9{n4_in2_unused[0]}}, n4_in2_unused})) | ({10{n_vp[3]}} & $signed({{7{n23_fc1_fc2_d1_b0_7[2]}}, n23_fc1_fc2_d1_b0_7})) | ({10{~(n_vp[2] | n_vp[9] | n_vp[3])}} & n26_fc1_fc2_d1_acc);
+    wire signed [9:0] n25_fc1_fc2_d1_s = $signed({{1{n22_fc1_fc2_d1_m[8]}}, n22_fc1_fc2_d1_m}) + n24_fc1_fc2_d1_fb;
+    reg signed [9:0] n26_fc1_fc2_d1_acc;
+    always @(posedge clk) n26_fc1_fc2_d1_acc <= n25_fc1_fc2_d1_s;
+    wire signed [9:0] n27_fc1_fc2_d1_r1_q = n26_fc1_fc2_d1_acc;
+    wire signed [8:0] n27_fc1_fc2_d1_r1 = n27_fc1_fc2_d1_r1_q[8:0];
+    wire n27_fc1_fc2_d1_r1_q_unused = &{1'b0, n27_fc1_fc2_d1_r1_q[9:9]};
+    wire signed [9:0] n28_fc1_fc2_d1_r2_x = n26_fc1_fc2_d1_acc;
+    wire signed [6:0] n28_fc1_fc2_d1_r2_q = $signed(n28_fc1_fc2_d1_r2_x[9:3]);
+    wire n28_fc1_fc2_d1_r2_x_unused = &{1'b0, n28_fc1_fc2_d1_r2_x[2:0]};
+    wire signed [7:0] n28_fc1_fc2_d1_r2 = $signed({{1{n28_fc1_fc2_d1_r2_q[6]}}, n28_fc1_fc2_d1_r2_q});
+    wire signed [4:0] n29_fc1_fc2_d2_xm = ({5{n_vp[1]}} & $signed({{1{n3_in1_q[3]}}, n3_in1_q})) | ({5{n_vp[2]}} & $signed({{1{n1_in0_q[3]}}, n1_in0_q})) | ({5{n_vp[3]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n67_fc1_hard_tanh_y3) | ({5{n_vp[7]}} & n58_fc1_hard_tanh_y0);
+    reg signed [4:0] n30_fc1_fc2_d2_xr;
+    always @(posedge clk) n30_fc1_fc2_d2_xr <= n29_fc1_fc2_d2_xm;
+    wire signed [4:0] n31_fc1_fc2_d2_wr;
+    sparse_4_8_2_rom2 u_n31_fc1_fc2_d2_wr (.clk(clk), .en(1'b1), .addr(n7_fc1_phase), .q(n31_fc1_fc2_d2_wr));
+    wire signed [7:0] n32_fc1_fc2_d2_m = $signed({{3{n30_fc1_fc2_d2_xr[4]}}, n30_fc1_fc2_d2_xr}) * $signed({{3{n31_fc1_fc2_d2_wr[4]}}, n31_fc1_fc2_d2_wr});
+    wire signed [3:0] n33_fc1_fc2_d2_b0_1 = $signed(4'h8);
+    wire signed [5:0] n34_fc1_fc2_d2_b0_3 = $signed(6'h10);
+    wire signed [9:0] n35_fc1_fc2_d2_fb = ({10{n_vp[2]}} & $signed({{6{n33_fc1_fc2_d2_b0_1[3]}}, n33_fc1_fc2_d2_b0_1})) | ({10{(n_vp[3] | n_vp[4])}} & $signed({{4{n34_fc1_fc2_d2_b0_3[5]}}, n34_fc1_fc2_d2_b0_3})) | ({10{~(n_vp[2] | n_vp[3] | n_vp[4])}} & n37_fc1_fc2_d2_acc);
+    wire signed [9:0] n36_fc1_fc2_d2_s = $signed({{2{n32_fc1_fc2_d2_m[7]}}, n32_fc1_fc2_d2_m}) + n35_fc1_fc2_d2_fb;
+    reg signed [9:0] n37_fc1_fc2_d2_acc;
+    always @(posedge clk) n37_fc1_fc2_d2_acc <= n36_fc1_fc2_d2_s;
+    wire signed [9:0] n38_fc1_fc2_d2_r1_q = n37_fc1_fc2_d2_acc;
+    wire signed [8:0] n38_fc1_fc2_d2_r1 = n38_fc1_fc2_d2_r1_q[8:0];
+    wire n38_fc1_fc2_d2_r1_q_unused = &{1'b0, n38_fc1_fc2_d2_r1_q[9:9]};
+    wire signed [9:0] n39_fc1_fc2_d2_r2_x = n37_fc1_fc2_d2_acc;
+    wire signed [6:0] n39_fc1_fc2_d2_r2_q = $signed(n39_fc1_fc2_d2_r2_x[9:3]);
+    wire n39_fc1_fc2_d2_r2_x_unused = &{1'b0, n39_fc1_fc2_d2_r2_x[2:0]};
+    wire signed [7:0] n39_fc1_fc2_d2_r2 = $signed({{1{n39_fc1_fc2_d2_r2_q[6]}}, n39_fc1_fc2_d2_r2_q});
+    reg signed [8:0] n40_fc1_y0;
+    always @(posedge clk) if (n_vp[4]) n40_fc1_y0 <= n17_fc1_fc2_d0_r1;
+    reg signed [8:0] n41_fc1_y1;
+    always @(posedge clk) if (n_vp[3]) n41_fc1_y1 <= n38_fc1_fc2_d2_r1;
+    reg signed [9:0] n42_fc1_u2_ps0;
+    always @(posedge clk) if (n_vp[5]) n42_fc1_u2_ps0 <= n16_fc1_fc2_d0_acc;
+    reg signed [9:0] n43_fc1_u2_ps1;
+    always @(posedge clk) if (n_vp[3]) n43_fc1_u2_ps1 <= n26_fc1_fc2_d1_acc;
+    wire [7:0] n44_fc1_u2_sum_h;
+    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n44_fc1_u2_sum (.a($signed(n42_fc1_u2_ps0[7:0])), .b($signed(n43_fc1_u2_ps1[7:0])), .s(n44_fc1_u2_sum_h));
+    wire signed [7:0] n44_fc1_u2_sum = n44_fc1_u2_sum_h;
+    wire signed [7:0] n45_fc1_u2_r_q = n44_fc1_u2_sum;
+    wire signed [8:0] n45_fc1_u2_r = $signed({{1{n45_fc1_u2_r_q[7]}}, n45_fc1_u2_r_q});
+    reg signed [8:0] n46_fc1_y2;
+    always @(posedge clk) if (n_vp[6]) n46_fc1_y2 <= n45_fc1_u2_r;
+    reg signed [8:0] n47_fc1_y3;
+    always @(posedge clk) if (n_vp[4]) n47_fc1_y3 <= n38_fc1_fc2_d2_r1;
+    wire signed [8:0] n48_fc1_y5_const = $signed(9'h18);
+    reg signed [8:0] n49_fc1_y7;
+    always @(posedge clk) if (n_vp[5]) n49_fc1_y7 <= n27_fc1_fc2_d1_r1;
+    wire signed [9:0] n50_fc1_hard_tanh_e5_c_c = (($signed({{1{n48_fc1_y5_const[8]}}, n48_fc1_y5_const}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n48_fc1_y5_const[8]}}, n48_fc1_y5_const}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n48_fc1_y5_const[8]}}, n48_fc1_y5_const})));
+    wire signed [5:0] n50_fc1_hard_tanh_e5_c = n50_fc1_hard_tanh_e5_c_c[5:0];
+    wire n50_fc1_hard_tanh_e5_c_c_unused = &{1'b0, n50_fc1_hard_tanh_e5_c_c[9:6]};
+    wire signed [5:0] n51_fc1_hard_tanh_e5_q_x = n50_fc1_hard_tanh_e5_c;
+    wire signed [5:0] n51_fc1_hard_tanh_e5_q_q = $signed({n51_fc1_hard_tanh_e5_q_x[5], n51_fc1_hard_tanh_e5_q_x[5:1]}) + $signed({5'd0, n51_fc1_hard_tanh_e5_q_x[0] & (1'b0 | n51_fc1_hard_tanh_e5_q_x[1])});
+    wire signed [4:0] n51_fc1_hard_tanh_e5_q = (~((&n51_fc1_hard_tanh_e5_q_q[5:4]) | ~(|n51_fc1_hard_tanh_e5_q_q[5:4]))) ? (n51_fc1_hard_tanh_e5_q_q[5] ? 5'h10 : 5'hf) : n51_fc1_hard_tanh_e5_q_q[4:0];
+    reg signed [4:0] n52_fc1_hard_tanh_y5;
+    always @(posedge clk) if (n_vp[1]) n52_fc1_hard_tanh_y5 <= n51_fc1_hard_tanh_e5_q;
+    wire signed [9:0] n53_fc1_hard_tanh_e1_c_c = (($signed({{1{n41_fc1_y1[8]}}, n41_fc1_y1}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n41_fc1_y1[8]}}, n41_fc1_y1}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n41_fc1_y1[8]}}, n41_fc1_y1})));
+    wire signed [6:0] n53_fc1_hard_tanh_e1_c = n53_fc1_hard_tanh_e1_c_c[6:0];
+    wire n53_fc1_hard_tanh_e1_c_c_unused = &{1'b0, n53_fc1_hard_tanh_e1_c_c[9:7]};
+    wire signed [6:0] n54_fc1_hard_tanh_e1_q_x = n53_fc1_hard_tanh_e1_c;
+    wire signed [6:0] n54_fc1_hard_tanh_e1_q_q = $signed({n54_fc1_hard_tanh_e1_q_x[6], n54_fc1_hard_tanh_e1_q_x[6:1]}) + $signed({6'd0, n54_fc1_hard_tanh_e1_q_x[0] & (1'b0 | n54_fc1_hard_tanh_e1_q_x[1])});
+    wire signed [4:0] n54_fc1_hard_tanh_e1_q = (~((&n54_fc1_hard_tanh_e1_q_q[6:4]) | ~(|n54_fc1_hard_tanh_e1_q_q[6:4]))) ? (n54_fc1_hard_tanh_e1_q_q[6] ? 5'h10 : 5'hf) : n54_fc1_hard_tanh_e1_q_q[4:0];
+    reg signed [4:0] n55_fc1_hard_tanh_y1;
+    always @(posedge clk) if (n_vp[4]) n55_fc1_hard_tanh_y1 <= n54_fc1_hard_tanh_e1_q;
+    wire signed [9:0] n56_fc1_hard_tanh_e0_c_c = (($signed({{1{n40_fc1_y0[8]}}, n40_fc1_y0}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n40_fc1_y0[8]}}, n40_fc1_y0}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n40_fc1_y0[8]}}, n40_fc1_y0})));
+    wire signed [6:0] n56_fc1_hard_tanh_e0_c = n56_fc1_hard_tanh_e0_c_c[6:0];
+    wire n56_fc1_hard_tanh_e0_c_c_unused = &{1'b0, n56_fc1_hard_tanh_e0_c_c[9:7]};
+    wire signed [6:0] n57_fc1_hard_tanh_e0_q_x = n56_fc1_hard_tanh_e0_c;
+    wire signed [6:0] n57_fc1_hard_tanh_e0_q_q = $signed({n57_fc1_hard_tanh_e0_q_x[6], n57_fc1_hard_tanh_e0_q_x[6:1]}) + $signed({6'd0, n57_fc1_hard_tanh_e0_q_x[0] & (1'b0 | n57_fc1_hard_tanh_e0_q_x[1])});
+    wire signed [4:0] n57_fc1_hard_tanh_e0_q = (~((&n57_fc1_hard_tanh_e0_q_q[6:4]) | ~(|n57_fc1_hard_tanh_e0_q_q[6:4]))) ? (n57_fc1_hard_tanh_e0_q_q[6] ? 5'h10 : 5'hf) : n57_fc1_hard_tanh_e0_q_q[4:0];
+    reg signed [4:0] n58_fc1_hard_tanh_y0;
+    always @(posedge clk) if (n_vp[5]) n58_fc1_hard_tanh_y0 <= n57_fc1_hard_tanh_e0_q;
+    wire signed [9:0] n59_fc1_hard_tanh_e7_c_c = (($signed({{1{n49_fc1_y7[8]}}, n49_fc1_y7}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n49_fc1_y7[8]}}, n49_fc1_y7}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n49_fc1_y7[8]}}, n49_fc1_y7})));
+    wire signed [6:0] n59_fc1_hard_tanh_e7_c = n59_fc1_hard_tanh_e7_c_c[6:0];
+    wire n59_fc1_hard_tanh_e7_c_c_unused = &{1'b0, n59_fc1_hard_tanh_e7_c_c[9:7]};
+    wire signed [6:0] n60_fc1_hard_tanh_e7_q_x = n59_fc1_hard_tanh_e7_c;
+    wire signed [6:0] n60_fc1_hard_tanh_e7_q_q = $signed({n60_fc1_hard_tanh_e7_q_x[6], n60_fc1_hard_tanh_e7_q_x[6:1]}) + $signed({6'd0, n60_fc1_hard_tanh_e7_q_x[0] & (1'b0 | n60_fc1_hard_tanh_e7_q_x[1])});
+    wire signed [4:0] n60_fc1_hard_tanh_e7_q = (~((&n60_fc1_hard_tanh_e7_q_q[6:4]) | ~(|n60_fc1_hard_tanh_e7_q_q[6:4]))) ? (n60_fc1_hard_tanh_e7_q_q[6] ? 5'h10 : 5'hf) : n60_fc1_hard_tanh_e7_q_q[4:0];
+    reg signed [4:0] n61_fc1_hard_tanh_y7;
+    always @(posedge clk) if (n_vp[6]) n61_fc1_hard_tanh_y7 <= n60_fc1_hard_tanh_e7_q;
+    wire signed [9:0] n62_fc1_hard_tanh_e2_c_c = (($signed({{1{n46_fc1_y2[8]}}, n46_fc1_y2}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n46_fc1_y2[8]}}, n46_fc1_y2}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n46_fc1_y2[8]}}, n46_fc1_y2})));
+    wire signed [6:0] n62_fc1_hard_tanh_e2_c = n62_fc1_hard_tanh_e2_c_c[6:0];
+    wire n62_fc1_hard_tanh_e2_c_c_unused = &{1'b0, n62_fc1_hard_tanh_e2_c_c[9:7]};
+    wire signed [6:0] n63_fc1_hard_tanh_e2_q_x = n62_fc1_hard_tanh_e2_c;
+    wire signed [6:0] n63_fc1_hard_tanh_e2_q_q = $signed({n63_fc1_hard_tanh_e2_q_x[6], n63_fc1_hard_tanh_e2_q_x[6:1]}) + $signed({6'd0, n63_fc1_hard_tanh_e2_q_x[0] & (1'b0 | n63_fc1_hard_tanh_e2_q_x[1])});
+    wire signed [4:0] n63_fc1_hard_tanh_e2_q = (~((&n63_fc1_hard_tanh_e2_q_q[6:4]) | ~(|n63_fc1_hard_tanh_e2_q_q[6:4]))) ? (n63_fc1_hard_tanh_e2_q_q[6] ? 5'h10 : 5'hf) : n63_fc1_hard_tanh_e2_q_q[4:0];
+    reg signed [4:0] n64_fc1_hard_tanh_y2;
+    always @(posedge clk) if (n_vp[7]) n64_fc1_hard_tanh_y2 <= n63_fc1_hard_tanh_e2_q;
+    wire signed [9:0] n65_fc1_hard_tanh_e3_c_c = (($signed({{1{n47_fc1_y3[8]}}, n47_fc1_y3}) < $signed(10'h3e0)) ? $signed(10'h3e0) : (($signed({{1{n47_fc1_y3[8]}}, n47_fc1_y3}) > $signed(10'h20)) ? $signed(10'h20) : $signed({{1{n47_fc1_y3[8]}}, n47_fc1_y3})));
+    wire signed [6:0] n65_fc1_hard_tanh_e3_c = n65_fc1_hard_tanh_e3_c_c[6:0];
+    wire n65_fc1_hard_tanh_e3_c_c_unused = &{1'b0, n65_fc1_hard_tanh_e3_c_c[9:7]};
+    wire signed [6:0] n66_fc1_hard_tanh_e3_q_x = n65_fc1_hard_tanh_e3_c;
+    wire signed [6:0] n66_fc1_hard_tanh_e3_q_q = $signed({n66_fc1_hard_tanh_e3_q_x[6], n66_fc1_hard_tanh_e3_q_x[6:1]}) + $signed({6'd0, n66_fc1_hard_tanh_e3_q_x[0] & (1'b0 | n66_fc1_hard_tanh_e3_q_x[1])});
+    wire signed [4:0] n66_fc1_hard_tanh_e3_q = (~((&n66_fc1_hard_tanh_e3_q_q[6:4]) | ~(|n66_fc1_hard_tanh_e3_q_q[6:4]))) ? (n66_fc1_hard_tanh_e3_q_q[6] ? 5'h10 : 5'hf) : n66_fc1_hard_tanh_e3_q_q[4:0];
+    reg signed [4:0] n67_fc1_hard_tanh_y3;
+    always @(posedge clk) if (n_vp[5]) n67_fc1_hard_tanh_y3 <= n66_fc1_hard_tanh_e3_q;
+    reg signed [7:0] n68_fc2_y0;
+    always @(posedge clk) if (n_vp[9]) n68_fc2_y0 <= n39_fc1_fc2_d2_r2;
+    reg signed [9:0] n69_fc2_u1_ps0;
+    always @(posedge clk) if (n_vp[10]) n69_fc2_u1_ps0 <= n16_fc1_fc2_d0_acc;
+    reg signed [9:0] n70_fc2_u1_ps1;
+    always @(posedge clk) if (n_vp[10]) n70_fc2_u1_ps1 <= n26_fc1_fc2_d1_acc;
+    wire [9:0] n71_fc2_u1_sum_h;
+    sparse_4_8_2_add #(.W(10), .SUB(0)) u_n71_fc2_u1_sum (.a(n69_fc2_u1_ps0), .b(n70_fc2_u1_ps1), .s(n71_fc2_u1_sum_h));
+    wire signed [9:0] n71_fc2_u1_sum = n71_fc2_u1_sum_h;
+    wire signed [9:0] n72_fc2_u1_r_x = n71_fc2_u1_sum;
+    wire signed [6:0] n72_fc2_u1_r_q = $signed(n72_fc2_u1_r_x[9:3]);
+    wire n72_fc2_u1_r_x_unused = &{1'b0, n72_fc2_u1_r_x[2:0]};
+    wire signed [7:0] n72_fc2_u1_r = $signed({{1{n72_fc2_u1_r_q[6]}}, n72_fc2_u1_r_q});
+    reg signed [7:0] n73_fc2_y1;
+    always @(posedge clk) if (n_vp[11]) n73_fc2_y1 <= n72_fc2_u1_r;
+    wire n18_fc1_fc2_d0_r2_unused = &{1'b0, n18_fc1_fc2_d0_r2[7], n18_fc1_fc2_d0_r2[6], n18_fc1_fc2_d0_r2[5], n18_fc1_fc2_d0_r2[4], n18_fc1_fc2_d0_r2[3], n18_fc1_fc2_d0_r2[2], n18_fc1_fc2_d0_r2[1], n18_fc1_fc2_d0_r2[0]};
+    wire n28_fc1_fc2_d1_r2_unused = &{1'b0, n28_fc1_fc2_d1_r2[7], n28_fc1_fc2_d1_r2[6], n28_fc1_fc2_d1_r2[5], n28_fc1_fc2_d1_r2[4], n28_fc1_fc2_d1_r2[3], n28_fc1_fc2_d1_r2[2], n28_fc1_fc2_d1_r2[1], n28_fc1_fc2_d1_r2[0]};
+    wire n42_fc1_u2_ps0_unused = &{1'b0, n42_fc1_u2_ps0[9], n42_fc1_u2_ps0[8]};
+    wire n43_fc1_u2_ps1_unused = &{1'b0, n43_fc1_u2_ps1[9], n43_fc1_u2_ps1[8]};
+    wire n_in_data_unused = &{1'b0, in_data[11:8]};
+
+    assign out_data = {n73_fc2_y1, n68_fc2_y0};
+endmodule
+`default_nettype wire

@@ -1,0 +1,32 @@
+// golden case sparse_4_8_2-plan-chain3.8
+// 8 x 5-bit ROM (constants), registered read.
+`timescale 1ns / 1ps
+`default_nettype none
+module sparse_4_8_2_rom0 (
+    input  wire                  clk,
+    input  wire                  en,
+    input  wire [2:0] addr,
+    output reg  [4:0] q
+);
+    // Vivado reads rom_style "distributed"; Yosys (which defines YOSYS) spells a LUT ROM "logic".
+`ifdef YOSYS
+    (* rom_style = "logic" *)
+`else
+    (* rom_style = "distributed" *)
+`endif
+    reg [4:0] mem [0:7];
+    initial begin
+        mem[0] = 5'h8;
+        mem[1] = 5'h4;
+        mem[2] = 5'h3;
+        mem[3] = 5'h2;
+        mem[4] = 5'h0;
+        mem[5] = 5'h1c;
+        mem[6] = 5'h0;
+        mem[7] = 5'h2;
+    end
+    always @(posedge clk) begin
+        if (en) q <= mem[addr];
+    end
+endmodule
+`default_nettype wire
