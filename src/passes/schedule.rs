@@ -224,6 +224,9 @@ fn choices(
                     p = ((p as f64 / 1.1).floor() as usize).min(p - 1).max(1);
                 }
                 counts.extend((1..=most.min(32)).rev());
+                // more DSPs than the budget never fit (the most is kept: the fastest option,
+                // which the report names)
+                counts.retain(|&p| p as u64 <= budget.dsp || p == most);
                 for &p in &counts {
                     v.push(LayerChoice::Dsp {
                         dsps: p,
@@ -290,7 +293,13 @@ fn dsp_ok(net: &Network, k: usize, dev: &Device, period: f64) -> bool {
 
 /// The DSP-chain options of layers k..k+2: DSP counts (every count up to 32, steps of about
 /// 10% above) and table read ports (powers of two, block RAM or LUT ROM).
-fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<LayerChoice> {
+fn chain_choices(
+    net: &Network,
+    k: usize,
+    dev: &Device,
+    period: f64,
+    budget: &Budget,
+) -> Vec<LayerChoice> {
     let nz = |l: &crate::model::Layer| match &l.kind {
         LayerKind::Dense(d) => d.w.iter().flatten().filter(|w| **w != 0).count(),
         _ => 0,
@@ -318,6 +327,8 @@ fn chain_choices(net: &Network, k: usize, dev: &Device, period: f64) -> Vec<Laye
         p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
     }
     counts.extend((1..=most.min(32)).rev());
+    // more DSPs than the budget never fit (the most is kept: the fastest option)
+    counts.retain(|&p| p as u64 <= budget.dsp || p == most);
     // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
     // cost a table each: at most two)
     let mut v = Vec::new();
@@ -519,7 +530,7 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
         {
             continue;
         }
-        for choice in chain_choices(net, k, dev, period) {
+        for choice in chain_choices(net, k, dev, period, &opts.budget) {
             js.push(Job { k, choice, span: 3 });
         }
     }
