@@ -224,9 +224,11 @@ fn choices(
                     p = ((p as f64 / 1.1).floor() as usize).min(p - 1).max(1);
                 }
                 counts.extend((1..=most.min(32)).rev());
-                // more DSPs than the budget never fit (the most is kept: the fastest option,
-                // which the report names)
-                counts.retain(|&p| p as u64 <= budget.dsp || p == most);
+                // more DSPs than the budget never fit, when every product takes a DSP slice (the
+                // most is kept: the fastest option, which the report names)
+                if products_take_dsps(net, k) {
+                    counts.retain(|&p| p as u64 <= budget.dsp || p == most);
+                }
                 for &p in &counts {
                     v.push(LayerChoice::Dsp {
                         dsps: p,
@@ -280,6 +282,17 @@ fn choices(
     v
 }
 
+/// Whether every time-shared product of dense layer k surely takes a DSP slice: an input of 9
+/// bits or more and weights of 2 significant bits or more (the estimate, like Yosys, leaves
+/// narrower products to LUTs).
+fn products_take_dsps(net: &Network, k: usize) -> bool {
+    let l = &net.layers[k];
+    let LayerKind::Dense(d) = &l.kind else {
+        return false;
+    };
+    l.in_fmt.bits >= 9 && d.w.iter().flatten().any(|&w| w >= 1 || w <= -2)
+}
+
 /// Whether dense layer k's products fit a DSP slice at this clock.
 fn dsp_ok(net: &Network, k: usize, dev: &Device, period: f64) -> bool {
     let l = &net.layers[k];
@@ -327,8 +340,11 @@ fn chain_choices(
         p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
     }
     counts.extend((1..=most.min(32)).rev());
-    // more DSPs than the budget never fit (the most is kept: the fastest option)
-    counts.retain(|&p| p as u64 <= budget.dsp || p == most);
+    // more DSPs than the budget never fit, when every product takes a DSP slice (the most is
+    // kept: the fastest option)
+    if products_take_dsps(net, k) && products_take_dsps(net, k + 2) {
+        counts.retain(|&p| p as u64 <= budget.dsp || p == most);
+    }
     // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
     // cost a table each: at most two)
     let mut v = Vec::new();
