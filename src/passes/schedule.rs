@@ -206,29 +206,11 @@ fn choices(
                 .filter(|&j| d.w.iter().any(|r| r[j] != 0))
                 .count();
             if working > 0 && dsp_ok(net, k, dev, period) {
-                // DSP counts in steps of about 10%, and every count up to 32: fine enough to
-                // use a DSP budget well
                 // up to four DSPs per unit (a unit's partial sums are added at the end), at
                 // most one per product and no more than the device has
                 let nz = d.w.iter().flatten().filter(|w| **w != 0).count();
                 let most = (4 * working).min(nz).min(dev.dsp as usize).max(1);
-                let mut counts = Vec::new();
-                let mut p = most;
-                loop {
-                    if p > 32 {
-                        counts.push(p);
-                    }
-                    if p == 1 {
-                        break;
-                    }
-                    p = ((p as f64 / 1.1).floor() as usize).min(p - 1).max(1);
-                }
-                counts.extend((1..=most.min(32)).rev());
-                // more DSPs than the budget never fit, when every product takes a DSP slice (the
-                // most is kept: the fastest option, which the report names)
-                if products_take_dsps(net, k) {
-                    counts.retain(|&p| p as u64 <= budget.dsp || p == most);
-                }
+                let counts = dsp_counts(most, budget, products_take_dsps(net, k));
                 for &p in &counts {
                     v.push(LayerChoice::Dsp {
                         dsps: p,
@@ -282,6 +264,24 @@ fn choices(
     v
 }
 
+/// The DSP counts an option is priced at, from `most` down: every count up to 32 and steps of
+/// about 10% above (fine enough to use a DSP budget well). When every product takes a DSP slice
+/// (`capped`), none above the budget (those never fit) but `most`, the fastest option, which the
+/// report names.
+fn dsp_counts(most: usize, budget: &Budget, capped: bool) -> Vec<usize> {
+    let mut counts = Vec::new();
+    let mut p = most;
+    while p > 32 {
+        counts.push(p);
+        p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
+    }
+    counts.extend((1..=most.min(32)).rev());
+    if capped {
+        counts.retain(|&p| p as u64 <= budget.dsp || p == most);
+    }
+    counts
+}
+
 /// Whether every time-shared product of dense layer k surely takes a DSP slice: an input of 9
 /// bits or more and weights of 2 significant bits or more (the estimate, like Yosys, leaves
 /// narrower products to LUTs).
@@ -304,8 +304,9 @@ fn dsp_ok(net: &Network, k: usize, dev: &Device, period: f64) -> bool {
     fits && dev.t_dsp + dev.t_reg + dev.t_lut <= period
 }
 
-/// The DSP-chain options of layers k..k+2: DSP counts (every count up to 32, steps of about
-/// 10% above) and table read ports (powers of two, block RAM or LUT ROM).
+/// The DSP-chain options of layers k..k+2: DSP counts (`dsp_counts`) and, for a table
+/// activation, read ports (powers of two, block RAM or LUT ROM); a logic activation has every
+/// element's own logic.
 fn chain_choices(
     net: &Network,
     k: usize,
@@ -333,18 +334,11 @@ fn chain_choices(
     };
     let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period;
     let most = total.min(dev.dsp as usize).max(1);
-    let mut counts = Vec::new();
-    let mut p = most;
-    while p > 32 {
-        counts.push(p);
-        p = ((p as f64 / 1.1).floor() as usize).min(p - 1);
-    }
-    counts.extend((1..=most.min(32)).rev());
-    // more DSPs than the budget never fit, when every product takes a DSP slice (the most is
-    // kept: the fastest option)
-    if products_take_dsps(net, k) && products_take_dsps(net, k + 2) {
-        counts.retain(|&p| p as u64 <= budget.dsp || p == most);
-    }
+    let counts = dsp_counts(
+        most,
+        budget,
+        products_take_dsps(net, k) && products_take_dsps(net, k + 2),
+    );
     // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
     // cost a table each: at most two)
     let mut v = Vec::new();
