@@ -293,7 +293,11 @@ pub fn build_part(
     entry: Option<&Entry>,
 ) -> Result<Part> {
     let nl = net.layers.len();
-    if plan.layers.len() != nl || range.start >= range.end || range.end > nl {
+    if plan.layers.len() != nl
+        || range.start >= range.end
+        || range.end > nl
+        || (range.start > 0 && entry.is_none())
+    {
         return Err(Error::new(
             ErrorKind::Hardware,
             "internal: plan or range does not match the network",
