@@ -5,8 +5,8 @@
 //! for the whole first layer: each unit's result goes through one of a few table read ports (or,
 //! for a logic activation such as relu, its own clamp and cast) as soon as its last product is
 //! in, and the second layer's programs read each input only once its activation is out (inputs
-//! ordered by the time they are ready, an idle phase where none is). The layers overlap, and the DSPs are busy from the first layer's first product to the
-//! second layer's last.
+//! ordered by the time they are ready, an idle phase where none is). The layers overlap, and the
+//! DSPs are busy from the first layer's first product to the second layer's last.
 
 use super::*;
 
