@@ -513,7 +513,7 @@ pub fn estimate_with_facts(
                 let cols = match rom_cache.iter().find(|c| c.0 == key && c.1 == w) {
                     Some(c) => c.2.clone(),
                     None => {
-                        let c = rom_cols(data, w);
+                        let c = rom_cols_memo(data, w);
                         rom_cache.push((key, w, c.clone()));
                         c
                     }
@@ -1080,6 +1080,33 @@ impl RomCols {
         }
         seen.count_ones() as u64
     }
+}
+
+/// `rom_cols`, remembered for the process: the scheduler estimates the same tables (an
+/// activation's, in every option of its layer) hundreds of times.
+fn rom_cols_memo(data: &[i128], w: u32) -> RomCols {
+    use std::hash::{Hash, Hasher};
+    type Memo = std::collections::HashMap<u64, Vec<(Vec<i128>, u32, RomCols)>>;
+    static MEMO: std::sync::LazyLock<std::sync::Mutex<Memo>> =
+        std::sync::LazyLock::new(Default::default);
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (data, w).hash(&mut h);
+    let key = h.finish();
+    let found = MEMO
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(&key)
+        .and_then(|v| v.iter().find(|c| c.0 == data && c.1 == w).map(|c| c.2.clone()));
+    if let Some(c) = found {
+        return c;
+    }
+    let c = rom_cols(data, w);
+    MEMO.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .entry(key)
+        .or_default()
+        .push((data.to_vec(), w, c.clone()));
+    c
 }
 
 fn rom_cols(data: &[i128], w: u32) -> RomCols {
