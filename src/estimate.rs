@@ -667,7 +667,7 @@ fn mul_kind(e: &Est, i: usize, w: u32) -> MulKind {
         return MulKind::Wiring;
     }
     let (wa, wb) = (e.port_bits(a.index()), e.port_bits(b.index()));
-    if wa.min(wb) < 2 || w < 9 {
+    if rules::product_in_luts(wa, wb, w) {
         MulKind::Soft
     } else {
         MulKind::Dsp
@@ -1096,7 +1096,11 @@ fn rom_cols_memo(data: &[i128], w: u32) -> RomCols {
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .get(&key)
-        .and_then(|v| v.iter().find(|c| c.0 == data && c.1 == w).map(|c| c.2.clone()));
+        .and_then(|v| {
+            v.iter()
+                .find(|c| c.0 == data && c.1 == w)
+                .map(|c| c.2.clone())
+        });
     if let Some(c) = found {
         return c;
     }

@@ -28,6 +28,12 @@ impl Datapath {
     }
 }
 
+/// Whether a product of `wa`- and `wb`-bit operands, `w` bits wide, is left to LUTs (as Yosys
+/// does with narrow products) rather than taking a DSP slice.
+pub fn product_in_luts(wa: u32, wb: u32, w: u32) -> bool {
+    wa.min(wb) < 2 || w < 9
+}
+
 /// Width of the signed comparisons of `Op::Clamp`: the source (`src_bits` bits, one more for an
 /// unsigned source's zero sign bit), the bounds and the result (`w`) all fit.
 pub fn clamp_cmp_width(src_bits: u32, lo: Option<i128>, hi: Option<i128>, w: u32) -> u32 {

@@ -232,12 +232,7 @@ fn choices(
             }
         }
         LayerKind::Act(a) => {
-            let rom = matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_));
-            // block RAM only pays for tables of at least 2 Kbit
-            let big = match &a.func {
-                ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
-                _ => true,
-            };
+            let (rom, big) = (table_act(a), bram_pays(a));
             if !rom {
                 v.push(LayerChoice::Act {
                     lanes: l.n_in,
@@ -282,15 +277,33 @@ fn dsp_counts(most: usize, budget: &Budget, capped: bool) -> Vec<usize> {
     counts
 }
 
-/// Whether every time-shared product of dense layer k surely takes a DSP slice: an input of 9
-/// bits or more and weights of 2 significant bits or more (the estimate, like Yosys, leaves
-/// narrower products to LUTs).
+/// Whether activation `a` is read from a table ROM (else it is logic).
+fn table_act(a: &crate::model::Activation) -> bool {
+    matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
+}
+
+/// Whether activation `a`'s table is worth block RAM: tables of at least 2 Kbit.
+fn bram_pays(a: &crate::model::Activation) -> bool {
+    match &a.func {
+        ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
+        _ => true,
+    }
+}
+
+/// Whether every time-shared product of dense layer k surely takes a DSP slice
+/// (`rules::product_in_luts` is false for it: a non-zero weight keeps the product at least as
+/// wide as the input, and a weight of 2 significant bits makes the weight port that wide).
 fn products_take_dsps(net: &Network, k: usize) -> bool {
     let l = &net.layers[k];
     let LayerKind::Dense(d) = &l.kind else {
         return false;
     };
-    l.in_fmt.bits >= 9 && d.w.iter().flatten().any(|&w| w >= 1 || w <= -2)
+    let w_bits = if d.w.iter().flatten().any(|&w| w >= 1 || w <= -2) {
+        2
+    } else {
+        1
+    };
+    !crate::hw::rules::product_in_luts(l.in_fmt.bits, w_bits, l.in_fmt.bits)
 }
 
 /// Whether dense layer k's products fit a DSP slice at this clock.
@@ -321,16 +334,9 @@ fn chain_choices(
     let total = nz(&net.layers[k]) + nz(&net.layers[k + 2]);
     let la = &net.layers[k + 1];
     // a logic activation (relu, ...): each element its own logic, as soon as it is ready
-    let logic = !matches!(
-        &la.kind,
-        LayerKind::Act(a) if matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
-    );
-    let big = match &la.kind {
-        LayerKind::Act(a) => match &a.func {
-            ActFunc::Table(t) => t.size as u64 * a.out.bits as u64 >= 2048,
-            _ => true,
-        },
-        _ => false,
+    let (logic, big) = match &la.kind {
+        LayerKind::Act(a) => (!table_act(a), bram_pays(a)),
+        _ => (true, false),
     };
     let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period;
     let most = total.min(dev.dsp as usize).max(1);
