@@ -25,6 +25,7 @@ pub mod estimate;
 pub mod explore;
 pub mod export_hls4ml;
 pub mod hw;
+pub mod interrupt;
 pub mod model;
 pub mod output;
 pub mod passes;

@@ -21,6 +21,7 @@ fn quiet_on_closed_pipe() {}
 
 fn main() {
     quiet_on_closed_pipe();
+    mlp2rtl::interrupt::install();
     let args = cli::Cli::parse();
     if let Err(e) = cli::run(args) {
         eprintln!("error: {e}");

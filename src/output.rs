@@ -31,23 +31,116 @@ fn split(path: &Path) -> (PathBuf, String) {
     (dir, name)
 }
 
+/// An error writing `path`, with what to do about the usual causes.
+fn write_error(path: &Path, e: std::io::Error) -> Error {
+    let hint = match e.raw_os_error() {
+        Some(libc::ENOSPC) | Some(libc::EDQUOT) => {
+            "; the disk is full: free some space, or write somewhere else (-o)"
+        }
+        Some(libc::EROFS) | Some(libc::EACCES) | Some(libc::EPERM) => {
+            "; that folder cannot be written: choose a writable place for the output (-o)"
+        }
+        Some(libc::ENOTDIR) => "; part of that path is a file, not a folder",
+        _ => "",
+    };
+    Error::new(
+        ErrorKind::Io,
+        format!("cannot write {}: {e}{hint}", path.display()),
+    )
+}
+
 /// Writes `data` to `path` through a temporary file in the same folder and a rename.
 pub fn write_file(path: &Path, data: &[u8]) -> Result<()> {
     let (dir, name) = split(path);
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let _unfinished = crate::interrupt::temp(&tmp);
     std::fs::write(&tmp, data).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
+        write_error(path, e)
     })?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
+        write_error(path, e)
     })
+}
+
+/// An exclusive lock on a folder (flock), held while the guard lives: two runs writing the same
+/// output folder take turns instead of renaming over each other.
+struct FolderLock(#[allow(dead_code)] Option<std::fs::File>);
+
+impl FolderLock {
+    fn take(dir: &Path, what: &Path) -> FolderLock {
+        #[cfg(unix)]
+        {
+            use std::os::fd::AsRawFd;
+            let Ok(f) = std::fs::File::open(dir) else {
+                return FolderLock(None);
+            };
+            // SAFETY: flock on a descriptor this function owns.
+            let busy = unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0;
+            if busy {
+                eprintln!("waiting: another mlp2rtl run is writing {}", what.display());
+                // SAFETY: as above, now waiting for the lock.
+                unsafe {
+                    libc::flock(f.as_raw_fd(), libc::LOCK_EX);
+                }
+            }
+            FolderLock(Some(f))
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = (dir, what);
+            FolderLock(None)
+        }
+    }
+}
+
+/// Whether process `pid` still runs (a temporary folder named after a process that ended was
+/// left by a run that was killed).
+fn alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        // SAFETY: signal 0 only checks that the process exists.
+        let found = unsafe { libc::kill(pid as libc::pid_t, 0) } == 0;
+        found || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes the temporary folders `.{base}.tmp-PID` / `.{base}.old-PID` in `parent` whose
+/// process has ended (a run killed with SIGKILL cannot clean up after itself).
+fn remove_stale(parent: &Path, base: &str) {
+    let Ok(rd) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        let pid = [".tmp-", ".old-"].iter().find_map(|k| {
+            n.strip_prefix(&format!(".{base}{k}"))
+                .and_then(|p| p.parse::<u32>().ok())
+        });
+        if let Some(pid) = pid
+            && pid != std::process::id()
+            && !alive(pid)
+        {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// Writes the files into `dir` atomically: everything goes to a temporary folder beside it,
 /// which then replaces `dir`. A folder holding files mlp2rtl did not write is kept unless `force`.
+/// Runs writing the same folder at the same time take turns; an interrupted run leaves `dir` as
+/// it was (see [`crate::interrupt`]).
 pub fn write_dir(dir: &Path, files: &[(String, String)], force: bool) -> Result<()> {
+    let (parent, base) = split(dir);
+    std::fs::create_dir_all(&parent).map_err(|e| write_error(&parent, e))?;
+    let _turn = FolderLock::take(&parent, dir);
+    remove_stale(&parent, &base);
     if dir.exists() {
         if !dir.is_dir() {
             return Err(Error::new(
@@ -75,27 +168,31 @@ pub fn write_dir(dir: &Path, files: &[(String, String)], force: bool) -> Result<
             ));
         }
     }
-    let (parent, base) = split(dir);
-    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
     let tmp = parent.join(format!(".{base}.tmp-{}", std::process::id()));
     let old = parent.join(format!(".{base}.old-{}", std::process::id()));
+    let _unfinished = crate::interrupt::temp(&tmp);
+    let _replaced = crate::interrupt::temp(&old);
     let _ = std::fs::remove_dir_all(&tmp);
     let result = (|| -> Result<()> {
-        std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        std::fs::create_dir(&tmp).map_err(|e| write_error(&tmp, e))?;
         let mut names: Vec<&str> = Vec::new();
         for (name, text) in files {
-            std::fs::write(tmp.join(name), text).map_err(|e| Error::io(&tmp.join(name), e))?;
+            let p = tmp.join(name);
+            std::fs::write(&p, text).map_err(|e| write_error(&dir.join(name), e))?;
             names.push(name);
         }
         std::fs::write(tmp.join(MANIFEST), names.join("\n") + "\n")
-            .map_err(|e| Error::io(&tmp, e))?;
-        if dir.exists() {
-            std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
-        }
-        if let Err(e) = std::fs::rename(&tmp, dir) {
-            let _ = std::fs::rename(&old, dir);
-            return Err(Error::io(dir, e));
-        }
+            .map_err(|e| write_error(&dir.join(MANIFEST), e))?;
+        crate::interrupt::critical(|| {
+            if dir.exists() {
+                std::fs::rename(dir, &old).map_err(|e| write_error(dir, e))?;
+            }
+            if let Err(e) = std::fs::rename(&tmp, dir) {
+                let _ = std::fs::rename(&old, dir);
+                return Err(write_error(dir, e));
+            }
+            Ok(())
+        })?;
         let _ = std::fs::remove_dir_all(&old);
         Ok(())
     })();

@@ -234,6 +234,17 @@ fn invalid_json_names_line_and_column() {
 }
 
 #[test]
+fn text_that_is_not_json_with_wide_characters_is_refused() {
+    // a Markdown file with a minus sign (3 bytes in UTF-8) once made the search for bare NaN
+    // literals slice the text inside a character; the literal is named where it sits
+    refused(
+        "notes.json",
+        "# Models\n\nweights in \u{2212}1..1, NaN never\n",
+        &["`NaN` at line 3 column 21"],
+    );
+}
+
+#[test]
 fn bare_nan_is_invalid_json() {
     // NaN without quotes is not JSON at all
     let text = mutate("0.0625", "NaN");

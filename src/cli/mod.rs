@@ -35,8 +35,15 @@ Typical use:
   mlp2rtl closed-loop models/cartpole.json --target zynq7020   the RTL balancing the cartpole
   mlp2rtl export-hls4ml models/cartpole.json         the same model for hls4ml (Keras + config)
 
-Exit status: 0 on success, 2 for bad input (model, vectors, options), 1 when a verification finds
-a mismatch or an external tool fails.";
+Exit status:
+  0    success
+  1    a verification found a mismatch, or an external tool (Verilator, make, g++, Icarus) failed
+  2    the input was refused (model, vectors, scenario, options), or a file could not be read or
+       written (the message names it: not writable, disk full, ...)
+  130  interrupted by Ctrl-C (SIGINT); 143 by SIGTERM, 129 by SIGHUP. Unfinished output folders and
+       builds are removed, the programs started are stopped; earlier output stays as it was.
+Two runs writing the same output folder take turns; runs share the Verilator build cache
+(rtl-out/.cache), whose entries are checked before use and rebuilt when damaged.";
 
 #[derive(Parser, Debug)]
 #[command(name = "mlp2rtl", version, about = ABOUT, long_about = LONG_ABOUT, args_conflicts_with_subcommands = true)]

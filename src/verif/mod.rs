@@ -203,6 +203,7 @@ pub fn verify(
     );
     std::fs::create_dir_all(&opts.cache_dir).map_err(|e| Error::io(&opts.cache_dir, e))?;
     let run_dir = opts.cache_dir.join(rtl::unique_name("run"));
+    let _unfinished = crate::interrupt::temp(&run_dir);
     std::fs::create_dir_all(&run_dir).map_err(|e| Error::io(&run_dir, e))?;
 
     let mp = MultiProgress::with_draw_target(if opts.quiet {
@@ -840,6 +841,7 @@ impl Compare<'_> {
             })
             .collect();
         let dir = self.cache_dir.join(rtl::unique_name("probe"));
+        let _unfinished = crate::interrupt::temp(&dir);
         let res = (|| {
             let vvp = rtl::build_icarus(self.dp, self.files, &dir, &ip)?;
             let last = probes

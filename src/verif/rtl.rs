@@ -337,9 +337,21 @@ fn tail(s: &[u8], lines: usize) -> String {
     v[v.len().saturating_sub(lines)..].join("\n")
 }
 
+/// What to do when Verilator fails.
+pub(crate) const VERILATOR_HINT: &str = "what to do: a lint or syntax error in the generated RTL is a bug of mlp2rtl (please report it with the model); a crash or a missing file points at the Verilator installation: `verilator --version` should print Verilator 5 (`apt-get install verilator`, or set $VERILATOR)";
+/// What to do when the C++ build of a Verilated model fails.
+pub(crate) const CXX_HINT: &str = "what to do: this step runs `make` and the C++ compiler `g++` that Verilator's makefiles name; check that `make --version` and `g++ --version` work (`apt-get install make g++`)";
+/// What to do when Icarus Verilog fails.
+pub(crate) const ICARUS_HINT: &str = "what to do: check the Icarus installation (`iverilog -V` should print version 11 or later; `apt-get install iverilog`), or verify with Verilator (the default)";
+
+/// `e` with a line saying what to do.
+pub(crate) fn with_hint(mut e: Error, hint: &str) -> Error {
+    e.message.push_str(&format!("\n{hint}"));
+    e
+}
+
 pub(crate) fn run_capture(cmd: &mut Command, what: &str) -> Result<std::process::Output> {
-    let out = cmd
-        .output()
+    let out = crate::interrupt::output(cmd)
         .map_err(|e| tool_error(format!("{what}: cannot run {:?}: {e}", cmd.get_program())))?;
     if !out.status.success() {
         let mut msg = format!("{what} failed ({})", out.status);
@@ -386,7 +398,7 @@ pub(crate) fn publish(tmp: &Path, fin: &Path) -> Result<()> {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_dir_all(tmp);
-            if fin.join("ok").is_file() {
+            if sealed(fin) {
                 Ok(())
             } else {
                 Err(io_err(fin, e))
@@ -511,6 +523,64 @@ pub(crate) fn bundle_sources(obj: &Path) -> Vec<String> {
     ]
 }
 
+/// The seal of a build folder: a line `path size digest` for every file in it but the seal
+/// itself (the file `ok`), in path order.
+fn seal_text(dir: &Path) -> Option<String> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<(String, PathBuf)>) -> std::io::Result<()> {
+        for e in std::fs::read_dir(dir)? {
+            let e = e?;
+            let p = e.path();
+            let t = e.file_type()?;
+            if t.is_dir() {
+                walk(root, &p, out)?;
+            } else if p != root.join("ok") {
+                let rel = p.strip_prefix(root).unwrap_or(&p).display().to_string();
+                out.push((rel, p));
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    walk(dir, dir, &mut files).ok()?;
+    files.sort();
+    let mut text = String::new();
+    for (rel, p) in files {
+        let data = std::fs::read(&p).ok()?;
+        text.push_str(&format!("{rel} {} {}\n", data.len(), hash_hex(&[&data])));
+    }
+    Some(text)
+}
+
+/// Seals a finished build folder before it is published: its seal names every file with its
+/// size and digest (see [`sealed`]).
+pub(crate) fn seal(dir: &Path) -> Result<()> {
+    let text = seal_text(dir).ok_or_else(|| {
+        tool_error(format!(
+            "{}: cannot read the finished build to seal it",
+            dir.display()
+        ))
+    })?;
+    crate::output::write_file(&dir.join("ok"), text.as_bytes())
+}
+
+/// Whether the cached build `dir` is whole: it has a seal and its files still match it. A
+/// build that does not (truncated, edited, half-deleted) is removed, so the caller rebuilds it.
+/// A build that is used has its seal's time set to now (the cache keeps the most recently used).
+pub(crate) fn sealed(dir: &Path) -> bool {
+    let okp = dir.join("ok");
+    let Ok(want) = std::fs::read_to_string(&okp) else {
+        return false;
+    };
+    if want.is_empty() || seal_text(dir).as_deref() != Some(want.as_str()) {
+        let _ = std::fs::remove_dir_all(dir);
+        return false;
+    }
+    if let Ok(f) = std::fs::File::options().append(true).open(&okp) {
+        let _ = f.set_modified(std::time::SystemTime::now());
+    }
+    true
+}
+
 /// Where Verilator's runtime objects (verilated.o, ...) compiled with our flags are kept.
 pub(crate) fn runtime_dir(cache_dir: &Path, version: &str) -> PathBuf {
     let flags = MAKE_VARS.join(" ");
@@ -573,12 +643,12 @@ pub fn build_verilator_with(
     let key = hash_hex(&parts);
     let fin = cache_dir.join(format!("verilator-{}-{key}", dp.name));
     let exe = fin.join("obj").join("sim");
-    if fin.join("ok").is_file() && exe.is_file() {
-        let _ = std::fs::write(fin.join("ok"), b"");
+    if sealed(&fin) && exe.is_file() {
         return Ok((exe, true));
     }
     std::fs::create_dir_all(cache_dir).map_err(|e| io_err(cache_dir, e))?;
     let tmp = cache_dir.join(unique_name(&format!(".build-{}", dp.name)));
+    let _unfinished = crate::interrupt::temp(&tmp);
     let srcs = write_sources(&tmp.join("rtl"), files)?;
     let tbp = tmp.join("tb.cpp");
     std::fs::write(&tbp, tb).map_err(|e| io_err(&tbp, e))?;
@@ -601,6 +671,7 @@ pub fn build_verilator_with(
         &mut cmd,
         "Verilator (lint -Wall and C++ generation) of the generated RTL",
     )
+    .map_err(|e| with_hint(e, VERILATOR_HINT))
     .and_then(|_| {
         make_model(
             cache_dir,
@@ -613,9 +684,11 @@ pub fn build_verilator_with(
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
-    let okp = tmp.join("ok");
-    std::fs::write(&okp, b"").map_err(|e| io_err(&okp, e))?;
     strip_objects(&tmp.join("obj"));
+    if let Err(e) = seal(&tmp) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
     publish(&tmp, &fin)?;
     evict(cache_dir);
     Ok((exe, false))
@@ -625,7 +698,7 @@ pub fn build_verilator_with(
 /// for this Verilator `version` (and caching them after the first build).
 pub(crate) fn make_model(cache_dir: &Path, version: &str, obj: &Path, what: &str) -> Result<()> {
     let rt = runtime_dir(cache_dir, version);
-    let have_rt = rt.join("ok").is_file();
+    let have_rt = sealed(&rt);
     if have_rt {
         // copied after generation, so make finds them newer than Vdut.mk
         copy_objects(&rt, obj)?;
@@ -641,11 +714,12 @@ pub(crate) fn make_model(cache_dir: &Path, version: &str, obj: &Path, what: &str
         .args(MAKE_VARS)
         .args(bundle_sources(obj))
         .stdin(Stdio::null());
-    run_capture(&mut mk, what)?;
+    run_capture(&mut mk, what).map_err(|e| with_hint(e, CXX_HINT))?;
     if !have_rt {
         let t = cache_dir.join(unique_name(".runtime"));
-        if std::fs::create_dir_all(&t).is_ok() && copy_objects(obj, &t).is_ok() {
-            let _ = std::fs::write(t.join("ok"), b"");
+        let _guard = crate::interrupt::temp(&t);
+        if std::fs::create_dir_all(&t).is_ok() && copy_objects(obj, &t).is_ok() && seal(&t).is_ok()
+        {
             let _ = publish(&t, &rt);
         } else {
             let _ = std::fs::remove_dir_all(&t);
@@ -727,15 +801,16 @@ pub fn run_verilator(
         .collect();
     let mut children = Vec::new();
     for (part, o) in parts.iter().zip(&outs) {
-        let child = Command::new(exe)
-            .arg(stim)
-            .arg(o)
-            .arg(part.start.to_string())
-            .arg(part.end.to_string())
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn();
+        let child = crate::interrupt::spawn(
+            Command::new(exe)
+                .arg(stim)
+                .arg(o)
+                .arg(part.start.to_string())
+                .arg(part.end.to_string())
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        );
         match child {
             Ok(c) => children.push(c),
             Err(e) => {
@@ -835,7 +910,8 @@ pub fn build_icarus(
         .arg(&tbp)
         .args(&srcs)
         .stdin(Stdio::null());
-    run_capture(&mut cmd, "Icarus Verilog compile of the generated RTL")?;
+    run_capture(&mut cmd, "Icarus Verilog compile of the generated RTL")
+        .map_err(|e| with_hint(e, ICARUS_HINT))?;
     Ok(vvp)
 }
 
@@ -847,7 +923,7 @@ pub fn run_icarus(vvp: &Path, stim: &Path, out: &Path, n_out: usize) -> Result<R
         .arg(format!("+stim={}", stim.display()))
         .arg(format!("+out={}", out.display()))
         .stdin(Stdio::null());
-    run_capture(&mut cmd, "Icarus Verilog simulation")?;
+    run_capture(&mut cmd, "Icarus Verilog simulation").map_err(|e| with_hint(e, ICARUS_HINT))?;
     let text = std::fs::read_to_string(out).map_err(|e| io_err(out, e))?;
     let mut run = RtlRun::default();
     parse_results(&text, n_out, &mut run)?;

@@ -9,7 +9,7 @@ use crate::error::Result;
 use crate::hw::Datapath;
 use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{ChildStdin, ChildStdout, Command, Stdio};
 
 const TB_STEP: &str = include_str!("../../verif/tb_step.cpp.tera");
 
@@ -26,7 +26,7 @@ pub fn tb_step_cpp(dp: &Datapath) -> String {
 
 /// A running harness.
 pub struct Stepper {
-    child: Child,
+    child: crate::interrupt::Process,
     stdin: BufWriter<ChildStdin>,
     stdout: BufReader<ChildStdout>,
     n_in: usize,
@@ -51,12 +51,13 @@ impl Stepper {
         } else {
             t.elapsed().as_secs_f64()
         };
-        let mut child = Command::new(&exe)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| tool_error(format!("cannot run the harness {}: {e}", exe.display())))?;
+        let mut child = crate::interrupt::spawn(
+            Command::new(&exe)
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        )
+        .map_err(|e| tool_error(format!("cannot run the harness {}: {e}", exe.display())))?;
         let stdin = BufWriter::new(child.stdin.take().expect("piped"));
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let mut s = Stepper {

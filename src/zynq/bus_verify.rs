@@ -239,13 +239,13 @@ pub fn build(net: &Network, art: &Artifacts, cache_dir: &Path) -> Result<(PathBu
     let key = rtl::hash_hex(&parts);
     let fin = cache_dir.join(format!("verilator-{top}-{key}"));
     let exe = fin.join("obj").join("sim");
-    if fin.join("ok").is_file() && exe.is_file() {
-        let _ = std::fs::write(fin.join("ok"), b"");
+    if rtl::sealed(&fin) && exe.is_file() {
         return Ok((exe, true, 0.0));
     }
     let t0 = std::time::Instant::now();
     std::fs::create_dir_all(cache_dir).map_err(|e| io_err(cache_dir, e))?;
     let tmp = cache_dir.join(rtl::unique_name(&format!(".build-{top}")));
+    let _unfinished = crate::interrupt::temp(&tmp);
     let r = (|| -> Result<()> {
         let rtl_dir = tmp.join("rtl");
         let drv = tmp.join("driver");
@@ -320,7 +320,8 @@ pub fn build(net: &Network, art: &Artifacts, cache_dir: &Path) -> Result<(PathBu
         rtl::run_capture(
             &mut cmd,
             "Verilator (lint -Wall and C++ generation) of the wrapper",
-        )?;
+        )
+        .map_err(|e| rtl::with_hint(e, rtl::VERILATOR_HINT))?;
         rtl::make_model(cache_dir, &version, &obj, "C++ build of the bus testbench")
     })();
     if let Err(e) = r {
@@ -328,8 +329,10 @@ pub fn build(net: &Network, art: &Artifacts, cache_dir: &Path) -> Result<(PathBu
         return Err(e);
     }
     rtl::strip_objects(&tmp.join("obj"));
-    let okp = tmp.join("ok");
-    std::fs::write(&okp, b"").map_err(|e| io_err(&okp, e))?;
+    if let Err(e) = rtl::seal(&tmp) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
     rtl::publish(&tmp, &fin)?;
     rtl::evict(cache_dir);
     Ok((exe, false, t0.elapsed().as_secs_f64()))
@@ -342,7 +345,7 @@ fn run(exe: &Path, dir: &Path, args: &[&str], input: &str, what: &str) -> Result
     std::fs::write(&inp, input).map_err(|e| io_err(&inp, e))?;
     let mut cmd = Command::new(exe);
     cmd.args(args).arg(&inp).arg(&outp).stdin(Stdio::null());
-    let o = cmd.output().map_err(|e| {
+    let o = crate::interrupt::output(&mut cmd).map_err(|e| {
         tool_error(format!(
             "cannot run the bus testbench {}: {e}",
             exe.display()
@@ -458,6 +461,7 @@ pub fn verify_bus(net: &Network, art: &Artifacts, opts: &BusOptions) -> Result<B
     let (exe, cached, build_seconds) = build(net, art, &opts.cache_dir)?;
     let t0 = std::time::Instant::now();
     let dir = opts.cache_dir.join(rtl::unique_name("run-bus"));
+    let _unfinished = crate::interrupt::temp(&dir);
     std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
     let res = (|| -> Result<BusSummary> {
         let r = Reference::new(net);
