@@ -138,6 +138,16 @@ fn remove_stale(parent: &Path, base: &str) {
 /// it was (see [`crate::interrupt`]).
 pub fn write_dir(dir: &Path, files: &[(String, String)], force: bool) -> Result<()> {
     let (parent, base) = split(dir);
+    if let Some(file) = parent.ancestors().find(|a| a.is_file()) {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!(
+                "cannot write {}: {} is a file, not a folder; choose another output folder (-o)",
+                dir.display(),
+                file.display()
+            ),
+        ));
+    }
     std::fs::create_dir_all(&parent).map_err(|e| write_error(&parent, e))?;
     let _turn = FolderLock::take(&parent, dir);
     remove_stale(&parent, &base);

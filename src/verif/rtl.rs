@@ -394,7 +394,13 @@ fn write_sources(dir: &Path, files: &[VerilogFile]) -> Result<Vec<PathBuf>> {
 /// Moves a finished build directory into its cache slot (another process may have won the race:
 /// then its copy is used).
 pub(crate) fn publish(tmp: &Path, fin: &Path) -> Result<()> {
-    match std::fs::rename(tmp, fin) {
+    // a damaged entry in the slot is removed by `sealed`, then the slot is free
+    let attempt = std::fs::rename(tmp, fin);
+    let attempt = match attempt {
+        Err(_) if !sealed(fin) => std::fs::rename(tmp, fin),
+        a => a,
+    };
+    match attempt {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_dir_all(tmp);
@@ -569,6 +575,9 @@ pub(crate) fn seal(dir: &Path) -> Result<()> {
 pub(crate) fn sealed(dir: &Path) -> bool {
     let okp = dir.join("ok");
     let Ok(want) = std::fs::read_to_string(&okp) else {
+        if dir.exists() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
         return false;
     };
     if want.is_empty() || seal_text(dir).as_deref() != Some(want.as_str()) {
