@@ -94,12 +94,12 @@ fn child_groups(pid: u32) -> BTreeSet<i64> {
 fn processes_in(groups: &BTreeSet<i64>) -> Vec<String> {
     let mut v = Vec::new();
     for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        if let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) {
-            if let Some((head, rest)) = stat.rsplit_once(')') {
-                let f: Vec<&str> = rest.split_whitespace().collect();
-                if f.len() > 2 && f[0] != "Z" && groups.contains(&f[2].parse().unwrap_or(-1)) {
-                    v.push(head.to_string() + ")");
-                }
+        if let Ok(stat) = std::fs::read_to_string(e.path().join("stat"))
+            && let Some((head, rest)) = stat.rsplit_once(')')
+        {
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            if f.len() > 2 && f[0] != "Z" && groups.contains(&f[2].parse().unwrap_or(-1)) {
+                v.push(head.to_string() + ")");
             }
         }
     }
