@@ -184,7 +184,7 @@ pub fn write_dir(dir: &Path, files: &[(String, String)], force: bool) -> Result<
     let _replaced = crate::interrupt::temp(&old);
     let _ = std::fs::remove_dir_all(&tmp);
     let result = (|| -> Result<()> {
-        std::fs::create_dir(&tmp).map_err(|e| write_error(&tmp, e))?;
+        std::fs::create_dir(&tmp).map_err(|e| write_error(dir, e))?;
         let mut names: Vec<&str> = Vec::new();
         for (name, text) in files {
             let p = tmp.join(name);
