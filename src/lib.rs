@@ -35,6 +35,7 @@ pub mod quant;
 pub mod reference;
 pub mod sim;
 pub mod target;
+pub mod timing;
 pub mod vector_csv;
 pub mod verif;
 pub mod zynq;

@@ -10,6 +10,7 @@ mod export_hls4ml;
 mod options;
 mod sim;
 mod targets;
+mod timing;
 mod verify;
 
 use clap::{Args, Parser, Subcommand};
@@ -68,6 +69,23 @@ pub enum Command {
     Sim(SimArgs),
     /// List the target devices and their capacities.
     Targets,
+    /// Estimate the clock a generated design reaches: synthesize the folder with Yosys
+    /// (synth_xilinx, as the README's QoR figures) and find the longest register-to-register
+    /// path with 7-series -1 cell delays and a stated net model (docs/timing.md). Or analyse a
+    /// Yosys JSON netlist (write_json) given with --top. Not placed and routed.
+    Timing {
+        /// A folder mlp2rtl generated (rtl-out/<name>), or a Yosys JSON netlist.
+        path: PathBuf,
+        /// The module to analyse (default: the folder's model).
+        #[arg(long)]
+        top: Option<String>,
+        /// The clock to hold the path against (default: the one the design was scheduled for).
+        #[arg(long)]
+        clock_mhz: Option<f64>,
+        /// Exit 1 unless the path leaves the stated margin at the clock.
+        #[arg(long)]
+        check: bool,
+    },
     /// List the compiler's passes in the order they run.
     Passes,
     /// Compile, then prove the hardware: Verilator (or Icarus) on the emitted RTL = the
@@ -262,6 +280,12 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Check { model, load: l }) => check::run(&load(&model, &l)?),
         Some(Command::Sim(a)) => sim::run(&a),
         Some(Command::Targets) => targets::run(),
+        Some(Command::Timing {
+            path,
+            top,
+            clock_mhz,
+            check,
+        }) => timing::run(&path, top.as_deref(), clock_mhz, check),
         Some(Command::Passes) => targets::passes(),
         Some(Command::Verify(a)) => verify::run(&a),
         Some(Command::ClosedLoop(a)) => closed_loop::run(&a),
