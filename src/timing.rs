@@ -30,9 +30,11 @@
 //! further sink (up to [`NET_FANOUT_CAP`] sinks), except the slice's dedicated routes, which cost
 //! nothing: CARRY4 CO[3] → the next CARRY4's CI, a LUT of one sink into a CARRY4's S or DI input,
 //! a LUT into MUXF7, MUXF7 into MUXF8, and the DSP cascades (ACIN/BCIN/PCIN). This is an
-//! assumption for local routing (Vivado's reports show 0.2–0.6 ns for short nets at -1); a
-//! placed design with long routes can be slower, so a clock is "met" here when the estimated
-//! period leaves [`MARGIN`] of the clock period free.
+//! assumption for local routing. The X-Ray LUT figures (127–642 ps by pin) are well above the
+//! LUT arc Vivado itself reports for the -1 grade (0.124 ns from any pin), so they evidently
+//! carry part of the route into the pin; the net figure adds the rest. A placed design with
+//! long routes can be slower, so a clock is "met" here when the estimated period leaves
+//! [`MARGIN`] of the clock period free.
 //!
 //! Top-level inputs start at 0 (driven by a register outside), top-level outputs end at the
 //! clock edge with no setup. Clock pins are not data: a clock net is never a path.
@@ -108,9 +110,9 @@ pub const CARRY4_PS: &[(&str, usize, &str, usize, u32)] = &[
 ];
 
 /// A net between two cells (ps), before fanout.
-pub const NET_PS: u32 = 350;
+pub const NET_PS: u32 = 200;
 /// Each further sink of a net (ps).
-pub const NET_FANOUT_PS: u32 = 15;
+pub const NET_FANOUT_PS: u32 = 20;
 /// Sinks beyond this many add nothing more (a high-fanout net is replicated or buffered).
 pub const NET_FANOUT_CAP: u32 = 32;
 /// Part of the clock period left for what this analysis does not see (placement, long routes,
