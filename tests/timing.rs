@@ -1,6 +1,6 @@
 //! The netlist timing analysis (`mlp2rtl::timing`, `mlp2rtl timing`) on netlists whose longest
 //! path is known: each expected figure is summed by hand from the delay table of
-//! docs/timing.md (cell delays in ps, 350 ps a net, 15 ps a further sink, dedicated slice routes
+//! docs/timing.md (cell delays in ps, 200 ps a net, 20 ps a further sink, dedicated slice routes
 //! free).
 
 mod common;
@@ -103,9 +103,9 @@ fn lut_levels_between_registers() {
         &ports(),
     );
     let t = analyze(&nl, "top").unwrap();
-    // 303 clock→Q, 350 net, 238 LUT2 I0, 350 net, 642 LUT6 I0, 350 net (two sinks of 13? no:
+    // 303 clock→Q, 200 net, 238 LUT2 I0, 200 net, 642 LUT6 I0, 200 net (two sinks of 13? no:
     // one: the FF z), setup 0
-    assert_eq!(t.period_ps, 303 + 350 + 238 + 350 + 642 + 350, "{t:?}");
+    assert_eq!(t.period_ps, 303 + 200 + 238 + 200 + 642 + 200, "{t:?}");
     assert_eq!(t.kind, "FDRE input");
     assert!(
         t.path.first().unwrap().at.starts_with("a (FDRE).Q"),
@@ -132,7 +132,7 @@ fn an_input_the_function_ignores_is_no_arc() {
         &ports(),
     );
     let t = analyze(&nl, "top").unwrap();
-    assert_eq!(t.period_ps, 303 + 350 + 127 + 350);
+    assert_eq!(t.period_ps, 303 + 200 + 127 + 200);
     assert!(t.path[0].at.starts_with("b (FDRE)"), "{:?}", t.path);
 }
 
@@ -177,10 +177,10 @@ fn carry_chains_use_their_dedicated_routes() {
         &ports(),
     );
     let t = analyze(&nl, "top").unwrap();
-    // 303 + 350 + 127 (LUT1) + 0 + 508 (S0→CO3) + 0 + 313 (CI→O3) + 350
+    // 303 + 200 + 127 (LUT1) + 0 + 508 (S0→CO3) + 0 + 313 (CI→O3) + 200
     assert_eq!(
         t.period_ps,
-        303 + 350 + 127 + 508 + 313 + 350,
+        303 + 200 + 127 + 508 + 313 + 200,
         "{:?}",
         t.path
     );
@@ -188,14 +188,14 @@ fn carry_chains_use_their_dedicated_routes() {
 
 #[test]
 fn fanout_ports_and_block_ram_outputs() {
-    // a net with five sinks costs 350 + 4 × 15
+    // a net with five sinks costs 200 + 4 × 20
     let mut cells = vec![ff("a", n(20), 10)];
     for (i, name) in ["l0", "l1", "l2", "l3", "l4"].into_iter().enumerate() {
         cells.push(lut(name, 1, "01".into(), vec![n(10)], 30 + i as u64));
     }
     cells.push(ff("z", n(30), 20));
     let t = analyze(&netlist(&cells, &ports()), "top").unwrap();
-    assert_eq!(t.period_ps, 303 + 410 + 127 + 350);
+    assert_eq!(t.period_ps, 303 + 280 + 127 + 200);
     // input port → LUT1 → output port
     let mut p = ports();
     p.push(("x", "input", vec![40]));
@@ -205,7 +205,7 @@ fn fanout_ports_and_block_ram_outputs() {
         "top",
     )
     .unwrap();
-    assert_eq!(t.period_ps, 350 + 127 + 350);
+    assert_eq!(t.period_ps, 200 + 127 + 200);
     assert_eq!(t.kind, "output port");
     // a block RAM read without and with its output register, into a flip-flop
     for (reg, clk_to_do) in [("0", 2454), ("1", 882)] {
@@ -224,7 +224,7 @@ fn fanout_ports_and_block_ram_outputs() {
             "top",
         )
         .unwrap();
-        assert_eq!(t.period_ps, clk_to_do + 350, "DOB_REG={reg}");
+        assert_eq!(t.period_ps, clk_to_do + 200, "DOB_REG={reg}");
     }
 }
 
@@ -301,9 +301,9 @@ endmodule
     )
     .unwrap();
     let t = mlp2rtl::timing::synthesize_and_analyze(&[v], "chain").unwrap();
-    // 303 + 3 × (350 + 642) + 350; the inputs x fan out to three LUTs each, but their paths
+    // 303 + 3 × (200 + 642) + 200; the inputs x fan out to three LUTs each, but their paths
     // start at 0 and are shorter
-    assert_eq!(t.period_ps, 303 + 3 * (350 + 642) + 350, "{:?}", t.path);
+    assert_eq!(t.period_ps, 303 + 3 * (200 + 642) + 200, "{:?}", t.path);
 }
 
 /// `mlp2rtl timing` on a generated folder: the figure and the path, the same twice.
