@@ -103,8 +103,8 @@ fn lut_levels_between_registers() {
         &ports(),
     );
     let t = analyze(&nl, "top").unwrap();
-    // 303 clock→Q, 200 net, 238 LUT2 I0, 200 net, 642 LUT6 I0, 200 net (two sinks of 13? no:
-    // one: the FF z), setup 0
+    // 303 clock→Q, 200 net, 238 LUT2 I0, 200 net, 642 LUT6 I0, 200 net (one sink: the FF z),
+    // setup 0; the paths from b through the fast pins are shorter
     assert_eq!(t.period_ps, 303 + 200 + 238 + 200 + 642 + 200, "{t:?}");
     assert_eq!(t.kind, "FDRE input");
     assert!(
