@@ -2,3 +2,5 @@
 //! specification exactly (equations, constants, integration, the controller's inputs).
 
 pub mod cartpole;
+pub mod f1tenth;
+pub mod track;
