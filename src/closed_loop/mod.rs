@@ -9,6 +9,8 @@
 //! held until the next control step. The RTL controller also evaluates the reference on its own
 //! input codes and stops the run at the first control step where the two differ.
 
+pub mod car;
+pub mod car_report;
 pub mod metrics;
 pub mod report;
 pub mod scenario;
