@@ -430,3 +430,195 @@ fn metrics_on_a_hand_made_trace() {
     assert!(close(m.max_abs_x, 0.102));
     assert!(m.failures().is_empty(), "{:?}", m.failures());
 }
+
+// ---- the F1TENTH car ----
+
+fn f1tenth_setup(laps: usize) -> mlp2rtl::closed_loop::car::Setup {
+    use mlp2rtl::closed_loop::car::Setup;
+    use mlp2rtl::plant::track::Track;
+    let up = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/upstream/f1tenth-64-64-64-2");
+    let track = Track::load("RCA2", &up.join("track")).unwrap();
+    let (ni, no) = Setup::normalization(&up.join("NI_2024-02-07_15-33-41.csv")).unwrap();
+    Setup::new(track, 1.1, laps, ni, no)
+}
+
+/// One lap of RCA2 at F = 1.1 from the paper's start with the RTL of models/f1tenth.json
+/// (zynq7020, default options) in the loop: equal to the reference at every control step, no
+/// crash, the lap near the float network's.
+#[test]
+fn rtl_in_the_loop_drives_one_lap_of_rca2() {
+    use mlp2rtl::closed_loop::car::{self, CarController, CarMetrics, DEFAULT_START, FloatMlp};
+    use mlp2rtl::plant::f1tenth::State;
+    if let Err(e) = find_verilator() {
+        assert_eq!(e.kind, ErrorKind::Tool);
+        if in_ci() {
+            panic!("CI=true but Verilator is missing: {e}");
+        }
+        eprintln!("note: skipping: {e}");
+        return;
+    }
+    let t0 = Instant::now();
+    let net = load_file(Path::new("models/f1tenth.json"), &LoadOptions::default()).unwrap();
+    assert!(car::check_model(&net).unwrap().is_empty());
+    let art = mlp2rtl::compile(&net, &hw()).unwrap();
+    let dp = &art.sched.dp;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let float = FloatMlp::load(
+        &root.join("models/upstream/f1tenth-64-64-64-2/float-weights.json"),
+        &car::input_names(),
+        &car::OUTPUT_NAMES,
+    )
+    .unwrap();
+    let mut ctrls = vec![
+        CarController::Float(float),
+        CarController::reference(&net),
+        CarController::rtl(&net, dp, &art.verilog, &cache()).unwrap(),
+    ];
+    eprintln!(
+        "compile + Verilator harness: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    let t = Instant::now();
+    let setup = f1tenth_setup(1);
+    let start = State::at(DEFAULT_START.0, DEFAULT_START.1, DEFAULT_START.2);
+    let traces = car::simulate(&setup, start, &mut ctrls).unwrap();
+    eprintln!("one lap: {:.1} s", t.elapsed().as_secs_f64());
+    let (f, r, h) = (&traces[0], &traces[1], &traces[2]);
+    assert_eq!(
+        (f.kind, r.kind, h.kind),
+        (Kind::Float, Kind::Reference, Kind::Rtl)
+    );
+    // the hardware's loop is the reference's loop, step for step
+    assert_eq!(
+        h.samples, r.samples,
+        "the RTL's run differs from the reference's"
+    );
+    assert_eq!(h.cycles, Some((dp.latency as u64, dp.latency as u64)));
+    // one RTL evaluation per control step, up to the lap's completion
+    assert_eq!(
+        h.samples.len(),
+        (h.completions[0] / 0.02).round() as usize + 1
+    );
+    for tr in [f, h] {
+        let m = CarMetrics::of(tr);
+        eprintln!("{:?}: {m:?}", tr.kind);
+        assert_eq!(m.crashed, None, "{:?}", tr.kind);
+        assert_eq!(m.laps_completed, 1, "{:?}", tr.kind);
+        let lap = m.lap_times[0];
+        assert!((15.0..18.0).contains(&lap), "{:?}: lap {lap} s", tr.kind);
+        assert!(m.d_mean <= 0.10 && m.d_max <= 0.45, "{:?}: {m:?}", tr.kind);
+    }
+    // the fixed-point and the float network drive nearly the same lap
+    let (mf, mh) = (CarMetrics::of(f), CarMetrics::of(h));
+    assert!((mf.lap_times[0] - mh.lap_times[0]).abs() < 0.3);
+}
+
+/// The car's command line without the RTL: byte-identical outputs, the JSON's fields, `--check`,
+/// the sweep, and errors naming the file and field (exit 2).
+#[test]
+fn f1tenth_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &Path, extra: &[&str]| {
+        bin()
+            .args([
+                "closed-loop",
+                "models/f1tenth.json",
+                "--no-rtl",
+                "--laps",
+                "2",
+                "--float-weights",
+                "models/upstream/f1tenth-64-64-64-2/float-weights.json",
+            ])
+            .args(extra)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = run(&a, &["--check"]);
+    let txt = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{txt}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(txt.contains("checks (reference): PASS"), "{txt}");
+    assert!(run(&b, &[]).status.success());
+    for f in ["metrics.txt", "metrics.json", "trace.csv", "plot.svg"] {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between two runs");
+    }
+    let js: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(js["track"], "RCA2");
+    assert_eq!(js["speed_factor"], 1.1);
+    assert_eq!(js["rtl_equals_reference"], serde_json::Value::Null);
+    for k in ["float", "reference"] {
+        let r = &js[k];
+        assert_eq!(r["laps_completed"], 2, "{k}");
+        assert_eq!(r["crashed"], false, "{k}");
+        assert_eq!(r["lap_times_s"].as_array().unwrap().len(), 2, "{k}");
+        for f in ["lap_time_mean_s", "d_mean_m", "d_max_m"] {
+            assert!(r[f].as_f64().is_some(), "{k}.{f}");
+        }
+    }
+    let csv = std::fs::read_to_string(a.join("trace.csv")).unwrap();
+    assert!(
+        csv.starts_with("t,float_x,float_y,float_psi,"),
+        "{}",
+        &csv[..80]
+    );
+    // a sweep: F = 1.3 crashes within the first lap; --check on it fails with status 1
+    let c = dir.path().join("c");
+    let o = run(&c, &["--speed-factor", "1.3,1.1", "--check"]);
+    let txt = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{txt}{err}");
+    assert!(txt.contains("F = 1.3: float crashes"), "{txt}");
+    assert!(txt.contains("F = 1.1: float completes 2 laps"), "{txt}");
+    assert!(err.contains("misses the thresholds"), "{err}");
+    let js: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(c.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(js["sweep"].as_array().unwrap().len(), 2);
+    assert_eq!(js["sweep"][0]["reference"]["crashed"], true);
+    // errors
+    let bad = dir.path().join("bad_wp.csv");
+    std::fs::write(
+        &bad,
+        "#s_m,x_m,y_m,psi_rad,kappa_radpm,vx_mps,ax_mps2\n0,1,2,x,0,1,0\n",
+    )
+    .unwrap();
+    let never = dir.path().join("never");
+    let o = run(&never, &["--track", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bad_wp.csv") && err.contains("psi_rad"),
+        "{err}"
+    );
+    let o = run(&never, &["--speed-factor", "1.1,fast"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`fast`"), "{err}");
+    let o = run(&never, &["--track", "nowhere.txt"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!never.exists());
+    // a cartpole model on the car
+    let o = bin()
+        .args([
+            "closed-loop",
+            "models/cartpole.json",
+            "--plant",
+            "f1tenth",
+            "--no-rtl",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("the f1tenth plant needs 64 inputs"), "{err}");
+}
