@@ -355,8 +355,12 @@ pub fn plot_svg(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> Resul
         }
         map.occupied[r as usize * map.width + c as usize]
     };
-    let mut walls: Vec<(usize, usize, usize)> = Vec::new();
+    // (first row, last row + 1, first column, last column + 1); a run continues the rectangle
+    // of the row below when it spans the same columns
+    let mut walls: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let mut open: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
     for r in 0..map.height as isize {
+        let mut next_open = std::collections::BTreeMap::new();
         let mut run: Option<usize> = None;
         for c in 0..=map.width as isize {
             let edge = c < map.width as isize
@@ -365,12 +369,24 @@ pub fn plot_svg(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> Resul
             match (edge, run) {
                 (true, None) => run = Some(c as usize),
                 (false, Some(a)) => {
-                    walls.push((r as usize, a, c as usize));
+                    let key = (a, c as usize);
+                    let i = match open.get(&key) {
+                        Some(&i) => {
+                            walls[i].1 = r as usize + 1;
+                            i
+                        }
+                        None => {
+                            walls.push((r as usize, r as usize + 1, a, c as usize));
+                            walls.len() - 1
+                        }
+                    };
+                    next_open.insert(key, i);
                     run = None;
                 }
                 _ => {}
             }
         }
+        open = next_open;
     }
     let n_panels = panels.len().max(1);
     let width = 700 * n_panels as u32;
@@ -419,10 +435,12 @@ pub fn plot_svg(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> Resul
                 .map_err(e)?;
             let res = map.resolution;
             chart
-                .draw_series(walls.iter().map(|&(r, a, b)| {
-                    let ya = y0 + r as f64 * res;
+                .draw_series(walls.iter().map(|&(r0, r1, a, b)| {
                     Rectangle::new(
-                        [(x0 + a as f64 * res, ya), (x0 + b as f64 * res, ya + res)],
+                        [
+                            (x0 + a as f64 * res, y0 + r0 as f64 * res),
+                            (x0 + b as f64 * res, y0 + r1 as f64 * res),
+                        ],
                         RGBColor(60, 60, 60).filled(),
                     )
                 }))
