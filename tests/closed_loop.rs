@@ -6,7 +6,10 @@
 //! first step where they differ. 32 seeded random starts are all up within 6 s: those run with
 //! the fixed-point reference, which the RTL runs here prove equal to the hardware at every step.
 //!
-//! Without Verilator the RTL test prints a note and passes, except under CI (CI=true).
+//! The RTL of models/f1tenth.json drives one lap of RCA2 at speed factor 1.1 from the paper's start,
+//! equal to the reference at every control step; the car's command line is checked without the RTL.
+//!
+//! Without Verilator the RTL tests print a note and pass, except under CI (CI=true).
 
 use mlp2rtl::CompileOptions;
 use mlp2rtl::closed_loop::scenario::Scenario;
