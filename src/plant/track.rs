@@ -767,4 +767,45 @@ mod tests {
         let e = Track::load("RCA2.txt", &dir).unwrap_err();
         assert_eq!(e.kind, ErrorKind::Usage);
     }
+
+    #[test]
+    fn bad_files_are_named_with_the_field() {
+        let dir = std::env::temp_dir().join(format!("mlp2rtl-track-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let y = dir.join("M.yaml");
+        std::fs::write(&y, "image: M.png\nresolution: fine\norigin: [0, 0, 0]\n").unwrap();
+        let e = Map::load(&y).unwrap_err().to_string();
+        assert!(
+            e.contains("M.yaml") && e.contains("resolution `fine`"),
+            "{e}"
+        );
+        std::fs::write(&y, "image: M.png\nresolution: 0.05\n").unwrap();
+        let e = Map::load(&y).unwrap_err().to_string();
+        assert!(
+            e.contains("M.yaml") && e.contains("no `origin` field"),
+            "{e}"
+        );
+        std::fs::write(&y, "image: M.png\nresolution: 0.05\norigin: [0, 0, 0]\n").unwrap();
+        std::fs::write(dir.join("M.png"), b"not a png").unwrap();
+        let e = Map::load(&y).unwrap_err().to_string();
+        assert!(e.contains("M.png") && e.contains("not a PNG"), "{e}");
+        let ni = dir.join("ni.csv");
+        std::fs::write(&ni, "# c\n,a,b\nmax,1,2\nmin,0,x\n").unwrap();
+        let n = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            MinMax::load(&ni, &n(&["a"])).unwrap(),
+            MinMax {
+                min: vec![0.0],
+                max: vec![1.0]
+            }
+        );
+        let e = MinMax::load(&ni, &n(&["b"])).unwrap_err().to_string();
+        assert!(
+            e.contains("ni.csv") && e.contains("column `b`, row `min`"),
+            "{e}"
+        );
+        let e = MinMax::load(&ni, &n(&["c"])).unwrap_err().to_string();
+        assert!(e.contains("no column `c`"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
