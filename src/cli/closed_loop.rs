@@ -86,10 +86,12 @@ pub struct ClosedLoopArgs {
     pub seed: u64,
     /// Exit with status 1 when the RTL (or, with --no-rtl, the reference) misses a pass
     /// threshold: up within 6 s, RMS angle < 0.2° and |position error| < 1 cm at every hold, no
-    /// bounce, max |x| < 0.19 m (and every random start up within 6 s).
+    /// bounce, max |x| < 0.19 m (and every random start up within 6 s). f1tenth, at the first
+    /// speed factor: the laps without a crash, mean lap time within 10% of the paper's 17.51 s,
+    /// d_mean <= 0.10 m, d_max <= 0.45 m (and every random start completes the laps).
     #[arg(long)]
     pub check: bool,
-    /// Output folder for metrics.txt, trace.csv and plot.svg (default
+    /// Output folder for metrics.txt, trace.csv and plot.svg (f1tenth: and metrics.json; default
     /// rtl-out/<name>-closed-loop, beside the compile output rtl-out/<name>).
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
