@@ -551,3 +551,96 @@ pub fn check_model(net: &Network) -> Result<Vec<String>> {
     }
     Ok(w)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trace(ds: &[f64], completions: &[f64], crashed: Option<f64>) -> CarTrace {
+        CarTrace {
+            kind: Kind::Reference,
+            samples: ds
+                .iter()
+                .map(|&d| Sample {
+                    state: State::default(),
+                    cmd: Command::default(),
+                    d,
+                })
+                .collect(),
+            crashed,
+            completions: completions.to_vec(),
+            cycles: None,
+        }
+    }
+
+    #[test]
+    fn metrics_by_hand() {
+        // 5 samples, one lap completing at the sample of t = 0.06 s (index 3): the distance
+        // statistics stop there
+        let m = CarMetrics::of(&trace(&[0.1, 0.2, 0.3, 0.2, 0.9], &[0.06], None));
+        assert_eq!(m.laps_completed, 1);
+        assert_eq!(m.lap_times, vec![0.06]);
+        assert!((m.d_mean - 0.2).abs() < 1e-12, "{}", m.d_mean);
+        assert_eq!(m.d_max, 0.3);
+        // no lap: all samples
+        let m = CarMetrics::of(&trace(&[0.1, 0.3], &[], Some(0.03)));
+        assert_eq!(m.lap_time_mean, None);
+        assert!((m.d_mean - 0.2).abs() < 1e-12);
+        let f = m.failures(10);
+        assert_eq!(f.len(), 4, "{f:?}");
+        assert!(f[0].contains("crashed at t = 0.03 s"), "{f:?}");
+        // laps 17.0 and 17.5 s: within 10 % of 17.51 s
+        let mut t = trace(&[0.05; 1800], &[17.0, 34.5], None);
+        t.samples[100].d = 0.44;
+        let m = CarMetrics::of(&t);
+        assert_eq!(m.lap_times.len(), 2);
+        assert!((m.lap_times[1] - 17.5).abs() < 1e-9);
+        assert!(m.failures(2).is_empty(), "{:?}", m.failures(2));
+        assert_eq!(m.failures(3), vec!["2 of 3 laps completed".to_string()]);
+        t.samples[100].d = 0.46;
+        assert_eq!(CarMetrics::of(&t).failures(2).len(), 1);
+        let slow = CarMetrics::of(&trace(&[0.05; 2000], &[19.5, 39.0], None));
+        assert!(slow.failures(2)[0].contains("mean lap time 19.50 s"));
+    }
+
+    #[test]
+    fn random_starts_are_seeded_and_near_the_line() {
+        let wps: Vec<Waypoint> = (0..10)
+            .map(|i| Waypoint {
+                x: i as f64,
+                y: 0.0,
+                psi: 0.5,
+                vx: 1.0,
+            })
+            .collect();
+        let a = random_starts(&wps, 20, 7);
+        assert_eq!(a, random_starts(&wps, 20, 7));
+        assert_ne!(a, random_starts(&wps, 20, 8));
+        for s in &a {
+            let k = track::nearest(&wps, s.x, s.y);
+            let (dx, dy) = (s.x - wps[k].x, s.y - wps[k].y);
+            assert!((0.0..0.2).contains(&dy), "{s:?}");
+            assert!((-0.5..0.2).contains(&dx), "{s:?}");
+            assert!((0.5..0.6).contains(&s.psi), "{s:?}");
+            assert_eq!((s.v, s.delta, s.psi_dot, s.beta), (0.0, 0.0, 0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn input_names_are_the_networks() {
+        let n = input_names();
+        assert_eq!(n.len(), 64);
+        assert_eq!(n[0], "WYPT_REL_X_00");
+        assert_eq!(n[39], "WYPT_REL_Y_19");
+        assert_eq!(n[40], "WYPT_VX_00");
+        assert_eq!(
+            &n[60..],
+            [
+                "angular_vel_z",
+                "linear_vel_x",
+                "slip_angle",
+                "steering_angle"
+            ]
+        );
+    }
+}
