@@ -391,6 +391,7 @@ fn run_f1tenth(a: &ClosedLoopArgs, net: &mlp2rtl::model::Network) -> Result<()> 
             target,
             float_source: float.as_ref().map(|f| f.source.as_str()),
             normalization: &ni_name,
+            checked: fi == 0,
         };
         if fi > 0 {
             text.push('\n');

@@ -19,6 +19,8 @@ pub struct CarInfo<'a> {
     pub target: Option<(&'a str, f64)>,
     pub float_source: Option<&'a str>,
     pub normalization: &'a str,
+    /// `--check` judges this run (the first speed factor of a sweep).
+    pub checked: bool,
 }
 
 fn r2(v: f64) -> f64 {
@@ -172,10 +174,15 @@ pub fn metrics_text(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> S
     let p = pick(traces);
     if let (Some(m), Some(tr)) = (ms.get(p), traces.get(p)) {
         let f = m.failures(st.laps);
+        let what = if info.checked {
+            "checks"
+        } else {
+            "thresholds (not checked at this speed factor)"
+        };
         if f.is_empty() {
             let _ = writeln!(
                 s,
-                "checks ({}): PASS — {} laps without a crash, mean lap time within {}% of {} s, d_mean ≤ {} m, d_max ≤ {} m",
+                "{what} ({}): PASS — {} laps without a crash, mean lap time within {}% of {} s, d_mean ≤ {} m, d_max ≤ {} m",
                 tr.kind.label(),
                 st.laps,
                 car::LAP_TIME_TOLERANCE * 100.0,
@@ -184,7 +191,7 @@ pub fn metrics_text(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> S
                 car::MAX_D_MAX
             );
         } else {
-            let _ = writeln!(s, "checks ({}): FAIL — {}", tr.kind.label(), f.join("; "));
+            let _ = writeln!(s, "{what} ({}): FAIL — {}", tr.kind.label(), f.join("; "));
         }
     }
     s
