@@ -360,7 +360,13 @@ fn run_f1tenth(a: &ClosedLoopArgs, net: &mlp2rtl::model::Network) -> Result<()> 
         )?);
         target = Some((art.dev.name, a.clock_mhz));
     }
-    let start = State::at(DEFAULT_START.0, DEFAULT_START.1, DEFAULT_START.2);
+    // the paper's start on RCA2; elsewhere the first waypoint, heading along the line
+    let start = if track.name == "RCA2" {
+        State::at(DEFAULT_START.0, DEFAULT_START.1, DEFAULT_START.2)
+    } else {
+        let w = mlp2rtl::plant::track::controller_waypoints(&track.rows, 1.0)[0];
+        State::at(w.x, w.y, w.psi)
+    };
     let ni_name = ni.display().to_string();
     let mut text = String::new();
     let mut jsons = Vec::new();
