@@ -87,10 +87,38 @@ fn long_designs_keep_their_lines_short() {
         let longest = text.lines().map(str::len).max().unwrap_or(0);
         assert!(longest <= 2000, "{name}: a line of {longest} characters");
     }
-    if tool("verilator") {
+    // Verilator, Yosys and Icarus read it: paper_models_at_the_area_objective_pass_every_tool
+}
+
+/// Both paper models at the area objective (cartpole time-shared, f1tenth about 1 600 cycles
+/// on two DSPs) through Verilator lint, Yosys synthesis and Icarus against the reference.
+#[test]
+fn paper_models_at_the_area_objective_pass_every_tool() {
+    for m in ["cartpole", "f1tenth"] {
+        let net = load_file(
+            Path::new(&format!("models/{m}.json")),
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        let a = mlp2rtl::compile(&net, &edge_options(None, true)).unwrap();
         let tmp = tempfile::tempdir().unwrap();
-        mlp2rtl::output::write_dir(tmp.path(), &a.files, true).unwrap();
-        lint(tmp.path(), &net.name);
+        let (ran, secs) = all_tools(
+            &net,
+            &a,
+            tmp.path(),
+            24,
+            ICARUS_CYCLES,
+            &format!("{m} area"),
+        );
+        common::report(&format!(
+            "{m} area: LATENCY {} II {}; lint {:.1} s, synthesis {:.1} s, Icarus {:.1} s ({})\n",
+            a.sched.dp.latency,
+            a.sched.dp.ii,
+            secs[0],
+            secs[1],
+            secs[2],
+            if ran { "co-simulation" } else { "4 vectors" }
+        ));
     }
 }
 
@@ -304,11 +332,396 @@ fn output_is_byte_identical_and_atomic() {
     assert_eq!(left.len(), 1, "{left:?}");
 }
 
+/// The bindings and objectives every edge-case model goes through: the default, no DSPs, a
+/// small LUT budget, a DSP budget that time-shares (few LUTs, two DSPs), and the area
+/// objective. A binding whose design equals one already checked for the model is not run again.
+const EDGE_BINDINGS: [(&str, Option<&str>, bool); 5] = [
+    ("default", None, false),
+    ("dsp0", Some("dsp=0"), false),
+    ("lut1pc", Some("lut=1%"), false),
+    ("dsp2", Some("lut=300,dsp=2"), false),
+    ("area", None, true),
+];
+
+/// Icarus runs a design's co-simulation when its stream is at most this many cycles (the
+/// vector set of a small input space is exhaustive, so a long-II design could take minutes).
+const ICARUS_CYCLES: u64 = 40_000;
+
+fn edge_options(budget: Option<&str>, area: bool) -> CompileOptions {
+    let mut o = hw(budget);
+    if area {
+        o.objective = mlp2rtl::passes::schedule::Objective::Area;
+    }
+    o
+}
+
+/// Verilator lint, Yosys synthesis (no latch, no crash) and an Icarus co-simulation of
+/// `vectors` vectors (0 mismatches) of one compiled design; `what` names it in failures.
+/// Returns whether Icarus ran the design, and the seconds of lint, synthesis and Icarus.
+fn all_tools(
+    net: &mlp2rtl::model::Network,
+    a: &mlp2rtl::Artifacts,
+    dir: &Path,
+    vectors: usize,
+    cycle_cap: u64,
+    what: &str,
+) -> (bool, [f64; 3]) {
+    let mut secs = [0.0; 3];
+    let t = std::time::Instant::now();
+    mlp2rtl::output::write_dir(dir, &a.files, true).unwrap();
+    for (name, text) in &a.files {
+        let longest = text.lines().map(str::len).max().unwrap_or(0);
+        assert!(
+            longest <= 2000,
+            "{what}: {name} has a line of {longest} characters"
+        );
+    }
+    let files = common::verilog_files(dir);
+    if tool("verilator") {
+        let out = Command::new("verilator")
+            .args(["--lint-only", "-Wall", "--top-module", &net.name])
+            .args(&files)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{what}: verilator -Wall:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    secs[0] = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    if tool("yosys") {
+        let script = format!(
+            "read_verilog {}; synth_xilinx -family xc7 -top {} -flatten -noiopad; select -assert-none t:$dlatch t:LDCE t:LDPE",
+            files.join(" "),
+            net.name
+        );
+        let out = Command::new("yosys")
+            .args(["-q", "-p", &script])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{what}: yosys synth_xilinx:\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    secs[1] = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    if !tool("iverilog") {
+        return (false, secs);
+    }
+    let dp = &a.sched.dp;
+    let set =
+        mlp2rtl::verif::stimulus::VectorSet::new(net.input.size, net.input.fmt, vectors, 5, vec![]);
+    let cycles = set.len() as u64 * dp.ii.max(1) as u64 + dp.latency as u64;
+    if cycles > cycle_cap {
+        // a few vectors through a plain testbench instead
+        icarus_few(net, a, dir, &few_vectors(net, 4, 3), what);
+        secs[2] = t.elapsed().as_secs_f64();
+        return (false, secs);
+    }
+    let o = mlp2rtl::verif::VerifyOptions {
+        vectors,
+        seed: 5,
+        extra: vec![],
+        quiet: true,
+        cache_dir: dir.join(".verify"),
+        simulator: mlp2rtl::verif::Simulator::Icarus,
+    };
+    match mlp2rtl::verif::verify(net, dp, &a.verilog, &o) {
+        Ok(s) => assert_eq!(s.mismatches, 0, "{what}"),
+        Err(e) => panic!("{what}: Icarus co-simulation: {e}"),
+    }
+    secs[2] = t.elapsed().as_secs_f64();
+    (true, secs)
+}
+
+/// Bits `w` wide of each code, element 0 lowest, as hex digits (for a testbench literal).
+fn pack_hex(codes: &[i128], w: u32) -> String {
+    let mut bits: Vec<bool> = Vec::new();
+    for &c in codes {
+        bits.extend((0..w).map(|b| (c >> b) & 1 == 1));
+    }
+    while !bits.len().is_multiple_of(4) {
+        bits.push(false);
+    }
+    bits.chunks(4)
+        .rev()
+        .map(|d| {
+            let v = d
+                .iter()
+                .enumerate()
+                .fold(0u32, |a, (i, &b)| a | (b as u32) << i);
+            char::from_digit(v, 16).unwrap()
+        })
+        .collect()
+}
+
+/// The `n` codes `w` bits wide (two's complement when `signed`) of a hex value, element 0 lowest.
+fn unpack_hex(hex: &str, n: usize, w: u32, signed: bool) -> Vec<i128> {
+    let bits: Vec<bool> = hex
+        .chars()
+        .rev()
+        .flat_map(|c| {
+            let v = c
+                .to_digit(16)
+                .unwrap_or_else(|| panic!("not a hex digit: {hex}"));
+            (0..4).map(move |b| (v >> b) & 1 == 1)
+        })
+        .collect();
+    (0..n)
+        .map(|e| {
+            let mut v: i128 = 0;
+            for b in 0..w as usize {
+                if bits.get(e * w as usize + b).copied().unwrap_or(false) {
+                    v |= 1 << b;
+                }
+            }
+            if signed && w > 0 && (v >> (w - 1)) & 1 == 1 {
+                v -= 1 << w;
+            }
+            v
+        })
+        .collect()
+}
+
+/// The design of `a` under Icarus (iverilog -g2005, vvp) with a plain testbench: the vectors
+/// `xs` back to back, each as soon as `in_ready` takes it; every result must come LATENCY
+/// cycles after its vector was taken and equal the reference. For designs whose stream is too
+/// long for the library's co-simulation (its vector set has every edge vector of the input).
+fn icarus_few(
+    net: &mlp2rtl::model::Network,
+    a: &mlp2rtl::Artifacts,
+    dir: &Path,
+    xs: &[Vec<i128>],
+    what: &str,
+) {
+    let dp = &a.sched.dp;
+    let (wi, wo) = (dp.in_fmt.bits, dp.out_fmt.bits);
+    let (ni, no) = (dp.n_in as u32, dp.n_out as u32);
+    let mut tb = format!(
+        "`timescale 1ns/1ps\nmodule tb;\n  reg clk = 0, rst = 1, in_valid = 0, taken = 0;\n  reg [{}:0] in_data = 0;\n  wire in_ready, out_valid;\n  wire [{}:0] out_data;\n  integer cyc = 0;\n  {} dut (.clk(clk), .rst(rst), .in_valid(in_valid), .in_ready(in_ready), .in_data(in_data), .out_valid(out_valid), .out_data(out_data));\n  always #5 clk = ~clk;\n  always @(posedge clk) begin\n    if (!rst && in_valid && in_ready) begin taken = 1; $display(\"in %0d\", cyc); end\n    if (out_valid) $display(\"out %0d %h\", cyc, out_data);\n    cyc = cyc + 1;\n  end\n  initial begin\n    repeat (4) @(negedge clk);\n    rst = 0;\n",
+        ni * wi - 1,
+        no * wo - 1,
+        net.name
+    );
+    for x in xs {
+        tb += &format!(
+            "    in_data = {}'h{}; in_valid = 1; taken = 0;\n    @(negedge clk); while (!taken) @(negedge clk);\n",
+            ni * wi,
+            pack_hex(x, wi)
+        );
+    }
+    tb += &format!(
+        "    in_valid = 0;\n    repeat ({}) @(negedge clk);\n    $finish;\n  end\nendmodule\n",
+        dp.latency + dp.ii + 8
+    );
+    std::fs::write(dir.join("tb_few.v"), tb).unwrap();
+    let mut files = common::verilog_files(dir);
+    files.retain(|f| !f.ends_with("tb_few.v"));
+    let out = Command::new("iverilog")
+        .args(["-g2005", "-o"])
+        .arg(dir.join("few.vvp"))
+        .arg(dir.join("tb_few.v"))
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{what}: iverilog:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new("vvp")
+        .arg(dir.join("few.vvp"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let ins: Vec<u64> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("in "))
+        .map(|c| c.trim().parse().unwrap())
+        .collect();
+    let outs: Vec<(u64, Vec<i128>)> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("out "))
+        .map(|l| {
+            let (c, h) = l.split_once(' ').unwrap();
+            (
+                c.parse().unwrap(),
+                unpack_hex(h.trim(), no as usize, wo, dp.out_fmt.signed),
+            )
+        })
+        .collect();
+    assert_eq!(
+        ins.len(),
+        xs.len(),
+        "{what}: vectors taken under Icarus:\n{text}"
+    );
+    assert_eq!(
+        outs.len(),
+        xs.len(),
+        "{what}: results under Icarus:\n{text}"
+    );
+    let r = mlp2rtl::reference::Reference::new(net);
+    for (k, x) in xs.iter().enumerate() {
+        assert_eq!(
+            outs[k].0,
+            ins[k] + dp.latency as u64,
+            "{what}: vector {k}: the result's cycle"
+        );
+        assert_eq!(
+            outs[k].1,
+            r.eval(x),
+            "{what}: vector {k}: Icarus against the reference"
+        );
+    }
+}
+
+/// `n` random input vectors of `net` (raw codes), the first two its lowest and highest codes.
+fn few_vectors(net: &mlp2rtl::model::Network, n: usize, seed: u64) -> Vec<Vec<i128>> {
+    let f = net.input.fmt;
+    let mut rng = common::Rng(seed);
+    (0..n)
+        .map(|k| {
+            (0..net.input.size)
+                .map(|_| match k {
+                    0 => f.min_raw(),
+                    1 => f.max_raw(),
+                    _ => f.min_raw() + rng.below((f.max_raw() - f.min_raw() + 1) as u64) as i128,
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Random models with every edge format the model format allows (1-bit formats, no fractional
+/// bits, negative integer bits, `ap_ufixed` inputs, weights, results and activations through
+/// `quantize` and `relu`, every rounding and overflow mode) under every binding and objective,
+/// through Verilator lint, Yosys synthesis and an Icarus co-simulation against the reference.
+/// `MLP2RTL_EDGE_SEEDS` sets the number of seeds (tools/test-heavy runs more).
+#[test]
+fn edge_models_pass_every_tool_under_every_binding() {
+    let seeds: u64 = std::env::var("MLP2RTL_EDGE_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(16);
+    let g = common::Gen::all(10, 8);
+    let mut nets = Vec::new();
+    let mut refused = 0;
+    for seed in 1..=seeds {
+        let text = common::random_model_with(seed, &g);
+        match load_str(
+            &text,
+            &format!("edge model (seed {seed})"),
+            &LoadOptions::default(),
+        ) {
+            Ok(n) => nets.push((seed, text, n)),
+            // some draws are illegal (e.g. an auto accumulator wider than 128 bits)
+            Err(e) => {
+                assert!(!e.message.contains("panicked"), "seed {seed}: {e}");
+                refused += 1;
+            }
+        }
+    }
+    let jobs: Vec<(usize, usize)> = (0..nets.len())
+        .flat_map(|m| (0..EDGE_BINDINGS.len()).map(move |b| (m, b)))
+        .collect();
+    let tmp = tempfile::tempdir().unwrap();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    // (designs, co-simulated, seconds of lint / synthesis / Icarus, repeated designs)
+    let tally = std::sync::Mutex::new((0usize, 0usize, [0.0f64; 3], 0usize));
+    let seen = std::sync::Mutex::new(std::collections::HashSet::new());
+    let failures = std::sync::Mutex::new(Vec::<String>::new());
+    // two workers: the tools are single-threaded, Yosys' start-up (its cell libraries) dominates
+    std::thread::scope(|sc| {
+        for _ in 0..2 {
+            sc.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&(m, b)) = jobs.get(k) else { break };
+                    let (seed, text, net) = &nets[m];
+                    let (tag, budget, area) = EDGE_BINDINGS[b];
+                    let what = format!("seed {seed} {tag}");
+                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        let a = match mlp2rtl::compile(net, &edge_options(budget, area)) {
+                            Ok(a) => a,
+                            Err(e) => {
+                                assert!(
+                                    e.message.contains("smallest design")
+                                        || e.message.contains("does not fit the budget")
+                                        || e.message.contains("ROM of"),
+                                    "{what}: {e}"
+                                );
+                                return None;
+                            }
+                        };
+                        let mut h = std::collections::hash_map::DefaultHasher::new();
+                        for f in &a.verilog {
+                            std::hash::Hash::hash(&f.text, &mut h);
+                        }
+                        let key = (*seed, std::hash::Hasher::finish(&h));
+                        if !seen.lock().unwrap().insert(key) {
+                            return Some(None);
+                        }
+                        let dir = tmp.path().join(format!("s{seed}-{tag}"));
+                        Some(Some(all_tools(net, &a, &dir, 24, ICARUS_CYCLES, &what)))
+                    }));
+                    match r {
+                        Ok(Some(Some((ran, secs)))) => {
+                            let mut t = tally.lock().unwrap();
+                            t.0 += 1;
+                            t.1 += ran as usize;
+                            for (sum, x) in t.2.iter_mut().zip(secs) {
+                                *sum += x;
+                            }
+                        }
+                        Ok(Some(None)) => tally.lock().unwrap().3 += 1,
+                        Ok(None) => {}
+                        Err(p) => {
+                            let msg = p
+                                .downcast_ref::<String>()
+                                .cloned()
+                                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                                .unwrap_or_default();
+                            failures
+                                .lock()
+                                .unwrap()
+                                .push(format!("{what}: {msg}\nmodel {text}"));
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let (designs, icarus, time, same) = *tally.lock().unwrap();
+    common::report(&format!(
+        "edge models: {seeds} seeds ({refused} refused by the loader), {designs} designs (and {same} repeated under another binding), {icarus} co-simulated under Icarus; lint {:.1} s, synthesis {:.1} s, Icarus {:.1} s\n",
+        time[0], time[1], time[2]
+    ));
+    let failures = failures.into_inner().unwrap();
+    assert!(
+        failures.is_empty(),
+        "{} of the designs failed:\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
+}
+
 #[test]
 #[ignore]
 fn dump_random_model() {
     let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
-    println!("{}", common::random_model(seed, 12, 8));
+    if std::env::var("EDGES").is_ok() {
+        println!(
+            "{}",
+            common::random_model_with(seed, &common::Gen::all(10, 8))
+        );
+    } else {
+        println!("{}", common::random_model(seed, 12, 8));
+    }
 }
 
 /// Runs the ternary adder module of `text` as synthesis sees it (SYNTHESIS defined: LUT6_2 and

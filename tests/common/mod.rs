@@ -57,13 +57,107 @@ fn fmt(
     (s, b, i, unsigned)
 }
 
+/// What `random_model_with` draws beyond the classic family of `random_model`.
+#[derive(Clone, Copy, Debug)]
+pub struct Gen {
+    pub max_width: i64,
+    pub max_in_bits: i64,
+    /// Edge formats everywhere (inputs, weights, biases, results, activations): 1-bit
+    /// formats (`ap_fixed<1,1>`, `ap_ufixed<1,0>`, 1-bit weights), no fractional bits
+    /// (`ap_fixed<b,b>`), negative integer bits, more integer than total bits; unsigned
+    /// (`ap_ufixed`) inputs, weights, biases and results more often.
+    pub edges: bool,
+    /// Unsigned activations: `quantize` and `relu` layers with an `ap_ufixed` quant, beside
+    /// the classic activations.
+    pub unsigned_acts: bool,
+}
+
+impl Gen {
+    /// `random_model(seed, max_width, max_in_bits)`'s family.
+    pub fn classic(max_width: i64, max_in_bits: i64) -> Gen {
+        Gen {
+            max_width,
+            max_in_bits,
+            edges: false,
+            unsigned_acts: false,
+        }
+    }
+    /// Everything this generator can draw.
+    pub fn all(max_width: i64, max_in_bits: i64) -> Gen {
+        Gen {
+            max_width,
+            max_in_bits,
+            edges: true,
+            unsigned_acts: true,
+        }
+    }
+}
+
+/// An edge-case format (see `Gen::edges`): bits in `bits`, integer bits anywhere from
+/// below zero to above the width, unsigned one time in three when `unsigned_ok`.
+fn edge_fmt(
+    rng: &mut Rng,
+    bits: (i64, i64),
+    modes: bool,
+    unsigned_ok: bool,
+) -> (String, i64, i64, bool) {
+    let unsigned = unsigned_ok && rng.below(3) == 0;
+    let (b, i) = match rng.below(6) {
+        // one bit: ap_fixed<1,1> (codes -1, 0), ap_ufixed<1,0> (0, 0.5), or elsewhere
+        0 => (1, *rng.pick(&[1, 0, 2, -1])),
+        // no fractional bits
+        1 => {
+            let b = rng.range(bits.0, bits.1);
+            (b, b)
+        }
+        // negative integer bits: only small values
+        2 => (rng.range(bits.0, bits.1), rng.range(-3, -1)),
+        // more integer bits than bits: only coarse values
+        3 => {
+            let b = rng.range(bits.0, bits.1);
+            (b, b + rng.range(1, 3))
+        }
+        _ => (rng.range(bits.0, bits.1), rng.range(0, 5)),
+    };
+    let name = if unsigned { "ap_ufixed" } else { "ap_fixed" };
+    let s = if modes {
+        let mut o = *rng.pick(OVF);
+        if o == "SAT_SYM" && (b < 2 || unsigned) {
+            o = "SAT";
+        }
+        format!("{name}<{b},{i},AP_{},AP_{}>", rng.pick(ROUND), o)
+    } else {
+        format!("{name}<{b},{i}>")
+    };
+    (s, b, i, unsigned)
+}
+
+/// A random code of a `b`-bit format.
+fn code(rng: &mut Rng, b: i64, unsigned: bool) -> i64 {
+    if unsigned {
+        rng.range(0, (1i64 << b) - 1)
+    } else {
+        rng.range(-(1i64 << (b - 1)), (1i64 << (b - 1)) - 1)
+    }
+}
+
 /// A random model: shapes up to `max_width` wide, 1–3 dense layers with relu/tanh/linear/
 /// hard_tanh/sigmoid between them, random formats and modes, sparsity 0–95%, sometimes an
 /// explicit narrow accumulator that wraps. Weights are given as raw codes.
 pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
+    random_model_with(seed, &Gen::classic(max_width, max_in_bits))
+}
+
+/// A random model of the family `g` (`Gen::classic` is `random_model`'s, draw for draw).
+pub fn random_model_with(seed: u64, g: &Gen) -> String {
+    let (max_width, max_in_bits) = (g.max_width, g.max_in_bits);
     let mut rng = Rng(seed);
     let n_in = rng.range(1, max_width);
-    let (in_q, _, _, _) = fmt(&mut rng, (2, max_in_bits), (-1, 5), false, true);
+    let (in_q, _, _, _) = if g.edges {
+        edge_fmt(&mut rng, (1, max_in_bits), false, true)
+    } else {
+        fmt(&mut rng, (2, max_in_bits), (-1, 5), false, true)
+    };
     let mut layers = Vec::new();
     let dense_count = rng.range(1, 3);
     let mut width = n_in;
@@ -73,8 +167,16 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
         } else {
             rng.range(1, max_width)
         };
-        let (wq, wb, _, wu) = fmt(&mut rng, (2, 10), (-2, 4), false, false);
-        let (bq, bb, _, _) = fmt(&mut rng, (2, 12), (-2, 6), false, false);
+        let (wq, wb, _, wu) = if g.edges {
+            edge_fmt(&mut rng, (1, 10), false, true)
+        } else {
+            fmt(&mut rng, (2, 10), (-2, 4), false, false)
+        };
+        let (bq, bb, _, bu) = if g.edges {
+            edge_fmt(&mut rng, (1, 12), false, true)
+        } else {
+            fmt(&mut rng, (2, 12), (-2, 6), false, false)
+        };
         let sparsity = rng.below(96);
         let mut kernel = Vec::new();
         for _ in 0..width {
@@ -97,10 +199,7 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
         }
         let use_bias = rng.below(4) != 0;
         let bias: Vec<String> = (0..units)
-            .map(|_| {
-                rng.range(-(1i64 << (bb - 1)), (1i64 << (bb - 1)) - 1)
-                    .to_string()
-            })
+            .map(|_| code(&mut rng, bb, bu).to_string())
             .collect();
         let acc = if rng.below(4) == 0 {
             let (a, _, _, _) = fmt(&mut rng, (4, 14), (1, 8), false, false);
@@ -108,7 +207,11 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
         } else {
             "\"auto\"".to_string()
         };
-        let (rq, _, _, _) = fmt(&mut rng, (3, 16), (1, 8), true, false);
+        let (rq, _, _, _) = if g.edges && rng.below(2) == 0 {
+            edge_fmt(&mut rng, (1, 16), true, true)
+        } else {
+            fmt(&mut rng, (3, 16), (1, 8), true, false)
+        };
         let mut l = format!(
             "{{\"type\":\"dense\",\"name\":\"d{k}\",\"units\":{units},\"weight_quant\":\"{wq}\",\"accum_quant\":{acc},\"result_quant\":\"{rq}\",\"kernel_raw\":[{}]",
             kernel.join(",")
@@ -123,21 +226,38 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
         layers.push(l);
         width = units;
         if k + 1 < dense_count || rng.below(3) == 0 {
-            let act = *rng.pick(&[
+            let classic = [
                 "relu",
                 "tanh",
                 "linear",
                 "hard_tanh",
                 "sigmoid",
                 "tanh_exact",
-            ]);
-            let (q, _, _, _) = fmt(
-                &mut rng,
-                (3, 12),
-                (1, 4),
-                true,
-                act == "relu" || act == "sigmoid",
-            );
+            ];
+            let act = if g.unsigned_acts && rng.below(2) == 0 {
+                *rng.pick(&["quantize_u", "relu_u"])
+            } else {
+                *rng.pick(&classic)
+            };
+            let (q, _, _, _) = if act.ends_with("_u") {
+                // an unsigned activation: ap_ufixed, edge shapes too when asked
+                let (s, b, i, _) = if g.edges && rng.below(2) == 0 {
+                    edge_fmt(&mut rng, (1, 12), true, false)
+                } else {
+                    fmt(&mut rng, (1, 12), (0, 4), true, false)
+                };
+                (s.replacen("ap_fixed", "ap_ufixed", 1), b, i, true)
+            } else if g.edges && rng.below(3) == 0 {
+                edge_fmt(&mut rng, (1, 12), true, act == "relu" || act == "sigmoid")
+            } else {
+                fmt(
+                    &mut rng,
+                    (3, 12),
+                    (1, 4),
+                    true,
+                    act == "relu" || act == "sigmoid",
+                )
+            };
             let l = match act {
                 "tanh" => format!(
                     "{{\"type\":\"tanh\",\"name\":\"a{k}\",\"quant\":\"{q}\",\"table\":{{\"size\":{},\"range\":{}}}}}",
@@ -148,6 +268,10 @@ pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
                     format!("{{\"type\":\"tanh\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}")
                 }
                 "relu" if rng.below(2) == 0 => format!("{{\"type\":\"relu\",\"name\":\"a{k}\"}}"),
+                "quantize_u" => {
+                    format!("{{\"type\":\"quantize\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}")
+                }
+                "relu_u" => format!("{{\"type\":\"relu\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}"),
                 _ => format!("{{\"type\":\"{act}\",\"name\":\"a{k}\",\"quant\":\"{q}\"}}"),
             };
             layers.push(l);
