@@ -193,9 +193,10 @@ fn random_models_lint_and_match_the_reference() {
     }
 }
 
-/// Unsigned activations (`ap_ufixed` relu) feeding shift-add adders of the same width: the
-/// adder operands are never `$signed()` of a bare register in a port connection, which makes
-/// Yosys 0.23's Verilog front end abort; the design synthesizes and matches the reference.
+/// Unsigned activations (`ap_ufixed` relu) feeding shift-add adders of the same width: no port
+/// connection is a `$signed()` (Yosys 0.23's Verilog front end aborts on `$signed()` of a bare
+/// unsigned register there); the adder operands are bare names, part-selects and concatenations
+/// (docs/rtl.md), and the design synthesizes.
 #[test]
 fn unsigned_operands_of_adder_modules_synthesize() {
     let net = load_file(
@@ -204,27 +205,33 @@ fn unsigned_operands_of_adder_modules_synthesize() {
     )
     .unwrap();
     let a = mlp2rtl::compile(&net, &hw(None)).unwrap();
-    let pattern = |t: &str| {
-        t.match_indices("($signed(").any(|(i, _)| {
-            let rest = &t[i + 9..];
-            let end = rest.find(')').unwrap_or(0);
-            end > 0
-                && rest[..end]
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
-                && t[..i].ends_with(['a', 'b', 'c'])
-                && t[..i - 1].ends_with('.')
-        })
-    };
+    let instances: Vec<&str> = a
+        .files
+        .iter()
+        .flat_map(|(_, t)| t.lines())
+        .filter(|l| l.contains(" u_"))
+        .collect();
     assert!(
-        !a.files.iter().any(|(_, t)| pattern(t)),
-        "a bare $signed() port connection"
+        instances.len() > 100,
+        "adder instances: {}",
+        instances.len()
     );
-    // the pattern is there to be caught: the adder operand wires hold it
+    for l in &instances {
+        assert!(!l.contains("$signed"), "a $signed() port connection: {l}");
+    }
+    // the case that once aborted Yosys: an unsigned register as a whole adder operand
+    let unsigned_regs: Vec<String> = a
+        .files
+        .iter()
+        .flat_map(|(_, t)| t.lines())
+        .filter_map(|l| l.trim().strip_prefix("reg [")?.split_once("] "))
+        .map(|(_, n)| n.trim_end_matches(';').to_string())
+        .collect();
     assert!(
-        a.files
+        instances.iter().any(|l| unsigned_regs
             .iter()
-            .any(|(_, t)| t.contains("_pa = $signed(n") || t.contains("_pb = $signed(n"))
+            .any(|r| l.contains(&format!(".a({r})")) || l.contains(&format!(".b({r})")))),
+        "no unsigned register is a bare adder operand: the fixture no longer covers the case"
     );
     if !tool("yosys") {
         return;

@@ -56,17 +56,31 @@ impl<'a> E<'a> {
     fn mark(&mut self, n: NodeId, m: u128) {
         self.read[n.index()] |= m;
     }
-    /// `src` as a W-bit signed expression whose value is src's value modulo 2^W.
+    /// `src` as a W-bit signed expression whose value is src's value modulo 2^W (for
+    /// arithmetic, comparisons and assignments; see the emission rule in docs/rtl.md).
     fn ext(&mut self, src: NodeId, w: u32) -> String {
+        let signed = self.dp.graph[src].signed;
+        let same = w == self.dp.graph[src].width;
+        let b = self.bits(src, w);
+        if signed && same {
+            b
+        } else {
+            format!("$signed({b})")
+        }
+    }
+    /// The W bits of `src` modulo 2^W, sign- or zero-extended as its signedness says, written
+    /// without `$signed()`: a name, a part-select, or a concatenation. This is the form of
+    /// every port connection and concatenation element (see docs/rtl.md).
+    fn bits(&mut self, src: NodeId, w: u32) -> String {
         let node = &self.dp.graph[src];
         let (sw, signed) = (node.width, node.signed);
         let nm = self.name(src);
         if w <= sw {
             self.mark(src, mask(w));
             if w == sw {
-                if signed { nm } else { format!("$signed({nm})") }
+                nm
             } else {
-                format!("$signed({nm}[{}:0])", w - 1)
+                format!("{nm}[{}:0]", w - 1)
             }
         } else {
             self.mark(src, mask(sw));
@@ -75,7 +89,7 @@ impl<'a> E<'a> {
             } else {
                 format!("{{{}{{1'b0}}}}", w - sw)
             };
-            format!("$signed({{{fill}, {nm}}})")
+            format!("{{{fill}, {nm}}}")
         }
     }
     /// The binary phase over taps [base, base + n): p when tap base + p is high, else 0. It is
@@ -206,6 +220,10 @@ impl<'a> E<'a> {
                 let mut s = String::new();
                 for (i, t) in terms.iter().enumerate() {
                     let e = self.term(t, w);
+                    // long sums over several lines (see `E::taps`)
+                    if i > 0 && i % TERMS_PER_LINE == 0 {
+                        s.push_str("\n       ");
+                    }
                     match (i, t.neg) {
                         (0, false) => s.push_str(&e),
                         (0, true) => write!(s, "-{e}").unwrap(),
@@ -344,7 +362,7 @@ impl<'a> E<'a> {
                     let mut parts = Vec::new();
                     for e in ent.iter().rev() {
                         parts.push(match e {
-                            Some(s) => self.ext(*s, w),
+                            Some(s) => self.bits(*s, w),
                             None => lit(0, w),
                         });
                     }
@@ -393,13 +411,14 @@ impl<'a> E<'a> {
             }
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
+                // a bit-level selection: the cases' bits (docs/rtl.md)
                 for (ts, s) in cases {
-                    let e = self.ext(*s, w);
+                    let e = self.bits(*s, w);
                     parts.push(format!("({{{w}{{{}}}}} & {e})", self.taps(ts)));
                 }
                 if let Some(dflt) = default {
                     let all: Vec<u32> = cases.iter().flat_map(|c| c.0.iter().copied()).collect();
-                    let e = self.ext(*dflt, w);
+                    let e = self.bits(*dflt, w);
                     parts.push(format!("({{{w}{{~{}}}}} & {e})", self.taps(&all)));
                 }
                 // long case lists over several lines (see `E::taps`)
@@ -518,14 +537,15 @@ impl<'a> E<'a> {
         ));
     }
 
-    /// `src · 2^sh` (floor) modulo 2^W as a W-bit expression (`tag` names a helper wire).
+    /// `src · 2^sh` (floor) modulo 2^W as W bits in the form of a port connection (a name, a
+    /// part-select, a literal or a concatenation; `tag` names a helper wire).
     fn shifted(&mut self, n: NodeId, tag: &str, src: NodeId, sh: i64, w: u32) -> String {
         if sh >= w as i64 {
             return format!("{w}'d0");
         }
         if sh >= 0 {
             let sh = sh as u32;
-            let e = self.ext(src, w - sh);
+            let e = self.bits(src, w - sh);
             return if sh == 0 {
                 e
             } else {
@@ -533,30 +553,12 @@ impl<'a> E<'a> {
             };
         }
         let d = (-sh) as u32;
-        let x = self.ext(src, w + d);
+        let x = self.bits(src, w + d);
         let wire = format!("{}_{tag}", self.name(n));
         self.lines
             .push(format!("wire [{}:0] {wire} = {x};", w + d - 1));
         self.sink(&wire, d - 1, 0);
         format!("{wire}[{}:{d}]", w + d - 1)
-    }
-
-    /// An adder-module operand as a port connection: `$signed(reg)` of an unsigned register
-    /// goes through a wire first, since Yosys 0.23's Verilog front end aborts on a
-    /// `$signed()` of an unsigned signal in a port connection ("Assert `arg->is_signed ==
-    /// sig.as_wire()->is_signed' failed").
-    fn port_operand(&mut self, nm: &str, tag: &str, e: String, w: u32) -> String {
-        let bare = e
-            .strip_prefix("$signed(")
-            .and_then(|r| r.strip_suffix(')'))
-            .is_some_and(|inner| inner.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
-        if !bare {
-            return e;
-        }
-        let wire = format!("{nm}_{tag}");
-        self.lines
-            .push(format!("wire signed [{}:0] {wire} = {e};", w - 1));
-        wire
     }
 
     /// A two-operand adder as an instance of the adder module (see `hw::SplitAdd`).
@@ -567,14 +569,11 @@ impl<'a> E<'a> {
         let k = sa.low;
         let aw = w - k;
         let a = self.shifted(n, "sa", sa.a.src, sa.a.shift as i64 - k as i64, aw);
-        let a = self.port_operand(&nm, "pa", a, aw);
         let b = self.shifted(n, "sb", sa.b.src, sa.b.shift as i64 - k as i64, aw);
-        let b = self.port_operand(&nm, "pb", b, aw);
         self.add_module = true;
         self.lines.push(format!("wire [{}:0] {nm}_h;", aw - 1));
         if let Some(c) = &sa.c {
             let c = self.shifted(n, "sc", c.src, c.shift as i64 - k as i64, aw);
-            let c = self.port_operand(&nm, "pc", c, aw);
             self.add3_module = true;
             self.lines.push(format!(
                 "{}_add3 #(.W({aw}), .SUB({})) u_{nm} (.a({a}), .b({b}), .c({c}), .s({nm}_h));",

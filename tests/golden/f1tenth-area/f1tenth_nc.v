@@ -294,8 +294,8 @@ module f1tenth_nc (
     wire signed [22:0] n139_fc1_fc2_d0_b1_33 = $signed(23'h3ba000);
     wire signed [22:0] n140_fc1_fc2_d0_b1_43 = $signed(23'h2f0000);
     wire signed [16:0] n141_fc1_fc2_d0_b1_48 = $signed(17'h8000);
-    wire signed [31:0] n142_fc1_fc2_d0_fb = ({32{n_vp[28]}} & $signed({{6{n133_fc1_fc2_d0_b0_25[25]}}, n133_fc1_fc2_d0_b0_25})) | ({32{n_vp[52]}} & $signed({{7{n134_fc1_fc2_d0_b0_33[24]}}, n134_fc1_fc2_d0_b0_33})) | ({32{n_vp[75]}} & $signed({{8{n135_fc1_fc2_d0_b0_38[23]}}, n135_fc1_fc2_d0_b0_38})) | ({32{n_vp[98]}} & $signed({{8{n136_fc1_fc2_d0_b0_39[23]}}, n136_fc1_fc2_d0_b0_39})) | ({32{n_vp[2]}} & $signed({{9{n137_fc1_fc2_d0_b0_60[22]}}, n137_fc1_fc2_d0_b0_60})) | ({32{n_vp[184]}} & $signed({{8{n138_fc1_fc2_d0_b1_30[23]}}, n138_fc1_fc2_d0_b1_30})) | ({32{n_vp[114]}} & $signed({{9{n139_fc1_fc2_d0_b1_33[22]}}, n139_fc1_fc2_d0_b1_33})) | ({32{n_vp[154]}} & $signed({{9{n140_fc1_fc2_d0_b1_43[22]}}, n140_fc1_fc2_d0_b1_43})) |
-        ({32{n_vp[205]}} & $signed({{15{n141_fc1_fc2_d0_b1_48[16]}}, n141_fc1_fc2_d0_b1_48})) | ({32{~(n_vp[2] | n_vp[28] | n_vp[52] | n_vp[75] | n_vp[98] | n_vp[114] | n_vp[154] | n_vp[184] | n_vp[205])}} & n144_fc1_fc2_d0_acc);
+    wire signed [31:0] n142_fc1_fc2_d0_fb = ({32{n_vp[28]}} & {{6{n133_fc1_fc2_d0_b0_25[25]}}, n133_fc1_fc2_d0_b0_25}) | ({32{n_vp[52]}} & {{7{n134_fc1_fc2_d0_b0_33[24]}}, n134_fc1_fc2_d0_b0_33}) | ({32{n_vp[75]}} & {{8{n135_fc1_fc2_d0_b0_38[23]}}, n135_fc1_fc2_d0_b0_38}) | ({32{n_vp[98]}} & {{8{n136_fc1_fc2_d0_b0_39[23]}}, n136_fc1_fc2_d0_b0_39}) | ({32{n_vp[2]}} & {{9{n137_fc1_fc2_d0_b0_60[22]}}, n137_fc1_fc2_d0_b0_60}) | ({32{n_vp[184]}} & {{8{n138_fc1_fc2_d0_b1_30[23]}}, n138_fc1_fc2_d0_b1_30}) | ({32{n_vp[114]}} & {{9{n139_fc1_fc2_d0_b1_33[22]}}, n139_fc1_fc2_d0_b1_33}) | ({32{n_vp[154]}} & {{9{n140_fc1_fc2_d0_b1_43[22]}}, n140_fc1_fc2_d0_b1_43}) |
+        ({32{n_vp[205]}} & {{15{n141_fc1_fc2_d0_b1_48[16]}}, n141_fc1_fc2_d0_b1_48}) | ({32{~(n_vp[2] | n_vp[28] | n_vp[52] | n_vp[75] | n_vp[98] | n_vp[114] | n_vp[154] | n_vp[184] | n_vp[205])}} & n144_fc1_fc2_d0_acc);
     wire signed [31:0] n143_fc1_fc2_d0_s = $signed({{2{n132_fc1_fc2_d0_m[29]}}, n132_fc1_fc2_d0_m}) + n142_fc1_fc2_d0_fb;
     reg signed [31:0] n144_fc1_fc2_d0_acc;
     always @(posedge clk) n144_fc1_fc2_d0_acc <= n143_fc1_fc2_d0_s;
@@ -350,8 +350,8 @@ module f1tenth_nc (
     wire signed [23:0] n158_fc1_fc2_d1_b1_24 = $signed(24'h59f000);
     wire signed [21:0] n159_fc1_fc2_d1_b1_25 = $signed(22'h16b000);
     wire signed [21:0] n160_fc1_fc2_d1_b1_62 = $signed(22'h197000);
-    wire signed [31:0] n161_fc1_fc2_d1_fb = ({32{n_vp[53]}} & $signed({{10{n150_fc1_fc2_d1_b0_0[21]}}, n150_fc1_fc2_d1_b0_0})) | ({32{n_vp[109]}} & $signed({{12{n151_fc1_fc2_d1_b0_3[19]}}, n151_fc1_fc2_d1_b0_3})) | ({32{n_vp[9]}} & $signed({{8{n152_fc1_fc2_d1_b0_6[23]}}, n152_fc1_fc2_d1_b0_6})) | ({32{n_vp[73]}} & $signed({{12{n153_fc1_fc2_d1_b0_11[19]}}, n153_fc1_fc2_d1_b0_11})) | ({32{n_vp[91]}} & $signed({{8{n154_fc1_fc2_d1_b0_24[23]}}, n154_fc1_fc2_d1_b0_24})) | ({32{n_vp[2]}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[31]}} & $signed({{9{n156_fc1_fc2_d1_b0_53[22]}}, n156_fc1_fc2_d1_b0_53})) | ({32{n_vp[182]}} & $signed({{8{n157_fc1_fc2_d1_b1_13[23]}}, n157_fc1_fc2_d1_b1_13})) |
-        ({32{n_vp[114]}} & $signed({{8{n158_fc1_fc2_d1_b1_24[23]}}, n158_fc1_fc2_d1_b1_24})) | ({32{n_vp[152]}} & $signed({{10{n159_fc1_fc2_d1_b1_25[21]}}, n159_fc1_fc2_d1_b1_25})) | ({32{n_vp[203]}} & $signed({{10{n160_fc1_fc2_d1_b1_62[21]}}, n160_fc1_fc2_d1_b1_62})) | ({32{~(n_vp[2] | n_vp[9] | n_vp[31] | n_vp[53] | n_vp[73] | n_vp[91] | n_vp[109] | n_vp[114] | n_vp[152] | n_vp[182] | n_vp[203])}} & n163_fc1_fc2_d1_acc);
+    wire signed [31:0] n161_fc1_fc2_d1_fb = ({32{n_vp[53]}} & {{10{n150_fc1_fc2_d1_b0_0[21]}}, n150_fc1_fc2_d1_b0_0}) | ({32{n_vp[109]}} & {{12{n151_fc1_fc2_d1_b0_3[19]}}, n151_fc1_fc2_d1_b0_3}) | ({32{n_vp[9]}} & {{8{n152_fc1_fc2_d1_b0_6[23]}}, n152_fc1_fc2_d1_b0_6}) | ({32{n_vp[73]}} & {{12{n153_fc1_fc2_d1_b0_11[19]}}, n153_fc1_fc2_d1_b0_11}) | ({32{n_vp[91]}} & {{8{n154_fc1_fc2_d1_b0_24[23]}}, n154_fc1_fc2_d1_b0_24}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[31]}} & {{9{n156_fc1_fc2_d1_b0_53[22]}}, n156_fc1_fc2_d1_b0_53}) | ({32{n_vp[182]}} & {{8{n157_fc1_fc2_d1_b1_13[23]}}, n157_fc1_fc2_d1_b1_13}) |
+        ({32{n_vp[114]}} & {{8{n158_fc1_fc2_d1_b1_24[23]}}, n158_fc1_fc2_d1_b1_24}) | ({32{n_vp[152]}} & {{10{n159_fc1_fc2_d1_b1_25[21]}}, n159_fc1_fc2_d1_b1_25}) | ({32{n_vp[203]}} & {{10{n160_fc1_fc2_d1_b1_62[21]}}, n160_fc1_fc2_d1_b1_62}) | ({32{~(n_vp[2] | n_vp[9] | n_vp[31] | n_vp[53] | n_vp[73] | n_vp[91] | n_vp[109] | n_vp[114] | n_vp[152] | n_vp[182] | n_vp[203])}} & n163_fc1_fc2_d1_acc);
     wire signed [31:0] n162_fc1_fc2_d1_s = $signed({{3{n149_fc1_fc2_d1_m[28]}}, n149_fc1_fc2_d1_m}) + n161_fc1_fc2_d1_fb;
     reg signed [31:0] n163_fc1_fc2_d1_acc;
     always @(posedge clk) n163_fc1_fc2_d1_acc <= n162_fc1_fc2_d1_s;
@@ -421,8 +421,8 @@ module f1tenth_nc (
     wire signed [22:0] n177_fc1_fc2_d2_b1_17 = $signed(23'h36e000);
     wire signed [22:0] n178_fc1_fc2_d2_b1_49 = $signed(23'h214000);
     wire signed [21:0] n179_fc1_fc2_d2_b1_54 = $signed(22'h2e6000);
-    wire signed [31:0] n180_fc1_fc2_d2_fb = ({32{(n_vp[2] | n_vp[222])}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[30]}} & $signed({{9{n169_fc1_fc2_d2_b0_15[22]}}, n169_fc1_fc2_d2_b0_15})) | ({32{n_vp[105]}} & $signed({{11{n170_fc1_fc2_d2_b0_22[20]}}, n170_fc1_fc2_d2_b0_22})) | ({32{n_vp[45]}} & $signed({{10{n171_fc1_fc2_d2_b0_31[21]}}, n171_fc1_fc2_d2_b0_31})) | ({32{n_vp[60]}} & $signed({{11{n172_fc1_fc2_d2_b0_42[20]}}, n172_fc1_fc2_d2_b0_42})) | ({32{n_vp[14]}} & $signed({{8{n173_fc1_fc2_d2_b0_44[23]}}, n173_fc1_fc2_d2_b0_44})) | ({32{n_vp[75]}} & $signed({{8{n174_fc1_fc2_d2_b0_49[23]}}, n174_fc1_fc2_d2_b0_49})) | ({32{n_vp[90]}} & $signed({{9{n175_fc1_fc2_d2_b0_62[22]}}, n175_fc1_fc2_d2_b0_62})) |
-        ({32{n_vp[180]}} & $signed({{12{n176_fc1_fc2_d2_b1_6[19]}}, n176_fc1_fc2_d2_b1_6})) | ({32{n_vp[114]}} & $signed({{9{n177_fc1_fc2_d2_b1_17[22]}}, n177_fc1_fc2_d2_b1_17})) | ({32{n_vp[201]}} & $signed({{9{n178_fc1_fc2_d2_b1_49[22]}}, n178_fc1_fc2_d2_b1_49})) | ({32{n_vp[149]}} & $signed({{10{n179_fc1_fc2_d2_b1_54[21]}}, n179_fc1_fc2_d2_b1_54})) | ({32{~(n_vp[2] | n_vp[14] | n_vp[30] | n_vp[45] | n_vp[60] | n_vp[75] | n_vp[90] | n_vp[105] | n_vp[114] | n_vp[149] | n_vp[180] | n_vp[201] | n_vp[222])}} & n182_fc1_fc2_d2_acc);
+    wire signed [31:0] n180_fc1_fc2_d2_fb = ({32{(n_vp[2] | n_vp[222])}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[30]}} & {{9{n169_fc1_fc2_d2_b0_15[22]}}, n169_fc1_fc2_d2_b0_15}) | ({32{n_vp[105]}} & {{11{n170_fc1_fc2_d2_b0_22[20]}}, n170_fc1_fc2_d2_b0_22}) | ({32{n_vp[45]}} & {{10{n171_fc1_fc2_d2_b0_31[21]}}, n171_fc1_fc2_d2_b0_31}) | ({32{n_vp[60]}} & {{11{n172_fc1_fc2_d2_b0_42[20]}}, n172_fc1_fc2_d2_b0_42}) | ({32{n_vp[14]}} & {{8{n173_fc1_fc2_d2_b0_44[23]}}, n173_fc1_fc2_d2_b0_44}) | ({32{n_vp[75]}} & {{8{n174_fc1_fc2_d2_b0_49[23]}}, n174_fc1_fc2_d2_b0_49}) | ({32{n_vp[90]}} & {{9{n175_fc1_fc2_d2_b0_62[22]}}, n175_fc1_fc2_d2_b0_62}) |
+        ({32{n_vp[180]}} & {{12{n176_fc1_fc2_d2_b1_6[19]}}, n176_fc1_fc2_d2_b1_6}) | ({32{n_vp[114]}} & {{9{n177_fc1_fc2_d2_b1_17[22]}}, n177_fc1_fc2_d2_b1_17}) | ({32{n_vp[201]}} & {{9{n178_fc1_fc2_d2_b1_49[22]}}, n178_fc1_fc2_d2_b1_49}) | ({32{n_vp[149]}} & {{10{n179_fc1_fc2_d2_b1_54[21]}}, n179_fc1_fc2_d2_b1_54}) | ({32{~(n_vp[2] | n_vp[14] | n_vp[30] | n_vp[45] | n_vp[60] | n_vp[75] | n_vp[90] | n_vp[105] | n_vp[114] | n_vp[149] | n_vp[180] | n_vp[201] | n_vp[222])}} & n182_fc1_fc2_d2_acc);
     wire signed [31:0] n181_fc1_fc2_d2_s = $signed({{2{n168_fc1_fc2_d2_m[29]}}, n168_fc1_fc2_d2_m}) + n180_fc1_fc2_d2_fb;
     reg signed [31:0] n182_fc1_fc2_d2_acc;
     always @(posedge clk) n182_fc1_fc2_d2_acc <= n181_fc1_fc2_d2_s;
@@ -479,8 +479,8 @@ module f1tenth_nc (
     wire signed [22:0] n198_fc1_fc2_d3_b1_27 = $signed(23'h4a4000);
     wire signed [20:0] n199_fc1_fc2_d3_b1_39 = $signed(21'haf000);
     wire signed [23:0] n200_fc1_fc2_d3_b1_40 = $signed(24'h9ce000);
-    wire signed [31:0] n201_fc1_fc2_d3_fb = ({32{n_vp[21]}} & $signed({{9{n188_fc1_fc2_d3_b0_2[22]}}, n188_fc1_fc2_d3_b0_2})) | ({32{n_vp[112]}} & $signed({{8{n189_fc1_fc2_d3_b0_5[23]}}, n189_fc1_fc2_d3_b0_5})) | ({32{n_vp[34]}} & $signed({{10{n190_fc1_fc2_d3_b0_10[21]}}, n190_fc1_fc2_d3_b0_10})) | ({32{n_vp[47]}} & $signed({{9{n191_fc1_fc2_d3_b0_21[22]}}, n191_fc1_fc2_d3_b0_21})) | ({32{n_vp[2]}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[60]}} & $signed({{8{n192_fc1_fc2_d3_b0_32[23]}}, n192_fc1_fc2_d3_b0_32})) | ({32{n_vp[7]}} & $signed({{9{n193_fc1_fc2_d3_b0_37[22]}}, n193_fc1_fc2_d3_b0_37})) | ({32{n_vp[73]}} & $signed({{9{n194_fc1_fc2_d3_b0_50[22]}}, n194_fc1_fc2_d3_b0_50})) |
-        ({32{n_vp[86]}} & $signed({{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52})) | ({32{n_vp[99]}} & $signed({{8{n196_fc1_fc2_d3_b0_61[23]}}, n196_fc1_fc2_d3_b0_61})) | ({32{n_vp[149]}} & $signed({{13{n197_fc1_fc2_d3_b1_18[18]}}, n197_fc1_fc2_d3_b1_18})) | ({32{n_vp[114]}} & $signed({{9{n198_fc1_fc2_d3_b1_27[22]}}, n198_fc1_fc2_d3_b1_27})) | ({32{n_vp[179]}} & $signed({{11{n199_fc1_fc2_d3_b1_39[20]}}, n199_fc1_fc2_d3_b1_39})) | ({32{n_vp[204]}} & $signed({{8{n200_fc1_fc2_d3_b1_40[23]}}, n200_fc1_fc2_d3_b1_40})) | ({32{~(n_vp[2] | n_vp[7] | n_vp[21] | n_vp[34] | n_vp[47] | n_vp[60] | n_vp[73] | n_vp[86] | n_vp[99] | n_vp[112] | n_vp[114] | n_vp[149] | n_vp[179] | n_vp[204])}} & n203_fc1_fc2_d3_acc);
+    wire signed [31:0] n201_fc1_fc2_d3_fb = ({32{n_vp[21]}} & {{9{n188_fc1_fc2_d3_b0_2[22]}}, n188_fc1_fc2_d3_b0_2}) | ({32{n_vp[112]}} & {{8{n189_fc1_fc2_d3_b0_5[23]}}, n189_fc1_fc2_d3_b0_5}) | ({32{n_vp[34]}} & {{10{n190_fc1_fc2_d3_b0_10[21]}}, n190_fc1_fc2_d3_b0_10}) | ({32{n_vp[47]}} & {{9{n191_fc1_fc2_d3_b0_21[22]}}, n191_fc1_fc2_d3_b0_21}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[60]}} & {{8{n192_fc1_fc2_d3_b0_32[23]}}, n192_fc1_fc2_d3_b0_32}) | ({32{n_vp[7]}} & {{9{n193_fc1_fc2_d3_b0_37[22]}}, n193_fc1_fc2_d3_b0_37}) | ({32{n_vp[73]}} & {{9{n194_fc1_fc2_d3_b0_50[22]}}, n194_fc1_fc2_d3_b0_50}) |
+        ({32{n_vp[86]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{n_vp[99]}} & {{8{n196_fc1_fc2_d3_b0_61[23]}}, n196_fc1_fc2_d3_b0_61}) | ({32{n_vp[149]}} & {{13{n197_fc1_fc2_d3_b1_18[18]}}, n197_fc1_fc2_d3_b1_18}) | ({32{n_vp[114]}} & {{9{n198_fc1_fc2_d3_b1_27[22]}}, n198_fc1_fc2_d3_b1_27}) | ({32{n_vp[179]}} & {{11{n199_fc1_fc2_d3_b1_39[20]}}, n199_fc1_fc2_d3_b1_39}) | ({32{n_vp[204]}} & {{8{n200_fc1_fc2_d3_b1_40[23]}}, n200_fc1_fc2_d3_b1_40}) | ({32{~(n_vp[2] | n_vp[7] | n_vp[21] | n_vp[34] | n_vp[47] | n_vp[60] | n_vp[73] | n_vp[86] | n_vp[99] | n_vp[112] | n_vp[114] | n_vp[149] | n_vp[179] | n_vp[204])}} & n203_fc1_fc2_d3_acc);
     wire signed [31:0] n202_fc1_fc2_d3_s = $signed({{3{n187_fc1_fc2_d3_m[28]}}, n187_fc1_fc2_d3_m}) + n201_fc1_fc2_d3_fb;
     reg signed [31:0] n203_fc1_fc2_d3_acc;
     always @(posedge clk) n203_fc1_fc2_d3_acc <= n202_fc1_fc2_d3_s;
@@ -537,8 +537,8 @@ module f1tenth_nc (
     wire signed [19:0] n219_fc1_fc2_d4_b1_19 = $signed(20'ha8000);
     wire signed [21:0] n220_fc1_fc2_d4_b1_22 = $signed(22'h278000);
     wire signed [22:0] n221_fc1_fc2_d4_b1_26 = $signed(23'h47b000);
-    wire signed [31:0] n222_fc1_fc2_d4_fb = ({32{n_vp[2]}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[12]}} & $signed({{10{n209_fc1_fc2_d4_b0_7[21]}}, n209_fc1_fc2_d4_b0_7})) | ({32{n_vp[24]}} & $signed({{9{n210_fc1_fc2_d4_b0_8[22]}}, n210_fc1_fc2_d4_b0_8})) | ({32{n_vp[96]}} & $signed({{9{n211_fc1_fc2_d4_b0_9[22]}}, n211_fc1_fc2_d4_b0_9})) | ({32{n_vp[107]}} & $signed({{8{n212_fc1_fc2_d4_b0_16[23]}}, n212_fc1_fc2_d4_b0_16})) | ({32{n_vp[36]}} & $signed({{10{n213_fc1_fc2_d4_b0_35[21]}}, n213_fc1_fc2_d4_b0_35})) | ({32{n_vp[48]}} & $signed({{11{n214_fc1_fc2_d4_b0_40[20]}}, n214_fc1_fc2_d4_b0_40})) | ({32{n_vp[60]}} & $signed({{8{n215_fc1_fc2_d4_b0_47[23]}}, n215_fc1_fc2_d4_b0_47})) |
-        ({32{n_vp[72]}} & $signed({{10{n216_fc1_fc2_d4_b0_48[21]}}, n216_fc1_fc2_d4_b0_48})) | ({32{n_vp[84]}} & $signed({{13{n217_fc1_fc2_d4_b0_54[18]}}, n217_fc1_fc2_d4_b0_54})) | ({32{n_vp[114]}} & $signed({{8{n218_fc1_fc2_d4_b1_12[23]}}, n218_fc1_fc2_d4_b1_12})) | ({32{n_vp[203]}} & $signed({{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19})) | ({32{n_vp[178]}} & $signed({{10{n220_fc1_fc2_d4_b1_22[21]}}, n220_fc1_fc2_d4_b1_22})) | ({32{n_vp[147]}} & $signed({{9{n221_fc1_fc2_d4_b1_26[22]}}, n221_fc1_fc2_d4_b1_26})) | ({32{~(n_vp[2] | n_vp[12] | n_vp[24] | n_vp[36] | n_vp[48] | n_vp[60] | n_vp[72] | n_vp[84] | n_vp[96] | n_vp[107] | n_vp[114] | n_vp[147] | n_vp[178] | n_vp[203])}} & n224_fc1_fc2_d4_acc);
+    wire signed [31:0] n222_fc1_fc2_d4_fb = ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[12]}} & {{10{n209_fc1_fc2_d4_b0_7[21]}}, n209_fc1_fc2_d4_b0_7}) | ({32{n_vp[24]}} & {{9{n210_fc1_fc2_d4_b0_8[22]}}, n210_fc1_fc2_d4_b0_8}) | ({32{n_vp[96]}} & {{9{n211_fc1_fc2_d4_b0_9[22]}}, n211_fc1_fc2_d4_b0_9}) | ({32{n_vp[107]}} & {{8{n212_fc1_fc2_d4_b0_16[23]}}, n212_fc1_fc2_d4_b0_16}) | ({32{n_vp[36]}} & {{10{n213_fc1_fc2_d4_b0_35[21]}}, n213_fc1_fc2_d4_b0_35}) | ({32{n_vp[48]}} & {{11{n214_fc1_fc2_d4_b0_40[20]}}, n214_fc1_fc2_d4_b0_40}) | ({32{n_vp[60]}} & {{8{n215_fc1_fc2_d4_b0_47[23]}}, n215_fc1_fc2_d4_b0_47}) |
+        ({32{n_vp[72]}} & {{10{n216_fc1_fc2_d4_b0_48[21]}}, n216_fc1_fc2_d4_b0_48}) | ({32{n_vp[84]}} & {{13{n217_fc1_fc2_d4_b0_54[18]}}, n217_fc1_fc2_d4_b0_54}) | ({32{n_vp[114]}} & {{8{n218_fc1_fc2_d4_b1_12[23]}}, n218_fc1_fc2_d4_b1_12}) | ({32{n_vp[203]}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp[178]}} & {{10{n220_fc1_fc2_d4_b1_22[21]}}, n220_fc1_fc2_d4_b1_22}) | ({32{n_vp[147]}} & {{9{n221_fc1_fc2_d4_b1_26[22]}}, n221_fc1_fc2_d4_b1_26}) | ({32{~(n_vp[2] | n_vp[12] | n_vp[24] | n_vp[36] | n_vp[48] | n_vp[60] | n_vp[72] | n_vp[84] | n_vp[96] | n_vp[107] | n_vp[114] | n_vp[147] | n_vp[178] | n_vp[203])}} & n224_fc1_fc2_d4_acc);
     wire signed [31:0] n223_fc1_fc2_d4_s = $signed({{3{n208_fc1_fc2_d4_m[28]}}, n208_fc1_fc2_d4_m}) + n222_fc1_fc2_d4_fb;
     reg signed [31:0] n224_fc1_fc2_d4_acc;
     always @(posedge clk) n224_fc1_fc2_d4_acc <= n223_fc1_fc2_d4_s;
@@ -596,8 +596,8 @@ module f1tenth_nc (
     wire signed [22:0] n241_fc1_fc2_d5_b1_4 = $signed(23'h595000);
     wire signed [18:0] n242_fc1_fc2_d5_b1_53 = $signed(19'h3e000);
     wire signed [21:0] n243_fc1_fc2_d5_b1_60 = $signed(22'h2f6000);
-    wire signed [31:0] n244_fc1_fc2_d5_fb = ({32{n_vp[50]}} & $signed({{10{n230_fc1_fc2_d5_b0_4[21]}}, n230_fc1_fc2_d5_b0_4})) | ({32{n_vp[90]}} & $signed({{8{n231_fc1_fc2_d5_b0_12[23]}}, n231_fc1_fc2_d5_b0_12})) | ({32{n_vp[99]}} & $signed({{10{n232_fc1_fc2_d5_b0_13[21]}}, n232_fc1_fc2_d5_b0_13})) | ({32{n_vp[2]}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[60]}} & $signed({{11{n233_fc1_fc2_d5_b0_26[20]}}, n233_fc1_fc2_d5_b0_26})) | ({32{n_vp[6]}} & $signed({{11{n234_fc1_fc2_d5_b0_28[20]}}, n234_fc1_fc2_d5_b0_28})) | ({32{n_vp[70]}} & $signed({{10{n235_fc1_fc2_d5_b0_30[21]}}, n235_fc1_fc2_d5_b0_30})) | ({32{n_vp[108]}} & $signed({{12{n236_fc1_fc2_d5_b0_36[19]}}, n236_fc1_fc2_d5_b0_36})) |
-        ({32{n_vp[17]}} & $signed({{8{n237_fc1_fc2_d5_b0_41[23]}}, n237_fc1_fc2_d5_b0_41})) | ({32{n_vp[28]}} & $signed({{8{n238_fc1_fc2_d5_b0_46[23]}}, n238_fc1_fc2_d5_b0_46})) | ({32{n_vp[39]}} & $signed({{8{n239_fc1_fc2_d5_b0_57[23]}}, n239_fc1_fc2_d5_b0_57})) | ({32{n_vp[80]}} & $signed({{10{n240_fc1_fc2_d5_b0_63[21]}}, n240_fc1_fc2_d5_b0_63})) | ({32{n_vp[146]}} & $signed({{9{n241_fc1_fc2_d5_b1_4[22]}}, n241_fc1_fc2_d5_b1_4})) | ({32{n_vp[114]}} & $signed({{13{n242_fc1_fc2_d5_b1_53[18]}}, n242_fc1_fc2_d5_b1_53})) | ({32{n_vp[177]}} & $signed({{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19})) | ({32{n_vp[205]}} & $signed({{10{n243_fc1_fc2_d5_b1_60[21]}}, n243_fc1_fc2_d5_b1_60})) |
+    wire signed [31:0] n244_fc1_fc2_d5_fb = ({32{n_vp[50]}} & {{10{n230_fc1_fc2_d5_b0_4[21]}}, n230_fc1_fc2_d5_b0_4}) | ({32{n_vp[90]}} & {{8{n231_fc1_fc2_d5_b0_12[23]}}, n231_fc1_fc2_d5_b0_12}) | ({32{n_vp[99]}} & {{10{n232_fc1_fc2_d5_b0_13[21]}}, n232_fc1_fc2_d5_b0_13}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[60]}} & {{11{n233_fc1_fc2_d5_b0_26[20]}}, n233_fc1_fc2_d5_b0_26}) | ({32{n_vp[6]}} & {{11{n234_fc1_fc2_d5_b0_28[20]}}, n234_fc1_fc2_d5_b0_28}) | ({32{n_vp[70]}} & {{10{n235_fc1_fc2_d5_b0_30[21]}}, n235_fc1_fc2_d5_b0_30}) | ({32{n_vp[108]}} & {{12{n236_fc1_fc2_d5_b0_36[19]}}, n236_fc1_fc2_d5_b0_36}) |
+        ({32{n_vp[17]}} & {{8{n237_fc1_fc2_d5_b0_41[23]}}, n237_fc1_fc2_d5_b0_41}) | ({32{n_vp[28]}} & {{8{n238_fc1_fc2_d5_b0_46[23]}}, n238_fc1_fc2_d5_b0_46}) | ({32{n_vp[39]}} & {{8{n239_fc1_fc2_d5_b0_57[23]}}, n239_fc1_fc2_d5_b0_57}) | ({32{n_vp[80]}} & {{10{n240_fc1_fc2_d5_b0_63[21]}}, n240_fc1_fc2_d5_b0_63}) | ({32{n_vp[146]}} & {{9{n241_fc1_fc2_d5_b1_4[22]}}, n241_fc1_fc2_d5_b1_4}) | ({32{n_vp[114]}} & {{13{n242_fc1_fc2_d5_b1_53[18]}}, n242_fc1_fc2_d5_b1_53}) | ({32{n_vp[177]}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp[205]}} & {{10{n243_fc1_fc2_d5_b1_60[21]}}, n243_fc1_fc2_d5_b1_60}) |
         ({32{~(n_vp[2] | n_vp[6] | n_vp[17] | n_vp[28] | n_vp[39] | n_vp[50] | n_vp[60] | n_vp[70] | n_vp[80] | n_vp[90] | n_vp[99] | n_vp[108] | n_vp[114] | n_vp[146] | n_vp[177] | n_vp[205])}} & n246_fc1_fc2_d5_acc);
     wire signed [31:0] n245_fc1_fc2_d5_s = $signed({{2{n229_fc1_fc2_d5_m[29]}}, n229_fc1_fc2_d5_m}) + n244_fc1_fc2_d5_fb;
     reg signed [31:0] n246_fc1_fc2_d5_acc;
@@ -660,9 +660,9 @@ module f1tenth_nc (
     wire signed [23:0] n267_fc1_fc2_d6_b1_5 = $signed(24'hb2e000);
     wire signed [22:0] n268_fc1_fc2_d6_b1_42 = $signed(23'h5d1000);
     wire signed [23:0] n269_fc1_fc2_d6_b1_44 = $signed(24'ha84000);
-    wire signed [31:0] n270_fc1_fc2_d6_fb = ({32{n_vp[23]}} & $signed({{12{n252_fc1_fc2_d6_b0_1[19]}}, n252_fc1_fc2_d6_b0_1})) | ({32{n_vp[31]}} & $signed({{11{n253_fc1_fc2_d6_b0_14[20]}}, n253_fc1_fc2_d6_b0_14})) | ({32{n_vp[104]}} & $signed({{9{n254_fc1_fc2_d6_b0_18[22]}}, n254_fc1_fc2_d6_b0_18})) | ({32{n_vp[39]}} & $signed({{8{n255_fc1_fc2_d6_b0_19[23]}}, n255_fc1_fc2_d6_b0_19})) | ({32{n_vp[109]}} & $signed({{11{n256_fc1_fc2_d6_b0_20[20]}}, n256_fc1_fc2_d6_b0_20})) | ({32{n_vp[47]}} & $signed({{10{n257_fc1_fc2_d6_b0_23[21]}}, n257_fc1_fc2_d6_b0_23})) | ({32{n_vp[55]}} & $signed({{14{n258_fc1_fc2_d6_b0_29[17]}}, n258_fc1_fc2_d6_b0_29})) | ({32{n_vp[63]}} & $signed({{7{n259_fc1_fc2_d6_b0_34[24]}}, n259_fc1_fc2_d6_b0_34})) |
-        ({32{n_vp[2]}} & $signed({{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39})) | ({32{n_vp[92]}} & $signed({{10{n260_fc1_fc2_d6_b0_43[21]}}, n260_fc1_fc2_d6_b0_43})) | ({32{n_vp[71]}} & $signed({{8{n261_fc1_fc2_d6_b0_45[23]}}, n261_fc1_fc2_d6_b0_45})) | ({32{n_vp[78]}} & $signed({{9{n262_fc1_fc2_d6_b0_51[22]}}, n262_fc1_fc2_d6_b0_51})) | ({32{n_vp[5]}} & $signed({{10{n263_fc1_fc2_d6_b0_55[21]}}, n263_fc1_fc2_d6_b0_55})) | ({32{n_vp[14]}} & $signed({{10{n264_fc1_fc2_d6_b0_56[21]}}, n264_fc1_fc2_d6_b0_56})) | ({32{n_vp[98]}} & $signed({{10{n265_fc1_fc2_d6_b0_58[21]}}, n265_fc1_fc2_d6_b0_58})) | ({32{n_vp[85]}} & $signed({{11{n266_fc1_fc2_d6_b0_59[20]}}, n266_fc1_fc2_d6_b0_59})) |
-        ({32{n_vp[146]}} & $signed({{8{n267_fc1_fc2_d6_b1_5[23]}}, n267_fc1_fc2_d6_b1_5})) | ({32{n_vp[177]}} & $signed({{9{n268_fc1_fc2_d6_b1_42[22]}}, n268_fc1_fc2_d6_b1_42})) | ({32{n_vp[204]}} & $signed({{8{n269_fc1_fc2_d6_b1_44[23]}}, n269_fc1_fc2_d6_b1_44})) | ({32{n_vp[114]}} & $signed({{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52})) | ({32{~(n_vp[2] | n_vp[5] | n_vp[14] | n_vp[23] | n_vp[31] | n_vp[39] | n_vp[47] | n_vp[55] | n_vp[63] | n_vp[71] | n_vp[78] | n_vp[85] | n_vp[92] | n_vp[98] | n_vp[104] | n_vp[109]
+    wire signed [31:0] n270_fc1_fc2_d6_fb = ({32{n_vp[23]}} & {{12{n252_fc1_fc2_d6_b0_1[19]}}, n252_fc1_fc2_d6_b0_1}) | ({32{n_vp[31]}} & {{11{n253_fc1_fc2_d6_b0_14[20]}}, n253_fc1_fc2_d6_b0_14}) | ({32{n_vp[104]}} & {{9{n254_fc1_fc2_d6_b0_18[22]}}, n254_fc1_fc2_d6_b0_18}) | ({32{n_vp[39]}} & {{8{n255_fc1_fc2_d6_b0_19[23]}}, n255_fc1_fc2_d6_b0_19}) | ({32{n_vp[109]}} & {{11{n256_fc1_fc2_d6_b0_20[20]}}, n256_fc1_fc2_d6_b0_20}) | ({32{n_vp[47]}} & {{10{n257_fc1_fc2_d6_b0_23[21]}}, n257_fc1_fc2_d6_b0_23}) | ({32{n_vp[55]}} & {{14{n258_fc1_fc2_d6_b0_29[17]}}, n258_fc1_fc2_d6_b0_29}) | ({32{n_vp[63]}} & {{7{n259_fc1_fc2_d6_b0_34[24]}}, n259_fc1_fc2_d6_b0_34}) |
+        ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[92]}} & {{10{n260_fc1_fc2_d6_b0_43[21]}}, n260_fc1_fc2_d6_b0_43}) | ({32{n_vp[71]}} & {{8{n261_fc1_fc2_d6_b0_45[23]}}, n261_fc1_fc2_d6_b0_45}) | ({32{n_vp[78]}} & {{9{n262_fc1_fc2_d6_b0_51[22]}}, n262_fc1_fc2_d6_b0_51}) | ({32{n_vp[5]}} & {{10{n263_fc1_fc2_d6_b0_55[21]}}, n263_fc1_fc2_d6_b0_55}) | ({32{n_vp[14]}} & {{10{n264_fc1_fc2_d6_b0_56[21]}}, n264_fc1_fc2_d6_b0_56}) | ({32{n_vp[98]}} & {{10{n265_fc1_fc2_d6_b0_58[21]}}, n265_fc1_fc2_d6_b0_58}) | ({32{n_vp[85]}} & {{11{n266_fc1_fc2_d6_b0_59[20]}}, n266_fc1_fc2_d6_b0_59}) |
+        ({32{n_vp[146]}} & {{8{n267_fc1_fc2_d6_b1_5[23]}}, n267_fc1_fc2_d6_b1_5}) | ({32{n_vp[177]}} & {{9{n268_fc1_fc2_d6_b1_42[22]}}, n268_fc1_fc2_d6_b1_42}) | ({32{n_vp[204]}} & {{8{n269_fc1_fc2_d6_b1_44[23]}}, n269_fc1_fc2_d6_b1_44}) | ({32{n_vp[114]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{~(n_vp[2] | n_vp[5] | n_vp[14] | n_vp[23] | n_vp[31] | n_vp[39] | n_vp[47] | n_vp[55] | n_vp[63] | n_vp[71] | n_vp[78] | n_vp[85] | n_vp[92] | n_vp[98] | n_vp[104] | n_vp[109]
         | n_vp[114] | n_vp[146] | n_vp[177] | n_vp[204])}} & n272_fc1_fc2_d6_acc);
     wire signed [31:0] n271_fc1_fc2_d6_s = $signed({{3{n251_fc1_fc2_d6_m[28]}}, n251_fc1_fc2_d6_m}) + n270_fc1_fc2_d6_fb;
     reg signed [31:0] n272_fc1_fc2_d6_acc;
@@ -683,7 +683,7 @@ module f1tenth_nc (
     reg signed [31:0] n278_fc1_u3_ps1;
     always @(posedge clk) if (n_vp[14]) n278_fc1_u3_ps1 <= n182_fc1_fc2_d2_acc;
     wire [30:0] n279_fc1_u3_sum_h;
-    f1tenth_nc_add #(.W(31), .SUB(0)) u_n279_fc1_u3_sum (.a($signed(n277_fc1_u3_ps0[30:0])), .b($signed(n278_fc1_u3_ps1[30:0])), .s(n279_fc1_u3_sum_h));
+    f1tenth_nc_add #(.W(31), .SUB(0)) u_n279_fc1_u3_sum (.a(n277_fc1_u3_ps0[30:0]), .b(n278_fc1_u3_ps1[30:0]), .s(n279_fc1_u3_sum_h));
     wire signed [30:0] n279_fc1_u3_sum = n279_fc1_u3_sum_h;
     wire signed [30:0] n280_fc1_u3_r_x = n279_fc1_u3_sum;
     wire signed [18:0] n280_fc1_u3_r_q = $signed(n280_fc1_u3_r_x[30:12]);
@@ -699,7 +699,7 @@ module f1tenth_nc (
     reg signed [31:0] n284_fc1_u5_ps1;
     always @(posedge clk) if (n_vp[12]) n284_fc1_u5_ps1 <= n224_fc1_fc2_d4_acc;
     wire [30:0] n285_fc1_u5_sum_h;
-    f1tenth_nc_add #(.W(31), .SUB(0)) u_n285_fc1_u5_sum (.a($signed(n283_fc1_u5_ps0[30:0])), .b($signed(n284_fc1_u5_ps1[30:0])), .s(n285_fc1_u5_sum_h));
+    f1tenth_nc_add #(.W(31), .SUB(0)) u_n285_fc1_u5_sum (.a(n283_fc1_u5_ps0[30:0]), .b(n284_fc1_u5_ps1[30:0]), .s(n285_fc1_u5_sum_h));
     wire signed [30:0] n285_fc1_u5_sum = n285_fc1_u5_sum_h;
     wire signed [30:0] n286_fc1_u5_r_x = n285_fc1_u5_sum;
     wire signed [18:0] n286_fc1_u5_r_q = $signed(n286_fc1_u5_r_x[30:12]);
@@ -733,7 +733,7 @@ module f1tenth_nc (
     reg signed [31:0] n299_fc1_u16_ps1;
     always @(posedge clk) if (n_vp[6]) n299_fc1_u16_ps1 <= n246_fc1_fc2_d5_acc;
     wire [29:0] n300_fc1_u16_sum_h;
-    f1tenth_nc_add #(.W(30), .SUB(0)) u_n300_fc1_u16_sum (.a($signed(n298_fc1_u16_ps0[29:0])), .b($signed(n299_fc1_u16_ps1[29:0])), .s(n300_fc1_u16_sum_h));
+    f1tenth_nc_add #(.W(30), .SUB(0)) u_n300_fc1_u16_sum (.a(n298_fc1_u16_ps0[29:0]), .b(n299_fc1_u16_ps1[29:0]), .s(n300_fc1_u16_sum_h));
     wire signed [29:0] n300_fc1_u16_sum = n300_fc1_u16_sum_h;
     wire signed [29:0] n301_fc1_u16_r_x = n300_fc1_u16_sum;
     wire signed [17:0] n301_fc1_u16_r_q = $signed(n301_fc1_u16_r_x[29:12]);
@@ -755,7 +755,7 @@ module f1tenth_nc (
     reg signed [31:0] n308_fc1_u22_ps1;
     always @(posedge clk) if (n_vp[7]) n308_fc1_u22_ps1 <= n203_fc1_fc2_d3_acc;
     wire [30:0] n309_fc1_u22_sum_h;
-    f1tenth_nc_add #(.W(31), .SUB(0)) u_n309_fc1_u22_sum (.a($signed(n307_fc1_u22_ps0[30:0])), .b($signed(n308_fc1_u22_ps1[30:0])), .s(n309_fc1_u22_sum_h));
+    f1tenth_nc_add #(.W(31), .SUB(0)) u_n309_fc1_u22_sum (.a(n307_fc1_u22_ps0[30:0]), .b(n308_fc1_u22_ps1[30:0]), .s(n309_fc1_u22_sum_h));
     wire signed [30:0] n309_fc1_u22_sum = n309_fc1_u22_sum_h;
     wire signed [30:0] n310_fc1_u22_r_x = n309_fc1_u22_sum;
     wire signed [18:0] n310_fc1_u22_r_q = $signed(n310_fc1_u22_r_x[30:12]);
@@ -793,7 +793,7 @@ module f1tenth_nc (
     reg signed [31:0] n325_fc1_u36_ps1;
     always @(posedge clk) if (n_vp[5]) n325_fc1_u36_ps1 <= n272_fc1_fc2_d6_acc;
     wire [30:0] n326_fc1_u36_sum_h;
-    f1tenth_nc_add #(.W(31), .SUB(0)) u_n326_fc1_u36_sum (.a($signed(n324_fc1_u36_ps0[30:0])), .b($signed(n325_fc1_u36_ps1[30:0])), .s(n326_fc1_u36_sum_h));
+    f1tenth_nc_add #(.W(31), .SUB(0)) u_n326_fc1_u36_sum (.a(n324_fc1_u36_ps0[30:0]), .b(n325_fc1_u36_ps1[30:0]), .s(n326_fc1_u36_sum_h));
     wire signed [30:0] n326_fc1_u36_sum = n326_fc1_u36_sum_h;
     wire signed [30:0] n327_fc1_u36_r_x = n326_fc1_u36_sum;
     wire signed [18:0] n327_fc1_u36_r_q = $signed(n327_fc1_u36_r_x[30:12]);
@@ -1068,7 +1068,7 @@ module f1tenth_nc (
     reg signed [31:0] n445_fc2_u48_ps1;
     always @(posedge clk) if (n_vp[223]) n445_fc2_u48_ps1 <= n182_fc1_fc2_d2_acc;
     wire [30:0] n446_fc2_u48_sum_h;
-    f1tenth_nc_add #(.W(31), .SUB(0)) u_n446_fc2_u48_sum (.a($signed(n444_fc2_u48_ps0[30:0])), .b($signed(n445_fc2_u48_ps1[30:0])), .s(n446_fc2_u48_sum_h));
+    f1tenth_nc_add #(.W(31), .SUB(0)) u_n446_fc2_u48_sum (.a(n444_fc2_u48_ps0[30:0]), .b(n445_fc2_u48_ps1[30:0]), .s(n446_fc2_u48_sum_h));
     wire signed [30:0] n446_fc2_u48_sum = n446_fc2_u48_sum_h;
     wire signed [30:0] n447_fc2_u48_r_x = n446_fc2_u48_sum;
     wire signed [18:0] n447_fc2_u48_r_q = $signed(n447_fc2_u48_r_x[30:12]);
@@ -1227,11 +1227,11 @@ module f1tenth_nc (
         | n_vp[273] | n_vp[274] | n_vp[277] | n_vp[278] | n_vp[281] | n_vp[282]), (n_vp[240] | n_vp[242] | n_vp[244] | n_vp[246] | n_vp[248] | n_vp[250] | n_vp[252] | n_vp[254] | n_vp[256] | n_vp[258] | n_vp[260] | n_vp[262] | n_vp[264] | n_vp[266] | n_vp[268] | n_vp[270]
         | n_vp[272] | n_vp[274] | n_vp[276] | n_vp[278] | n_vp[280] | n_vp[282] | n_vp[284])};
     wire [12:0] n516_fc3_d0_xm_g0;
-    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g0 (.s(n_ph240_46[3:0]), .d({$signed(n478_fc2_tanh_y43[12:0]), $signed(n506_fc2_tanh_y42[12:0]), $signed(n504_fc2_tanh_y39[12:0]), $signed(n474_fc2_tanh_y33[12:0]), $signed(n502_fc2_tanh_y30[12:0]), $signed(n472_fc2_tanh_y27[12:0]), $signed(n470_fc2_tanh_y25[12:0]), $signed(n498_fc2_tanh_y24[12:0]), $signed(n468_fc2_tanh_y22[12:0]), $signed(n466_fc2_tanh_y18[12:0]), $signed(n464_fc2_tanh_y13[12:0]), $signed(n492_fc2_tanh_y12[12:0]), $signed(n462_fc2_tanh_y6[12:0]), $signed(n490_fc2_tanh_y5[12:0]), $signed(n460_fc2_tanh_y4[12:0]), 13'h0}), .y(n516_fc3_d0_xm_g0));
+    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g0 (.s(n_ph240_46[3:0]), .d({n478_fc2_tanh_y43[12:0], n506_fc2_tanh_y42[12:0], n504_fc2_tanh_y39[12:0], n474_fc2_tanh_y33[12:0], n502_fc2_tanh_y30[12:0], n472_fc2_tanh_y27[12:0], n470_fc2_tanh_y25[12:0], n498_fc2_tanh_y24[12:0], n468_fc2_tanh_y22[12:0], n466_fc2_tanh_y18[12:0], n464_fc2_tanh_y13[12:0], n492_fc2_tanh_y12[12:0], n462_fc2_tanh_y6[12:0], n490_fc2_tanh_y5[12:0], n460_fc2_tanh_y4[12:0], 13'h0}), .y(n516_fc3_d0_xm_g0));
     wire [12:0] n516_fc3_d0_xm_g1;
-    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g1 (.s(n_ph240_46[3:0]), .d({$signed(n496_fc2_tanh_y19[12:0]), $signed(n466_fc2_tanh_y18[12:0]), $signed(n494_fc2_tanh_y17[12:0]), $signed(n464_fc2_tanh_y13[12:0]), $signed(n462_fc2_tanh_y6[12:0]), $signed(n490_fc2_tanh_y5[12:0]), $signed(n460_fc2_tanh_y4[12:0]), $signed(n515_fc2_tanh_y62[12:0]), $signed(n485_fc2_tanh_y60[12:0]), $signed(n514_fc2_tanh_y59[12:0]), $signed(n484_fc2_tanh_y55[12:0]), $signed(n512_fc2_tanh_y54[12:0]), $signed(n482_fc2_tanh_y53[12:0]), $signed(n510_fc2_tanh_y49[12:0]), $signed(n480_fc2_tanh_y48[12:0]), $signed(n508_fc2_tanh_y44[12:0])}), .y(n516_fc3_d0_xm_g1));
+    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g1 (.s(n_ph240_46[3:0]), .d({n496_fc2_tanh_y19[12:0], n466_fc2_tanh_y18[12:0], n494_fc2_tanh_y17[12:0], n464_fc2_tanh_y13[12:0], n462_fc2_tanh_y6[12:0], n490_fc2_tanh_y5[12:0], n460_fc2_tanh_y4[12:0], n515_fc2_tanh_y62[12:0], n485_fc2_tanh_y60[12:0], n514_fc2_tanh_y59[12:0], n484_fc2_tanh_y55[12:0], n512_fc2_tanh_y54[12:0], n482_fc2_tanh_y53[12:0], n510_fc2_tanh_y49[12:0], n480_fc2_tanh_y48[12:0], n508_fc2_tanh_y44[12:0]}), .y(n516_fc3_d0_xm_g1));
     wire [12:0] n516_fc3_d0_xm_g2;
-    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g2 (.s(n_ph240_46[3:0]), .d({13'h0, 13'h0, $signed(n515_fc2_tanh_y62[12:0]), $signed(n485_fc2_tanh_y60[12:0]), $signed(n514_fc2_tanh_y59[12:0]), $signed(n484_fc2_tanh_y55[12:0]), $signed(n480_fc2_tanh_y48[12:0]), $signed(n508_fc2_tanh_y44[12:0]), $signed(n478_fc2_tanh_y43[12:0]), $signed(n506_fc2_tanh_y42[12:0]), $signed(n476_fc2_tanh_y40[12:0]), $signed(n504_fc2_tanh_y39[12:0]), $signed(n502_fc2_tanh_y30[12:0]), $signed(n500_fc2_tanh_y26[12:0]), $signed(n498_fc2_tanh_y24[12:0]), $signed(n468_fc2_tanh_y22[12:0])}), .y(n516_fc3_d0_xm_g2));
+    f1tenth_nc_mux16 #(.W(13)) u_n516_fc3_d0_xm_g2 (.s(n_ph240_46[3:0]), .d({13'h0, 13'h0, n515_fc2_tanh_y62[12:0], n485_fc2_tanh_y60[12:0], n514_fc2_tanh_y59[12:0], n484_fc2_tanh_y55[12:0], n480_fc2_tanh_y48[12:0], n508_fc2_tanh_y44[12:0], n478_fc2_tanh_y43[12:0], n506_fc2_tanh_y42[12:0], n476_fc2_tanh_y40[12:0], n504_fc2_tanh_y39[12:0], n502_fc2_tanh_y30[12:0], n500_fc2_tanh_y26[12:0], n498_fc2_tanh_y24[12:0], n468_fc2_tanh_y22[12:0]}), .y(n516_fc3_d0_xm_g2));
     wire [38:0] n516_fc3_d0_xm_gt = {n516_fc3_d0_xm_g2, n516_fc3_d0_xm_g1, n516_fc3_d0_xm_g0};
     wire signed [12:0] n516_fc3_d0_xm = n516_fc3_d0_xm_gt[n_ph240_46[5:4] * 13 +: 13];
     reg signed [12:0] n517_fc3_d0_xr;
@@ -1244,7 +1244,7 @@ module f1tenth_nc (
     wire signed [22:0] n520_fc3_d0_m = $signed({{10{n517_fc3_d0_xr[12]}}, n517_fc3_d0_xr}) * $signed({{12{n519_fc3_d0_wr[10]}}, n519_fc3_d0_wr});
     wire signed [21:0] n521_fc3_d0_b0 = $signed(22'h1a2000);
     wire signed [20:0] n522_fc3_d0_b1 = $signed(21'h168000);
-    wire signed [25:0] n523_fc3_d0_fb = ({26{n_vp[242]}} & $signed({{4{n521_fc3_d0_b0[21]}}, n521_fc3_d0_b0})) | ({26{n_vp[266]}} & $signed({{5{n522_fc3_d0_b1[20]}}, n522_fc3_d0_b1})) | ({26{~(n_vp[242] | n_vp[266])}} & n525_fc3_d0_acc);
+    wire signed [25:0] n523_fc3_d0_fb = ({26{n_vp[242]}} & {{4{n521_fc3_d0_b0[21]}}, n521_fc3_d0_b0}) | ({26{n_vp[266]}} & {{5{n522_fc3_d0_b1[20]}}, n522_fc3_d0_b1}) | ({26{~(n_vp[242] | n_vp[266])}} & n525_fc3_d0_acc);
     wire signed [25:0] n524_fc3_d0_s = $signed({{3{n520_fc3_d0_m[22]}}, n520_fc3_d0_m}) + n523_fc3_d0_fb;
     reg signed [25:0] n525_fc3_d0_acc;
     always @(posedge clk) n525_fc3_d0_acc <= n524_fc3_d0_s;

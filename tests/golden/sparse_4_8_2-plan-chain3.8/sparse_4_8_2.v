@@ -40,7 +40,7 @@ module sparse_4_8_2 (
     reg signed [3:0] n6_in3_q;
     always @(posedge clk) if (n_accept) n6_in3_q <= n5_in3;
     wire [2:0] n7_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
-    wire signed [4:0] n8_fc1_fc2_d0_xm = ({5{(n_vp[1] | n_vp[3])}} & $signed({{1{n1_in0_q[3]}}, n1_in0_q})) | ({5{n_vp[2]}} & $signed({{1{n6_in3_q[3]}}, n6_in3_q})) | ({5{n_vp[4]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n55_fc1_hard_tanh_y1) | ({5{n_vp[8]}} & n64_fc1_hard_tanh_y2);
+    wire signed [4:0] n8_fc1_fc2_d0_xm = ({5{(n_vp[1] | n_vp[3])}} & {{1{n1_in0_q[3]}}, n1_in0_q}) | ({5{n_vp[2]}} & {{1{n6_in3_q[3]}}, n6_in3_q}) | ({5{n_vp[4]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n55_fc1_hard_tanh_y1) | ({5{n_vp[8]}} & n64_fc1_hard_tanh_y2);
     reg signed [4:0] n9_fc1_fc2_d0_xr;
     always @(posedge clk) n9_fc1_fc2_d0_xr <= n8_fc1_fc2_d0_xm;
     wire signed [4:0] n10_fc1_fc2_d0_wr;
@@ -48,7 +48,7 @@ module sparse_4_8_2 (
     wire signed [7:0] n11_fc1_fc2_d0_m = $signed({{3{n9_fc1_fc2_d0_xr[4]}}, n9_fc1_fc2_d0_xr}) * $signed({{3{n10_fc1_fc2_d0_wr[4]}}, n10_fc1_fc2_d0_wr});
     wire signed [3:0] n12_fc1_fc2_d0_b0_2 = $signed(4'h4);
     wire signed [5:0] n13_fc1_fc2_d0_b1_1 = $signed(6'h20);
-    wire signed [9:0] n14_fc1_fc2_d0_fb = ({10{n_vp[2]}} & $signed({{9{n4_in2_unused[0]}}, n4_in2_unused})) | ({10{n_vp[4]}} & $signed({{6{n12_fc1_fc2_d0_b0_2[3]}}, n12_fc1_fc2_d0_b0_2})) | ({10{n_vp[5]}} & $signed({{4{n13_fc1_fc2_d0_b1_1[5]}}, n13_fc1_fc2_d0_b1_1})) | ({10{~(n_vp[2] | n_vp[4] | n_vp[5])}} & n16_fc1_fc2_d0_acc);
+    wire signed [9:0] n14_fc1_fc2_d0_fb = ({10{n_vp[2]}} & {{9{n4_in2_unused[0]}}, n4_in2_unused}) | ({10{n_vp[4]}} & {{6{n12_fc1_fc2_d0_b0_2[3]}}, n12_fc1_fc2_d0_b0_2}) | ({10{n_vp[5]}} & {{4{n13_fc1_fc2_d0_b1_1[5]}}, n13_fc1_fc2_d0_b1_1}) | ({10{~(n_vp[2] | n_vp[4] | n_vp[5])}} & n16_fc1_fc2_d0_acc);
     wire signed [9:0] n15_fc1_fc2_d0_s = $signed({{2{n11_fc1_fc2_d0_m[7]}}, n11_fc1_fc2_d0_m}) + n14_fc1_fc2_d0_fb;
     reg signed [9:0] n16_fc1_fc2_d0_acc;
     always @(posedge clk) n16_fc1_fc2_d0_acc <= n15_fc1_fc2_d0_s;
@@ -59,14 +59,14 @@ module sparse_4_8_2 (
     wire signed [6:0] n18_fc1_fc2_d0_r2_q = $signed(n18_fc1_fc2_d0_r2_x[9:3]);
     wire n18_fc1_fc2_d0_r2_x_unused = &{1'b0, n18_fc1_fc2_d0_r2_x[2:0]};
     wire signed [7:0] n18_fc1_fc2_d0_r2 = $signed({{1{n18_fc1_fc2_d0_r2_q[6]}}, n18_fc1_fc2_d0_r2_q});
-    wire signed [4:0] n19_fc1_fc2_d1_xm = ({5{(n_vp[1] | n_vp[3])}} & $signed({{1{n6_in3_q[3]}}, n6_in3_q})) | ({5{n_vp[2]}} & $signed({{1{n3_in1_q[3]}}, n3_in1_q})) | ({5{n_vp[8]}} & n61_fc1_hard_tanh_y7);
+    wire signed [4:0] n19_fc1_fc2_d1_xm = ({5{(n_vp[1] | n_vp[3])}} & {{1{n6_in3_q[3]}}, n6_in3_q}) | ({5{n_vp[2]}} & {{1{n3_in1_q[3]}}, n3_in1_q}) | ({5{n_vp[8]}} & n61_fc1_hard_tanh_y7);
     reg signed [4:0] n20_fc1_fc2_d1_xr;
     always @(posedge clk) n20_fc1_fc2_d1_xr <= n19_fc1_fc2_d1_xm;
     wire signed [5:0] n21_fc1_fc2_d1_wr;
     sparse_4_8_2_rom1 u_n21_fc1_fc2_d1_wr (.clk(clk), .en(1'b1), .addr(n7_fc1_phase), .q(n21_fc1_fc2_d1_wr));
     wire signed [8:0] n22_fc1_fc2_d1_m = $signed({{4{n20_fc1_fc2_d1_xr[4]}}, n20_fc1_fc2_d1_xr}) * $signed({{3{n21_fc1_fc2_d1_wr[5]}}, n21_fc1_fc2_d1_wr});
     wire signed [2:0] n23_fc1_fc2_d1_b0_7 = $signed(3'h4);
-    wire signed [9:0] n24_fc1_fc2_d1_fb = ({10{(n_vp[2] | n_vp[9])}} & $signed({{9{n4_in2_unused[0]}}, n4_in2_unused})) | ({10{n_vp[3]}} & $signed({{7{n23_fc1_fc2_d1_b0_7[2]}}, n23_fc1_fc2_d1_b0_7})) | ({10{~(n_vp[2] | n_vp[9] | n_vp[3])}} & n26_fc1_fc2_d1_acc);
+    wire signed [9:0] n24_fc1_fc2_d1_fb = ({10{(n_vp[2] | n_vp[9])}} & {{9{n4_in2_unused[0]}}, n4_in2_unused}) | ({10{n_vp[3]}} & {{7{n23_fc1_fc2_d1_b0_7[2]}}, n23_fc1_fc2_d1_b0_7}) | ({10{~(n_vp[2] | n_vp[9] | n_vp[3])}} & n26_fc1_fc2_d1_acc);
     wire signed [9:0] n25_fc1_fc2_d1_s = $signed({{1{n22_fc1_fc2_d1_m[8]}}, n22_fc1_fc2_d1_m}) + n24_fc1_fc2_d1_fb;
     reg signed [9:0] n26_fc1_fc2_d1_acc;
     always @(posedge clk) n26_fc1_fc2_d1_acc <= n25_fc1_fc2_d1_s;
@@ -77,7 +77,7 @@ module sparse_4_8_2 (
     wire signed [6:0] n28_fc1_fc2_d1_r2_q = $signed(n28_fc1_fc2_d1_r2_x[9:3]);
     wire n28_fc1_fc2_d1_r2_x_unused = &{1'b0, n28_fc1_fc2_d1_r2_x[2:0]};
     wire signed [7:0] n28_fc1_fc2_d1_r2 = $signed({{1{n28_fc1_fc2_d1_r2_q[6]}}, n28_fc1_fc2_d1_r2_q});
-    wire signed [4:0] n29_fc1_fc2_d2_xm = ({5{n_vp[1]}} & $signed({{1{n3_in1_q[3]}}, n3_in1_q})) | ({5{n_vp[2]}} & $signed({{1{n1_in0_q[3]}}, n1_in0_q})) | ({5{n_vp[3]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n67_fc1_hard_tanh_y3) | ({5{n_vp[7]}} & n58_fc1_hard_tanh_y0);
+    wire signed [4:0] n29_fc1_fc2_d2_xm = ({5{n_vp[1]}} & {{1{n3_in1_q[3]}}, n3_in1_q}) | ({5{n_vp[2]}} & {{1{n1_in0_q[3]}}, n1_in0_q}) | ({5{n_vp[3]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n67_fc1_hard_tanh_y3) | ({5{n_vp[7]}} & n58_fc1_hard_tanh_y0);
     reg signed [4:0] n30_fc1_fc2_d2_xr;
     always @(posedge clk) n30_fc1_fc2_d2_xr <= n29_fc1_fc2_d2_xm;
     wire signed [4:0] n31_fc1_fc2_d2_wr;
@@ -85,7 +85,7 @@ module sparse_4_8_2 (
     wire signed [7:0] n32_fc1_fc2_d2_m = $signed({{3{n30_fc1_fc2_d2_xr[4]}}, n30_fc1_fc2_d2_xr}) * $signed({{3{n31_fc1_fc2_d2_wr[4]}}, n31_fc1_fc2_d2_wr});
     wire signed [3:0] n33_fc1_fc2_d2_b0_1 = $signed(4'h8);
     wire signed [5:0] n34_fc1_fc2_d2_b0_3 = $signed(6'h10);
-    wire signed [9:0] n35_fc1_fc2_d2_fb = ({10{n_vp[2]}} & $signed({{6{n33_fc1_fc2_d2_b0_1[3]}}, n33_fc1_fc2_d2_b0_1})) | ({10{(n_vp[3] | n_vp[4])}} & $signed({{4{n34_fc1_fc2_d2_b0_3[5]}}, n34_fc1_fc2_d2_b0_3})) | ({10{~(n_vp[2] | n_vp[3] | n_vp[4])}} & n37_fc1_fc2_d2_acc);
+    wire signed [9:0] n35_fc1_fc2_d2_fb = ({10{n_vp[2]}} & {{6{n33_fc1_fc2_d2_b0_1[3]}}, n33_fc1_fc2_d2_b0_1}) | ({10{(n_vp[3] | n_vp[4])}} & {{4{n34_fc1_fc2_d2_b0_3[5]}}, n34_fc1_fc2_d2_b0_3}) | ({10{~(n_vp[2] | n_vp[3] | n_vp[4])}} & n37_fc1_fc2_d2_acc);
     wire signed [9:0] n36_fc1_fc2_d2_s = $signed({{2{n32_fc1_fc2_d2_m[7]}}, n32_fc1_fc2_d2_m}) + n35_fc1_fc2_d2_fb;
     reg signed [9:0] n37_fc1_fc2_d2_acc;
     always @(posedge clk) n37_fc1_fc2_d2_acc <= n36_fc1_fc2_d2_s;
@@ -105,7 +105,7 @@ module sparse_4_8_2 (
     reg signed [9:0] n43_fc1_u2_ps1;
     always @(posedge clk) if (n_vp[3]) n43_fc1_u2_ps1 <= n26_fc1_fc2_d1_acc;
     wire [7:0] n44_fc1_u2_sum_h;
-    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n44_fc1_u2_sum (.a($signed(n42_fc1_u2_ps0[7:0])), .b($signed(n43_fc1_u2_ps1[7:0])), .s(n44_fc1_u2_sum_h));
+    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n44_fc1_u2_sum (.a(n42_fc1_u2_ps0[7:0]), .b(n43_fc1_u2_ps1[7:0]), .s(n44_fc1_u2_sum_h));
     wire signed [7:0] n44_fc1_u2_sum = n44_fc1_u2_sum_h;
     wire signed [7:0] n45_fc1_u2_r_q = n44_fc1_u2_sum;
     wire signed [8:0] n45_fc1_u2_r = $signed({{1{n45_fc1_u2_r_q[7]}}, n45_fc1_u2_r_q});

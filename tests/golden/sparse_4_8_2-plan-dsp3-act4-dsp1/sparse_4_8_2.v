@@ -47,7 +47,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom0 u_n10_fc1_d0_wr (.clk(clk), .en(1'b1), .addr(n9_fc1_phase), .q(n10_fc1_d0_wr));
     wire signed [6:0] n11_fc1_d0_m = $signed({{3{n8_fc1_d0_xr[3]}}, n8_fc1_d0_xr}) * $signed({{2{n10_fc1_d0_wr[4]}}, n10_fc1_d0_wr});
     wire signed [3:0] n12_fc1_d0_b2 = $signed(4'h4);
-    wire signed [7:0] n13_fc1_d0_fb = ({8{n_vp[2]}} & $signed({{7{n4_in2_unused[0]}}, n4_in2_unused})) | ({8{n_vp[4]}} & $signed({{4{n12_fc1_d0_b2[3]}}, n12_fc1_d0_b2})) | ({8{~(n_vp[2] | n_vp[4])}} & n15_fc1_d0_acc);
+    wire signed [7:0] n13_fc1_d0_fb = ({8{n_vp[2]}} & {{7{n4_in2_unused[0]}}, n4_in2_unused}) | ({8{n_vp[4]}} & {{4{n12_fc1_d0_b2[3]}}, n12_fc1_d0_b2}) | ({8{~(n_vp[2] | n_vp[4])}} & n15_fc1_d0_acc);
     wire signed [7:0] n14_fc1_d0_s = $signed({{1{n11_fc1_d0_m[6]}}, n11_fc1_d0_m}) + n13_fc1_d0_fb;
     reg signed [7:0] n15_fc1_d0_acc;
     always @(posedge clk) n15_fc1_d0_acc <= n14_fc1_d0_s;
@@ -64,7 +64,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom1 u_n21_fc1_d1_wr (.clk(clk), .en(1'b1), .addr(n9_fc1_phase), .q(n21_fc1_d1_wr));
     wire signed [7:0] n22_fc1_d1_m = $signed({{4{n20_fc1_d1_xr[3]}}, n20_fc1_d1_xr}) * $signed({{2{n21_fc1_d1_wr[5]}}, n21_fc1_d1_wr});
     wire signed [2:0] n23_fc1_d1_b7 = $signed(3'h4);
-    wire signed [8:0] n24_fc1_d1_fb = ({9{n_vp[2]}} & $signed({{8{n4_in2_unused[0]}}, n4_in2_unused})) | ({9{n_vp[3]}} & $signed({{6{n23_fc1_d1_b7[2]}}, n23_fc1_d1_b7})) | ({9{~(n_vp[2] | n_vp[3])}} & n26_fc1_d1_acc);
+    wire signed [8:0] n24_fc1_d1_fb = ({9{n_vp[2]}} & {{8{n4_in2_unused[0]}}, n4_in2_unused}) | ({9{n_vp[3]}} & {{6{n23_fc1_d1_b7[2]}}, n23_fc1_d1_b7}) | ({9{~(n_vp[2] | n_vp[3])}} & n26_fc1_d1_acc);
     wire signed [8:0] n25_fc1_d1_s = $signed({{1{n22_fc1_d1_m[7]}}, n22_fc1_d1_m}) + n24_fc1_d1_fb;
     reg signed [8:0] n26_fc1_d1_acc;
     always @(posedge clk) n26_fc1_d1_acc <= n25_fc1_d1_s;
@@ -83,7 +83,7 @@ module sparse_4_8_2 (
     wire signed [6:0] n34_fc1_d2_m = $signed({{3{n31_fc1_d2_xr[3]}}, n31_fc1_d2_xr}) * $signed({{3{n33_fc1_d2_wr[3]}}, n33_fc1_d2_wr});
     wire signed [3:0] n35_fc1_d2_b1 = $signed(4'h8);
     wire signed [5:0] n36_fc1_d2_b3 = $signed(6'h10);
-    wire signed [6:0] n37_fc1_d2_fb = ({7{n_vp[2]}} & $signed({{3{n35_fc1_d2_b1[3]}}, n35_fc1_d2_b1})) | ({7{n_vp[3]}} & $signed({{1{n36_fc1_d2_b3[5]}}, n36_fc1_d2_b3})) | ({7{~(n_vp[2] | n_vp[3])}} & n39_fc1_d2_acc);
+    wire signed [6:0] n37_fc1_d2_fb = ({7{n_vp[2]}} & {{3{n35_fc1_d2_b1[3]}}, n35_fc1_d2_b1}) | ({7{n_vp[3]}} & {{1{n36_fc1_d2_b3[5]}}, n36_fc1_d2_b3}) | ({7{~(n_vp[2] | n_vp[3])}} & n39_fc1_d2_acc);
     wire signed [6:0] n38_fc1_d2_s = n34_fc1_d2_m + n37_fc1_d2_fb;
     reg signed [6:0] n39_fc1_d2_acc;
     always @(posedge clk) n39_fc1_d2_acc <= n38_fc1_d2_s;
@@ -96,7 +96,7 @@ module sparse_4_8_2 (
     reg signed [8:0] n43_fc1_y3;
     always @(posedge clk) if (n_vp[5]) n43_fc1_y3 <= n40_fc1_d2_r;
     wire [7:0] n44_fc1_u2_sum_h;
-    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n44_fc1_u2_sum (.a(n15_fc1_d0_acc), .b($signed(n28_fc1_u2_ps[7:0])), .s(n44_fc1_u2_sum_h));
+    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n44_fc1_u2_sum (.a(n15_fc1_d0_acc), .b(n28_fc1_u2_ps[7:0]), .s(n44_fc1_u2_sum_h));
     wire signed [7:0] n44_fc1_u2_sum = n44_fc1_u2_sum_h;
     wire signed [7:0] n45_fc1_u2_r_q = n44_fc1_u2_sum;
     wire signed [8:0] n45_fc1_u2_r = $signed({{1{n45_fc1_u2_r_q[7]}}, n45_fc1_u2_r_q});
@@ -159,7 +159,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom3 u_n69_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n68_fc2_phase), .q(n69_fc2_d0_wr));
     wire signed [8:0] n70_fc2_d0_m = $signed({{4{n67_fc2_d0_xr[4]}}, n67_fc2_d0_xr}) * $signed({{4{n69_fc2_d0_wr[4]}}, n69_fc2_d0_wr});
     wire signed [5:0] n71_fc2_d0_b1 = $signed(6'h20);
-    wire signed [9:0] n72_fc2_d0_fb = ({10{n_vp[8]}} & $signed({{4{n71_fc2_d0_b1[5]}}, n71_fc2_d0_b1})) | ({10{n_vp[12]}} & $signed({{4{n36_fc1_d2_b3[5]}}, n36_fc1_d2_b3})) | ({10{~(n_vp[8] | n_vp[12])}} & n74_fc2_d0_acc);
+    wire signed [9:0] n72_fc2_d0_fb = ({10{n_vp[8]}} & {{4{n71_fc2_d0_b1[5]}}, n71_fc2_d0_b1}) | ({10{n_vp[12]}} & {{4{n36_fc1_d2_b3[5]}}, n36_fc1_d2_b3}) | ({10{~(n_vp[8] | n_vp[12])}} & n74_fc2_d0_acc);
     wire signed [9:0] n73_fc2_d0_s = $signed({{1{n70_fc2_d0_m[8]}}, n70_fc2_d0_m}) + n72_fc2_d0_fb;
     reg signed [9:0] n74_fc2_d0_acc;
     always @(posedge clk) n74_fc2_d0_acc <= n73_fc2_d0_s;

@@ -42,7 +42,7 @@ module sparse_4_8_2 (
     wire signed [0:0] n7_fc1_ring2_k = $signed(1'h0);
     wire signed [3:0] n8_fc1_ring0_m = ({4{n_vp[1]}} & n1_in0_q) | ({4{~n_vp[1]}} & n13_fc1_ring1);
     wire signed [3:0] n9_fc1_ring1_m = ({4{n_vp[1]}} & n3_in1_q) | ({4{~n_vp[1]}} & n14_fc1_ring2);
-    wire signed [3:0] n10_fc1_ring2_m = ({4{n_vp[1]}} & $signed({{3{n7_fc1_ring2_k[0]}}, n7_fc1_ring2_k})) | ({4{~n_vp[1]}} & n15_fc1_ring3);
+    wire signed [3:0] n10_fc1_ring2_m = ({4{n_vp[1]}} & {{3{n7_fc1_ring2_k[0]}}, n7_fc1_ring2_k}) | ({4{~n_vp[1]}} & n15_fc1_ring3);
     wire signed [3:0] n11_fc1_ring3_m = ({4{n_vp[1]}} & n6_in3_q) | ({4{~n_vp[1]}} & n12_fc1_ring0);
     reg signed [3:0] n12_fc1_ring0;
     always @(posedge clk) n12_fc1_ring0 <= n8_fc1_ring0_m;
@@ -57,7 +57,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom0 u_n17_fc1_d0_wr (.clk(clk), .en(1'b1), .addr(n16_fc1_phase), .q(n17_fc1_d0_wr));
     wire signed [6:0] n18_fc1_d0_m = $signed({{3{n12_fc1_ring0[3]}}, n12_fc1_ring0}) * $signed({{2{n17_fc1_d0_wr[4]}}, n17_fc1_d0_wr});
     wire signed [3:0] n19_fc1_d0_b2 = $signed(4'h4);
-    wire signed [7:0] n20_fc1_d0_fb = ({8{n_vp[2]}} & $signed({{7{n4_in2_unused[0]}}, n4_in2_unused})) | ({8{n_vp[6]}} & $signed({{4{n19_fc1_d0_b2[3]}}, n19_fc1_d0_b2})) | ({8{~(n_vp[2] | n_vp[6])}} & n22_fc1_d0_acc);
+    wire signed [7:0] n20_fc1_d0_fb = ({8{n_vp[2]}} & {{7{n4_in2_unused[0]}}, n4_in2_unused}) | ({8{n_vp[6]}} & {{4{n19_fc1_d0_b2[3]}}, n19_fc1_d0_b2}) | ({8{~(n_vp[2] | n_vp[6])}} & n22_fc1_d0_acc);
     wire signed [7:0] n21_fc1_d0_s = $signed({{1{n18_fc1_d0_m[6]}}, n18_fc1_d0_m}) + n20_fc1_d0_fb;
     reg signed [7:0] n22_fc1_d0_acc;
     always @(posedge clk) n22_fc1_d0_acc <= n21_fc1_d0_s;
@@ -72,7 +72,7 @@ module sparse_4_8_2 (
     wire signed [7:0] n27_fc1_d1_m = $signed({{4{n15_fc1_ring3[3]}}, n15_fc1_ring3}) * $signed({{2{n26_fc1_d1_wr[5]}}, n26_fc1_d1_wr});
     wire signed [2:0] n28_fc1_d1_b7 = $signed(3'h4);
     wire signed [3:0] n29_fc1_d1_b1 = $signed(4'h8);
-    wire signed [8:0] n30_fc1_d1_fb = ({9{n_vp[2]}} & $signed({{8{n4_in2_unused[0]}}, n4_in2_unused})) | ({9{n_vp[3]}} & $signed({{6{n28_fc1_d1_b7[2]}}, n28_fc1_d1_b7})) | ({9{n_vp[7]}} & $signed({{5{n29_fc1_d1_b1[3]}}, n29_fc1_d1_b1})) | ({9{~(n_vp[2] | n_vp[3] | n_vp[7])}} & n32_fc1_d1_acc);
+    wire signed [8:0] n30_fc1_d1_fb = ({9{n_vp[2]}} & {{8{n4_in2_unused[0]}}, n4_in2_unused}) | ({9{n_vp[3]}} & {{6{n28_fc1_d1_b7[2]}}, n28_fc1_d1_b7}) | ({9{n_vp[7]}} & {{5{n29_fc1_d1_b1[3]}}, n29_fc1_d1_b1}) | ({9{~(n_vp[2] | n_vp[3] | n_vp[7])}} & n32_fc1_d1_acc);
     wire signed [8:0] n31_fc1_d1_s = $signed({{1{n27_fc1_d1_m[7]}}, n27_fc1_d1_m}) + n30_fc1_d1_fb;
     reg signed [8:0] n32_fc1_d1_acc;
     always @(posedge clk) n32_fc1_d1_acc <= n31_fc1_d1_s;
@@ -88,7 +88,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom2 u_n37_fc1_d2_wr (.clk(clk), .en(1'b1), .addr(n16_fc1_phase), .q(n37_fc1_d2_wr));
     wire signed [6:0] n38_fc1_d2_m = $signed({{3{n14_fc1_ring2[3]}}, n14_fc1_ring2}) * $signed({{4{n37_fc1_d2_wr[2]}}, n37_fc1_d2_wr});
     wire signed [5:0] n39_fc1_d2_b3 = $signed(6'h10);
-    wire signed [6:0] n40_fc1_d2_fb = ({7{n_vp[2]}} & $signed({{6{n4_in2_unused[0]}}, n4_in2_unused})) | ({7{n_vp[4]}} & $signed({{1{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3})) | ({7{~(n_vp[2] | n_vp[4])}} & n42_fc1_d2_acc);
+    wire signed [6:0] n40_fc1_d2_fb = ({7{n_vp[2]}} & {{6{n4_in2_unused[0]}}, n4_in2_unused}) | ({7{n_vp[4]}} & {{1{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3}) | ({7{~(n_vp[2] | n_vp[4])}} & n42_fc1_d2_acc);
     wire signed [6:0] n41_fc1_d2_s = n38_fc1_d2_m + n40_fc1_d2_fb;
     reg signed [6:0] n42_fc1_d2_acc;
     always @(posedge clk) n42_fc1_d2_acc <= n41_fc1_d2_s;
@@ -101,14 +101,14 @@ module sparse_4_8_2 (
     reg signed [8:0] n46_fc1_y3;
     always @(posedge clk) if (n_vp[9]) n46_fc1_y3 <= n45_fc1_u3_st;
     wire [6:0] n47_fc1_u1_sum_h;
-    sparse_4_8_2_add #(.W(7), .SUB(0)) u_n47_fc1_u1_sum (.a($signed(n32_fc1_d1_acc[6:0])), .b(n44_fc1_u1_ps), .s(n47_fc1_u1_sum_h));
+    sparse_4_8_2_add #(.W(7), .SUB(0)) u_n47_fc1_u1_sum (.a(n32_fc1_d1_acc[6:0]), .b(n44_fc1_u1_ps), .s(n47_fc1_u1_sum_h));
     wire signed [6:0] n47_fc1_u1_sum = n47_fc1_u1_sum_h;
     wire signed [6:0] n48_fc1_u1_r_q = n47_fc1_u1_sum;
     wire signed [8:0] n48_fc1_u1_r = $signed({{2{n48_fc1_u1_r_q[6]}}, n48_fc1_u1_r_q});
     reg signed [8:0] n49_fc1_y1;
     always @(posedge clk) if (n_vp[9]) n49_fc1_y1 <= n48_fc1_u1_r;
     wire [7:0] n50_fc1_u2_sum_h;
-    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n50_fc1_u2_sum (.a(n22_fc1_d0_acc), .b($signed(n34_fc1_u2_ps[7:0])), .s(n50_fc1_u2_sum_h));
+    sparse_4_8_2_add #(.W(8), .SUB(0)) u_n50_fc1_u2_sum (.a(n22_fc1_d0_acc), .b(n34_fc1_u2_ps[7:0]), .s(n50_fc1_u2_sum_h));
     wire signed [7:0] n50_fc1_u2_sum = n50_fc1_u2_sum_h;
     wire signed [7:0] n51_fc1_u2_r_q = n50_fc1_u2_sum;
     wire signed [8:0] n51_fc1_u2_r = $signed({{1{n51_fc1_u2_r_q[7]}}, n51_fc1_u2_r_q});
@@ -171,7 +171,7 @@ module sparse_4_8_2 (
     sparse_4_8_2_rom3 u_n75_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n74_fc2_phase), .q(n75_fc2_d0_wr));
     wire signed [8:0] n76_fc2_d0_m = $signed({{4{n73_fc2_d0_xr[4]}}, n73_fc2_d0_xr}) * $signed({{4{n75_fc2_d0_wr[4]}}, n75_fc2_d0_wr});
     wire signed [5:0] n77_fc2_d0_b1 = $signed(6'h20);
-    wire signed [9:0] n78_fc2_d0_fb = ({10{n_vp[12]}} & $signed({{4{n77_fc2_d0_b1[5]}}, n77_fc2_d0_b1})) | ({10{n_vp[16]}} & $signed({{4{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3})) | ({10{~(n_vp[12] | n_vp[16])}} & n80_fc2_d0_acc);
+    wire signed [9:0] n78_fc2_d0_fb = ({10{n_vp[12]}} & {{4{n77_fc2_d0_b1[5]}}, n77_fc2_d0_b1}) | ({10{n_vp[16]}} & {{4{n39_fc1_d2_b3[5]}}, n39_fc1_d2_b3}) | ({10{~(n_vp[12] | n_vp[16])}} & n80_fc2_d0_acc);
     wire signed [9:0] n79_fc2_d0_s = $signed({{1{n76_fc2_d0_m[8]}}, n76_fc2_d0_m}) + n78_fc2_d0_fb;
     reg signed [9:0] n80_fc2_d0_acc;
     always @(posedge clk) n80_fc2_d0_acc <= n79_fc2_d0_s;

@@ -32,7 +32,7 @@ module tiny_sigmoid_exact (
     wire [5:0] n0_in0 = in_data[5:0];
     reg [5:0] n1_in0_q;
     always @(posedge clk) if (n_accept) n1_in0_q <= $signed(n0_in0);
-    wire signed [6:0] n2_fc1_d0_xm = ({7{(n_vp[1] | n_vp[2] | n_vp[3] | n_vp[4])}} & $signed({{1{1'b0}}, n1_in0_q}));
+    wire signed [6:0] n2_fc1_d0_xm = ({7{(n_vp[1] | n_vp[2] | n_vp[3] | n_vp[4])}} & {{1{1'b0}}, n1_in0_q});
     reg signed [6:0] n3_fc1_d0_xr;
     always @(posedge clk) n3_fc1_d0_xr <= n2_fc1_d0_xm;
     wire [1:0] n4_fc1_phase = {(n_vp[3] | n_vp[4]), (n_vp[2] | n_vp[4])};
@@ -43,7 +43,7 @@ module tiny_sigmoid_exact (
     wire signed [7:0] n8_fc1_d0_b1 = $signed(8'h40);
     wire signed [8:0] n9_fc1_d0_b2 = $signed(9'h140);
     wire signed [6:0] n10_fc1_d0_b3 = $signed(7'h20);
-    wire signed [10:0] n11_fc1_d0_fb = ({11{n_vp[2]}} & $signed({{10{n7_fc1_d0_b0[0]}}, n7_fc1_d0_b0})) | ({11{n_vp[3]}} & $signed({{3{n8_fc1_d0_b1[7]}}, n8_fc1_d0_b1})) | ({11{n_vp[4]}} & $signed({{2{n9_fc1_d0_b2[8]}}, n9_fc1_d0_b2})) | ({11{n_vp[5]}} & $signed({{4{n10_fc1_d0_b3[6]}}, n10_fc1_d0_b3})) | ({11{~(n_vp[2] | n_vp[3] | n_vp[4] | n_vp[5])}} & n13_fc1_d0_acc);
+    wire signed [10:0] n11_fc1_d0_fb = ({11{n_vp[2]}} & {{10{n7_fc1_d0_b0[0]}}, n7_fc1_d0_b0}) | ({11{n_vp[3]}} & {{3{n8_fc1_d0_b1[7]}}, n8_fc1_d0_b1}) | ({11{n_vp[4]}} & {{2{n9_fc1_d0_b2[8]}}, n9_fc1_d0_b2}) | ({11{n_vp[5]}} & {{4{n10_fc1_d0_b3[6]}}, n10_fc1_d0_b3}) | ({11{~(n_vp[2] | n_vp[3] | n_vp[4] | n_vp[5])}} & n13_fc1_d0_acc);
     wire signed [10:0] n12_fc1_d0_s = n6_fc1_d0_m + n11_fc1_d0_fb;
     reg signed [10:0] n13_fc1_d0_acc;
     always @(posedge clk) n13_fc1_d0_acc <= n12_fc1_d0_s;

@@ -36,7 +36,7 @@ module tiny_tanh (
     reg signed [5:0] n3_in1_q;
     always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
     wire [2:0] n4_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
-    wire signed [7:0] n5_fc1_fc2_d0_xm = ({8{(n_vp[1] | n_vp[3])}} & $signed({{2{n1_in0_q[5]}}, n1_in0_q})) | ({8{n_vp[2]}} & $signed({{2{n3_in1_q[5]}}, n3_in1_q})) | ({8{n_vp[7]}} & n37_fc1_tanh_y0) | ({8{n_vp[8]}} & n36_fc1_tanh_l0_rom);
+    wire signed [7:0] n5_fc1_fc2_d0_xm = ({8{(n_vp[1] | n_vp[3])}} & {{2{n1_in0_q[5]}}, n1_in0_q}) | ({8{n_vp[2]}} & {{2{n3_in1_q[5]}}, n3_in1_q}) | ({8{n_vp[7]}} & n37_fc1_tanh_y0) | ({8{n_vp[8]}} & n36_fc1_tanh_l0_rom);
     reg signed [7:0] n6_fc1_fc2_d0_xr;
     always @(posedge clk) n6_fc1_fc2_d0_xr <= n5_fc1_fc2_d0_xm;
     wire signed [5:0] n7_fc1_fc2_d0_wr;
@@ -45,7 +45,7 @@ module tiny_tanh (
     wire signed [0:0] n9_fc1_fc2_d0_b0_0 = $signed(1'h0);
     wire signed [5:0] n10_fc1_fc2_d0_b0_1 = $signed(6'h10);
     wire signed [10:0] n11_fc1_fc2_d0_b1_0 = $signed(11'h200);
-    wire signed [13:0] n12_fc1_fc2_d0_fb = ({14{n_vp[2]}} & $signed({{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0})) | ({14{n_vp[4]}} & $signed({{8{n10_fc1_fc2_d0_b0_1[5]}}, n10_fc1_fc2_d0_b0_1})) | ({14{n_vp[8]}} & $signed({{3{n11_fc1_fc2_d0_b1_0[10]}}, n11_fc1_fc2_d0_b1_0})) | ({14{~(n_vp[2] | n_vp[4] | n_vp[8])}} & n14_fc1_fc2_d0_acc);
+    wire signed [13:0] n12_fc1_fc2_d0_fb = ({14{n_vp[2]}} & {{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0}) | ({14{n_vp[4]}} & {{8{n10_fc1_fc2_d0_b0_1[5]}}, n10_fc1_fc2_d0_b0_1}) | ({14{n_vp[8]}} & {{3{n11_fc1_fc2_d0_b1_0[10]}}, n11_fc1_fc2_d0_b1_0}) | ({14{~(n_vp[2] | n_vp[4] | n_vp[8])}} & n14_fc1_fc2_d0_acc);
     wire signed [13:0] n13_fc1_fc2_d0_s = $signed({{1{n8_fc1_fc2_d0_m[12]}}, n8_fc1_fc2_d0_m}) + n12_fc1_fc2_d0_fb;
     reg signed [13:0] n14_fc1_fc2_d0_acc;
     always @(posedge clk) n14_fc1_fc2_d0_acc <= n13_fc1_fc2_d0_s;
@@ -56,14 +56,14 @@ module tiny_tanh (
     wire signed [6:0] n16_fc1_fc2_d0_r2_q = $signed(n16_fc1_fc2_d0_r2_x[13:7]);
     wire n16_fc1_fc2_d0_r2_x_unused = &{1'b0, n16_fc1_fc2_d0_r2_x[6:0]};
     wire signed [9:0] n16_fc1_fc2_d0_r2 = $signed({{3{n16_fc1_fc2_d0_r2_q[6]}}, n16_fc1_fc2_d0_r2_q});
-    wire signed [7:0] n17_fc1_fc2_d1_xm = ({8{(n_vp[1] | n_vp[3])}} & $signed({{2{n3_in1_q[5]}}, n3_in1_q})) | ({8{n_vp[2]}} & $signed({{2{n1_in0_q[5]}}, n1_in0_q})) | ({8{n_vp[8]}} & n38_fc1_tanh_y2);
+    wire signed [7:0] n17_fc1_fc2_d1_xm = ({8{(n_vp[1] | n_vp[3])}} & {{2{n3_in1_q[5]}}, n3_in1_q}) | ({8{n_vp[2]}} & {{2{n1_in0_q[5]}}, n1_in0_q}) | ({8{n_vp[8]}} & n38_fc1_tanh_y2);
     reg signed [7:0] n18_fc1_fc2_d1_xr;
     always @(posedge clk) n18_fc1_fc2_d1_xr <= n17_fc1_fc2_d1_xm;
     wire signed [6:0] n19_fc1_fc2_d1_wr;
     tiny_tanh_rom1 u_n19_fc1_fc2_d1_wr (.clk(clk), .en(1'b1), .addr(n4_fc1_phase), .q(n19_fc1_fc2_d1_wr));
     wire signed [12:0] n20_fc1_fc2_d1_m = $signed({{5{n18_fc1_fc2_d1_xr[7]}}, n18_fc1_fc2_d1_xr}) * $signed({{6{n19_fc1_fc2_d1_wr[6]}}, n19_fc1_fc2_d1_wr});
     wire signed [6:0] n21_fc1_fc2_d1_b0_2 = $signed(7'h40);
-    wire signed [13:0] n22_fc1_fc2_d1_fb = ({14{(n_vp[2] | n_vp[9])}} & $signed({{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0})) | ({14{n_vp[3]}} & $signed({{7{n21_fc1_fc2_d1_b0_2[6]}}, n21_fc1_fc2_d1_b0_2})) | ({14{~(n_vp[2] | n_vp[9] | n_vp[3])}} & n24_fc1_fc2_d1_acc);
+    wire signed [13:0] n22_fc1_fc2_d1_fb = ({14{(n_vp[2] | n_vp[9])}} & {{13{n9_fc1_fc2_d0_b0_0[0]}}, n9_fc1_fc2_d0_b0_0}) | ({14{n_vp[3]}} & {{7{n21_fc1_fc2_d1_b0_2[6]}}, n21_fc1_fc2_d1_b0_2}) | ({14{~(n_vp[2] | n_vp[9] | n_vp[3])}} & n24_fc1_fc2_d1_acc);
     wire signed [13:0] n23_fc1_fc2_d1_s = $signed({{1{n20_fc1_fc2_d1_m[12]}}, n20_fc1_fc2_d1_m}) + n22_fc1_fc2_d1_fb;
     reg signed [13:0] n24_fc1_fc2_d1_acc;
     always @(posedge clk) n24_fc1_fc2_d1_acc <= n23_fc1_fc2_d1_s;
@@ -81,7 +81,7 @@ module tiny_tanh (
     reg signed [13:0] n29_fc1_u1_ps1;
     always @(posedge clk) if (n_vp[3]) n29_fc1_u1_ps1 <= n24_fc1_fc2_d1_acc;
     wire [10:0] n30_fc1_u1_sum_h;
-    tiny_tanh_add #(.W(11), .SUB(0)) u_n30_fc1_u1_sum (.a($signed(n28_fc1_u1_ps0[10:0])), .b($signed(n29_fc1_u1_ps1[10:0])), .s(n30_fc1_u1_sum_h));
+    tiny_tanh_add #(.W(11), .SUB(0)) u_n30_fc1_u1_sum (.a(n28_fc1_u1_ps0[10:0]), .b(n29_fc1_u1_ps1[10:0]), .s(n30_fc1_u1_sum_h));
     wire signed [10:0] n30_fc1_u1_sum = n30_fc1_u1_sum_h;
     wire signed [10:0] n31_fc1_u1_r_q = n30_fc1_u1_sum;
     wire signed [10:0] n31_fc1_u1_r = n31_fc1_u1_r_q[10:0];

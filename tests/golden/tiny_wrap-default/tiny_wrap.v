@@ -36,7 +36,7 @@ module tiny_wrap (
     reg signed [5:0] n3_in1_q;
     always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
     wire [8:0] n4_fc1_u0_m0_a0_h;
-    tiny_wrap_add #(.W(9), .SUB(1)) u_n4_fc1_u0_m0_a0 (.a({$signed({{1{n1_in0_q[5]}}, n1_in0_q}), 2'd0}), .b($signed({{3{n1_in0_q[5]}}, n1_in0_q})), .s(n4_fc1_u0_m0_a0_h));
+    tiny_wrap_add #(.W(9), .SUB(1)) u_n4_fc1_u0_m0_a0 (.a({{{1{n1_in0_q[5]}}, n1_in0_q}, 2'd0}), .b({{3{n1_in0_q[5]}}, n1_in0_q}), .s(n4_fc1_u0_m0_a0_h));
     wire signed [8:0] n4_fc1_u0_m0_a0 = n4_fc1_u0_m0_a0_h;
     wire signed [11:0] n5_fc1_u0_m0_a1 = ($signed({{3{n4_fc1_u0_m0_a0[8]}}, n4_fc1_u0_m0_a0}) <<< 3);
     wire signed [11:0] n6_fc1_u0_m0_a_x = n5_fc1_u0_m0_a1;
@@ -56,11 +56,11 @@ module tiny_wrap (
     wire n11_fc1_u1_m0_a_x_unused = &{1'b0, n11_fc1_u1_m0_a_x[0:0]};
     wire signed [7:0] n11_fc1_u1_m0_a = n11_fc1_u1_m0_a_q[7:0];
     wire n11_fc1_u1_m0_a_q_unused = &{1'b0, n11_fc1_u1_m0_a_q[9:8]};
-    wire [10:0] n12_fc1_u1_m1_a0_sa = $signed({{5{n3_in1_q[5]}}, n3_in1_q});
+    wire [10:0] n12_fc1_u1_m1_a0_sa = {{5{n3_in1_q[5]}}, n3_in1_q};
     wire n12_fc1_u1_m1_a0_sa_unused = &{1'b0, n12_fc1_u1_m1_a0_sa[1:0]};
     wire [8:0] n12_fc1_u1_m1_a0_h;
-    tiny_wrap_add3 #(.W(9), .SUB(1)) u_n12_fc1_u1_m1_a0 (.a(n12_fc1_u1_m1_a0_sa[10:2]), .b({$signed({{1{n3_in1_q[5]}}, n3_in1_q}), 2'd0}), .c($signed({{3{n3_in1_q[5]}}, n3_in1_q})), .s(n12_fc1_u1_m1_a0_h));
-    wire signed [10:0] n12_fc1_u1_m1_a0 = {n12_fc1_u1_m1_a0_h, $signed(n3_in1_q[1:0])};
+    tiny_wrap_add3 #(.W(9), .SUB(1)) u_n12_fc1_u1_m1_a0 (.a(n12_fc1_u1_m1_a0_sa[10:2]), .b({{{1{n3_in1_q[5]}}, n3_in1_q}, 2'd0}), .c({{3{n3_in1_q[5]}}, n3_in1_q}), .s(n12_fc1_u1_m1_a0_h));
+    wire signed [10:0] n12_fc1_u1_m1_a0 = {n12_fc1_u1_m1_a0_h, n3_in1_q[1:0]};
     wire signed [10:0] n13_fc1_u1_m1_a_x = n12_fc1_u1_m1_a0;
     wire signed [9:0] n13_fc1_u1_m1_a_q = $signed(n13_fc1_u1_m1_a_x[10:1]);
     wire n13_fc1_u1_m1_a_x_unused = &{1'b0, n13_fc1_u1_m1_a_x[0:0]};
@@ -102,7 +102,7 @@ module tiny_wrap (
     reg signed [7:0] n30_fc1_relu_y1;
     always @(posedge clk) if (n_vp[3]) n30_fc1_relu_y1 <= n29_fc1_relu_e1_q;
     wire [9:0] n31_fc2_u0_a0_h;
-    tiny_wrap_add3 #(.W(10), .SUB(1)) u_n31_fc2_u0_a0 (.a($signed({{2{n27_fc1_relu_y0[7]}}, n27_fc1_relu_y0})), .b($signed({{2{n30_fc1_relu_y1[7]}}, n30_fc1_relu_y1})), .c({n30_fc1_relu_y1, 2'd0}), .s(n31_fc2_u0_a0_h));
+    tiny_wrap_add3 #(.W(10), .SUB(1)) u_n31_fc2_u0_a0 (.a({{2{n27_fc1_relu_y0[7]}}, n27_fc1_relu_y0}), .b({{2{n30_fc1_relu_y1[7]}}, n30_fc1_relu_y1}), .c({n30_fc1_relu_y1, 2'd0}), .s(n31_fc2_u0_a0_h));
     wire signed [9:0] n31_fc2_u0_a0 = n31_fc2_u0_a0_h;
     wire signed [10:0] n32_fc2_u0_a1 = ($signed({{1{n31_fc2_u0_a0[9]}}, n31_fc2_u0_a0}) <<< 1);
     wire signed [10:0] n33_fc2_u0_r_q = n32_fc2_u0_a1;
