@@ -1,6 +1,8 @@
 //! Every emitted design passes `verilator --lint-only -Wall` (no waivers), has no latches and
 //! synthesizes with Yosys `synth_xilinx`; the interpreter equals the reference on random models;
-//! nasty legal names never break the generated text.
+//! nasty legal names never break the generated text. Random models with edge formats under
+//! every binding, and both paper models at the area objective, also run under Icarus against
+//! the reference (the emission rules these check are in docs/rtl.md).
 
 mod common;
 use mlp2rtl::CompileOptions;
