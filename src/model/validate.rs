@@ -169,7 +169,10 @@ fn non_finite_literal(text: &str) -> Option<String> {
             }
         } else if c == b'"' {
             in_str = true;
-        } else if let Some(lit) = NON_FINITE.iter().find(|l| text[i..].starts_with(**l)) {
+        } else if let Some(lit) = NON_FINITE
+            .iter()
+            .find(|l| bytes[i..].starts_with(l.as_bytes()))
+        {
             found.get_or_insert((i, lit));
             // a string no model holds stands in for it, so the rest of the file can be read
             marked.push_str(&text[copied..i]);
