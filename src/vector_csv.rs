@@ -2,7 +2,7 @@
 //! with `quantize`) or raw integer codes.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::quant::{Format, big_to_i128_sat, parse_decimal};
+use crate::quant::{Format, big_to_i128_sat, parse_decimal, significant_digits};
 use num_bigint::BigInt;
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -52,20 +52,40 @@ pub fn parse_csv(
     Ok(out)
 }
 
+/// A field as messages show it: whole up to 80 characters, else its start and its length.
+fn shown(f: &str) -> std::borrow::Cow<'_, str> {
+    if f.len() <= 80 {
+        return f.into();
+    }
+    let head: String = f.chars().take(40).collect();
+    format!("{head}… ({} characters)", f.chars().count()).into()
+}
+
 /// One CSV field as a raw code of `fmt`.
-pub fn parse_value(f: &str, fmt: &Format, opts: CsvOptions) -> std::result::Result<i128, String> {
+pub fn parse_value(
+    field: &str,
+    fmt: &Format,
+    opts: CsvOptions,
+) -> std::result::Result<i128, String> {
     let (lo, hi) = (fmt.min_raw(), fmt.max_raw());
+    let f = &shown(field);
     if opts.raw {
-        let b: BigInt = f
-            .parse()
-            .map_err(|_| format!("`{f}` is not an integer code (--raw)"))?;
+        let b: BigInt = if significant_digits(field) > 60 {
+            // beyond every code (and cheap to tell: parsing it grows with the square of its
+            // length)
+            BigInt::from(i128::MAX) + 1
+        } else {
+            field
+                .parse()
+                .map_err(|_| format!("`{f}` is not an integer code (--raw)"))?
+        };
         let c = big_to_i128_sat(&b);
         if c < lo || c > hi {
             return Err(format!("code {f} is outside {fmt}'s codes {lo}..{hi}"));
         }
         return Ok(c);
     }
-    let d = parse_decimal(f).ok_or_else(|| format!("`{f}` is not a number"))?;
+    let d = parse_decimal(field).ok_or_else(|| format!("`{f}` is not a number"))?;
     let fr = fmt.frac();
     if opts.quantize {
         return Ok(big_to_i128_sat(&d.round_conv_raw(fr)).clamp(lo, hi));

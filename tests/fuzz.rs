@@ -177,6 +177,9 @@ fn excerpt(b: &[u8]) -> String {
     format!("{}{more}", s.escape_debug())
 }
 
+/// An execution slower than this is a finding (a hang, or arithmetic that grows too fast).
+const SLOW_SECS: f64 = 30.0;
+
 #[derive(Default)]
 struct Stats {
     execs: u64,
@@ -227,9 +230,20 @@ impl Fuzz {
             while t0.elapsed() < limit {
                 let t = Instant::now();
                 ACCEPTED.with(|a| a.set(false));
-                let f = case(case_seed(idx, i), false);
+                let seed = case_seed(idx, i);
+                let mut f = case(seed, false);
                 st.accepted += ACCEPTED.with(|a| a.get()) as u64;
-                st.slowest = st.slowest.max(t.elapsed().as_secs_f64());
+                let took = t.elapsed().as_secs_f64();
+                st.slowest = st.slowest.max(took);
+                if took > SLOW_SECS && f.is_empty() {
+                    f.push(Finding {
+                        target: name,
+                        seed,
+                        what: format!("one execution took {took:.1} s (more than {SLOW_SECS} s)"),
+                        input: format!("MLP2RTL_FUZZ_REPLAY={name}:{seed}").into_bytes(),
+                        ext: "txt",
+                    });
+                }
                 st.execs += 1;
                 st.panics += f.len() as u64;
                 for x in f {
@@ -333,6 +347,31 @@ const FORMATS: &[&str] = &[
     "auto",
     "",
     "hls4ml",
+];
+
+/// Formats a model may use, at the edges of what is allowed (the gentle mutations put them in
+/// place of a model's formats, so the compile pipeline sees them).
+const LEGAL_FORMATS: &[&str] = &[
+    "ap_fixed<64,64>",
+    "ap_fixed<64,1,AP_RND_CONV,AP_SAT_SYM>",
+    "ap_fixed<64,-60>",
+    "ap_fixed<64,120,AP_RND_INF,AP_SAT_ZERO>",
+    "ap_ufixed<64,0,AP_RND,AP_SAT>",
+    "ap_ufixed<1,-70>",
+    "ap_ufixed<1,1>",
+    "ap_fixed<1,1>",
+    "ap_fixed<1,-3,AP_RND_MIN_INF,AP_SAT>",
+    "ap_fixed<2,2,AP_RND,AP_SAT_SYM>",
+    "ap_fixed<2,-8,AP_TRN_ZERO,AP_WRAP>",
+    "ap_fixed<3,10,AP_RND_ZERO,AP_SAT>",
+    "ap_fixed<32,16,AP_RND_CONV,AP_WRAP>",
+    "ap_fixed<48,8,AP_RND,AP_SAT_SYM>",
+    "UQ64.64",
+    "Q63.-1",
+    "Q2.1",
+    "UQ8.8",
+    "Q16.200",
+    "Q16.-200",
 ];
 
 const MODEL_WORDS: &[&str] = &[
@@ -506,6 +545,17 @@ fn deep(rng: &mut Rng) -> String {
     }
 }
 
+/// A number spelt with very many digits (its cost must not grow with the square of its length).
+fn long_number(rng: &mut Rng) -> String {
+    let n = *rng.pick(&[2100usize, 100_000, 1 << 20]);
+    match rng.below(4) {
+        0 => format!("1{}", "0".repeat(n)),
+        1 => format!("0.{}1", "0".repeat(n)),
+        2 => "9".repeat(n),
+        _ => format!("-{}.5", "7".repeat(n)),
+    }
+}
+
 fn long_string(rng: &mut Rng) -> String {
     let n = *rng.pick(&[300usize, 70_000, 1 << 20]);
     let body = match rng.below(4) {
@@ -578,11 +628,58 @@ fn other_type(rng: &mut Rng, v: &Value, raws: &mut Raws) -> Value {
 
 /// One mutation of the tree.
 fn tree_mutation(rng: &mut Rng, root: &mut Value, raws: &mut Raws, words: &[&str]) {
+    let op = rng.below(18);
+    tree_op(rng, root, raws, words, op);
+}
+
+/// A mutation that keeps the document's shape: a number nudged or made extreme, a format string
+/// or a name changed, an element of an array removed, duplicated or swapped. Many such models
+/// still load, and go on to the compile pipeline.
+fn gentle_mutation(rng: &mut Rng, root: &mut Value, raws: &mut Raws, words: &[&str]) {
+    for _ in 0..8 {
+        let path = pick_path(rng, root);
+        let ops: &[u64] = match node_mut(root, &path) {
+            Value::Number(_) => &[5, 15, 15, 15],
+            Value::String(_) => &[11, 12, 12, 17, 17],
+            Value::Array(a) if !a.is_empty() => &[13],
+            Value::Object(_) => &[0, 14],
+            _ => continue,
+        };
+        let op = *rng.pick(ops);
+        // ops 0 and 13 act on the parent: pick an element of this container
+        let path = match (op, node_mut(root, &path)) {
+            (13, Value::Array(a)) => {
+                let i = rng.below(a.len() as u64) as usize;
+                [path, vec![Seg::Idx(i)]].concat()
+            }
+            (0, Value::Object(m)) if !m.is_empty() => {
+                let i = rng.below(m.len() as u64) as usize;
+                let k = m.keys().nth(i).unwrap().clone();
+                [path, vec![Seg::Key(k)]].concat()
+            }
+            _ => path,
+        };
+        tree_op_at(rng, root, raws, words, op, path);
+        return;
+    }
+}
+
+fn tree_op(rng: &mut Rng, root: &mut Value, raws: &mut Raws, words: &[&str], op: u64) {
     let path = pick_path(rng, root);
+    tree_op_at(rng, root, raws, words, op, path);
+}
+
+fn tree_op_at(
+    rng: &mut Rng,
+    root: &mut Value,
+    raws: &mut Raws,
+    words: &[&str],
+    op: u64,
+    path: Vec<Seg>,
+) {
     let parent = path
         .split_last()
         .map(|(last, p)| (last.clone(), p.to_vec()));
-    let op = rng.below(17);
     match op {
         // remove the node from its parent
         0 | 1 => {
@@ -649,7 +746,11 @@ fn tree_mutation(rng: &mut Rng, root: &mut Value, raws: &mut Raws, words: &[&str
         }
         10 => {
             let n = node_mut(root, &path);
-            *n = raws.add(long_string(rng));
+            *n = if rng.below(2) == 0 {
+                raws.add(long_string(rng))
+            } else {
+                raws.add(long_number(rng))
+            };
         }
         11 => {
             let n = node_mut(root, &path);
@@ -710,7 +811,12 @@ fn tree_mutation(rng: &mut Rng, root: &mut Value, raws: &mut Raws, words: &[&str
                 *n = raws.add(t);
             }
         }
-        // a string in a number's place, or an object form of a format
+        // a format a model may use, at the edges
+        17 => {
+            let n = node_mut(root, &path);
+            *n = Value::String((*rng.pick(LEGAL_FORMATS)).into());
+        }
+        // the object form of a format, with extreme fields
         _ => {
             let n = node_mut(root, &path);
             let mut m = serde_json::Map::new();
@@ -788,13 +894,18 @@ fn byte_mutation(rng: &mut Rng, b: &mut Vec<u8>) {
 fn mutate_json(rng: &mut Rng, text: &str, words: &[&str]) -> Vec<u8> {
     let mut v: Value = serde_json::from_str(text).expect("a seed is valid JSON");
     let mut raws = Raws(Vec::new());
-    let n = if rng.below(8) == 0 {
+    let gentle = rng.below(2) == 0;
+    let n = if !gentle && rng.below(8) == 0 {
         0
     } else {
         1 + rng.below(3)
     };
     for _ in 0..n {
-        tree_mutation(rng, &mut v, &mut raws, words);
+        if gentle {
+            gentle_mutation(rng, &mut v, &mut raws, words);
+        } else {
+            tree_mutation(rng, &mut v, &mut raws, words);
+        }
     }
     let mut s = if rng.below(2) == 0 {
         serde_json::to_string(&v).unwrap()
@@ -805,7 +916,7 @@ fn mutate_json(rng: &mut Rng, text: &str, words: &[&str]) -> Vec<u8> {
         s = s.replace(&format!("\"@@R{i}@@\""), r);
     }
     let mut b = s.into_bytes();
-    if n == 0 || rng.below(4) == 0 {
+    if n == 0 || (!gentle && rng.below(4) == 0) {
         for _ in 0..1 + rng.below(3) {
             byte_mutation(rng, &mut b);
         }
@@ -843,9 +954,10 @@ fn mutate_str(rng: &mut Rng, s: &str, words: &[&str]) -> String {
             }
             5 => format!("{s},{s}"),
             6 => s.to_uppercase(),
-            7 => match rng.below(3) {
+            7 => match rng.below(4) {
                 0 => "9".repeat(*rng.pick(&[30usize, 400, 5000])),
                 1 => "1".repeat(100_000),
+                2 => long_number(rng),
                 _ => format!("0.{}1", "0".repeat(*rng.pick(&[30usize, 2100, 100_000]))),
             },
             _ => String::new(),
@@ -1125,7 +1237,12 @@ fn edge_vectors(net: &Network, rng: &mut Rng) -> Vec<Vec<i128>> {
 /// file. Returns what is wrong, if anything.
 fn model_case_in_process(text: &[u8], seed: u64, compile: bool) -> Option<String> {
     let s = String::from_utf8_lossy(text);
-    let r = guarded(|| mlp2rtl::model::load_str(&s, MODEL_SRC, &LoadOptions::default()));
+    // --quantize-weights (every other case) saturates and rounds weights that a changed format
+    // no longer holds, so more mutated models load
+    let opts = LoadOptions {
+        quantize_weights: seed % 2 == 1,
+    };
+    let r = guarded(|| mlp2rtl::model::load_str(&s, MODEL_SRC, &opts));
     let net = match r {
         Err(p) => return Some(format!("load panicked: {p}")),
         Ok(Err(e)) => {
@@ -1195,7 +1312,7 @@ fn model_in_process(fz: &mut Fuzz, secs: f64) {
         if show {
             report(&format!("input: {}\n", excerpt(&input)));
         }
-        let compile = seed % 16 == 0;
+        let compile = seed % 4 == 0;
         match model_case_in_process(&input, seed, compile) {
             None => vec![],
             Some(what) => vec![Finding {
@@ -1496,6 +1613,9 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                     1 => args.extend([os("estimate"), p.into(), os("--target"), os("zynq7020")]),
                     _ => args.extend([os("check"), p.into()]),
                 }
+                if rng.below(2) == 0 {
+                    args.push(os("--quantize-weights"));
+                }
                 (m, "json")
             }
             // sim / verify --input with a mutated CSV
@@ -1785,4 +1905,51 @@ fn fuzz_fixtures_are_refused_cleanly() {
         failures.len()
     ));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A number spelt with a million digits (in a CSV and as a weight) is refused at once: the
+/// length check comes before any arithmetic on the digits, which took minutes (the text was
+/// parsed and its trailing zeros divided out one by one first).
+#[test]
+fn numbers_with_a_million_digits_are_refused_at_once() {
+    let fmt = Format::parse("Q8.4").unwrap();
+    for big in [
+        format!("1{}", "0".repeat(1 << 20)),
+        format!("0.{}1", "0".repeat(1 << 20)),
+    ] {
+        let t = Instant::now();
+        let e = parse_csv(
+            &format!("{big},1\n"),
+            "x.csv",
+            2,
+            &fmt,
+            CsvOptions::default(),
+        )
+        .unwrap_err();
+        assert!(
+            e.message.starts_with("x.csv: line 1, value 1: `") && e.message.len() < 300,
+            "{}",
+            e.message
+        );
+        let raw = CsvOptions {
+            raw: true,
+            quantize: false,
+        };
+        let e = parse_csv(&format!("{big},1\n"), "x.csv", 2, &fmt, raw).unwrap_err();
+        assert!(e.message.len() < 300, "{}", e.message);
+        let tiny = std::fs::read_to_string(root().join("models/small/tiny_2_2_1.json")).unwrap();
+        let m = tiny.replacen("0.5", &big, 1);
+        let e = mlp2rtl::model::load_str(&m, MODEL_SRC, &LoadOptions::default()).unwrap_err();
+        assert!(
+            e.message.contains(MODEL_SRC) && e.message.len() < 600,
+            "{}",
+            e.message.chars().take(600).collect::<String>()
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "{:.1} s for a number of {} digits",
+            t.elapsed().as_secs_f64(),
+            big.len()
+        );
+    }
 }

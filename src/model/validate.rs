@@ -936,7 +936,7 @@ impl Validator {
     }
 
     fn value(&mut self, val: &Value, fmt: &Format, raw: bool, at: &At, pos: &str) -> Result<i128> {
-        let text = match val {
+        let full = match val {
             Value::Number(n) => n.to_string(),
             Value::String(s)
                 if ["nan", "inf", "-inf", "+inf", "infinity", "-infinity"]
@@ -946,8 +946,21 @@ impl Validator {
             }
             o => return Err(self.err(at, format!("{pos}: expected a number, got {}", short(o)))),
         };
+        // messages show a number of thousands of digits by its start and length
+        let text = if full.len() > 80 {
+            let head: String = full.chars().take(40).collect();
+            format!("{head}… ({} characters)", full.len())
+        } else {
+            full.clone()
+        };
         if raw {
-            let code: Option<BigInt> = text.parse().ok();
+            let code: Option<BigInt> = if quant::significant_digits(&full) > 60 {
+                // beyond every code (and cheap to tell: parsing it grows with the square of
+                // its length)
+                Some(BigInt::from(i128::MAX) + 1)
+            } else {
+                full.parse().ok()
+            };
             let code =
                 code.ok_or_else(|| self.err(at, format!("{pos}: {text} is not an integer code")))?;
             return match code.to_i128().filter(|c| fmt.contains_raw(*c)) {
@@ -955,14 +968,14 @@ impl Validator {
                 None => Err(self.err(
                     at,
                     format!(
-                        "{pos}: code {code} is outside {fmt}'s codes {}..{}",
+                        "{pos}: code {text} is outside {fmt}'s codes {}..{}",
                         fmt.min_raw(),
                         fmt.max_raw()
                     ),
                 )),
             };
         }
-        let d = parse_decimal(&text)
+        let d = parse_decimal(&full)
             .ok_or_else(|| self.err(at, format!("{pos}: {text} is not a finite number")))?;
         let f = fmt.frac();
         if let Some(r) = d

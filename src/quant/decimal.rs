@@ -15,6 +15,16 @@ pub struct DecimalText {
 /// Largest decimal exponent accepted (keeps pathological texts such as `1e999999999` cheap).
 const MAX_EXP10: i64 = 2000;
 
+/// The digits of an integer spelt `[-+]digits`, leading zeros not counted (0 for any other
+/// text): a cheap test for codes too long to be any format's.
+pub fn significant_digits(text: &str) -> usize {
+    let t = text.strip_prefix(['-', '+']).unwrap_or(text);
+    if t.is_empty() || !t.bytes().all(|b| b.is_ascii_digit()) {
+        return 0;
+    }
+    t.trim_start_matches('0').len()
+}
+
 /// Parses `[-+]digits[.digits][(e|E)[-+]digits]` (also `.5`, `5.`). NaN/inf are not numbers here.
 pub fn parse_decimal(text: &str) -> Option<DecimalText> {
     let s = text.trim();
@@ -55,18 +65,23 @@ pub fn parse_decimal(text: &str) -> Option<DecimalText> {
     };
     let digits = format!("{ip}{fp}");
     e -= fp.len() as i64;
-    let mut mant: BigInt = digits.parse().ok()?;
-    if mant.is_zero() {
-        return Some(DecimalText { mant, exp10: 0 });
+    if digits.bytes().all(|b| b == b'0') {
+        return Some(DecimalText {
+            mant: BigInt::zero(),
+            exp10: 0,
+        });
     }
+    // a spelling this long is refused before any arithmetic on it (which grows with the square
+    // of its length)
+    if digits.len() as i64 > MAX_EXP10 {
+        return None;
+    }
+    let mut mant: BigInt = digits.parse().ok()?;
     // normalise trailing zeros so the exponent check is about the value, not the spelling
     let ten = BigInt::from(10);
     while (&mant % &ten).is_zero() {
         mant /= &ten;
         e += 1;
-    }
-    if digits.len() as i64 > MAX_EXP10 {
-        return None;
     }
     // a value beyond 10^±MAX_EXP10 is outside (or far below the step of) every supported format;
     // clamping the exponent keeps that true and the arithmetic small

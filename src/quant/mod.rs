@@ -10,7 +10,9 @@ mod act;
 mod decimal;
 
 pub use act::{ActKind, exact_act_cast};
-pub use decimal::{DecimalText, big_to_i128_sat, format_decimal, parse_decimal};
+pub use decimal::{
+    DecimalText, big_to_i128_sat, format_decimal, parse_decimal, significant_digits,
+};
 
 use std::fmt;
 
