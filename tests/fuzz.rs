@@ -226,8 +226,17 @@ impl Fuzz {
             }
         } else {
             let limit = Duration::from_secs_f64(secs);
+            // MLP2RTL_FUZZ_TRACE=FILE: each case's seed is written there before it runs (to
+            // find a case that kills the process: an abort, memory exhausted)
+            let mut trace = std::env::var_os("MLP2RTL_FUZZ_TRACE")
+                .map(|p| std::fs::File::create(p).expect("the trace file can be written"));
             let mut i = 0;
             while t0.elapsed() < limit {
+                if let Some(t) = &mut trace {
+                    use std::io::Write;
+                    let _ = writeln!(t, "MLP2RTL_FUZZ_REPLAY={name}:{}", case_seed(idx, i));
+                    let _ = t.flush();
+                }
                 let t = Instant::now();
                 ACCEPTED.with(|a| a.set(false));
                 let seed = case_seed(idx, i);
@@ -304,6 +313,10 @@ const EXTREMES: &[&str] = &[
     "-Infinity",
     "1e5",
     "0.0625",
+    "65536",
+    "65537",
+    "1048576",
+    "1048577",
 ];
 
 /// Format strings, odd and ordinary.
@@ -723,8 +736,14 @@ fn tree_op_at(
             let n = node_mut(root, &path);
             let item = match n {
                 Value::Array(a) if !a.is_empty() => {
+                    // not a stand-in for spliced text: 10^5 copies of a 1 MB string would
+                    // exhaust the memory of the test, not of the program
                     let t = serde_json::to_string(&a[0]).unwrap();
-                    if t.len() <= 64 { t } else { "0".into() }
+                    if t.len() <= 64 && !t.contains("@@R") {
+                        t
+                    } else {
+                        "0".into()
+                    }
                 }
                 Value::Number(x) => x.to_string(),
                 _ => "0".into(),
@@ -1605,12 +1624,28 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                 let m = mutate_json(&mut rng, &base, MODEL_WORDS);
                 let p = inp.join("m.json");
                 std::fs::write(&p, &m).unwrap();
-                match rng.below(3) {
-                    0 => {
+                match rng.below(8) {
+                    0 | 1 => {
                         args.push(p.into());
                         args.extend(["--target", "zynq7020", "-o", "out"].map(os));
                     }
-                    1 => args.extend([os("estimate"), p.into(), os("--target"), os("zynq7020")]),
+                    2 | 3 => {
+                        args.extend([os("estimate"), p.into(), os("--target"), os("zynq7020")])
+                    }
+                    4 => {
+                        args.extend([os("export-hls4ml"), p.into(), os("-o"), os("out")]);
+                    }
+                    5 => {
+                        let x = inp.join("x.csv");
+                        // as many zeros as the model says it has inputs
+                        let n = serde_json::from_slice::<Value>(&m)
+                            .ok()
+                            .and_then(|v| v["input"]["size"].as_u64())
+                            .filter(|n| (1..=1000).contains(n))
+                            .unwrap_or(1);
+                        std::fs::write(&x, vec!["0"; n as usize].join(",") + "\n").unwrap();
+                        args.extend([os("sim"), p.into(), os("--raw"), os("--input"), x.into()]);
+                    }
                     _ => args.extend([os("check"), p.into()]),
                 }
                 if rng.below(2) == 0 {
