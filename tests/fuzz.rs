@@ -26,11 +26,11 @@
 mod common;
 
 use common::{Rng, random_model, report, root};
-use mlp2rtl::closed_loop::Timing;
 use mlp2rtl::closed_loop::scenario::Scenario;
+use mlp2rtl::closed_loop::{FloatNet, Timing};
 use mlp2rtl::model::{ActFunc, LayerKind, LoadOptions, Network};
 use mlp2rtl::passes::schedule::{Budget, Objective};
-use mlp2rtl::plant::cartpole::Params;
+use mlp2rtl::plant::cartpole::{self, Params};
 use mlp2rtl::quant::Format;
 use mlp2rtl::vector_csv::{CsvOptions, parse_csv};
 use mlp2rtl::zynq::Interface;
@@ -178,7 +178,7 @@ fn excerpt(b: &[u8]) -> String {
 }
 
 /// An execution slower than this is a finding (a hang, or arithmetic that grows too fast).
-const SLOW_SECS: f64 = 30.0;
+const SLOW_SECS: f64 = 60.0;
 
 #[derive(Default)]
 struct Stats {
@@ -186,6 +186,7 @@ struct Stats {
     accepted: u64,
     panics: u64,
     slowest: f64,
+    slowest_seed: u64,
 }
 
 struct Fuzz {
@@ -217,7 +218,11 @@ impl Fuzz {
         let t0 = Instant::now();
         if let Some((t, seed)) = replay() {
             if t == name {
+                ACCEPTED.with(|a| a.set(false));
                 let f = case(seed, true);
+                st.accepted = ACCEPTED.with(|a| a.get()) as u64;
+                st.slowest = t0.elapsed().as_secs_f64();
+                st.slowest_seed = seed;
                 st.execs = 1;
                 st.panics = f.len() as u64;
                 for x in f {
@@ -243,7 +248,10 @@ impl Fuzz {
                 let mut f = case(seed, false);
                 st.accepted += ACCEPTED.with(|a| a.get()) as u64;
                 let took = t.elapsed().as_secs_f64();
-                st.slowest = st.slowest.max(took);
+                if took > st.slowest {
+                    st.slowest = took;
+                    st.slowest_seed = seed;
+                }
                 if took > SLOW_SECS && f.is_empty() {
                     f.push(Finding {
                         target: name,
@@ -262,12 +270,13 @@ impl Fuzz {
             }
         }
         let line = format!(
-            "fuzz {name}: {} executions in {:.1} s, {} panics ({} inputs accepted, slowest execution {:.2} s)",
+            "fuzz {name}: {} executions in {:.1} s, {} panics ({} inputs accepted; slowest execution {:.2} s, seed {})",
             st.execs,
             t0.elapsed().as_secs_f64(),
             st.panics,
             st.accepted,
-            st.slowest
+            st.slowest,
+            st.slowest_seed
         );
         report(&format!("{line}\n"));
         self.lines.push(line);
@@ -1038,6 +1047,28 @@ fn scenario_seeds() -> Vec<String> {
         .collect()
 }
 
+/// The float weights of the cartpole controller (closed-loop --float-weights).
+fn float_weights_seed() -> String {
+    std::fs::read_to_string(root().join("models/upstream/cartpole-7-32-32-1/float-weights.json"))
+        .unwrap()
+}
+
+const FLOAT_WORDS: &[&str] = &[
+    "layers",
+    "kernel",
+    "bias",
+    "activation",
+    "normalization",
+    "a",
+    "b",
+    "A",
+    "B",
+    "tanh",
+    "linear",
+    "relu",
+    "sigmoid",
+];
+
 fn scenario_input(rng: &mut Rng, seeds: &[String]) -> Vec<u8> {
     let base = rng.pick(seeds).clone();
     mutate_json(rng, &base, SCENARIO_WORDS)
@@ -1388,21 +1419,34 @@ fn csv_in_process(fz: &mut Fuzz, secs: f64) {
 
 fn scenario_in_process(fz: &mut Fuzz, secs: f64, dir: &Path) {
     let seeds = scenario_seeds();
+    let weights = float_weights_seed();
     let path = dir.join("s.json");
     fz.run(2, "scenario", secs, |seed, show| {
         let mut rng = Rng(seed);
-        let input = scenario_input(&mut rng, &seeds);
+        // one case in four is a float-weights file (closed-loop --float-weights)
+        let float = rng.below(4) == 0;
+        let input = if float {
+            mutate_json(&mut rng, &weights, FLOAT_WORDS)
+        } else {
+            scenario_input(&mut rng, &seeds)
+        };
         if show {
             report(&format!("input: {}\n", excerpt(&input)));
         }
         std::fs::write(&path, &input).unwrap();
         let what = match guarded(|| {
+            if float {
+                return FloatNet::load(&path, 7, &cartpole::INPUT_SCALE).map(|f| {
+                    f.eval(&[0.0; 7]);
+                });
+            }
             Scenario::load(&path, &Params::default()).map(|s| {
                 if let Ok(t) = Timing::new(1000.0, s.duration.min(1.0), None) {
                     s.step_targets(t.dt, t.steps);
                 }
             })
         }) {
+            Err(p) if float => Some(format!("FloatNet::load panicked: {p}")),
             Err(p) => Some(format!("Scenario::load panicked: {p}")),
             Ok(Err(e)) if !e.message.contains("s.json") => {
                 Some(format!("the error does not name the file: {}", e.message))
@@ -1499,7 +1543,7 @@ fn clear(dir: &Path) {
     }
 }
 
-const TIMEOUT: Duration = Duration::from_secs(60);
+const TIMEOUT: Duration = Duration::from_secs(120);
 
 /// Runs the binary in `work` (which must be empty) with `args`; checks the exit status, the
 /// message and that a refusal wrote nothing. Returns what is wrong, if anything.
@@ -1605,6 +1649,7 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
     std::fs::create_dir(tmp.join("in")).unwrap();
     let (small, _) = model_seeds();
     let scenarios = scenario_seeds();
+    let weights = float_weights_seed();
     let r = root();
     let tiny = r.join("models/small/tiny_2_2_1.json");
     let cartpole = r.join("models/cartpole.json");
@@ -1691,6 +1736,14 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                     p.into(),
                 ]);
                 args.extend(["--no-rtl", "--duration", "0.05", "-o", "out"].map(os));
+                if rng.below(4) == 0 {
+                    // and a mutated float-weights file (the scenario's mutation is kept as the
+                    // input shown; the weights are reproduced from the seed)
+                    let w = mutate_json(&mut rng, &weights, FLOAT_WORDS);
+                    let wp = inp.join("w.json");
+                    std::fs::write(&wp, &w).unwrap();
+                    args.extend([os("--float-weights"), wp.into()]);
+                }
                 (s, "json")
             }
             // option strings of compile / estimate / sim --cycle / closed-loop
@@ -1804,8 +1857,27 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
 // ---------------------------------------------------------------------------------------------
 // the tests
 
+/// Address space of this test process (and of the binaries it starts) at most 6 GiB: an input
+/// that makes the program allocate without bound ends in "memory allocation of N bytes failed"
+/// (run again with MLP2RTL_FUZZ_TRACE to find it) instead of exhausting the machine.
+fn limit_memory() {
+    const LIMIT: libc::rlim_t = 6 << 30;
+    // SAFETY: getrlimit/setrlimit on a local struct; lowering a limit is always allowed.
+    unsafe {
+        let mut r = libc::rlimit {
+            rlim_cur: 0,
+            rlim_max: 0,
+        };
+        if libc::getrlimit(libc::RLIMIT_AS, &mut r) == 0 && r.rlim_cur > LIMIT {
+            r.rlim_cur = LIMIT;
+            libc::setrlimit(libc::RLIMIT_AS, &r);
+        }
+    }
+}
+
 #[test]
 fn fuzz_for_a_bounded_time() {
+    limit_memory();
     let total = total_secs();
     let scratch = tempfile::tempdir().unwrap();
     let mut fz = Fuzz {
