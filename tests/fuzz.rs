@@ -1327,11 +1327,11 @@ fn model_case_in_process(text: &[u8], seed: u64, compile: bool) -> Option<String
         Ok(b) => b,
         Err(_) => Budget::default_for(dev),
     };
-    o.clock_mhz = *rng.pick(&[200.0, 100.0, 450.0, 1.0]);
+    o.clock_mhz = *rng.pick(&[200.0, 100.0, 450.0, 1.0, 1000.0, 0.5]);
     if rng.below(3) == 0 {
         o.objective = Objective::Area;
         o.max_latency_ns = if rng.below(2) == 0 {
-            Some(*rng.pick(&[1.0, 100.0, 2000.0, 1e9]))
+            Some(*rng.pick(&[1.0, 100.0, 2000.0, 1e9, 0.0, -1.0, f64::NAN, f64::INFINITY]))
         } else {
             None
         };
@@ -1341,6 +1341,7 @@ fn model_case_in_process(text: &[u8], seed: u64, compile: bool) -> Option<String
         o.backend = Backend::Hls;
     }
     let xs = edge_vectors(&net, &mut rng);
+    COMPILES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     match guarded(|| {
         mlp2rtl::compile(&net, &o).map(|art| {
             if o.backend == Backend::Verilog {
@@ -1353,6 +1354,9 @@ fn model_case_in_process(text: &[u8], seed: u64, compile: bool) -> Option<String
         _ => None,
     }
 }
+
+/// Compiles run by the model target (for the figures).
+static COMPILES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 fn model_in_process(fz: &mut Fuzz, secs: f64) {
     let (small, big) = model_seeds();
@@ -1748,8 +1752,17 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
             }
             // option strings of compile / estimate / sim --cycle / closed-loop
             _ => {
-                let which = rng.below(4);
+                let which = rng.below(5);
                 match which {
+                    4 => {
+                        args.extend([os("explore"), tiny.clone().into()]);
+                        if rng.below(2) == 0 {
+                            args.extend(["--svg", "front.svg"].map(os));
+                        }
+                        if rng.below(2) == 0 {
+                            args.push(os("--json"));
+                        }
+                    }
                     0 => args.extend([os("estimate"), tiny.clone().into()]),
                     1 => args.extend([tiny.clone().into(), os("-o"), os("out")]),
                     2 => {
@@ -1796,7 +1809,7 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                     };
                     push_opt(&mut rng, &mut args, "--target", t);
                 }
-                if rng.below(4) != 0 {
+                if which != 4 && rng.below(4) != 0 {
                     let b_base = *rng.pick::<&str>(BUDGETS);
                     let b = option_value(&mut rng, b_base);
                     push_opt(&mut rng, &mut args, "--budget", b);
@@ -1811,7 +1824,7 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                     let i = option_value(&mut rng, i_base);
                     push_opt(&mut rng, &mut args, "--interface", i);
                 }
-                if rng.below(4) == 0 {
+                if which != 4 && rng.below(4) == 0 {
                     let o_base = *rng.pick::<&str>(&["latency", "area"]);
                     let o = option_value(&mut rng, o_base);
                     push_opt(&mut rng, &mut args, "--objective", o);
@@ -1821,7 +1834,7 @@ fn subprocess(fz: &mut Fuzz, secs: f64) {
                     let b = option_value(&mut rng, b_base);
                     push_opt(&mut rng, &mut args, "--backend", b);
                 }
-                if which != 2 && rng.below(5) == 0 {
+                if which != 2 && which != 4 && rng.below(5) == 0 {
                     let l = option_value(&mut rng, "2000");
                     push_opt(&mut rng, &mut args, "--max-latency-ns", l);
                 }
@@ -1891,6 +1904,10 @@ fn fuzz_for_a_bounded_time() {
     {
         let _quiet = QuietPanics::install();
         model_in_process(&mut fz, total * 0.40);
+        report(&format!(
+            "fuzz model: {} of the models that loaded went through the compile pipeline\n",
+            COMPILES.load(std::sync::atomic::Ordering::Relaxed)
+        ));
         csv_in_process(&mut fz, total * 0.08);
         scenario_in_process(&mut fz, total * 0.07, scratch.path());
         options_in_process(&mut fz, total * 0.05);
