@@ -1317,6 +1317,15 @@ fn model_case_in_process(text: &[u8], seed: u64, compile: bool) -> Option<String
             return Some(format!("the reference panicked: {p}"));
         }
     }
+    // the hls4ml export (limits and files) of every model that loads
+    if net.input.size <= 64
+        && let Err(p) = guarded(|| {
+            mlp2rtl::export_hls4ml::limits(&net);
+            mlp2rtl::export_hls4ml::files(&net, &s);
+        })
+    {
+        return Some(format!("export-hls4ml panicked: {p}"));
+    }
     if !(compile && small_net(&net)) {
         return None;
     }
