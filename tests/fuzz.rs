@@ -2,14 +2,16 @@
 //! inputs, run for a bounded time.
 //!
 //! Seeds: the models in models/ and models/small/, tests/fixtures/*.json, `random_model`
-//! outputs, the scenarios in models/scenarios/, CSV vectors and option strings. Mutations work on
+//! outputs, the scenarios in models/scenarios/, the cartpole's float weights, CSV vectors and
+//! option strings. Mutations work on
 //! the parsed JSON tree (a field removed, a key duplicated, a value of another type, extreme
 //! numbers, huge and empty arrays, deep nesting, long strings, odd format strings) and on the
 //! bytes (flips, truncation, insertions, non-UTF-8).
 //!
 //! Targets:
-//! - in-process: model loading (and, for small models that load, the reference, the compile
-//!   pipeline and the interpreter on a fraction of the cases), CSV vectors, scenario files,
+//! - in-process: model loading (and, for models that load, the reference and the hls4ml export;
+//!   for a fraction of the small ones the compile pipeline and the interpreter), CSV vectors,
+//!   scenario and float-weights files,
 //!   `--budget` / `--clock-mhz` / `--rate-hz` spellings and format strings; a panic is caught
 //!   and the test fails listing every panicking input;
 //! - subprocess: the `mlp2rtl` binary on mutated model files, CSVs (`sim --input`,
@@ -20,7 +22,8 @@
 //! `MLP2RTL_FUZZ_SECS` (default 60) is the total time, split across the targets;
 //! `MLP2RTL_FUZZ_SEED` changes the starting seed; `MLP2RTL_FUZZ_SAVE=1` saves every failing input
 //! under tests/fixtures/fuzz/; `MLP2RTL_FUZZ_REPLAY=TARGET:SEED` runs one case and prints its
-//! input. The inputs of tests/fixtures/fuzz/ (regressions of fixed panics) are run by
+//! input; `MLP2RTL_FUZZ_TRACE=FILE` writes each case's replay line there before it runs. The
+//! address space is capped at 6 GiB. The inputs of tests/fixtures/fuzz/ (regressions of fixed panics) are run by
 //! `fuzz_fixtures_are_refused_cleanly`.
 
 mod common;
