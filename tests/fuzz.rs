@@ -199,6 +199,11 @@ struct Fuzz {
 
 impl Fuzz {
     fn find(&mut self, f: Finding) {
+        // the first 50 as they are found, the first 200 in the test's failure message
+        if self.findings.len() >= 50 {
+            self.findings.push(f);
+            return;
+        }
         report(&format!(
             "fuzz {}: FAILURE at seed {}: {}\n  input: {}\n",
             f.target,
@@ -1938,7 +1943,7 @@ fn fuzz_for_a_bounded_time() {
         }
     }
     let mut msg = format!("{} failing input(s):\n", fz.findings.len());
-    for f in &fz.findings {
+    for f in fz.findings.iter().take(200) {
         msg.push_str(&format!(
             "- {} seed {} (MLP2RTL_FUZZ_REPLAY={}:{}): {}\n  input: {}\n",
             f.target,
@@ -1948,6 +1953,9 @@ fn fuzz_for_a_bounded_time() {
             f.what.chars().take(600).collect::<String>(),
             excerpt(&f.input)
         ));
+    }
+    if fz.findings.len() > 200 {
+        msg.push_str(&format!("… and {} more\n", fz.findings.len() - 200));
     }
     panic!("{msg}");
 }
