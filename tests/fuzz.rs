@@ -2002,7 +2002,14 @@ fn fuzz_fixtures_are_refused_cleanly() {
                     let _q = QuietPanics::install();
                     model_case_in_process(&bytes, 0, true)
                 };
-                (w, vec![os("check"), p.clone().into()])
+                // estimate: the model is loaded and, when it loads, compiled
+                let a = vec![
+                    os("estimate"),
+                    p.clone().into(),
+                    os("--target"),
+                    os("zynq7020"),
+                ];
+                (w, a)
             }
             Some("csv") => {
                 let fmt = Format::parse("Q8.4").unwrap();

@@ -476,10 +476,31 @@ fn lut_lower_bound(net: &Network, k: usize, dev: &Device, period: f64, budget: &
     lut.min(nz.len() as u64 * varying / 64)
 }
 
+/// The most values a layer may read or produce in a design. Only a wide input through
+/// element-wise layers comes near it (a dense layer's kernel holds every weight); building a
+/// design of a million such values took minutes and more than 6 GB.
+pub const MAX_LAYER_VALUES: usize = 65_536;
+
 /// Refuses at once a model whose dense layers need more LUTs than the budget under any binding
 /// (`lut_lower_bound`), naming the shortfall and the smallest device whose default budget
-/// would hold it, before any candidate is built.
+/// would hold it, before any candidate is built; and a layer wider than `MAX_LAYER_VALUES`.
 pub fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<()> {
+    if let Some(l) = net
+        .layers
+        .iter()
+        .find(|l| l.n_in.max(l.n_out) > MAX_LAYER_VALUES)
+    {
+        return Err(Error::new(
+            ErrorKind::Hardware,
+            format!(
+                "{}: layer {} (`{}`) is {} values wide; a design holds layers of at most {MAX_LAYER_VALUES} values",
+                net.source,
+                l.index,
+                l.name,
+                l.n_in.max(l.n_out)
+            ),
+        ));
+    }
     let period = 1000.0 / opts.clock_mhz;
     let need = |d: &Device, b: &Budget| -> u64 {
         (0..net.layers.len())
