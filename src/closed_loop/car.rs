@@ -20,7 +20,7 @@ use crate::plant::f1tenth::{self, Car, Command, Params, State};
 use crate::plant::track::{self, LapTimer, MinMax, Track, Waypoint};
 use crate::reference::Reference;
 use crate::verif::stepper::Stepper;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use std::path::Path;
 
 /// Control steps at the start with the command overridden.
@@ -72,18 +72,11 @@ pub struct FloatMlp {
 
 #[derive(serde::Deserialize)]
 struct MlpFile {
-    layers: Vec<MlpFileLayer>,
+    layers: Vec<super::FloatFileLayer>,
     #[serde(default)]
     inputs: Option<Vec<String>>,
     #[serde(default)]
     outputs: Option<Vec<String>>,
-}
-
-#[derive(serde::Deserialize)]
-struct MlpFileLayer {
-    kernel: Vec<Vec<f64>>,
-    bias: Vec<f64>,
-    activation: String,
 }
 
 impl FloatMlp {
@@ -124,44 +117,7 @@ impl FloatMlp {
         if f.layers.is_empty() {
             return Err(bad("`layers` is empty".into()));
         }
-        let mut layers = Vec::new();
-        let mut width = inputs.len();
-        for (k, l) in f.layers.iter().enumerate() {
-            if l.kernel.len() != width {
-                return Err(bad(format!(
-                    "layers[{k}].kernel has {} rows, but its input has {width} values",
-                    l.kernel.len()
-                )));
-            }
-            let units = l.bias.len();
-            if let Some((i, r)) = l.kernel.iter().enumerate().find(|(_, r)| r.len() != units) {
-                return Err(bad(format!(
-                    "layers[{k}].kernel row {i} has {} values, but the bias has {units}",
-                    r.len()
-                )));
-            }
-            let act = match l.activation.as_str() {
-                "tanh" => FloatAct::Tanh,
-                "sigmoid" => FloatAct::Sigmoid,
-                "relu" => FloatAct::Relu,
-                "linear" => FloatAct::Linear,
-                a => {
-                    return Err(bad(format!(
-                        "layers[{k}].activation `{a}`: expected tanh, sigmoid, relu or linear"
-                    )));
-                }
-            };
-            let w = DMatrix::from_fn(units, width, |j, i| l.kernel[i][j]);
-            if w.iter().chain(&l.bias).any(|v| !v.is_finite()) {
-                return Err(bad(format!("layers[{k}]: a weight or bias is not finite")));
-            }
-            layers.push(FloatLayer {
-                w,
-                b: DVector::from_column_slice(&l.bias),
-                act,
-            });
-            width = units;
-        }
+        let (layers, width) = super::float_layers(&f.layers, inputs.len(), &bad)?;
         if width != outputs.len() {
             return Err(bad(format!(
                 "the network has {width} outputs; the plant takes {} [{}]",

@@ -118,6 +118,55 @@ enum FloatAct {
     Linear,
 }
 
+/// The layers of a float-weights file (`kernel[input][unit]`, `bias`, `activation`) for an
+/// input of `n_in` values: checked (shapes, activations, finite numbers) and turned into
+/// matrices; also the width of the last layer. `bad` makes an error that names the file.
+fn float_layers(
+    layers: &[FloatFileLayer],
+    n_in: usize,
+    bad: &dyn Fn(String) -> Error,
+) -> Result<(Vec<FloatLayer>, usize)> {
+    let mut out = Vec::new();
+    let mut width = n_in;
+    for (k, l) in layers.iter().enumerate() {
+        if l.kernel.len() != width {
+            return Err(bad(format!(
+                "layers[{k}].kernel has {} rows, but its input has {width} values",
+                l.kernel.len()
+            )));
+        }
+        let units = l.bias.len();
+        if let Some((i, r)) = l.kernel.iter().enumerate().find(|(_, r)| r.len() != units) {
+            return Err(bad(format!(
+                "layers[{k}].kernel row {i} has {} values, but the bias has {units}",
+                r.len()
+            )));
+        }
+        let act = match l.activation.as_str() {
+            "tanh" => FloatAct::Tanh,
+            "sigmoid" => FloatAct::Sigmoid,
+            "relu" => FloatAct::Relu,
+            "linear" => FloatAct::Linear,
+            a => {
+                return Err(bad(format!(
+                    "layers[{k}].activation `{a}`: expected tanh, sigmoid, relu or linear"
+                )));
+            }
+        };
+        let w = DMatrix::from_fn(units, width, |j, i| l.kernel[i][j]);
+        if w.iter().chain(&l.bias).any(|v| !v.is_finite()) {
+            return Err(bad(format!("layers[{k}]: a weight or bias is not finite")));
+        }
+        out.push(FloatLayer {
+            w,
+            b: DVector::from_column_slice(&l.bias),
+            act,
+        });
+        width = units;
+    }
+    Ok((out, width))
+}
+
 /// The float network of the upstream weights, evaluated in f64.
 #[derive(Debug, Clone)]
 pub struct FloatNet {
@@ -174,44 +223,7 @@ impl FloatNet {
         if f.layers.is_empty() {
             return Err(bad("`layers` is empty".into()));
         }
-        let mut layers = Vec::new();
-        let mut width = n_in;
-        for (k, l) in f.layers.iter().enumerate() {
-            if l.kernel.len() != width {
-                return Err(bad(format!(
-                    "layer {k}: the kernel has {} rows, but its input has {width} values",
-                    l.kernel.len()
-                )));
-            }
-            let units = l.bias.len();
-            if let Some((i, r)) = l.kernel.iter().enumerate().find(|(_, r)| r.len() != units) {
-                return Err(bad(format!(
-                    "layer {k}: kernel row {i} has {} values, but the bias has {units}",
-                    r.len()
-                )));
-            }
-            let act = match l.activation.as_str() {
-                "tanh" => FloatAct::Tanh,
-                "sigmoid" => FloatAct::Sigmoid,
-                "relu" => FloatAct::Relu,
-                "linear" => FloatAct::Linear,
-                a => {
-                    return Err(bad(format!(
-                        "layer {k}: activation `{a}`: expected tanh, sigmoid, relu or linear"
-                    )));
-                }
-            };
-            let w = DMatrix::from_fn(units, width, |j, i| l.kernel[i][j]);
-            if w.iter().chain(&l.bias).any(|v| !v.is_finite()) {
-                return Err(bad(format!("layer {k}: a weight or bias is not finite")));
-            }
-            layers.push(FloatLayer {
-                w,
-                b: DVector::from_column_slice(&l.bias),
-                act,
-            });
-            width = units;
-        }
+        let (layers, width) = float_layers(&f.layers, n_in, &bad)?;
         if width != 1 {
             return Err(bad(format!(
                 "the network has {width} outputs; the plant takes one (Q)"
