@@ -143,28 +143,9 @@ pub fn metrics_text(info: &CarInfo, traces: &[CarTrace], ms: &[CarMetrics]) -> S
                 .collect(),
         );
     }
-    row(
-        &mut s,
-        "latency [cycles]",
-        ms.iter()
-            .map(|m| match m.cycles {
-                Some((a, b)) if a == b => a.to_string(),
-                Some((a, b)) => format!("{a}..{b}"),
-                None => "-".into(),
-            })
-            .collect(),
-    );
-    if let Some((_, mhz)) = info.target {
-        row(
-            &mut s,
-            "latency [µs]",
-            ms.iter()
-                .map(|m| match m.cycles {
-                    Some((_, b)) => format!("{:.3}", b as f64 / mhz),
-                    None => "-".into(),
-                })
-                .collect(),
-        );
+    let cycles: Vec<Option<(u64, u64)>> = ms.iter().map(|m| m.cycles).collect();
+    for (name, vals) in super::report::latency_rows(&cycles, info.target.map(|t| t.1)) {
+        row(&mut s, name, vals);
     }
     let _ = writeln!(
         s,

@@ -88,28 +88,9 @@ pub fn metrics_text(info: &RunInfo, traces: &[Trace], ms: &[Metrics]) -> String 
         "bounces",
         ms.iter().map(|m| m.bounces.to_string()).collect(),
     );
-    row(
-        &mut s,
-        "latency [cycles]",
-        ms.iter()
-            .map(|m| match m.cycles {
-                Some((a, b)) if a == b => a.to_string(),
-                Some((a, b)) => format!("{a}..{b}"),
-                None => "-".into(),
-            })
-            .collect(),
-    );
-    if let Some((_, mhz)) = info.target {
-        row(
-            &mut s,
-            "latency [µs]",
-            ms.iter()
-                .map(|m| match m.cycles {
-                    Some((_, b)) => format!("{:.3}", b as f64 / mhz),
-                    None => "-".into(),
-                })
-                .collect(),
-        );
+    let cycles: Vec<Option<(u64, u64)>> = ms.iter().map(|m| m.cycles).collect();
+    for (name, vals) in latency_rows(&cycles, info.target.map(|t| t.1)) {
+        row(&mut s, name, vals);
     }
     let nh = ms.first().map(|m| m.holds.len()).unwrap_or(0);
     for h in 0..nh {
@@ -333,4 +314,36 @@ pub fn plot_svg(info: &RunInfo, traces: &[Trace]) -> Result<String, String> {
         root.present().map_err(e)?;
     }
     Ok(out)
+}
+
+/// The latency rows of a metrics table: cycles per run (`a..b` when they vary, `-` without
+/// hardware) and, at a clock of `mhz`, the longest in µs.
+pub(super) fn latency_rows(
+    cycles: &[Option<(u64, u64)>],
+    mhz: Option<f64>,
+) -> Vec<(&'static str, Vec<String>)> {
+    let mut rows = vec![(
+        "latency [cycles]",
+        cycles
+            .iter()
+            .map(|c| match c {
+                Some((a, b)) if a == b => a.to_string(),
+                Some((a, b)) => format!("{a}..{b}"),
+                None => "-".into(),
+            })
+            .collect(),
+    )];
+    if let Some(mhz) = mhz {
+        rows.push((
+            "latency [µs]",
+            cycles
+                .iter()
+                .map(|c| match c {
+                    Some((_, b)) => format!("{:.3}", *b as f64 / mhz),
+                    None => "-".into(),
+                })
+                .collect(),
+        ));
+    }
+    rows
 }
