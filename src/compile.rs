@@ -246,6 +246,7 @@ fn compile_rtl(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
     ctx.insert("part", dev.part);
     ctx.insert("objective", objective);
     ctx.insert("clock_mhz", &opts.clock_mhz);
+    ctx.insert("delays", &dev.delay_summary(1000.0 / opts.clock_mhz));
     ctx.insert("budget", &report.budget);
     ctx.insert("latency_cycles", &dp.latency);
     ctx.insert("latency_ns", &latency_ns);

@@ -19,13 +19,23 @@ pub struct Device {
     /// Multiplier size of one DSP slice (signed A × B).
     pub dsp_a: u32,
     pub dsp_b: u32,
-    /// Delay model (ns): one LUT level + local routing, carry per 4 bits, register overhead
-    /// (clock-to-out + setup), DSP multiply-accumulate, block-RAM read.
+    /// Delay model (ns), the scheduler's (docs/timing.md holds it against the netlist): one LUT
+    /// level with the net into it, each CARRY4 after a chain's first, entering and leaving a
+    /// carry chain (S → CO and CI → O), register overhead (clock to Q, the net into the next
+    /// register and its setup), a register's clock to Q alone, each further sink of a net (up
+    /// to 32), DSP multiply-accumulate, block-RAM clock to data out (no output register).
     pub t_lut: f64,
     pub t_carry4: f64,
+    pub t_carry_io: f64,
     pub t_reg: f64,
+    pub t_clk_q: f64,
+    pub t_fanout: f64,
     pub t_dsp: f64,
     pub t_bram: f64,
+    /// Setup of a block RAM's address inputs (ns).
+    pub t_bram_addr: f64,
+    /// MUXF7 and MUXF8 after a LUT6 (a 16:1 mux in one slice; ns).
+    pub t_muxf: f64,
     /// Three-operand adders on one carry chain (7-series: a LUT6_2 per bit computes the 3:2
     /// compression and the propagate signal, a CARRY4 chain adds), at the cost of a two-operand
     /// adder.
@@ -35,6 +45,33 @@ pub struct Device {
 impl Device {
     pub fn bram18(&self) -> u64 {
         self.bram36 * 2
+    }
+    /// The part of a clock period of `period` ns the scheduler fills: the margin the netlist
+    /// analysis leaves for placement and routing (`timing::MARGIN`) stays free.
+    pub fn usable(&self, period: f64) -> f64 {
+        period * (1.0 - crate::timing::MARGIN)
+    }
+    /// What the scheduler's delay model assumes at a clock of `period` ns, in one line for the
+    /// reports (docs/timing.md holds it against the netlist analysis).
+    pub fn delay_summary(&self, period: f64) -> String {
+        format!(
+            "{:.2} ns of logic a cycle ({:.3} ns less the {:.0}% margin and {:.2} ns of register overhead): LUT level {:.2}, carry chain {:.2} + {:.2} per further CARRY4, +{:.3} per further sink of a net, DSP {:.2}, block RAM {:.2} to data and {:.2} address setup; `mlp2rtl timing` checks the netlist",
+            (self.usable(period) - self.t_reg).max(0.0),
+            period,
+            crate::timing::MARGIN * 100.0,
+            self.t_reg,
+            self.t_lut,
+            self.t_lut + self.t_carry_io,
+            self.t_carry4,
+            self.t_fanout,
+            self.t_dsp,
+            self.t_bram,
+            self.t_bram_addr
+        )
+    }
+    /// The delay a net adds for driving `sinks` inputs beyond its first (ns).
+    pub fn fanout(&self, sinks: usize) -> f64 {
+        self.t_fanout * (sinks.clamp(1, 32) - 1) as f64
     }
 }
 
@@ -52,10 +89,15 @@ pub const DEVICES: &[Device] = &[
         dsp_a: 25,
         dsp_b: 18,
         t_lut: 0.55,
-        t_carry4: 0.12,
-        t_reg: 0.75,
+        t_carry4: 0.11,
+        t_carry_io: 0.55,
+        t_reg: 0.55,
+        t_clk_q: 0.3,
+        t_fanout: 0.02,
         t_dsp: 3.6,
-        t_bram: 2.5,
+        t_bram: 2.45,
+        t_bram_addr: 0.57,
+        t_muxf: 0.33,
         ternary: true,
     },
     Device {
@@ -71,10 +113,15 @@ pub const DEVICES: &[Device] = &[
         dsp_a: 25,
         dsp_b: 18,
         t_lut: 0.55,
-        t_carry4: 0.12,
-        t_reg: 0.75,
+        t_carry4: 0.11,
+        t_carry_io: 0.55,
+        t_reg: 0.55,
+        t_clk_q: 0.3,
+        t_fanout: 0.02,
         t_dsp: 3.6,
-        t_bram: 2.5,
+        t_bram: 2.45,
+        t_bram_addr: 0.57,
+        t_muxf: 0.33,
         ternary: true,
     },
     Device {
@@ -90,10 +137,15 @@ pub const DEVICES: &[Device] = &[
         dsp_a: 25,
         dsp_b: 18,
         t_lut: 0.55,
-        t_carry4: 0.12,
-        t_reg: 0.75,
+        t_carry4: 0.11,
+        t_carry_io: 0.55,
+        t_reg: 0.55,
+        t_clk_q: 0.3,
+        t_fanout: 0.02,
         t_dsp: 3.6,
-        t_bram: 2.5,
+        t_bram: 2.45,
+        t_bram_addr: 0.57,
+        t_muxf: 0.33,
         ternary: true,
     },
     Device {
@@ -110,9 +162,14 @@ pub const DEVICES: &[Device] = &[
         dsp_b: 18,
         t_lut: 0.35,
         t_carry4: 0.06,
+        t_carry_io: 0.3,
         t_reg: 0.45,
+        t_clk_q: 0.2,
+        t_fanout: 0.015,
         t_dsp: 2.4,
         t_bram: 1.6,
+        t_bram_addr: 0.4,
+        t_muxf: 0.2,
         ternary: false,
     },
 ];

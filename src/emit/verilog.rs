@@ -278,6 +278,62 @@ impl<'a> E<'a> {
                         self.lines
                             .push(format!("wire signed [1:0] {nm}_t = {};", slit(0, 2)));
                         format!("{nm}_t")
+                    } else if size.is_power_of_two()
+                        && *size >= 4
+                        && sw - 1 - dsh > size.trailing_zeros()
+                    {
+                        // The clamps compare x itself with the first value beyond each end
+                        // (t < −size/2 ⟺ x ≤ −(size/2 + 1)·2^d, t > size/2 − 1 ⟺ x ≥
+                        // size/2·2^d), in parallel with the rounding increment, and the offset
+                        // by size/2 of an in-range t is its top index bit inverted: one carry
+                        // chain and a LUT level between x and the address, not three. (For
+                        // sources with few bits above the index, the form below is as fast and
+                        // ABC folds it into fewer LUTs.)
+                        let x = self.ext(*src, sw);
+                        self.lines
+                            .push(format!("wire signed [{}:0] {nm}_x = {x};", sw - 1));
+                        let k = size.trailing_zeros();
+                        let nz = format!("(|{nm}_x[{}:0])", dsh - 1);
+                        let xlo = -(1i128 << (sw - 1));
+                        let xhi = (1i128 << (sw - 1)) - 1;
+                        let c_lo = (half + 1).checked_shl(dsh).map(|v| -v);
+                        let c_hi = half.checked_shl(dsh);
+                        let lo = match c_lo {
+                            Some(c) if c >= xlo => format!("({nm}_x <= {})", slit(c, sw)),
+                            _ => "1'b0".into(),
+                        };
+                        let hi = match c_hi {
+                            Some(c) if c <= xhi => format!("({nm}_x >= {})", slit(c, sw)),
+                            _ => "1'b0".into(),
+                        };
+                        // the k low bits of t (x has more than k bits above d besides its sign)
+                        let q = format!("{nm}_x[{}:{dsh}]", dsh + k - 1);
+                        self.lines.push(format!(
+                            "wire [{}:0] {nm}_t = {q} + {{{}'d0, {nm}_x[{}] & {nz}}};",
+                            k - 1,
+                            k - 1,
+                            sw - 1
+                        ));
+                        let inv = if k >= 2 {
+                            format!("{{~{nm}_t[{}], {nm}_t[{}:0]}}", k - 1, k - 2)
+                        } else {
+                            format!("~{nm}_t")
+                        };
+                        self.lines.push(format!(
+                            "wire [{}:0] {nm}_i = {lo} ? {k}'d0 : {hi} ? {k}'d{} : {inv};",
+                            k - 1,
+                            size - 1
+                        ));
+                        if w == k {
+                            self.lines.push(format!("wire {d} = {nm}_i;"));
+                        } else if w < k {
+                            self.lines.push(format!("wire {d} = {nm}_i[{}:0];", w - 1));
+                            self.read_sink(&format!("{nm}_i"), k, w);
+                        } else {
+                            self.lines
+                                .push(format!("wire {d} = {{{}'d0, {nm}_i}};", w - k));
+                        }
+                        return;
                     } else {
                         let x = self.ext(*src, sw);
                         self.lines

@@ -166,18 +166,86 @@ impl<'a> Builder<'a> {
             self.reg(src, Some(vec![at]), at + 1, label)
         }
     }
-    /// Delay of an adder of width w (ns).
+    /// Delay of an adder of width w (ns): its LUT level, into the carry chain and out of it,
+    /// and the CARRY4s after the first.
     fn t_add(&self, w: u32) -> f64 {
-        self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
+        self.dev.t_lut + self.dev.t_carry_io + self.dev.t_carry4 * (w.div_ceil(4) - 1) as f64
+    }
+    /// Whether a block-RAM read (no output register) leaves too little of its cycle for what
+    /// usually follows it: a net to a few tens of adders and one 16-bit adder.
+    fn bram_late(&self) -> bool {
+        self.dev.t_bram - self.dev.t_clk_q + self.dev.fanout(32) + self.t_add(16) > self.avail
+    }
+    /// When the value of `n` is there after the clock edge that launches it (ns beyond a
+    /// register's clock to Q): a block-RAM read without the output register comes late.
+    fn launch(&self, n: NodeId) -> f64 {
+        match self.g[n].op {
+            Op::Rom {
+                style: RomStyle::Block,
+                ..
+            } => (self.dev.t_bram - self.dev.t_clk_q).max(0.0),
+            _ => 0.0,
+        }
+    }
+    /// Delay of a table index (`Op::TableIndex`, `Op::RangeIndex`) over a source of `w` bits:
+    /// the LUT before the carry chain (the rounding increment's condition), the chain, beside
+    /// which the clamps compare, and the LUT level that selects.
+    fn t_index(&self, w: u32) -> f64 {
+        self.t_add(w) + 2.0 * self.dev.t_lut
+    }
+    /// Delay from a ROM's address to its data register: a block RAM's address setup, or a LUT
+    /// ROM's tree (a LUT6 per 64 entries, MUXF7/MUXF8 up to 256, a LUT level per further ×4).
+    fn t_rom_addr(&self, size: usize, block: bool) -> f64 {
+        if block {
+            return self.dev.t_bram_addr;
+        }
+        let bits = size.max(2).next_power_of_two().trailing_zeros();
+        let f78 = if bits > 6 { self.dev.t_muxf } else { 0.0 };
+        self.dev.t_lut + f78 + self.dev.t_lut * bits.saturating_sub(8).div_ceil(2) as f64
+    }
+    /// Delay of the mux of a read port over `n` sources: one-hot AND-ORs (three cases a LUT6
+    /// level), or from `MUX_BINARY_MIN` cases on a binary phase through 16:1 muxes (LUT6,
+    /// MUXF7, MUXF8) and a LUT level per further ×4.
+    fn t_mux(&self, n: usize) -> f64 {
+        let t = self.dev.t_lut;
+        if n <= 1 {
+            0.0
+        } else if n < crate::hw::MUX_BINARY_MIN {
+            t * (n as f64).log(3.0).ceil()
+        } else {
+            let groups = n.div_ceil(16) as f64;
+            t + self.dev.t_muxf + t * groups.log(4.0).ceil()
+        }
+    }
+    /// The registers a table read port over `reads` sources of `w` bits into a ROM of `size`
+    /// entries puts before its ROM so that each cycle's logic fits (each one cycle later): 0;
+    /// 1, after the mux (or after the index when there is no mux); 2, after both.
+    pub(super) fn port_shift(&self, reads: usize, w: u32, size: usize, block: bool) -> u32 {
+        let (m, i, r) = (
+            self.t_mux(reads),
+            self.t_index(w),
+            self.t_rom_addr(size, block),
+        );
+        if m + i + r <= self.avail {
+            0
+        } else if reads > 1 && i + r > self.avail {
+            2
+        } else {
+            1
+        }
     }
     /// Delay of an adder of `n` operands: a ternary adder computes its compressor carry in one
     /// LUT and routes it to the next bit's LUT before the carry chain.
     fn t_addn(&self, n: usize, w: u32) -> f64 {
         self.t_add(w) + if n >= 3 { self.dev.t_lut } else { 0.0 }
     }
-    /// Delay of a cast (rounding increment + overflow detection).
-    fn t_cast(&self, w: u32) -> f64 {
-        2.0 * self.dev.t_lut + self.dev.t_carry4 * w.div_ceil(4) as f64
+    /// Delay of a cast of a `w`-bit value with `from_frac` fraction bits to `fmt`: the rounding
+    /// increment (a carry chain) when it rounds away dropped bits, and when it saturates a LUT
+    /// level for the overflow test and one for the select. A truncating, wrapping cast is wiring.
+    fn t_cast(&self, w: u32, from_frac: i32, fmt: &Format) -> f64 {
+        let round = from_frac > fmt.frac() && fmt.rounding != quant::Rounding::Trn;
+        let sat = fmt.overflow != quant::Overflow::Wrap;
+        (if round { self.t_add(w) } else { 0.0 }) + if sat { 2.0 * self.dev.t_lut } else { 0.0 }
     }
     fn cast(
         &mut self,
@@ -245,8 +313,14 @@ pub fn build(net: &Network, plan: &Plan, dev: &Device, clock_mhz: f64) -> Result
     )?;
     let dp = datapath(net, b.g, cur, built, net.output_fmt(), &needed, clock_mhz);
     // the IR's invariants (linear; about 2% of a compile, see `verify`)
-    super::verify::verify(&dp)
-        .map_err(|e| Error::new(ErrorKind::Hardware, format!("internal: {e}")))?;
+    super::verify::verify(&dp).map_err(|e| {
+        // (the node's label says which layer built it)
+        let at = e
+            .node
+            .map(|n| format!(" [{}]", dp.graph[NodeId::new(n)].label))
+            .unwrap_or_default();
+        Error::new(ErrorKind::Hardware, format!("internal: {e}{at}"))
+    })?;
     Ok(dp)
 }
 
@@ -403,7 +477,7 @@ impl<'a> Builder<'a> {
             rom_groups: 0,
             iv: vec![],
             dev,
-            avail: (period - dev.t_reg).max(0.2),
+            avail: (dev.usable(period) - dev.t_reg).max(0.2),
             ternary: false,
             layer: None,
         }
@@ -813,6 +887,21 @@ fn dense_lut(
         pending.push(Some((label, leaves)));
         sums.push((NodeId::new(0), 0, 0.0));
     }
+    // every leaf starts when its source's value is there and its net has reached all the
+    // layer's adders that read it
+    let mut sinks: FxMap<NodeId, usize> = Default::default();
+    for (_, leaves) in pending.iter().flatten() {
+        for (t, _) in leaves {
+            *sinks.entry(t.src).or_default() += 1;
+        }
+    }
+    for (_, leaves) in pending.iter_mut().flatten() {
+        for (t, arr) in leaves.iter_mut() {
+            if !matches!(b.g[t.src].op, Op::Const { .. }) {
+                *arr = arr.max(b.launch(t.src) + b.dev.fanout(sinks[&t.src]));
+            }
+        }
+    }
     // common subexpressions across the layer's whole constant matrix (exact sums only: a
     // narrow wrapping accumulator casts every product on its own)
     if d.acc_auto {
@@ -840,7 +929,7 @@ fn dense_lut(
         }
         let mut s = *s;
         let w = b.g[s].width;
-        if *arr + b.t_cast(w) > b.avail {
+        if *arr + b.t_cast(w, ua.f, &d.result) > b.avail {
             let c = b.cycle(s) + 1;
             s = b.reg(s, None, c, format!("{}_u{j}_pc", l.name));
         }
@@ -1654,7 +1743,8 @@ type IndexFn = Box<dyn Fn(&mut Builder, NodeId, u32) -> NodeId>;
 /// One table read port of an element-wise ROM layer: looks up `reads` = (source, tap) in tap
 /// order, through a one-hot mux of the sources when there is more than one, into a ROM of
 /// `data` (values in `oiv`, `out`'s codes) registered at each read tap, in block RAM when
-/// `block` (port `port` of the layer's groups). Returns the ROM (valid from the first tap + 1).
+/// `block` (port `port` of the layer's groups), with the `shift` registers of
+/// `Builder::port_shift` before it. Returns the ROM (valid from the first tap + 1 + shift).
 #[allow(clippy::too_many_arguments)]
 fn table_port(
     b: &mut Builder,
@@ -1667,9 +1757,10 @@ fn table_port(
     port: usize,
     li: usize,
     label: &str,
+    shift: u32,
 ) -> NodeId {
     let s0 = reads[0].1;
-    let src = if reads.len() == 1 {
+    let mut src = if reads.len() == 1 {
         reads[0].0
     } else {
         let cases: Vec<(Taps, NodeId)> = reads.iter().map(|&(x, t)| (vec![t], x)).collect();
@@ -1689,7 +1780,29 @@ fn table_port(
             format!("{label}_l{port}_xm"),
         )
     };
-    let addr = index(b, src, s0);
+    // the registers of `shift` (`Builder::port_shift`)
+    // (each loads at the read taps, as late as the registers before it)
+    let taps = |d: u32| -> Taps { reads.iter().map(|r| r.1 + d).collect() };
+    let mut c = s0;
+    if shift == 2 || (shift == 1 && reads.len() > 1) {
+        src = b.reg(
+            src,
+            Some(taps(c - s0)),
+            c + 1,
+            format!("{label}_l{port}_xr"),
+        );
+        c += 1;
+    }
+    let mut addr = index(b, src, c);
+    if shift == 2 || (shift == 1 && reads.len() == 1) {
+        addr = b.reg(
+            addr,
+            Some(taps(c - s0)),
+            c + 1,
+            format!("{label}_l{port}_ar"),
+        );
+        c += 1;
+    }
     let style = if block {
         RomStyle::Block
     } else {
@@ -1700,7 +1813,7 @@ fn table_port(
         Op::Rom {
             addr,
             data: data.to_vec(),
-            en: Some(reads.iter().map(|r| r.1).collect()),
+            en: Some(reads.iter().map(|r| r.1 + shift).collect()),
             style,
             group: block.then(|| rules::bram_group(b.rom_groups, port)),
         },
@@ -1708,7 +1821,7 @@ fn table_port(
         out.bits,
         out.signed,
         Some(li),
-        s0 + 1,
+        c + 1,
         format!("{label}_l{port}_rom"),
     )
 }
@@ -1817,11 +1930,20 @@ fn act(
     };
     let plan = lane_plan(need, lanes);
     let (lanes, m) = (plan.lanes.len(), plan.m);
+    // one read per lane goes straight on, unless the block RAM's data come too late for the
+    // logic after it: then a register takes them (one cycle more)
+    let late = block && m == 1 && b.bram_late();
+    let w = (0..n)
+        .filter(|&e| need[e])
+        .map(|e| b.g[x[e]].width + u32::from(!b.g[x[e]].signed))
+        .max()
+        .unwrap_or(1);
+    let shift = b.port_shift(m as usize, w, data.len(), block);
     let oiv = data
         .iter()
         .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
     let mut outs: Vec<Option<NodeId>> = vec![None; n];
-    let cap = o + m; // common copy into the hold registers
+    let cap = o + m + shift; // common copy into the hold registers
     for (lane, elems) in plan.lanes.iter().enumerate() {
         if elems.is_empty() {
             continue;
@@ -1829,20 +1951,27 @@ fn act(
         let reads: Vec<(NodeId, u32)> = (elems.iter().enumerate())
             .map(|(p, &e)| (x[e], o + p as u32))
             .collect();
-        let rom = table_port(b, &reads, &index, &data, oiv, out, block, lane, li, &l.name);
+        let rom = table_port(
+            b, &reads, &index, &data, oiv, out, block, lane, li, &l.name, shift,
+        );
         if m == 1 {
-            outs[elems[0]] = Some(rom);
+            outs[elems[0]] = Some(if late {
+                let c = b.cycle(rom) + 1;
+                b.reg(rom, None, c, format!("{}_y{}", l.name, elems[0]))
+            } else {
+                rom
+            });
             continue;
         }
         for (p, &e) in elems.iter().enumerate() {
             let p = p as u32;
             let last = p + 1 == elems.len() as u32;
-            let s = b.stage(rom, last, o + p + 1, format!("{}_e{e}_st", l.name));
+            let s = b.stage(rom, last, o + p + 1 + shift, format!("{}_e{e}_st", l.name));
             outs[e] = Some(b.reg(s, Some(vec![cap]), cap + 1, format!("{}_y{e}", l.name)));
         }
     }
     b.rom_groups += rules::bram_groups(lanes);
-    let latency = plan.latency;
+    let latency = plan.latency + shift + late as u32;
     Ok((
         outs.into_iter()
             .enumerate()

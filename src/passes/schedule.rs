@@ -245,7 +245,7 @@ fn choices(
                         lanes,
                         block: false,
                     });
-                    if big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period {
+                    if big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period) {
                         v.push(LayerChoice::Act { lanes, block: true });
                     }
                     if lanes == 1 {
@@ -338,7 +338,7 @@ fn chain_choices(
         LayerKind::Act(a) => (!table_act(a), bram_pays(a)),
         _ => (true, false),
     };
-    let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period;
+    let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period);
     let most = total.min(dev.dsp as usize).max(1);
     let counts = dsp_counts(
         most,

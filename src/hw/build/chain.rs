@@ -96,7 +96,8 @@ struct ChainSpans {
 
 /// The chain's plan for dense layers `ds` with `needs` = (the first layer's outputs, the
 /// activation's, the second layer's), an activation of `n_act` elements, at most `dsps` DSPs
-/// and `ports` table read ports, starting at cycle `o`.
+/// and `ports` table read ports whose reads come out `shift` cycles later than the next
+/// (`Builder::port_shift`), starting at cycle `o`.
 fn chain_plan(
     ds: [&Dense; 2],
     needs: [&[bool]; 3],
@@ -104,6 +105,7 @@ fn chain_plan(
     dsps: usize,
     ports: usize,
     o: u32,
+    shift: u32,
 ) -> ChainPlan {
     let [d1, d2] = ds;
     let [need1, need_a, need2] = needs;
@@ -171,7 +173,7 @@ fn chain_plan(
     let mut ready2 = vec![o; n_act];
     for pe in &port_elems {
         for (n, &(e, s)) in pe.iter().enumerate() {
-            ready2[e] = if n + 1 == pe.len() { s + 1 } else { s + 2 };
+            ready2[e] = shift + if n + 1 == pe.len() { s + 1 } else { s + 2 };
         }
     }
 
@@ -301,6 +303,19 @@ pub(super) fn dense_chain(
     let uas = [unit_arith(l1, d1), unit_arith(l2, d2)];
     let prod_shift = uas[0].prod_shift;
     let (li1, lia, li2) = (l1.index, la.index, l2.index);
+    // the read ports' registers, from the reads a port makes at most and the widest result
+    // (an exact function's ROM covers at most the results' codes)
+    let size = match &act.func {
+        crate::model::ActFunc::Table(t) => Some(t.size),
+        crate::model::ActFunc::Exact(_) => Some(1usize << d1.result.bits.min(16)),
+        _ => None,
+    };
+    let shift = size.map_or(0, |size| {
+        let live = needed[k + 2].iter().filter(|n| **n).count().max(1);
+        let reads = live.div_ceil(ports.clamp(1, live));
+        let w = d1.result.bits + u32::from(!d1.result.signed);
+        b.port_shift(reads, w, size, block)
+    });
     let plan = chain_plan(
         [d1, d2],
         [need1, &needed[k + 2], need2],
@@ -308,6 +323,7 @@ pub(super) fn dense_chain(
         dsps,
         ports,
         o,
+        shift,
     );
     let [ops1, ops2] = &plan.ops;
     let (progs, segs, port_elems) = (&plan.progs, &plan.segs, &plan.port_elems);
@@ -495,10 +511,12 @@ pub(super) fn dense_chain(
                 continue;
             }
             let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
-            let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
+            let rom = table_port(
+                b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name, shift,
+            );
             for (n, &(e, s)) in pe.iter().enumerate() {
                 let last = n + 1 == pe.len();
-                ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
+                ya[e] = Some(b.stage(rom, last, s + 1 + shift, format!("{}_y{e}", la.name)));
             }
         }
         b.rom_groups += rules::bram_groups(q);
@@ -846,6 +864,7 @@ mod tests {
             let dsps = 1 + r.next(6) as usize;
             let ports = 1 + r.next(4) as usize;
             let o = r.next(4) as u32;
+            let shift = r.next(3) as u32;
             let pl = chain_plan(
                 [&d1, &d2],
                 [&need_a, &need_a, &need2],
@@ -853,6 +872,7 @@ mod tests {
                 dsps,
                 ports,
                 o,
+                shift,
             );
             check_chain_plan(&d1, &d2, [&need_a, &need_a, &need2], dsps, ports, o, &pl);
         }
@@ -865,7 +885,7 @@ mod tests {
         let d1 = dense(vec![vec![1, 2, 3, 4]; 4]);
         let d2 = dense(vec![vec![1]; 4]);
         let need = [true; 4];
-        let pl = chain_plan([&d1, &d2], [&need, &need, &[true]], 4, 2, 2, 1);
+        let pl = chain_plan([&d1, &d2], [&need, &need, &[true]], 4, 2, 2, 1, 0);
         check_chain_plan(&d1, &d2, [&need, &need, &[true]], 2, 2, 1, &pl);
         assert_eq!(pl.progs.len(), 2);
         // 16 first-layer products on 2 DSPs: 8 phases each

@@ -185,15 +185,14 @@ fn apair_key(t1: &ATerm, t2: &ATerm) -> (PairKey, u32, bool) {
 /// across inputs and units): the pair of sources at a relative shift and sign that occurs most
 /// often becomes one adder that all those sums read, until no pair occurs twice. Pair counts
 /// are updated incrementally, so a step costs the size of the sums it touches, not of the
-/// whole matrix. Sources with `fixed[s]` (constants) and adders `SHARE_DEPTH` deep take no part.
-/// Ties go to the smallest key, so the result depends only on the terms.
-fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
-    let n_src = fixed.len();
-    // depth per source ordinal (inputs 0, shared adders 1 + their operands')
-    let mut depth: Vec<u32> = vec![0; n_src];
-    let eligible = |depth: &[u32], t: &ATerm| {
-        !fixed.get(t.0 as usize).copied().unwrap_or(false) && depth[t.0 as usize] < SHARE_DEPTH
-    };
+/// whole matrix. `room[s]` is how many shared adders may still be nested above source `s`
+/// (at most `SHARE_DEPTH`; 0 for constants, which take no part, and for values that come too
+/// late in the cycle); a shared adder has one level less than the least of its operands.
+/// Ties go to the smallest key, so the result depends only on the terms and the rooms.
+fn share_search(units: &[Vec<ATerm>], room: &[u32]) -> Vec<ShareStep> {
+    // room per source ordinal (the shared adders get the ordinals after the sources)
+    let mut depth: Vec<u32> = room.to_vec();
+    let eligible = |depth: &[u32], t: &ATerm| depth.get(t.0 as usize).copied().unwrap_or(0) > 0;
     let mut live: Vec<Vec<Option<ATerm>>> = units
         .iter()
         .map(|ts| ts.iter().copied().map(Some).collect())
@@ -287,7 +286,7 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
             continue;
         }
         let node = depth.len() as u32;
-        depth.push(1 + depth[key.0 as usize].max(depth[key.1 as usize]));
+        depth.push(depth[key.0 as usize].min(depth[key.1 as usize]) - 1);
         for &(u, i, j, base, neg) in &hits {
             let ts = &mut live[u];
             let ti = ts[i].take().expect("live term");
@@ -320,7 +319,7 @@ fn share_search(units: &[Vec<ATerm>], fixed: &[bool]) -> Vec<ShareStep> {
 /// (both adder styles, priced again, the chosen design), and the search only depends on the
 /// terms.
 type ShareMemo = std::collections::HashMap<
-    (Vec<Vec<ATerm>>, Vec<bool>),
+    (Vec<Vec<ATerm>>, Vec<u32>),
     std::sync::Arc<std::sync::OnceLock<std::sync::Arc<Vec<ShareStep>>>>,
 >;
 static SHARE_MEMO: std::sync::LazyLock<std::sync::Mutex<ShareMemo>> =
@@ -352,11 +351,27 @@ pub(super) fn share_pairs(
         }
         abs.push(v);
     }
-    let fixed: Vec<bool> = srcs
+    // the shared adders over a source fit the cycle after the source's arrival (each level
+    // an adder a little wider than the source, driving a few sums)
+    let mut arrival: FxMap<NodeId, f64> = Default::default();
+    for (_, ts) in units.iter().flatten() {
+        for (t, a) in ts {
+            let e = arrival.entry(t.src).or_insert(0.0);
+            *e = e.max(*a);
+        }
+    }
+    let room: Vec<u32> = srcs
         .iter()
-        .map(|&n| matches!(b.g[n].op, Op::Const { .. }))
+        .map(|&n| {
+            if matches!(b.g[n].op, Op::Const { .. }) {
+                return 0;
+            }
+            let level = b.t_add(b.g[n].width + 3) + b.dev.fanout(4);
+            let left = b.avail - arrival.get(&n).copied().unwrap_or(0.0);
+            ((left / level).floor().max(0.0) as u32).min(SHARE_DEPTH)
+        })
         .collect();
-    let key = (abs, fixed);
+    let key = (abs, room);
     // one search per matrix: a thread asking for a matrix another is searching waits for it
     let cell = SHARE_MEMO
         .lock()
@@ -421,7 +436,7 @@ pub(super) fn share_pairs(
                     shift: base,
                     neg,
                 },
-                ai.max(aj) + b.t_add(w),
+                ai.max(aj) + b.t_add(w) + b.dev.fanout(st.hits.len()),
             )));
         }
     }
@@ -487,7 +502,7 @@ mod tests {
             vec![(0, 2, false), (1, 3, false), (2, 0, false)],
             vec![(2, 0, true)],
         ];
-        let steps = share_search(&units, &[false; 3]);
+        let steps = share_search(&units, &[SHARE_DEPTH; 3]);
         assert_eq!(steps.len(), 1);
         assert_eq!(steps[0].key, (0, 1, 1, false));
         let hit_units: Vec<usize> = steps[0].hits.iter().map(|h| h.0).collect();
@@ -506,14 +521,14 @@ mod tests {
             vec![(0, 0, false), (1, 0, true)],
             vec![(0, 1, true), (1, 1, false)],
         ];
-        let steps = share_search(&units, &[false, false]);
+        let steps = share_search(&units, &[SHARE_DEPTH, SHARE_DEPTH]);
         assert_eq!(steps.len(), 1);
         assert_eq!(steps[0].key, (0, 1, 0, true));
         assert!(steps[0].hits[1].4, "the second unit reads the pair negated");
         let x = [9, 4];
         assert_eq!(eval_shared(&units, &steps, &x), sums(&units, &x));
         // a constant source takes no part
-        assert!(share_search(&units, &[true, false]).is_empty());
+        assert!(share_search(&units, &[0, SHARE_DEPTH]).is_empty());
     }
 
     #[test]
@@ -522,7 +537,7 @@ mod tests {
             vec![(0, 0, false), (1, 0, false)],
             vec![(0, 0, false), (1, 1, false)],
         ];
-        assert!(share_search(&units, &[false, false]).is_empty());
+        assert!(share_search(&units, &[SHARE_DEPTH, SHARE_DEPTH]).is_empty());
     }
 
     #[test]
@@ -545,21 +560,37 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            let fixed: Vec<bool> = (0..n_src).map(|s| s == 0 && case % 3 == 0).collect();
-            let steps = share_search(&units, &fixed);
+            // a constant (room 0) on some cases, a late source (room 1) on others
+            let room: Vec<u32> = (0..n_src)
+                .map(|s| match (s, case % 3) {
+                    (0, 0) => 0,
+                    (1, 1) => 1,
+                    _ => SHARE_DEPTH,
+                })
+                .collect();
+            let steps = share_search(&units, &room);
             shared += steps.len();
-            // each step replaces at least two pairs by one adder, never on a fixed source
-            let mut depth = vec![0u32; n_src];
+            // each step replaces at least two pairs by one adder, never nested deeper than its
+            // sources' room (a constant's is 0: it takes no part)
+            // (per node: the longest path down to each source, which must not exceed its room)
+            let mut paths: Vec<Vec<Option<u32>>> = (0..n_src)
+                .map(|s| (0..n_src).map(|v| (v == s).then_some(0)).collect())
+                .collect();
             for st in &steps {
                 assert!(st.hits.len() >= 2);
                 let (a, b) = (st.key.0 as usize, st.key.1 as usize);
-                assert!(!fixed.get(a).copied().unwrap_or(false));
-                assert!(!fixed.get(b).copied().unwrap_or(false));
-                depth.push(1 + depth[a].max(depth[b]));
+                let p: Vec<Option<u32>> = (0..n_src)
+                    .map(|v| paths[a][v].max(paths[b][v]).map(|d| d + 1))
+                    .collect();
+                for (v, d) in p.iter().enumerate() {
+                    if let Some(d) = d {
+                        assert!(*d <= room[v], "case {case}: {d} levels over source {v}");
+                    }
+                }
+                paths.push(p);
             }
-            assert!(depth.iter().all(|&d| d <= SHARE_DEPTH));
             // the same terms give the same steps
-            let again = share_search(&units, &fixed);
+            let again = share_search(&units, &room);
             assert_eq!(
                 again
                     .iter()

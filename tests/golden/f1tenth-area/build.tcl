@@ -29,4 +29,4 @@ route_design
 report_utilization -file [file join $mlp2rtl_out_dir utilization.rpt]
 report_timing_summary -file [file join $mlp2rtl_out_dir timing_summary.rpt]
 write_checkpoint -force [file join $mlp2rtl_out_dir ${mlp2rtl_top}_routed.dcp]
-puts "mlp2rtl: f1tenth_nc built; expected LATENCY=288 cycles, II=222; reports in $mlp2rtl_out_dir"
+puts "mlp2rtl: f1tenth_nc built; expected LATENCY=289 cycles, II=222; reports in $mlp2rtl_out_dir"

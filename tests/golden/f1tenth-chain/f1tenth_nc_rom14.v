@@ -74,8 +74,8 @@ module f1tenth_nc_rom14 (
         mem[55] = 13'h1dff;
         mem[56] = 13'h18ca;
         mem[57] = 13'h190e;
-        mem[58] = 13'h1a41;
-        mem[59] = 13'h61d;
+        mem[58] = 13'h1914;
+        mem[59] = 13'h1e3b;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

@@ -74,8 +74,8 @@ module f1tenth_nc_rom19 (
         mem[55] = 14'h3a4c;
         mem[56] = 14'h536;
         mem[57] = 14'h3da3;
-        mem[58] = 14'h99a;
-        mem[59] = 14'h80a;
+        mem[58] = 14'h3a41;
+        mem[59] = 14'h61d;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

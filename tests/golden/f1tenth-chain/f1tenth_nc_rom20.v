@@ -74,8 +74,8 @@ module f1tenth_nc_rom20 (
         mem[55] = 13'h36e;
         mem[56] = 13'h19db;
         mem[57] = 13'h19f0;
-        mem[58] = 13'h1b1b;
-        mem[59] = 13'h1a10;
+        mem[58] = 13'h99a;
+        mem[59] = 13'h80a;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

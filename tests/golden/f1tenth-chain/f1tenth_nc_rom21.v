@@ -74,8 +74,8 @@ module f1tenth_nc_rom21 (
         mem[55] = 15'h7a99;
         mem[56] = 15'h7e1c;
         mem[57] = 15'h79c9;
-        mem[58] = 15'h1fe;
-        mem[59] = 15'ha1d;
+        mem[58] = 15'h7b1b;
+        mem[59] = 15'h7a10;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

@@ -29,4 +29,4 @@ route_design
 report_utilization -file [file join $mlp2rtl_out_dir utilization.rpt]
 report_timing_summary -file [file join $mlp2rtl_out_dir timing_summary.rpt]
 write_checkpoint -force [file join $mlp2rtl_out_dir ${mlp2rtl_top}_routed.dcp]
-puts "mlp2rtl: tiny_sigmoid_exact built; expected LATENCY=3 cycles, II=1; reports in $mlp2rtl_out_dir"
+puts "mlp2rtl: tiny_sigmoid_exact built; expected LATENCY=4 cycles, II=1; reports in $mlp2rtl_out_dir"

@@ -1,6 +1,6 @@
 // golden case tiny_sigmoid_exact-plan-dsp1-act1
 // Model tiny_sigmoid_exact (hash dfcbdcb0a99d2904), target xc7z020clg400-1, scheduled for 200 MHz.
-// LATENCY = 12 cycles, II = 4 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// LATENCY = 14 cycles, II = 4 cycle(s): a vector taken at cycle t (in_valid && in_ready)
 // appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
 // in_data: 1 x UQ6.3 (6 bits each, element 0 in the least significant bits).
 // out_data: 4 x ap_ufixed<8,0,AP_RND_CONV,AP_SAT> (8 bits each, element 0 in the least significant bits).
@@ -17,15 +17,15 @@ module tiny_sigmoid_exact (
 );
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
-    reg [11:1] n_vp;
+    reg [13:1] n_vp;
     always @(posedge clk) begin
-        if (rst) n_vp <= 11'd0;
-        else n_vp <= {n_vp[10:1], n_accept};
+        if (rst) n_vp <= 13'd0;
+        else n_vp <= {n_vp[12:1], n_accept};
     end
     assign in_ready = ~rst & ~(|n_vp[3:1]);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
-        else out_valid <= n_vp[11];
+        else out_valid <= n_vp[13];
     end
 
     // ---- datapath ----
@@ -64,27 +64,31 @@ module tiny_sigmoid_exact (
     reg signed [10:0] n21_fc1_y3;
     always @(posedge clk) if (n_vp[6]) n21_fc1_y3 <= n14_fc1_d0_r;
     wire signed [10:0] n22_fc1_sigmoid_l0_xm = ({11{n_vp[7]}} & n16_fc1_y0) | ({11{n_vp[8]}} & n18_fc1_y1) | ({11{n_vp[9]}} & n20_fc1_y2) | ({11{n_vp[10]}} & n21_fc1_y3);
-    wire signed [12:0] n23_fc1_sigmoid_ix_x = $signed({{2{n22_fc1_sigmoid_l0_xm[10]}}, n22_fc1_sigmoid_l0_xm});
-    wire signed [12:0] n23_fc1_sigmoid_ix_i = (n23_fc1_sigmoid_ix_x < $signed(13'h1d52)) ? $signed(13'h0) : (n23_fc1_sigmoid_ix_x > $signed(13'h2ae)) ? $signed(13'h55c) : n23_fc1_sigmoid_ix_x - $signed(13'h1d52);
-    wire [10:0] n23_fc1_sigmoid_ix = n23_fc1_sigmoid_ix_i[10:0];
-    wire n23_fc1_sigmoid_ix_i_unused = &{1'b0, n23_fc1_sigmoid_ix_i[12:11]};
-    wire [7:0] n24_fc1_sigmoid_l0_rom;
-    tiny_sigmoid_exact_rom1 u_n24_fc1_sigmoid_l0_rom (.clk(clk), .en((n_vp[7] | n_vp[8] | n_vp[9] | n_vp[10])), .addr(n23_fc1_sigmoid_ix), .q(n24_fc1_sigmoid_l0_rom));
-    reg [7:0] n25_fc1_sigmoid_e0_st;
-    always @(posedge clk) if (n_vp[8]) n25_fc1_sigmoid_e0_st <= $signed(n24_fc1_sigmoid_l0_rom);
-    reg [7:0] n26_fc1_sigmoid_y0;
-    always @(posedge clk) if (n_vp[11]) n26_fc1_sigmoid_y0 <= $signed(n25_fc1_sigmoid_e0_st);
-    reg [7:0] n27_fc1_sigmoid_e1_st;
-    always @(posedge clk) if (n_vp[9]) n27_fc1_sigmoid_e1_st <= $signed(n24_fc1_sigmoid_l0_rom);
-    reg [7:0] n28_fc1_sigmoid_y1;
-    always @(posedge clk) if (n_vp[11]) n28_fc1_sigmoid_y1 <= $signed(n27_fc1_sigmoid_e1_st);
-    reg [7:0] n29_fc1_sigmoid_e2_st;
-    always @(posedge clk) if (n_vp[10]) n29_fc1_sigmoid_e2_st <= $signed(n24_fc1_sigmoid_l0_rom);
-    reg [7:0] n30_fc1_sigmoid_y2;
-    always @(posedge clk) if (n_vp[11]) n30_fc1_sigmoid_y2 <= $signed(n29_fc1_sigmoid_e2_st);
-    reg [7:0] n31_fc1_sigmoid_y3;
-    always @(posedge clk) if (n_vp[11]) n31_fc1_sigmoid_y3 <= $signed(n24_fc1_sigmoid_l0_rom);
+    reg signed [10:0] n23_fc1_sigmoid_l0_xr;
+    always @(posedge clk) if ((n_vp[7] | n_vp[8] | n_vp[9] | n_vp[10])) n23_fc1_sigmoid_l0_xr <= n22_fc1_sigmoid_l0_xm;
+    wire signed [12:0] n24_fc1_sigmoid_ix_x = $signed({{2{n23_fc1_sigmoid_l0_xr[10]}}, n23_fc1_sigmoid_l0_xr});
+    wire signed [12:0] n24_fc1_sigmoid_ix_i = (n24_fc1_sigmoid_ix_x < $signed(13'h1d52)) ? $signed(13'h0) : (n24_fc1_sigmoid_ix_x > $signed(13'h2ae)) ? $signed(13'h55c) : n24_fc1_sigmoid_ix_x - $signed(13'h1d52);
+    wire [10:0] n24_fc1_sigmoid_ix = n24_fc1_sigmoid_ix_i[10:0];
+    wire n24_fc1_sigmoid_ix_i_unused = &{1'b0, n24_fc1_sigmoid_ix_i[12:11]};
+    reg [10:0] n25_fc1_sigmoid_l0_ar;
+    always @(posedge clk) if ((n_vp[8] | n_vp[9] | n_vp[10] | n_vp[11])) n25_fc1_sigmoid_l0_ar <= $signed(n24_fc1_sigmoid_ix);
+    wire [7:0] n26_fc1_sigmoid_l0_rom;
+    tiny_sigmoid_exact_rom1 u_n26_fc1_sigmoid_l0_rom (.clk(clk), .en((n_vp[9] | n_vp[10] | n_vp[11] | n_vp[12])), .addr(n25_fc1_sigmoid_l0_ar), .q(n26_fc1_sigmoid_l0_rom));
+    reg [7:0] n27_fc1_sigmoid_e0_st;
+    always @(posedge clk) if (n_vp[10]) n27_fc1_sigmoid_e0_st <= $signed(n26_fc1_sigmoid_l0_rom);
+    reg [7:0] n28_fc1_sigmoid_y0;
+    always @(posedge clk) if (n_vp[13]) n28_fc1_sigmoid_y0 <= $signed(n27_fc1_sigmoid_e0_st);
+    reg [7:0] n29_fc1_sigmoid_e1_st;
+    always @(posedge clk) if (n_vp[11]) n29_fc1_sigmoid_e1_st <= $signed(n26_fc1_sigmoid_l0_rom);
+    reg [7:0] n30_fc1_sigmoid_y1;
+    always @(posedge clk) if (n_vp[13]) n30_fc1_sigmoid_y1 <= $signed(n29_fc1_sigmoid_e1_st);
+    reg [7:0] n31_fc1_sigmoid_e2_st;
+    always @(posedge clk) if (n_vp[12]) n31_fc1_sigmoid_e2_st <= $signed(n26_fc1_sigmoid_l0_rom);
+    reg [7:0] n32_fc1_sigmoid_y2;
+    always @(posedge clk) if (n_vp[13]) n32_fc1_sigmoid_y2 <= $signed(n31_fc1_sigmoid_e2_st);
+    reg [7:0] n33_fc1_sigmoid_y3;
+    always @(posedge clk) if (n_vp[13]) n33_fc1_sigmoid_y3 <= $signed(n26_fc1_sigmoid_l0_rom);
 
-    assign out_data = {n31_fc1_sigmoid_y3, n30_fc1_sigmoid_y2, n28_fc1_sigmoid_y1, n26_fc1_sigmoid_y0};
+    assign out_data = {n33_fc1_sigmoid_y3, n32_fc1_sigmoid_y2, n30_fc1_sigmoid_y1, n28_fc1_sigmoid_y0};
 endmodule
 `default_nettype wire
