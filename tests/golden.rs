@@ -22,7 +22,8 @@ enum How {
     Options(&'static [&'static str]),
     /// The datapath of this plan, one choice per layer: `lut`, `lut3` (ternary adders),
     /// `dspN`, `actN` / `actNb` (N lanes, distributed / block ROM), `chainD.P` / `chainD.Pb`
-    /// (D DSPs, P table ports), `chained`.
+    /// (D DSPs, P table ports; over as many dense layers as the `chained` layers after it
+    /// reach), `chained`.
     Plan(&'static str),
 }
 
@@ -175,6 +176,8 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                     dsps: num(d),
                     ports: num(p),
                     block,
+                    // set below from the `chained` layers after it
+                    dense: 0,
                 }
             } else {
                 panic!("plan choice `{c}`")
@@ -182,6 +185,20 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
         })
         .collect();
     assert_eq!(layers.len(), net.layers.len(), "plan `{text}`");
+    // a chain takes the dense layers of the `chained` layers after it
+    let mut layers = layers;
+    for k in 0..layers.len() {
+        if let LayerChoice::Chain { dense, .. } = &mut layers[k].clone() {
+            let n = layers[k + 1..]
+                .iter()
+                .take_while(|c| **c == LayerChoice::Chained)
+                .count();
+            *dense = n / 2 + 1;
+            if let LayerChoice::Chain { dense: d, .. } = &mut layers[k] {
+                *d = *dense;
+            }
+        }
+    }
     Plan { layers }
 }
 

@@ -6,6 +6,8 @@ use mlp2rtl::reference::Reference;
 use mlp2rtl::sim::{Event, run_stream};
 use mlp2rtl::target;
 
+mod common;
+
 /// The small models (models/small).
 const SMALL: [&str; 5] = [
     "tiny_2_2_1",
@@ -361,8 +363,6 @@ fn lanes_equal_the_reference() {
 /// latency and II; the emitted RTL (binary-phase muxes and all) is clean under Verilator -Wall.
 #[test]
 fn random_models_on_dsp_chains() {
-    #[path = "common/mod.rs"]
-    mod common;
     let dev = target::find("zynq7020").unwrap();
     let lint = common::tool("verilator");
     let tmp = tempfile::tempdir().unwrap();
@@ -378,7 +378,12 @@ fn random_models_on_dsp_chains() {
         let Some(&k) = ks.first() else { continue };
         for (dsps, ports, block) in [(1, 1, false), (3, 2, true), (7, 1, false)] {
             let mut p = plan(&net, Some(2), Some(2));
-            p.layers[k] = LayerChoice::Chain { dsps, ports, block };
+            p.layers[k] = LayerChoice::Chain {
+                dsps,
+                ports,
+                block,
+                dense: 2,
+            };
             p.layers[k + 1] = LayerChoice::Chained;
             p.layers[k + 2] = LayerChoice::Chained;
             check(&net, &p, 80, seed);
@@ -397,4 +402,133 @@ fn random_models_on_dsp_chains() {
     }
     println!("{chained} random models on DSP chains");
     assert!(chained >= 10, "only {chained} random models had a chain");
+}
+
+/// `plan(net, Some(2), Some(2))` with the `dense` dense layers from layer k (and the
+/// activations between) on one DSP chain.
+fn chain_at(net: &Network, k: usize, dense: usize, dsps: usize, ports: usize, block: bool) -> Plan {
+    let mut p = plan(net, Some(2), Some(2));
+    put_chain(&mut p, k, dense, dsps, ports, block);
+    p
+}
+
+fn put_chain(p: &mut Plan, k: usize, dense: usize, dsps: usize, ports: usize, block: bool) {
+    p.layers[k] = LayerChoice::Chain {
+        dsps,
+        ports,
+        block,
+        dense,
+    };
+    for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
+        *c = LayerChoice::Chained;
+    }
+}
+
+/// Random models of up to four dense layers (classic and edge formats) with a DSP chain of
+/// three or four dense layers (every length from three up to the longest the model allows,
+/// several DSP counts, 1 to 16 table ports, block and distributed ROM), and with two chains of
+/// two where four dense layers chain: the interpreter equals the reference, back to back and
+/// with gaps, at the chain's latency and II; some of the emitted RTL is linted.
+#[test]
+fn random_models_on_long_dsp_chains() {
+    let dev = target::find("zynq7020").unwrap();
+    let lint = common::tool("verilator");
+    let tmp = tempfile::tempdir().unwrap();
+    let families = [
+        common::Gen {
+            max_dense: 4,
+            ..common::Gen::classic(12, 8)
+        },
+        common::Gen {
+            max_dense: 4,
+            ..common::Gen::all(10, 8)
+        },
+    ];
+    // chains of 3 and 4 dense layers, the activations in them that are tables and logic
+    let (mut of3, mut of4, mut tables, mut logic, mut linted) = (0, 0, 0, 0, 0);
+    // chains whose products ended up on two DSPs or more
+    let mut shared = 0;
+    for (fi, g) in families.iter().enumerate() {
+        for seed in 1..=400u64 {
+            let text = common::random_model_with(seed, g);
+            let Ok(net) = mlp2rtl::model::load_str(&text, "random", &LoadOptions::default()) else {
+                continue;
+            };
+            // the longest chain of at least three dense layers
+            let Some((k, longest)) = (0..net.layers.len())
+                .filter_map(|k| {
+                    let d = (3..=4)
+                        .take_while(|&d| mlp2rtl::hw::build::chainable_over(&net, k, d))
+                        .last()?;
+                    Some((k, d))
+                })
+                .max_by_key(|&(k, d)| (d, std::cmp::Reverse(k)))
+            else {
+                continue;
+            };
+            for dense in 3..=longest {
+                for (dsps, ports, block) in [
+                    (1, 1, false),
+                    (2, 2, true),
+                    (5, 1, false),
+                    (9, 4, true),
+                    (64, 16, true),
+                ] {
+                    let p = chain_at(&net, k, dense, dsps, ports, block);
+                    check(&net, &p, 60, seed + 1000 * fi as u64);
+                    if build(&net, &p, dev, 200.0).unwrap().layers[k].parallel >= 2 {
+                        shared += 1;
+                    }
+                    if lint && linted < 10 && dsps == 5 {
+                        let dp = build(&net, &p, dev, 200.0).unwrap();
+                        let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
+                        let dir = tmp.path().join(format!("f{fi}-s{seed}-{dense}"));
+                        std::fs::create_dir_all(&dir).unwrap();
+                        for f in &files {
+                            std::fs::write(dir.join(&f.name), &f.text).unwrap();
+                        }
+                        common::verilator_lint(&common::verilog_files(&dir), &net.name);
+                        linted += 1;
+                    }
+                }
+                for ai in 0..dense - 1 {
+                    match &net.layers[k + 2 * ai + 1].kind {
+                        LayerKind::Act(a)
+                            if matches!(
+                                a.func,
+                                mlp2rtl::model::ActFunc::Table(_)
+                                    | mlp2rtl::model::ActFunc::Exact(_)
+                            ) =>
+                        {
+                            tables += 1
+                        }
+                        _ => logic += 1,
+                    }
+                }
+                if dense == 3 {
+                    of3 += 1;
+                } else {
+                    of4 += 1;
+                }
+            }
+            if longest == 4 {
+                // two chains of two dense layers
+                for (dsps, ports, block) in [(1, 1, false), (3, 2, true)] {
+                    let mut p = chain_at(&net, k, 2, dsps, ports, block);
+                    put_chain(&mut p, k + 4, 2, dsps + 1, ports, !block);
+                    check(&net, &p, 60, seed + 7);
+                }
+            }
+        }
+    }
+    println!(
+        "{of3} chains of 3 dense layers, {of4} of 4 ({shared} plans on 2 DSPs or more); {tables} table and {logic} logic activations in them"
+    );
+    assert!(shared >= 100, "only {shared} plans shared 2 DSPs or more");
+    assert!(of3 >= 20, "only {of3} random models had a chain of 3");
+    assert!(of4 >= 8, "only {of4} random models had a chain of 4");
+    assert!(
+        tables >= 10 && logic >= 10,
+        "{tables} table, {logic} logic activations"
+    );
 }

@@ -547,14 +547,29 @@ fn layer_probes_match_the_reference() {
 /// `plan` with every dense–table–dense run of layers on one DSP chain of `dsps` DSPs and
 /// `ports` table read ports.
 fn chain_plan(net: &Network, dsps: usize, ports: usize, block: bool) -> Plan {
+    long_chain_plan(net, dsps, ports, block, 2)
+}
+
+/// `plan` with the dense layers (and the activations between) on DSP chains of `dsps` DSPs and
+/// `ports` table read ports, each chain as long as the layers allow, up to `most` dense layers.
+fn long_chain_plan(net: &Network, dsps: usize, ports: usize, block: bool, most: usize) -> Plan {
     let mut p = plan(net, Some(dsps), Some(2));
     let mut k = 0;
     while k < net.layers.len() {
-        if mlp2rtl::hw::build::chainable(net, k) {
-            p.layers[k] = LayerChoice::Chain { dsps, ports, block };
-            p.layers[k + 1] = LayerChoice::Chained;
-            p.layers[k + 2] = LayerChoice::Chained;
-            k += 3;
+        let dense = (2..=most)
+            .take_while(|&d| mlp2rtl::hw::build::chainable_over(net, k, d))
+            .last();
+        if let Some(dense) = dense {
+            p.layers[k] = LayerChoice::Chain {
+                dsps,
+                ports,
+                block,
+                dense,
+            };
+            for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
+                *c = LayerChoice::Chained;
+            }
+            k += 2 * dense - 1;
         } else {
             k += 1;
         }
@@ -613,4 +628,116 @@ fn dsp_chains_verilator_and_icarus() {
             &format!("{m} chain dsp{dsps}/ports{ports}"),
         );
     }
+}
+
+/// Chains of three and four dense layers on one DSP pool: the paper models whole (three dense
+/// layers, tanh tables, block and distributed ports), and random models of up to four dense
+/// layers (relu and other logic activations, tanh and sigmoid tables, several widths and DSP
+/// counts) under Verilator, a few under Icarus.
+#[test]
+fn long_dsp_chains_verilator_and_icarus() {
+    #[path = "common/mod.rs"]
+    mod common;
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    for (m, dsps, ports, block) in [
+        ("cartpole", 12, 2, true),
+        ("f1tenth", 26, 2, true),
+        ("f1tenth", 7, 1, false),
+    ] {
+        let net = load(&format!("models/{m}.json"));
+        let p = long_chain_plan(&net, dsps, ports, block, 3);
+        assert!(
+            matches!(p.layers[0], LayerChoice::Chain { dense: 3, .. }),
+            "{m}: {p:?}"
+        );
+        let dp = datapath(&net, &p);
+        assert_eq!(dp.layers[0].reuse, dp.ii, "{m}: the chain sets II");
+        run_ok(
+            &net,
+            &dp,
+            &opts(1000, Simulator::Verilator),
+            &format!("{m} chain of 3 dsp{dsps}/ports{ports}"),
+        );
+    }
+    let icarus = have(Simulator::Icarus);
+    let g = common::Gen {
+        max_dense: 4,
+        ..common::Gen::classic(12, 8)
+    };
+    let configs = [(1, 1, false), (3, 2, true), (6, 4, false), (16, 2, true)];
+    let (mut of3, mut of4, mut tables, mut logic, mut on_icarus) = (0, 0, 0, 0, 0);
+    for seed in 1..=400u64 {
+        if of3 >= 8 && of4 >= 4 {
+            break;
+        }
+        let text = common::random_model_with(seed, &g);
+        let Ok(net) = mlp2rtl::model::load_str(&text, "random", &LoadOptions::default()) else {
+            continue;
+        };
+        let longest = (0..net.layers.len())
+            .filter_map(|k| {
+                (3..=4)
+                    .take_while(|&d| mlp2rtl::hw::build::chainable_over(&net, k, d))
+                    .last()
+            })
+            .max();
+        let Some(longest) = longest else { continue };
+        if (longest == 3 && of3 >= 8) || (longest == 4 && of4 >= 4) {
+            continue;
+        }
+        // every configuration on chains of 3 and on chains of 4
+        let n = if longest == 3 { of3 } else { of4 };
+        let (dsps, ports, block) = configs[n % configs.len()];
+        let p = long_chain_plan(&net, dsps, ports, block, longest);
+        let dp = datapath(&net, &p);
+        // skip chains left without a product (constant outputs): nothing to share
+        if !p.layers.iter().enumerate().any(|(k, c)| {
+            matches!(c, LayerChoice::Chain { dense, .. } if *dense >= 3)
+                && dp.layers[k].parallel > 0
+        }) {
+            continue;
+        }
+        for (k, c) in p.layers.iter().enumerate() {
+            if let LayerChoice::Chain { dense, .. } = c {
+                for ai in 0..dense - 1 {
+                    match &net.layers[k + 2 * ai + 1].kind {
+                        LayerKind::Act(a)
+                            if matches!(
+                                a.func,
+                                mlp2rtl::model::ActFunc::Table(_)
+                                    | mlp2rtl::model::ActFunc::Exact(_)
+                            ) =>
+                        {
+                            tables += 1
+                        }
+                        _ => logic += 1,
+                    }
+                }
+            }
+        }
+        let what = format!("rnd{seed} chain of {longest} dsp{dsps}/ports{ports}");
+        run_ok(&net, &dp, &opts(400, Simulator::Verilator), &what);
+        if icarus && on_icarus < 3 {
+            run_ok(
+                &net,
+                &dp,
+                &opts(200, Simulator::Icarus),
+                &format!("{what} icarus"),
+            );
+            on_icarus += 1;
+        }
+        if longest == 3 {
+            of3 += 1;
+        } else {
+            of4 += 1;
+        }
+    }
+    eprintln!("{of3} random chains of 3, {of4} of 4; {tables} table, {logic} logic activations");
+    assert!(of3 >= 8 && of4 >= 4, "{of3} chains of 3, {of4} of 4");
+    assert!(
+        tables >= 4 && logic >= 4,
+        "{tables} table, {logic} logic activations"
+    );
 }

@@ -17,7 +17,7 @@ use crate::target::Device;
 
 mod chain;
 mod share;
-pub use chain::chainable;
+pub use chain::{chainable, chainable_over};
 use share::{FxMap, share_pairs};
 
 /// How one layer is bound to hardware.
@@ -33,15 +33,17 @@ pub enum LayerChoice {
     Dsp { dsps: usize, ring: bool },
     /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
     Act { lanes: usize, block: bool },
-    /// This dense layer, the table activation after it and the dense layer after that on one
-    /// pool of `dsps` DSP MAC units, the activation through `ports` table read ports (block RAM
-    /// when `block`), the layers overlapping (see `chain`).
+    /// This dense layer and the next `dense` − 1 dense layers with the activations between
+    /// (dense, activation, dense, ...: 2·`dense` − 1 layers) on one pool of `dsps` DSP MAC
+    /// units, each table activation through `ports` table read ports (block RAM when `block`),
+    /// the layers overlapping (see `chain`).
     Chain {
         dsps: usize,
         ports: usize,
         block: bool,
+        dense: usize,
     },
-    /// Built with the `Chain` two or one layer(s) before.
+    /// Built with the `Chain` of an earlier layer.
     Chained,
 }
 
@@ -489,18 +491,27 @@ fn build_layers(
         let (l, choice) = (&net.layers[k], &plan.layers[k]);
         let need = &needed[k + 1];
         b.layer = Some(k);
-        if let LayerChoice::Chain { dsps, ports, block } = *choice {
-            if !matches!(
-                plan.layers.get(k + 1..k + 3),
-                Some([LayerChoice::Chained, LayerChoice::Chained])
-            ) {
+        if let LayerChoice::Chain {
+            dsps,
+            ports,
+            block,
+            dense,
+        } = *choice
+        {
+            let span = (2 * dense).max(2) - 1;
+            if !plan
+                .layers
+                .get(k + 1..k + span)
+                .is_some_and(|c| dense >= 2 && c.iter().all(|c| *c == LayerChoice::Chained))
+            {
                 return Err(Error::new(
                     ErrorKind::Hardware,
-                    "internal: a DSP chain must be followed by its two layers",
+                    "internal: a DSP chain must be followed by its layers",
                 ));
             }
-            for (out, lp) in chain::dense_chain(b, net, k, &cur, start, dsps, ports, block, needed)?
-            {
+            let chain =
+                chain::dense_chain(b, net, k, dense, &cur, start, dsps, ports, block, needed)?;
+            for (out, lp) in chain {
                 start = lp.start_cycle + lp.latency;
                 built.plans.push(lp);
                 built.outputs.push(out.clone());

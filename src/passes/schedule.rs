@@ -107,7 +107,7 @@ enum Pick {
 #[derive(Debug, Clone)]
 struct Cand {
     choice: LayerChoice,
-    /// layers the choice builds (3 for a DSP chain)
+    /// layers the choice builds (2·n − 1 for a DSP chain of n dense layers)
     span: usize,
     res: Resources,
     latency: u32,
@@ -145,18 +145,47 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             lp.parallel,
             if *block { "block" } else { "distributed" }
         ),
-        LayerChoice::Chain { .. } if dp.layers[k + 1].binding == crate::hw::Binding::Logic => {
-            format!(
-                "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between as logic, overlapped; R={reuse}",
-                lp.parallel
-            )
+        LayerChoice::Chain { dense, block, .. } => {
+            // the activations between: logic, or table ROMs with their read ports
+            let acts: Vec<&crate::hw::LayerPlan> =
+                (0..dense - 1).map(|i| &dp.layers[k + 2 * i + 1]).collect();
+            let logic = |a: &&crate::hw::LayerPlan| a.binding == crate::hw::Binding::Logic;
+            let kind = if *block { "block" } else { "distributed" };
+            if *dense == 2 {
+                if logic(&acts[0]) {
+                    format!(
+                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between as logic, overlapped; R={reuse}",
+                        lp.parallel
+                    )
+                } else {
+                    format!(
+                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {kind} ROM port(s), overlapped; R={reuse}",
+                        lp.parallel, acts[0].parallel
+                    )
+                }
+            } else {
+                let how = if acts.iter().all(logic) {
+                    "as logic".to_string()
+                } else {
+                    let ports: Vec<String> = acts
+                        .iter()
+                        .map(|a| {
+                            if logic(a) {
+                                "logic".to_string()
+                            } else {
+                                a.parallel.to_string()
+                            }
+                        })
+                        .collect();
+                    format!("through {kind} ROM port(s) ({})", ports.join(", "))
+                };
+                format!(
+                    "{} DSP MAC(s) shared by this layer and the next {} dense layers, the activations between {how}, overlapped; R={reuse}",
+                    lp.parallel,
+                    dense - 1
+                )
+            }
         }
-        LayerChoice::Chain { block, .. } => format!(
-            "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {} ROM port(s), overlapped; R={reuse}",
-            lp.parallel,
-            dp.layers[k + 1].parallel,
-            if *block { "block" } else { "distributed" }
-        ),
         LayerChoice::Chained => CHAINED.into(),
     }
 }
@@ -317,12 +346,13 @@ fn dsp_ok(net: &Network, k: usize, dev: &Device, period: f64) -> bool {
     fits && dev.t_dsp + dev.t_reg + dev.t_lut <= period
 }
 
-/// The DSP-chain options of layers k..k+2: DSP counts (`dsp_counts`) and, for a table
-/// activation, read ports (powers of two, block RAM or LUT ROM); a logic activation has every
-/// element's own logic.
+/// The DSP-chain options of the `dense` dense layers from layer k (layers k .. k + 2·dense − 1):
+/// DSP counts (`dsp_counts`) and, when an activation between is a table, read ports (powers of
+/// two, block RAM or LUT ROM); a logic activation has every element's own logic.
 fn chain_choices(
     net: &Network,
     k: usize,
+    dense: usize,
     dev: &Device,
     period: f64,
     budget: &Budget,
@@ -331,19 +361,26 @@ fn chain_choices(
         LayerKind::Dense(d) => d.w.iter().flatten().filter(|w| **w != 0).count(),
         _ => 0,
     };
-    let total = nz(&net.layers[k]) + nz(&net.layers[k + 2]);
-    let la = &net.layers[k + 1];
-    // a logic activation (relu, ...): each element its own logic, as soon as it is ready
-    let (logic, big) = match &la.kind {
-        LayerKind::Act(a) => (!table_act(a), bram_pays(a)),
-        _ => (true, false),
-    };
+    let denses: Vec<usize> = (0..dense).map(|i| k + 2 * i).collect();
+    let total: usize = denses.iter().map(|&d| nz(&net.layers[d])).sum();
+    // the table activations between (a logic one, relu, ...: each element its own logic, as
+    // soon as it is ready)
+    let tables: Vec<&crate::model::Layer> = (0..dense - 1)
+        .map(|i| &net.layers[k + 2 * i + 1])
+        .filter(|l| matches!(&l.kind, LayerKind::Act(a) if table_act(a)))
+        .collect();
+    let logic = tables.is_empty();
+    let big = !logic
+        && tables
+            .iter()
+            .all(|l| matches!(&l.kind, LayerKind::Act(a) if bram_pays(a)));
+    let widest = tables.iter().map(|l| l.n_in).max().unwrap_or(0).max(1);
     let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= period;
     let most = total.min(dev.dsp as usize).max(1);
     let counts = dsp_counts(
         most,
         budget,
-        products_take_dsps(net, k) && products_take_dsps(net, k + 2),
+        denses.iter().all(|&d| products_take_dsps(net, d)),
     );
     // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
     // cost a table each: at most two)
@@ -352,15 +389,16 @@ fn chain_choices(
         if logic {
             v.push(LayerChoice::Chain {
                 dsps,
-                ports: la.n_in.max(1),
+                ports: net.layers[k + 1].n_in.max(1),
                 block: false,
+                dense,
             });
             continue;
         }
         for ports in [1usize, 2, 4, 8, 16] {
-            // (more ports than DSPs, or than the activation has elements, have nothing to do:
+            // (more ports than DSPs, or than an activation has elements, have nothing to do:
             // each DSP finishes at most one result a cycle)
-            if ports > la.n_in.max(1) || ports > dsps {
+            if ports > widest || ports > dsps {
                 break;
             }
             if ports <= 2 {
@@ -368,6 +406,7 @@ fn chain_choices(
                     dsps,
                     ports,
                     block: false,
+                    dense,
                 });
             }
             if bram_ok {
@@ -375,6 +414,7 @@ fn chain_choices(
                     dsps,
                     ports,
                     block: true,
+                    dense,
                 });
             }
         }
@@ -552,7 +592,7 @@ pub fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<
 pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candidates> {
     let period = 1000.0 / opts.clock_mhz;
     let nl = net.layers.len();
-    // every option of every layer, then the DSP chains (dense, table activation, dense on one
+    // every option of every layer, then the DSP chains (dense, activation, dense, ... on one
     // DSP pool)
     let mut jobs: Vec<Vec<Job>> = (0..nl).map(|_| Vec::new()).collect();
     for (k, js) in jobs.iter_mut().enumerate() {
@@ -561,14 +601,19 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
         }
     }
     for (k, js) in jobs.iter_mut().enumerate() {
-        if !crate::hw::build::chainable(net, k)
-            || !dsp_ok(net, k, dev, period)
-            || !dsp_ok(net, k + 2, dev, period)
+        // chains of 2, 3, ... dense layers, as long as the layers after can join
+        let mut dense = 2;
+        while crate::hw::build::chainable_over(net, k, dense)
+            && (0..dense).all(|i| dsp_ok(net, k + 2 * i, dev, period))
         {
-            continue;
-        }
-        for choice in chain_choices(net, k, dev, period, &opts.budget) {
-            js.push(Job { k, choice, span: 3 });
+            for choice in chain_choices(net, k, dense, dev, period, &opts.budget) {
+                js.push(Job {
+                    k,
+                    choice,
+                    span: 2 * dense - 1,
+                });
+            }
+            dense += 1;
         }
     }
     let total = jobs.iter().map(Vec::len).sum::<usize>() as u64;
@@ -866,7 +911,8 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             Pick::Option(i) => i,
         };
         let c = &cands[k][i];
-        // compared with the options that build as many layers (a DSP chain builds three)
+        // compared with the options that build as many layers (a DSP chain of n dense layers
+        // builds 2·n − 1)
         let same: Vec<&Cand> = cands[k].iter().filter(|o| o.span == c.span).collect();
         let fastest = *same
             .iter()

@@ -70,6 +70,8 @@ pub struct Gen {
     /// Unsigned activations: `quantize` and `relu` layers with an `ap_ufixed` quant, beside
     /// the classic activations.
     pub unsigned_acts: bool,
+    /// At most this many dense layers (3 in both families; more for long DSP chains).
+    pub max_dense: i64,
 }
 
 impl Gen {
@@ -80,6 +82,7 @@ impl Gen {
             max_in_bits,
             edges: false,
             unsigned_acts: false,
+            max_dense: 3,
         }
     }
     /// Everything this generator can draw.
@@ -89,6 +92,7 @@ impl Gen {
             max_in_bits,
             edges: true,
             unsigned_acts: true,
+            max_dense: 3,
         }
     }
 }
@@ -141,9 +145,9 @@ fn code(rng: &mut Rng, b: i64, unsigned: bool) -> i64 {
     }
 }
 
-/// A random model: shapes up to `max_width` wide, 1–3 dense layers with relu/tanh/linear/
-/// hard_tanh/sigmoid between them, random formats and modes, sparsity 0–95%, sometimes an
-/// explicit narrow accumulator that wraps. Weights are given as raw codes.
+/// A random model: shapes up to `max_width` wide, 1–3 dense layers (`Gen::max_dense`) with
+/// relu/tanh/linear/hard_tanh/sigmoid between them, random formats and modes, sparsity 0–95%,
+/// sometimes an explicit narrow accumulator that wraps. Weights are given as raw codes.
 pub fn random_model(seed: u64, max_width: i64, max_in_bits: i64) -> String {
     random_model_with(seed, &Gen::classic(max_width, max_in_bits))
 }
@@ -159,7 +163,7 @@ pub fn random_model_with(seed: u64, g: &Gen) -> String {
         fmt(&mut rng, (2, max_in_bits), (-1, 5), false, true)
     };
     let mut layers = Vec::new();
-    let dense_count = rng.range(1, 3);
+    let dense_count = rng.range(1, g.max_dense);
     let mut width = n_in;
     for k in 0..dense_count {
         let units = if k + 1 == dense_count {

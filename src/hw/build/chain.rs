@@ -1,16 +1,19 @@
-//! Two dense layers and the activation between them on one pool of DSP48 MAC units.
+//! Dense layers and the activations between them (dense, act, dense, act, …, dense: any number
+//! of dense layers from two) on one pool of DSP48 MAC units.
 //!
 //! Every DSP runs one program: first its share of the first layer's products, then, on the same
-//! multiplier and accumulator, its share of the second layer's. The activation does not wait
-//! for the whole first layer: each unit's result goes through one of a few table read ports (or,
-//! for a logic activation such as relu, its own clamp and cast) as soon as its last product is
-//! in, and the second layer's programs read each input only once its activation is out (inputs
-//! ordered by the time they are ready, an idle phase where none is). The layers overlap, and the
-//! DSPs are busy from the first layer's first product to the second layer's last.
+//! multiplier and accumulator, its share of the second layer's, then the third's, and so on. An
+//! activation does not wait for the whole layer before it: each unit's result goes through one
+//! of a few table read ports (or, for a logic activation such as relu, its own clamp and cast)
+//! as soon as its last product is in, and the next layer's programs read each input only once
+//! its activation is out (inputs ordered by the time they are ready, an idle phase where none
+//! is). The layers overlap, and the DSPs are busy from the first layer's first product to the
+//! last layer's last.
 
 use super::*;
 
-/// One phase of a DSP program: (layer of the pair (0 or 1), unit, input, weight).
+/// One phase of a DSP program: (layer of the chain (0 for its first dense layer, 1 for the
+/// next, ...), unit, input, weight).
 type Slot = (usize, usize, usize, i128);
 
 /// A run of one unit's products on one DSP.
@@ -33,99 +36,127 @@ fn ready_of(o: u32, segs: &[Seg]) -> u32 {
 /// Whether layers k, k+1, k+2 of `net` can share one DSP pool: dense, activation (a table or
 /// logic), dense, with automatic accumulators whose products are aligned alike.
 pub fn chainable(net: &Network, k: usize) -> bool {
-    let (Some(l1), Some(la), Some(l2)) = (
-        net.layers.get(k),
-        net.layers.get(k + 1),
-        net.layers.get(k + 2),
-    ) else {
-        return false;
-    };
-    let (LayerKind::Dense(d1), LayerKind::Act(_), LayerKind::Dense(d2)) =
-        (&l1.kind, &la.kind, &l2.kind)
-    else {
-        return false;
-    };
-    d1.acc_auto && d2.acc_auto && unit_arith(l1, d1).prod_shift == unit_arith(l2, d2).prod_shift
+    chainable_over(net, k, 2)
 }
 
-/// The programs of a chain (dense, table activation, dense on one DSP pool): which DSP does
-/// which product at which phase (phase p at tap o + p), which read port looks up which first-
-/// layer result when, and when every result is ready. Plain data, decided from the weights
-/// and the liveness alone (`chain_plan`); `dense_chain` builds it.
+/// Whether the `dense` dense layers from layer k of `net` (layers k .. k + 2·dense − 1: dense,
+/// activation, dense, ..., dense) can share one DSP pool: every activation between a table or
+/// logic, every dense layer's accumulator automatic, all their products aligned alike (one
+/// accumulator adds them).
+pub fn chainable_over(net: &Network, k: usize, dense: usize) -> bool {
+    if dense < 2 {
+        return false;
+    }
+    let mut shift = None;
+    for i in 0..2 * dense - 1 {
+        let Some(l) = net.layers.get(k + i) else {
+            return false;
+        };
+        match (&l.kind, i % 2) {
+            (LayerKind::Dense(d), 0) => {
+                let s = unit_arith(l, d).prod_shift;
+                if !d.acc_auto || shift.is_some_and(|t| t != s) {
+                    return false;
+                }
+                shift = Some(s);
+            }
+            (LayerKind::Act(_), 1) => {}
+            _ => return false,
+        }
+    }
+    true
+}
+
+/// One activation of a chain: which read port looks up which result of the dense layer before
+/// it when, and when each of its values is ready for the dense layer after it.
 #[derive(Debug, Clone)]
-struct ChainPlan {
-    /// Every needed unit's non-zero products, per layer of the pair.
-    ops: [Vec<Vec<(usize, i128)>>; 2],
-    /// The DSP programs (DSPs without a product dropped), all `nph` phases long.
-    progs: Vec<Vec<Option<Slot>>>,
-    /// The runs of every unit of each layer of the pair.
-    segs: [Vec<Vec<Seg>>; 2],
-    /// When each first-layer result is ready.
-    #[cfg_attr(not(test), allow(dead_code))]
-    ready1: Vec<u32>,
+struct ActPlan {
     /// The activation's elements somebody reads.
     #[cfg_attr(not(test), allow(dead_code))]
-    live_a: Vec<usize>,
+    live: Vec<usize>,
     /// Read ports.
     q: usize,
     /// Per read port: (element, read tap), in time order.
     port_elems: Vec<Vec<(usize, u32)>>,
-    /// When each activation value is ready for the second layer.
+    /// When each activation value is ready for the next layer.
+    ready: Vec<u32>,
+}
+
+/// The programs of a chain (dense, activation, dense, ... on one DSP pool): which DSP does which
+/// product at which phase (phase p at tap o + p), which read port looks up which result when,
+/// and when every result is ready. Plain data, decided from the weights and the liveness alone
+/// (`chain_plan`); `dense_chain` builds it.
+#[derive(Debug, Clone)]
+struct ChainPlan {
+    /// Every needed unit's non-zero products, per dense layer of the chain.
+    ops: Vec<Vec<Vec<(usize, i128)>>>,
+    /// The DSP programs (DSPs without a product dropped), all `nph` phases long.
+    progs: Vec<Vec<Option<Slot>>>,
+    /// The runs of every unit of each dense layer.
+    segs: Vec<Vec<Vec<Seg>>>,
+    /// When each dense layer's results are ready.
     #[cfg_attr(not(test), allow(dead_code))]
-    ready2: Vec<u32>,
+    ready: Vec<Vec<u32>>,
+    /// The activations, between dense layers i and i + 1.
+    acts: Vec<ActPlan>,
     /// Phases per vector (every program's length).
     nph: u32,
     spans: ChainSpans,
 }
 
-/// The cycles the reports give the chain's three layers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The cycles the reports give the chain's layers.
+#[derive(Debug, Clone, PartialEq, Eq)]
 struct ChainSpans {
-    /// The first layer's last result, the activation's, the second layer's.
-    end1: u32,
-    enda: u32,
-    end2: u32,
-    /// The first and the last table read.
-    first_read: u32,
-    last_read: u32,
-    /// The second layer's first product.
-    first2: u32,
+    /// Every layer's last result, in the order of the layers (dense, activation, dense, ...).
+    ends: Vec<u32>,
+    /// Per activation, the first and the last table read.
+    first_read: Vec<u32>,
+    last_read: Vec<u32>,
+    /// Per dense layer, its first product.
+    first: Vec<u32>,
     /// DSPs with a product.
     used: u32,
 }
 
-/// The chain's plan for dense layers `ds` with `needs` = (the first layer's outputs, the
-/// activation's, the second layer's), an activation of `n_act` elements, at most `dsps` DSPs
-/// and `ports` table read ports, starting at cycle `o`.
+/// The chain's plan for dense layers `ds` with `needs` = the outputs of the chain's layers that
+/// are needed (the first dense layer's, the first activation's, the second dense layer's, ...),
+/// activations of `n_acts` elements read through at most `ports` read ports each, at most
+/// `dsps` DSPs, starting at cycle `o`.
 fn chain_plan(
-    ds: [&Dense; 2],
-    needs: [&[bool]; 3],
-    n_act: usize,
+    ds: &[&Dense],
+    needs: &[&[bool]],
+    n_acts: &[usize],
+    ports: &[usize],
     dsps: usize,
-    ports: usize,
     o: u32,
 ) -> ChainPlan {
-    let [d1, d2] = ds;
-    let [need1, need_a, need2] = needs;
+    let m = ds.len();
+    assert!(m >= 2 && needs.len() == 2 * m - 1 && n_acts.len() == m - 1 && ports.len() == m - 1);
     // every unit's non-zero products
     let ops_of = |d: &Dense, need: &[bool]| -> Vec<Vec<(usize, i128)>> {
         (0..d.units())
             .map(|j| if need[j] { d.unit_weights(j) } else { vec![] })
             .collect()
     };
-    let ops1 = ops_of(d1, need1);
-    let ops2 = ops_of(d2, need2);
-    let nz1: usize = ops1.iter().map(|v| v.len()).sum();
-    let nz2: usize = ops2.iter().map(|v| v.len()).sum();
-    let working = ops1.iter().chain(&ops2).filter(|v| !v.is_empty()).count();
-    let p = dsps.clamp(1, (nz1 + nz2).max(1)).min(working.max(1) * 4);
+    let ops: Vec<Vec<Vec<(usize, i128)>>> =
+        (0..m).map(|li| ops_of(ds[li], needs[2 * li])).collect();
+    let nz: Vec<usize> = ops
+        .iter()
+        .map(|l| l.iter().map(|v| v.len()).sum())
+        .collect();
+    let working = ops.iter().flatten().filter(|v| !v.is_empty()).count();
+    let total: usize = nz.iter().sum();
+    let p = dsps.clamp(1, total.max(1)).min(working.max(1) * 4);
 
     // ---- the first layer: equal shares, units longest first, split where a share ends ----
+    let ops1 = &ops[0];
     let mut progs: Vec<Vec<Option<Slot>>> = vec![vec![]; p];
-    let mut segs: [Vec<Vec<Seg>>; 2] = [vec![vec![]; d1.units()], vec![vec![]; d2.units()]];
-    let mut order1: Vec<usize> = (0..d1.units()).filter(|&j| !ops1[j].is_empty()).collect();
+    let mut segs: Vec<Vec<Vec<Seg>>> = ds.iter().map(|d| vec![vec![]; d.units()]).collect();
+    let mut order1: Vec<usize> = (0..ds[0].units())
+        .filter(|&j| !ops1[j].is_empty())
+        .collect();
     order1.sort_by_key(|&j| (std::cmp::Reverse(ops1[j].len()), j));
-    let share1 = nz1.div_ceil(p).max(1);
+    let share1 = nz[0].div_ceil(p).max(1);
     {
         let mut dsp = 0usize;
         for &j in &order1 {
@@ -150,51 +181,75 @@ fn chain_plan(
             }
         }
     }
-    let ready1: Vec<u32> = (0..d1.units()).map(|j| ready_of(o, &segs[0][j])).collect();
+    let mut ready: Vec<Vec<u32>> = vec![
+        (0..ds[0].units())
+            .map(|j| ready_of(o, &segs[0][j]))
+            .collect(),
+    ];
+    let mut acts: Vec<ActPlan> = Vec::with_capacity(m - 1);
 
-    // ---- the activation: each result through the first free read port once it is ready ----
-    let live_a: Vec<usize> = (0..n_act).filter(|&e| need_a[e]).collect();
-    let q = ports.clamp(1, live_a.len().max(1));
-    let mut by_ready = live_a.clone();
-    by_ready.sort_by_key(|&e| (ready1[e], e));
-    let mut port_free = vec![0u32; q];
-    // per port: (element, read tap) in time order
-    let mut port_elems: Vec<Vec<(usize, u32)>> = vec![vec![]; q];
-    for &e in &by_ready {
-        let (pq, s) = (0..q)
-            .map(|pq| (pq, port_free[pq].max(ready1[e])))
-            .min_by_key(|&(pq, s)| (s, pq))
-            .unwrap();
-        port_free[pq] = s + 1;
-        port_elems[pq].push((e, s));
-    }
-    let mut ready2 = vec![o; n_act];
-    for pe in &port_elems {
-        for (n, &(e, s)) in pe.iter().enumerate() {
-            ready2[e] = if n + 1 == pe.len() { s + 1 } else { s + 2 };
+    for li in 1..m {
+        // ---- the activation before layer li: each result through the first free read port
+        // once it is ready ----
+        let (n_act, need_a) = (n_acts[li - 1], needs[2 * li - 1]);
+        let prev = &ready[li - 1];
+        let live: Vec<usize> = (0..n_act).filter(|&e| need_a[e]).collect();
+        let q = ports[li - 1].clamp(1, live.len().max(1));
+        let mut by_ready = live.clone();
+        by_ready.sort_by_key(|&e| (prev[e], e));
+        let mut port_free = vec![0u32; q];
+        let mut port_elems: Vec<Vec<(usize, u32)>> = vec![vec![]; q];
+        for &e in &by_ready {
+            let (pq, s) = (0..q)
+                .map(|pq| (pq, port_free[pq].max(prev[e])))
+                .min_by_key(|&(pq, s)| (s, pq))
+                .unwrap();
+            port_free[pq] = s + 1;
+            port_elems[pq].push((e, s));
         }
-    }
-
-    // ---- the second layer: on the DSP that is free first, the unit that waits least ----
-    // Tried twice: as the first layer left the DSPs, and with every DSP starting the second
-    // layer no earlier than the first layer's share (a DSP left with less of the first layer
-    // starts early, its inputs are not ready yet, and it takes more than its share); the
-    // shorter program is kept.
-    let (progs, segs2) = {
-        let mut padded = progs.clone();
-        for pr in &mut padded {
-            if pr.len() < share1 {
-                pr.resize(share1, None);
+        let mut ready_a = vec![o; n_act];
+        for pe in &port_elems {
+            for (n, &(e, s)) in pe.iter().enumerate() {
+                ready_a[e] = if n + 1 == pe.len() { s + 1 } else { s + 2 };
             }
         }
-        let a = schedule_second(progs, &ops2, &ready2, o, p);
-        let b = schedule_second(padded, &ops2, &ready2, o, p);
-        let len = |x: &(Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>)| {
-            x.0.iter().map(|pr| pr.len()).max().unwrap_or(0)
+
+        // ---- layer li: on the DSP that is free first, the unit that waits least ----
+        // Tried twice: as the layers before left the DSPs, and with every DSP starting this
+        // layer no earlier than an equal share of what is placed (a DSP left with less starts
+        // early, its inputs are not ready yet, and it takes more than its share); the shorter
+        // program is kept.
+        let placed: usize = progs.iter().map(|pr| pr.len()).sum();
+        let share = placed.div_ceil(p).max(1);
+        let (next, segs_li) = {
+            let mut padded = progs.clone();
+            for pr in &mut padded {
+                if pr.len() < share {
+                    pr.resize(share, None);
+                }
+            }
+            let a = schedule_next(progs, li, &ops[li], &ready_a, o, p);
+            let b = schedule_next(padded, li, &ops[li], &ready_a, o, p);
+            let len = |x: &(Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>)| {
+                x.0.iter().map(|pr| pr.len()).max().unwrap_or(0)
+            };
+            if len(&b) < len(&a) { b } else { a }
         };
-        if len(&b) < len(&a) { b } else { a }
-    };
-    segs[1] = segs2;
+        progs = next;
+        segs[li] = segs_li;
+        ready.push(
+            (0..ds[li].units())
+                .map(|j| ready_of(o, &segs[li][j]))
+                .collect(),
+        );
+        acts.push(ActPlan {
+            live,
+            q,
+            port_elems,
+            ready: ready_a,
+        });
+    }
+
     // DSPs left without a product get no hardware
     let keep: Vec<usize> = (0..progs.len())
         .filter(|&k| progs[k].iter().any(|s| s.is_some()))
@@ -212,70 +267,83 @@ fn chain_plan(
         pr.resize(nph as usize, None);
     }
 
-    let end1 = (0..d1.units())
-        .filter(|&j| !segs[0][j].is_empty())
-        .map(|j| ready1[j])
-        .max()
-        .unwrap_or(o);
-    let enda = live_a
-        .iter()
-        .map(|&e| ready2[e])
-        .max()
-        .unwrap_or(end1)
-        .max(end1);
-    let end2 = (0..d2.units())
-        .filter(|&j| !segs[1][j].is_empty())
-        .map(|j| ready_of(o, &segs[1][j]))
-        .max()
-        .unwrap_or(enda)
-        .max(enda);
-    let first_read = port_elems
-        .iter()
-        .filter_map(|pe| pe.first().map(|e| e.1))
-        .min()
-        .unwrap_or(end1);
-    let last_read = port_elems
-        .iter()
-        .filter_map(|pe| pe.last().map(|e| e.1))
-        .max()
-        .unwrap_or(end1);
-    let first2 = segs[1]
-        .iter()
-        .flatten()
-        .map(|s| o + s.first)
-        .min()
-        .unwrap_or(o);
+    // ---- the reports' cycles ----
+    let dense_end = |li: usize, none: u32| -> u32 {
+        (0..ds[li].units())
+            .filter(|&j| !segs[li][j].is_empty())
+            .map(|j| ready[li][j])
+            .max()
+            .unwrap_or(none)
+            .max(none)
+    };
+    let mut ends = vec![dense_end(0, o)];
+    let (mut first_read, mut last_read) = (vec![], vec![]);
+    for (ai, a) in acts.iter().enumerate() {
+        let end_d = ends[2 * ai];
+        let enda = a
+            .live
+            .iter()
+            .map(|&e| a.ready[e])
+            .max()
+            .unwrap_or(end_d)
+            .max(end_d);
+        ends.push(enda);
+        ends.push(dense_end(ai + 1, enda));
+        first_read.push(
+            a.port_elems
+                .iter()
+                .filter_map(|pe| pe.first().map(|e| e.1))
+                .min()
+                .unwrap_or(end_d),
+        );
+        last_read.push(
+            a.port_elems
+                .iter()
+                .filter_map(|pe| pe.last().map(|e| e.1))
+                .max()
+                .unwrap_or(end_d),
+        );
+    }
+    let first: Vec<u32> = (0..m)
+        .map(|li| {
+            segs[li]
+                .iter()
+                .flatten()
+                .map(|s| o + s.first)
+                .min()
+                .unwrap_or(o)
+        })
+        .collect();
     let used = progs
         .iter()
         .filter(|pr| pr.iter().any(|s| s.is_some()))
         .count() as u32;
     ChainPlan {
-        ops: [ops1, ops2],
+        ops,
         progs,
         segs,
-        ready1,
-        live_a,
-        q,
-        port_elems,
-        ready2,
+        ready,
+        acts,
         nph,
         spans: ChainSpans {
-            end1,
-            enda,
-            end2,
+            ends,
             first_read,
             last_read,
-            first2,
+            first,
             used,
         },
     }
 }
 
+/// Builds the chain of `dense` dense layers from layer k (layers k .. k + 2·dense − 1) on one
+/// pool of at most `dsps` DSPs, each table activation through at most `ports` read ports (block
+/// RAM when `block`), from the inputs `x` at cycle `o`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn dense_chain(
     b: &mut Builder,
     net: &Network,
     k: usize,
+    dense: usize,
     x: &[NodeId],
     o: u32,
     dsps: usize,
@@ -283,45 +351,68 @@ pub(super) fn dense_chain(
     block: bool,
     needed: &[Vec<bool>],
 ) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
-    if !chainable(net, k) {
+    if !chainable_over(net, k, dense) {
         return Err(Error::new(
             ErrorKind::Hardware,
-            format!("internal: layers {k}..{} cannot share DSPs", k + 2),
+            format!(
+                "internal: layers {k}..{} cannot share DSPs",
+                k + 2 * dense - 2
+            ),
         ));
     }
-    let (l1, la, l2) = (&net.layers[k], &net.layers[k + 1], &net.layers[k + 2]);
-    let (LayerKind::Dense(d1), LayerKind::Act(act), LayerKind::Dense(d2)) =
-        (&l1.kind, &la.kind, &l2.kind)
-    else {
-        unreachable!()
-    };
-    let (need1, need2) = (&needed[k + 1], &needed[k + 3]);
-    let ds = [d1, d2];
-    let ls = [l1, l2];
-    let uas = [unit_arith(l1, d1), unit_arith(l2, d2)];
+    let m = dense;
+    // the dense layers (chain layer li is net layer k + 2·li) and the activations (between
+    // dense layers ai and ai + 1: net layer k + 2·ai + 1)
+    let ls: Vec<&Layer> = (0..m).map(|li| &net.layers[k + 2 * li]).collect();
+    let ds: Vec<&Dense> = ls
+        .iter()
+        .map(|l| match &l.kind {
+            LayerKind::Dense(d) => d,
+            _ => unreachable!(),
+        })
+        .collect();
+    let las: Vec<&Layer> = (0..m - 1).map(|ai| &net.layers[k + 2 * ai + 1]).collect();
+    let acts: Vec<&crate::model::Activation> = las
+        .iter()
+        .map(|l| match &l.kind {
+            LayerKind::Act(a) => a,
+            _ => unreachable!(),
+        })
+        .collect();
+    let uas: Vec<UnitArith> = (0..m).map(|li| unit_arith(ls[li], ds[li])).collect();
     let prod_shift = uas[0].prod_shift;
-    let (li1, lia, li2) = (l1.index, la.index, l2.index);
-    let plan = chain_plan(
-        [d1, d2],
-        [need1, &needed[k + 2], need2],
-        la.n_in,
-        dsps,
-        ports,
-        o,
-    );
-    let [ops1, ops2] = &plan.ops;
-    let (progs, segs, port_elems) = (&plan.progs, &plan.segs, &plan.port_elems);
-    let (p, q, nph) = (progs.len(), plan.q, plan.nph);
+    let (l1, li1) = (ls[0], ls[0].index);
+    let needs: Vec<&[bool]> = (0..2 * m - 1).map(|i| &needed[k + 1 + i][..]).collect();
+    let n_acts: Vec<usize> = las.iter().map(|l| l.n_in).collect();
+    // a logic activation has each element's own logic, as soon as it is ready
+    let act_ports: Vec<usize> = las
+        .iter()
+        .zip(&acts)
+        .map(|(l, a)| {
+            if matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_)) {
+                ports
+            } else {
+                l.n_in.max(1)
+            }
+        })
+        .collect();
+    let plan = chain_plan(&ds, &needs, &n_acts, &act_ports, dsps, o);
+    let (progs, segs) = (&plan.progs, &plan.segs);
+    let (p, nph) = (progs.len(), plan.nph);
 
     // ---- intervals ----
     let x1iv = |b: &Builder, i: usize| b.ivl(x[i]);
-    let table = act_rom_iv(act);
+    let tables: Vec<Iv> = acts.iter().map(|a| act_rom_iv(a)).collect();
     let xiv_all = {
         let mut lo = 0i128;
         let mut hi = 0i128;
         for pr in progs {
             for s in pr.iter().flatten() {
-                let v = if s.0 == 0 { x1iv(b, s.2) } else { table };
+                let v = if s.0 == 0 {
+                    x1iv(b, s.2)
+                } else {
+                    tables[s.0 - 1]
+                };
                 lo = lo.min(v.0);
                 hi = hi.max(v.1);
             }
@@ -334,29 +425,33 @@ pub(super) fn dense_chain(
         let bv = if bias { bias_of(li, j) } else { 0 };
         let (mut lo, mut hi) = (bv, bv);
         for &(i, w) in ops {
-            let v = if li == 0 { x1iv(b, i) } else { table };
+            let v = if li == 0 { x1iv(b, i) } else { tables[li - 1] };
             let (p0, p1) = ((w * v.0) << prod_shift, (w * v.1) << prod_shift);
             lo += p0.min(p1);
             hi += p0.max(p1);
         }
         (lo, hi)
     };
-    let all_ops = [&ops1, &ops2];
+    let all_ops = &plan.ops;
 
     // ---- the DSPs ----
-    let phase = b.add(
-        Op::Phase { base: o, n: nph },
-        (0, nph as i128 - 1),
-        false,
-        Some(li1),
-        o,
-        format!("{}_phase", l1.name),
-    );
+    // (no phase counter when no DSP has a product: nothing would read it, yet its tap would
+    // count as read)
+    let phase = (p > 0).then(|| {
+        b.add(
+            Op::Phase { base: o, n: nph },
+            (0, nph as i128 - 1),
+            false,
+            Some(li1),
+            o,
+            format!("{}_phase", l1.name),
+        )
+    });
     let mut xms = Vec::with_capacity(p);
     let mut accs = Vec::with_capacity(p);
-    let mut casts = Vec::with_capacity(p);
+    let mut casts: Vec<Vec<NodeId>> = Vec::with_capacity(p);
     for (dk, prog) in progs.iter().enumerate() {
-        let label = format!("{}_{}_d{dk}", l1.name, l2.name);
+        let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
         let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
         for (ph, s) in prog.iter().enumerate() {
             if let Some((0, _, i, _)) = s {
@@ -378,10 +473,11 @@ pub(super) fn dense_chain(
         );
         let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
         let wdata: Vec<i128> = prog.iter().map(|s| s.map(|s| s.3).unwrap_or(0)).collect();
+        let phase = phase.expect("a DSP has a phase counter");
         let prod = dsp_product(b, phase, wdata, xr, xiv_all, li1, o, &label);
         // the accumulator holds every run's partial sum and every split unit's full sum
         let (mut lo, mut hi) = (0i128, 0i128);
-        for li in 0..2 {
+        for li in 0..m {
             for (j, ss) in segs[li].iter().enumerate() {
                 for s in ss.iter().filter(|s| s.dsp == dk) {
                     let r = run_iv(b, li, j, &run_ops(li, j, progs, s), s.bias);
@@ -399,7 +495,7 @@ pub(super) fn dense_chain(
         let acc_iv = (quant::min_signed(acc_w), quant::max_signed(acc_w));
         // feedback: the bias (or zero) at a run's first phase, else the running sum
         let mut bcases: Vec<(Taps, NodeId)> = Vec::new();
-        for li in 0..2 {
+        for li in 0..m {
             for (j, ss) in segs[li].iter().enumerate() {
                 for s in ss.iter().filter(|s| s.dsp == dk) {
                     let bv = if s.bias { bias_of(li, j) } else { 0 };
@@ -414,17 +510,26 @@ pub(super) fn dense_chain(
             neg: false,
         };
         let acc = dsp_accumulator(b, addend, bcases, acc_iv, acc_w, li1, o, &label);
-        let c1 = b.cast(acc, uas[0].f, d1.result, li1, format!("{label}_r1"));
-        let c2 = b.cast(acc, uas[1].f, d2.result, li2, format!("{label}_r2"));
+        let cs: Vec<NodeId> = (0..m)
+            .map(|li| {
+                b.cast(
+                    acc,
+                    uas[li].f,
+                    ds[li].result,
+                    ls[li].index,
+                    format!("{label}_r{}", li + 1),
+                )
+            })
+            .collect();
         xms.push(xm);
         accs.push(acc);
-        casts.push([c1, c2]);
+        casts.push(cs);
     }
 
     // ---- each layer's results, registered when their last product is in ----
     let results = |b: &mut Builder, li: usize| -> Vec<NodeId> {
         let (l, d) = (ls[li], ds[li]);
-        let need = if li == 0 { need1 } else { need2 };
+        let need = needs[2 * li];
         (0..d.units())
             .map(|j| {
                 let ss = &segs[li][j];
@@ -479,70 +584,80 @@ pub(super) fn dense_chain(
             })
             .collect()
     };
-    let y1 = results(b, 0);
+    let mut ys: Vec<Vec<NodeId>> = vec![results(b, 0)];
+    let mut yas: Vec<Vec<NodeId>> = Vec::with_capacity(m - 1);
+    let mut logics: Vec<bool> = Vec::with_capacity(m - 1);
+    for ai in 0..m - 1 {
+        // ---- the activation: through its table's read ports, or each element's own logic ----
+        let (la, act, ap) = (las[ai], acts[ai], &plan.acts[ai]);
+        let (lia, table) = (la.index, tables[ai]);
+        let y1 = &ys[ai];
+        let rom = act_rom(b, la, act, y1, needs[2 * ai + 1])?;
+        logics.push(rom.is_none());
+        let out = act.out;
+        let mut ya: Vec<Option<NodeId>> = vec![None; la.n_in];
+        if let Some((data, index)) = rom {
+            let oiv = data
+                .iter()
+                .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+            for (pq, pe) in ap.port_elems.iter().enumerate() {
+                if pe.is_empty() {
+                    continue;
+                }
+                let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
+                let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
+                for (n, &(e, s)) in pe.iter().enumerate() {
+                    let last = n + 1 == pe.len();
+                    ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
+                }
+            }
+            b.rom_groups += rules::bram_groups(ap.q);
+            if oiv.0 < table.0 || oiv.1 > table.1 {
+                return Err(Error::new(
+                    ErrorKind::Hardware,
+                    format!("internal: {} table outside its format", la.name),
+                ));
+            }
+        } else {
+            // registered at the tap a read port would have read it (one cycle, as a table's)
+            for pe in &ap.port_elems {
+                for &(e, s) in pe {
+                    let v = logic_elem(b, la, act, y1[e], s, e);
+                    ya[e] = Some(b.reg(v, Some(vec![s]), s + 1, format!("{}_y{e}", la.name)));
+                }
+            }
+        }
+        let ya: Vec<NodeId> = ya
+            .into_iter()
+            .enumerate()
+            .map(|(e, n)| n.unwrap_or_else(|| unused(b, lia, format!("{}_y{e}", la.name))))
+            .collect();
 
-    // ---- the activation: through its table's read ports, or each element's own logic ----
-    let rom = act_rom(b, la, act, &y1, &needed[k + 2])?;
-    let logic = rom.is_none();
-    let out = act.out;
-    let mut ya: Vec<Option<NodeId>> = vec![None; la.n_in];
-    if let Some((data, index)) = rom {
-        let oiv = data
-            .iter()
-            .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
-        for (pq, pe) in port_elems.iter().enumerate() {
-            if pe.is_empty() {
-                continue;
+        // ---- the next layer's operands join each DSP's input multiplexer ----
+        let li = ai + 1;
+        for (dk, prog) in progs.iter().enumerate() {
+            let xm = xms[dk];
+            let mut add: Vec<(Taps, NodeId)> = Vec::new();
+            for (ph, s) in prog.iter().enumerate() {
+                if let Some((l, _, i, _)) = s
+                    && *l == li
+                {
+                    add_case(&mut add, o + ph as u32, ya[*i]);
+                }
             }
-            let reads: Vec<(NodeId, u32)> = pe.iter().map(|&(e, s)| (y1[e], s)).collect();
-            let rom = table_port(b, &reads, &index, &data, oiv, out, block, pq, lia, &la.name);
-            for (n, &(e, s)) in pe.iter().enumerate() {
-                let last = n + 1 == pe.len();
-                ya[e] = Some(b.stage(rom, last, s + 1, format!("{}_y{e}", la.name)));
+            for (_, src) in &add {
+                b.g.add_edge(*src, xm, ());
             }
-        }
-        b.rom_groups += rules::bram_groups(q);
-        if oiv.0 < table.0 || oiv.1 > table.1 {
-            return Err(Error::new(
-                ErrorKind::Hardware,
-                format!("internal: {} table outside its format", la.name),
-            ));
-        }
-    } else {
-        // registered at the tap a read port would have read it (one cycle, as a table's)
-        for pe in port_elems {
-            for &(e, s) in pe {
-                let v = logic_elem(b, la, act, y1[e], s, e);
-                ya[e] = Some(b.reg(v, Some(vec![s]), s + 1, format!("{}_y{e}", la.name)));
+            if let Op::Mux { cases, .. } = &mut b.g[xm].op {
+                cases.extend(add);
             }
         }
+        yas.push(ya);
+        ys.push(results(b, li));
     }
-    let ya: Vec<NodeId> = ya
-        .into_iter()
-        .enumerate()
-        .map(|(e, n)| n.unwrap_or_else(|| unused(b, lia, format!("{}_y{e}", la.name))))
-        .collect();
-
-    // ---- the second layer's operands join each DSP's input multiplexer ----
-    for (dk, prog) in progs.iter().enumerate() {
-        let xm = xms[dk];
-        let mut add: Vec<(Taps, NodeId)> = Vec::new();
-        for (ph, s) in prog.iter().enumerate() {
-            if let Some((1, _, i, _)) = s {
-                add_case(&mut add, o + ph as u32, ya[*i]);
-            }
-        }
-        for (_, src) in &add {
-            b.g.add_edge(*src, xm, ());
-        }
-        if let Op::Mux { cases, .. } = &mut b.g[xm].op {
-            cases.extend(add);
-        }
-    }
-    let y2 = results(b, 1);
 
     // ---- reports ----
-    let sp = plan.spans;
+    let sp = &plan.spans;
     let used = sp.used;
     let mk = |l: &Layer, binding: Binding, reuse, par, mults, start: u32, end: u32, w| LayerPlan {
         index: l.index,
@@ -559,60 +674,63 @@ pub(super) fn dense_chain(
         out_width: w,
         reason: String::new(),
     };
-    let first_read = sp.first_read.min(sp.enda);
-    Ok(vec![
-        (
-            y1,
+    let mut out = Vec::with_capacity(2 * m - 1);
+    let mut ys = ys.into_iter();
+    let mut yas = yas.into_iter();
+    for li in 0..m {
+        let start = if li == 0 {
+            o
+        } else {
+            sp.first[li].min(sp.ends[2 * li])
+        };
+        out.push((
+            ys.next().unwrap(),
             mk(
-                l1,
+                ls[li],
                 Binding::DspMac,
                 nph,
                 used,
                 used,
-                o,
-                sp.end1,
-                d1.result.bits,
+                start,
+                sp.ends[2 * li],
+                ds[li].result.bits,
             ),
-        ),
-        (
-            ya,
+        ));
+        if li + 1 == m {
+            break;
+        }
+        let ai = li;
+        let enda = sp.ends[2 * ai + 1];
+        let first_read = sp.first_read[ai].min(enda);
+        let last_read = sp.last_read[ai];
+        out.push((
+            yas.next().unwrap(),
             mk(
-                la,
-                if logic {
+                las[ai],
+                if logics[ai] {
                     Binding::Logic
                 } else {
                     Binding::rom(block)
                 },
-                sp.last_read + 1 - first_read.min(sp.last_read),
-                q as u32,
+                last_read + 1 - first_read.min(last_read),
+                plan.acts[ai].q as u32,
                 0,
-                sp.end1.min(first_read),
-                sp.enda,
-                out.bits,
+                sp.ends[2 * ai].min(first_read),
+                enda,
+                acts[ai].out.bits,
             ),
-        ),
-        (
-            y2,
-            mk(
-                l2,
-                Binding::DspMac,
-                nph,
-                used,
-                used,
-                sp.first2.min(sp.end2),
-                sp.end2,
-                d2.result.bits,
-            ),
-        ),
-    ])
+        ));
+    }
+    Ok(out)
 }
 
-/// The second layer's runs appended to the DSP programs `progs` (list scheduling: the DSP whose
+/// Layer `li`'s runs appended to the DSP programs `progs` (list scheduling: the DSP whose
 /// program is shortest takes the unit that waits least for its inputs, up to an equal share of
 /// what is left; inputs in the order they are ready, idle phases until they are). Returns the
 /// programs and every unit's runs.
-fn schedule_second(
+fn schedule_next(
     mut progs: Vec<Vec<Option<Slot>>>,
+    li: usize,
     ops2: &[Vec<(usize, i128)>],
     ready2: &[u32],
     o: u32,
@@ -682,7 +800,7 @@ fn schedule_second(
             while (progs[dsp].len() as u32) < t {
                 progs[dsp].push(None);
             }
-            progs[dsp].push(Some((1, pick, i, w)));
+            progs[dsp].push(Some((li, pick, i, w)));
         }
         segs[pick].push(Seg {
             dsp,
@@ -717,20 +835,18 @@ mod tests {
     use super::*;
 
     /// The properties every chain plan has (derived from its definition, not its code).
-    #[allow(clippy::too_many_arguments)]
     fn check_chain_plan(
-        d1: &Dense,
-        d2: &Dense,
-        needs: [&[bool]; 3],
+        ds: &[&Dense],
+        needs: &[&[bool]],
+        ports: &[usize],
         dsps: usize,
-        ports: usize,
         o: u32,
         pl: &ChainPlan,
     ) {
-        let ds = [d1, d2];
-        let [need1, need_a, need2] = needs;
-        // every needed non-zero product of both layers exactly once, with its weight
-        for (li, (d, need)) in ds.iter().zip([need1, need2]).enumerate() {
+        let m = ds.len();
+        // every needed non-zero product of every layer exactly once, with its weight
+        for (li, d) in ds.iter().enumerate() {
+            let need = needs[2 * li];
             for j in 0..d.units() {
                 for (i, row) in d.w.iter().enumerate() {
                     let n = pl
@@ -752,17 +868,23 @@ mod tests {
         for pr in &pl.progs {
             assert_eq!(pr.len() as u32, pl.nph);
             assert!(pr.iter().any(|s| s.is_some()));
-            // the first layer's share first, then the second layer's
-            let l1_last = pr.iter().rposition(|s| matches!(s, Some((0, ..))));
-            let l2_first = pr.iter().position(|s| matches!(s, Some((1, ..))));
-            if let (Some(a), Some(b)) = (l1_last, l2_first) {
-                assert!(a < b);
+            // each layer's share after the layer before's
+            for li in 1..m {
+                let before = pr
+                    .iter()
+                    .rposition(|s| matches!(s, Some((l, ..)) if *l < li));
+                let this = pr
+                    .iter()
+                    .position(|s| matches!(s, Some((l, ..)) if *l == li));
+                if let (Some(a), Some(b)) = (before, this) {
+                    assert!(a < b);
+                }
             }
         }
         assert_eq!(pl.spans.used as usize, pl.progs.len());
         // runs: their slots are the unit's, they do not overlap on a DSP, one starts the sum
         let mut by_dsp: Vec<Vec<(u32, u32)>> = vec![vec![]; pl.progs.len()];
-        for li in 0..2 {
+        for li in 0..m {
             for (j, ss) in pl.segs[li].iter().enumerate() {
                 for s in ss {
                     let pr = &pl.progs[s.dsp];
@@ -790,71 +912,110 @@ mod tests {
             runs.sort_unstable();
             assert!(runs.windows(2).all(|w| w[0].1 < w[1].0), "overlapping runs");
         }
-        // the table: every live element read once, once its result is ready, one read per port
-        // and cycle, on at most `ports` ports
-        assert!(pl.q <= ports.max(1) && pl.port_elems.len() == pl.q);
-        let mut reads = vec![0; need_a.len()];
-        for pe in &pl.port_elems {
-            assert!(pe.windows(2).all(|w| w[0].1 < w[1].1));
-            for &(e, t) in pe {
-                reads[e] += 1;
-                assert!(t >= pl.ready1[e], "element {e} read before its result");
-                assert!(pl.ready2[e] > t);
+        assert_eq!(pl.acts.len(), m - 1);
+        for (ai, a) in pl.acts.iter().enumerate() {
+            let need_a = needs[2 * ai + 1];
+            // every live element read once, once its result is ready, one read per port and
+            // cycle, on at most `ports` ports
+            assert!(a.q <= ports[ai].max(1) && a.port_elems.len() == a.q);
+            let mut reads = vec![0; need_a.len()];
+            for pe in &a.port_elems {
+                assert!(pe.windows(2).all(|w| w[0].1 < w[1].1));
+                for &(e, t) in pe {
+                    reads[e] += 1;
+                    assert!(t >= pl.ready[ai][e], "element {e} read before its result");
+                    assert!(a.ready[e] > t);
+                }
             }
-        }
-        for (e, &n) in reads.iter().enumerate() {
-            assert_eq!(n, need_a[e] as usize, "element {e}");
-        }
-        assert_eq!(
-            pl.live_a,
-            (0..need_a.len()).filter(|&e| need_a[e]).collect::<Vec<_>>()
-        );
-        // the second layer reads each input once its table value is out
-        for pr in &pl.progs {
-            for (ph, s) in pr.iter().enumerate() {
-                if let Some((1, _, i, _)) = s {
-                    assert!(pl.ready2[*i] <= o + ph as u32, "input {i} at phase {ph}");
+            for (e, &n) in reads.iter().enumerate() {
+                assert_eq!(n, need_a[e] as usize, "element {e}");
+            }
+            assert_eq!(
+                a.live,
+                (0..need_a.len()).filter(|&e| need_a[e]).collect::<Vec<_>>()
+            );
+            // the next layer reads each input once its activation value is out
+            for pr in &pl.progs {
+                for (ph, s) in pr.iter().enumerate() {
+                    if let Some((l, _, i, _)) = s
+                        && *l == ai + 1
+                    {
+                        assert!(a.ready[*i] <= o + ph as u32, "input {i} at phase {ph}");
+                    }
                 }
             }
         }
-        // the first layer's results are ready after their runs
-        for (j, ss) in pl.segs[0].iter().enumerate() {
-            if let Some(last) = ss.iter().map(|s| s.last).max() {
-                assert!(pl.ready1[j] > o + last + 2);
-                assert!(pl.spans.end1 >= pl.ready1[j]);
+        // every layer's results are ready after their runs
+        for li in 0..m {
+            for (j, ss) in pl.segs[li].iter().enumerate() {
+                if let Some(last) = ss.iter().map(|s| s.last).max() {
+                    assert!(pl.ready[li][j] > o + last + 2);
+                    assert!(pl.spans.ends[2 * li] >= pl.ready[li][j]);
+                }
             }
         }
-        assert!(pl.spans.end1 <= pl.spans.enda && pl.spans.enda <= pl.spans.end2);
+        assert_eq!(pl.spans.ends.len(), 2 * m - 1);
+        assert!(pl.spans.ends.windows(2).all(|w| w[0] <= w[1]));
+    }
+
+    /// A random chain of `m` dense layers: its matrices and the liveness of every layer's
+    /// outputs (an activation's element is needed when some needed unit reads it).
+    fn random_chain(r: &mut Lcg, m: usize, case: usize) -> (Vec<Dense>, Vec<Vec<bool>>) {
+        let mut widths = vec![1 + r.next(6) as usize];
+        for _ in 0..m - 1 {
+            widths.push(1 + r.next(8) as usize);
+        }
+        widths.push(1 + r.next(5) as usize);
+        let ds: Vec<Dense> = (0..m)
+            .map(|li| {
+                let z = r.next(5);
+                dense(random_matrix(r, widths[li], widths[li + 1], z))
+            })
+            .collect();
+        let mut needs = vec![vec![]; 2 * m - 1];
+        needs[2 * m - 2] = (0..widths[m])
+            .map(|j| !case.is_multiple_of(3) || j != 0)
+            .collect();
+        for li in (1..m).rev() {
+            let need_a: Vec<bool> = (0..widths[li])
+                .map(|e| (0..widths[li + 1]).any(|j| needs[2 * li][j] && ds[li].w[e][j] != 0))
+                .collect();
+            needs[2 * li - 1] = need_a.clone();
+            needs[2 * li - 2] = need_a;
+        }
+        (ds, needs)
     }
 
     #[test]
     fn chain_plan_schedules_every_product_once_in_time() {
         let mut r = Lcg(99);
         for case in 0..40 {
-            let n_in = 1 + r.next(6) as usize;
-            let hidden = 1 + r.next(8) as usize;
-            let n_out = 1 + r.next(5) as usize;
-            let z1 = r.next(5);
-            let d1 = dense(random_matrix(&mut r, n_in, hidden, z1));
-            let z2 = r.next(5);
-            let d2 = dense(random_matrix(&mut r, hidden, n_out, z2));
-            // the activation's element e is needed when some needed output reads it
-            let need2: Vec<bool> = (0..n_out).map(|j| case % 3 != 0 || j != 0).collect();
-            let need_a: Vec<bool> = (0..hidden)
-                .map(|e| (0..n_out).any(|j| need2[j] && d2.w[e][j] != 0))
-                .collect();
+            let (ds, needs) = random_chain(&mut r, 2, case);
             let dsps = 1 + r.next(6) as usize;
             let ports = 1 + r.next(4) as usize;
             let o = r.next(4) as u32;
-            let pl = chain_plan(
-                [&d1, &d2],
-                [&need_a, &need_a, &need2],
-                hidden,
-                dsps,
-                ports,
-                o,
-            );
-            check_chain_plan(&d1, &d2, [&need_a, &need_a, &need2], dsps, ports, o, &pl);
+            let ds: Vec<&Dense> = ds.iter().collect();
+            let needs: Vec<&[bool]> = needs.iter().map(|v| &v[..]).collect();
+            let n_acts = [needs[1].len()];
+            let pl = chain_plan(&ds, &needs, &n_acts, &[ports], dsps, o);
+            check_chain_plan(&ds, &needs, &[ports], dsps, o, &pl);
+        }
+    }
+
+    #[test]
+    fn chain_plan_schedules_longer_chains() {
+        let mut r = Lcg(7);
+        for case in 0..60 {
+            let m = 3 + case % 3;
+            let (ds, needs) = random_chain(&mut r, m, case);
+            let dsps = 1 + r.next(8) as usize;
+            let ports: Vec<usize> = (0..m - 1).map(|_| 1 + r.next(4) as usize).collect();
+            let o = r.next(4) as u32;
+            let ds: Vec<&Dense> = ds.iter().collect();
+            let needs: Vec<&[bool]> = needs.iter().map(|v| &v[..]).collect();
+            let n_acts: Vec<usize> = (0..m - 1).map(|ai| needs[2 * ai + 1].len()).collect();
+            let pl = chain_plan(&ds, &needs, &n_acts, &ports, dsps, o);
+            check_chain_plan(&ds, &needs, &ports, dsps, o, &pl);
         }
     }
 
@@ -865,8 +1026,9 @@ mod tests {
         let d1 = dense(vec![vec![1, 2, 3, 4]; 4]);
         let d2 = dense(vec![vec![1]; 4]);
         let need = [true; 4];
-        let pl = chain_plan([&d1, &d2], [&need, &need, &[true]], 4, 2, 2, 1);
-        check_chain_plan(&d1, &d2, [&need, &need, &[true]], 2, 2, 1, &pl);
+        let needs: [&[bool]; 3] = [&need, &need, &[true]];
+        let pl = chain_plan(&[&d1, &d2], &needs, &[4], &[2], 2, 1);
+        check_chain_plan(&[&d1, &d2], &needs, &[2], 2, 1, &pl);
         assert_eq!(pl.progs.len(), 2);
         // 16 first-layer products on 2 DSPs: 8 phases each
         assert!(
@@ -876,13 +1038,29 @@ mod tests {
         );
         // units 0 and 2 are done at o + 3 + 3, read at once on the two ports; units 1 and 3 at
         // o + 7 + 3
-        assert_eq!(pl.ready1, vec![7, 11, 7, 11]);
-        assert_eq!(pl.spans.first_read, 7);
-        assert_eq!(pl.spans.end1, 11);
+        assert_eq!(pl.ready[0], vec![7, 11, 7, 11]);
+        assert_eq!(pl.spans.first_read[0], 7);
+        assert_eq!(pl.spans.ends[0], 11);
         // the second layer's first products (inputs 0 and 2, out at 9) start before the first
         // layer's last result, on both DSPs
-        assert_eq!(pl.ready2, vec![9, 12, 9, 12]);
-        assert_eq!(pl.spans.first2, 9);
+        assert_eq!(pl.acts[0].ready, vec![9, 12, 9, 12]);
+        assert_eq!(pl.spans.first[1], 9);
         assert_eq!(pl.segs[1][0].len(), 2);
+    }
+
+    #[test]
+    fn chain_plan_overlaps_three_layers() {
+        // 4 → 4 → 4 → 1 on 2 DSPs: the third layer starts before the second one's last result
+        let d1 = dense(vec![vec![1, 2, 3, 4]; 4]);
+        let d2 = dense(vec![vec![1, 1, 1, 1]; 4]);
+        let d3 = dense(vec![vec![1]; 4]);
+        let need = [true; 4];
+        let needs: [&[bool]; 5] = [&need, &need, &need, &need, &[true]];
+        let pl = chain_plan(&[&d1, &d2, &d3], &needs, &[4, 4], &[2, 2], 2, 1);
+        check_chain_plan(&[&d1, &d2, &d3], &needs, &[2, 2], 2, 1, &pl);
+        assert_eq!(pl.progs.len(), 2);
+        assert!(pl.spans.first[2] < pl.spans.ends[2]);
+        // 36 products on 2 DSPs: within a few idle phases of 18 per DSP
+        assert!(pl.nph <= 18 + 8, "{} phases", pl.nph);
     }
 }
