@@ -117,6 +117,7 @@ struct Report<'a> {
     budget: BudgetJson,
     layers: Vec<LayerReport<'a>>,
     reasons: &'a [String],
+    clock_notes: &'a [String],
     warnings: &'a [String],
     #[serde(skip_serializing_if = "Option::is_none")]
     interface: Option<crate::zynq::InterfaceReport>,
@@ -222,6 +223,7 @@ fn compile_rtl(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
             })
             .collect(),
         reasons: &sched.reasons,
+        clock_notes: &sched.clock_notes,
         warnings: &net.warnings,
         interface: crate::zynq::report(dp, iface, opts.clock_mhz),
     };
@@ -262,6 +264,7 @@ fn compile_rtl(net: &Network, options: &CompileOptions) -> Result<Artifacts> {
             .collect::<Vec<_>>(),
     );
     ctx.insert("reasons", &sched.reasons);
+    ctx.insert("clock_notes", &sched.clock_notes);
     let mut report_txt = emit::render(
         "report.txt",
         include_str!("../templates/report.txt.tera"),

@@ -779,7 +779,8 @@ fn ternary_adder_primitives_equal_the_expression() {
         return;
     }
     let net = load_file(Path::new("models/cartpole.json"), &LoadOptions::default()).unwrap();
-    let a = mlp2rtl::compile(&net, &hw(Some("dsp=0,lut=100%"))).unwrap();
+    // (the default design builds fc2 from ternary adders to fit its LUT budget)
+    let a = mlp2rtl::compile(&net, &hw(None)).unwrap();
     let module = format!("{}_add3", net.name);
     let f = a
         .files

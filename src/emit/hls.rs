@@ -338,7 +338,12 @@ fn exact_rom(dp: &Datapath, li: usize) -> Option<(i128, i128, Vec<i128>)> {
             if g[id].layer != Some(li) {
                 continue;
             }
-            if let Op::RangeIndex { lo, hi, .. } = &g[*addr].op {
+            // (the address may be registered before the ROM: `Builder::port_shift`)
+            let mut a = *addr;
+            while let Op::Reg { src, .. } = &g[a].op {
+                a = *src;
+            }
+            if let Op::RangeIndex { lo, hi, .. } = &g[a].op {
                 return Some((*lo, *hi, data.clone()));
             }
         }

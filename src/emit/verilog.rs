@@ -551,14 +551,29 @@ impl<'a> E<'a> {
             Op::Reg { src, en } => {
                 let e = self.ext(*src, w);
                 self.lines.push(format!("reg {d};"));
+                // A register whose value goes on into logic is cleared by the reset: a run of
+                // plain registers (a delay, or the low bits a pipelined adder tree passes
+                // through) becomes a shift-register LUT in synthesis, whose clock to out
+                // (1.47 ns, SRL16E) the logic after it cannot afford; a reset keeps the
+                // run's last stage a flip-flop (FDRE, 0.30 ns). Its value is never read
+                // before the vector that loads it, so nothing else changes.
+                let feeds_logic = dp
+                    .graph
+                    .neighbors_directed(n, petgraph::Direction::Outgoing)
+                    .any(|s| !matches!(dp.graph[s].op, Op::Reg { .. }));
+                let clear = if feeds_logic {
+                    format!("if (rst) {nm} <= {w}'d0; else ")
+                } else {
+                    String::new()
+                };
                 match en {
                     Some(t) => self.lines.push(format!(
-                        "always @(posedge clk) if ({}) {nm} <= {e};",
+                        "always @(posedge clk) {clear}if ({}) {nm} <= {e};",
                         self.taps(t)
                     )),
                     None => self
                         .lines
-                        .push(format!("always @(posedge clk) {nm} <= {e};")),
+                        .push(format!("always @(posedge clk) {clear}{nm} <= {e};")),
                 }
             }
         }

@@ -55,7 +55,7 @@ module f1tenth_nc_rom0 (
         mem[36] = 13'h1af5;
         mem[37] = 13'h1f5f;
         mem[38] = 13'h485;
-        mem[39] = 13'h340;
+        mem[39] = 13'h1dff;
         mem[40] = 13'h0;
         mem[41] = 13'h0;
         mem[42] = 13'h0;

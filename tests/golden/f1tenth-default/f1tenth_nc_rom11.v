@@ -53,8 +53,8 @@ module f1tenth_nc_rom11 (
         mem[34] = 13'h831;
         mem[35] = 13'h27e;
         mem[36] = 13'h1fb5;
-        mem[37] = 13'h1a2a;
-        mem[38] = 13'h4c4;
+        mem[37] = 13'h785;
+        mem[38] = 13'h197a;
         mem[39] = 13'h543;
         mem[40] = 13'h0;
         mem[41] = 13'h0;

@@ -53,8 +53,8 @@ module f1tenth_nc_rom12 (
         mem[34] = 14'h2e7;
         mem[35] = 14'h3fc2;
         mem[36] = 14'h38d3;
-        mem[37] = 14'h35a;
-        mem[38] = 14'h351;
+        mem[37] = 14'h351;
+        mem[38] = 14'h35a;
         mem[39] = 14'h3f5;
         mem[40] = 14'h0;
         mem[41] = 14'h0;

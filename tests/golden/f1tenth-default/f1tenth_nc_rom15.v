@@ -53,7 +53,7 @@ module f1tenth_nc_rom15 (
         mem[34] = 13'h5f9;
         mem[35] = 13'h1d63;
         mem[36] = 13'h1e1b;
-        mem[37] = 13'h19cb;
+        mem[37] = 13'h1b96;
         mem[38] = 13'h286;
         mem[39] = 13'h0;
         mem[40] = 13'h0;

@@ -51,8 +51,8 @@ module f1tenth_nc_rom19 (
         mem[32] = 13'h1a7b;
         mem[33] = 13'h1b93;
         mem[34] = 13'h14b3;
-        mem[35] = 13'h385;
-        mem[36] = 13'h70c;
+        mem[35] = 13'h3f6;
+        mem[36] = 13'h793;
         mem[37] = 13'h1fc9;
         mem[38] = 13'h0;
         mem[39] = 13'h0;

@@ -53,9 +53,9 @@ module f1tenth_nc_rom2 (
         mem[34] = 13'h5f2;
         mem[35] = 13'h2a7;
         mem[36] = 13'h1d01;
-        mem[37] = 13'h4b2;
-        mem[38] = 13'h309;
-        mem[39] = 13'h17c;
+        mem[37] = 13'h17c;
+        mem[38] = 13'h3e5;
+        mem[39] = 13'h4b2;
         mem[40] = 13'h0;
         mem[41] = 13'h0;
         mem[42] = 13'h0;

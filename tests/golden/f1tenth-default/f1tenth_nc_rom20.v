@@ -52,7 +52,7 @@ module f1tenth_nc_rom20 (
         mem[33] = 13'h81d;
         mem[34] = 13'h1ba7;
         mem[35] = 13'ha70;
-        mem[36] = 13'h1c29;
+        mem[36] = 13'h1e54;
         mem[37] = 13'h0;
         mem[38] = 13'h0;
         mem[39] = 13'h0;

@@ -50,9 +50,9 @@ module f1tenth_nc_rom21 (
         mem[31] = 13'h69c;
         mem[32] = 13'h1c9d;
         mem[33] = 13'h79d;
-        mem[34] = 13'h1e17;
-        mem[35] = 13'h785;
-        mem[36] = 13'h197a;
+        mem[34] = 13'h1a2a;
+        mem[35] = 13'h4c4;
+        mem[36] = 13'h1e17;
         mem[37] = 13'h0;
         mem[38] = 13'h0;
         mem[39] = 13'h0;

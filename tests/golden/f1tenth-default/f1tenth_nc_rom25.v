@@ -50,11 +50,11 @@ module f1tenth_nc_rom25 (
         mem[31] = 14'h3aef;
         mem[32] = 14'h47a;
         mem[33] = 14'h576;
-        mem[34] = 14'h75;
-        mem[35] = 14'h3ecb;
-        mem[36] = 14'h3b96;
-        mem[37] = 14'h3d0c;
-        mem[38] = 14'h560;
+        mem[34] = 14'h3d0c;
+        mem[35] = 14'h560;
+        mem[36] = 14'h39cb;
+        mem[37] = 14'h75;
+        mem[38] = 14'h3ecb;
         mem[39] = 14'h0;
         mem[40] = 14'h0;
         mem[41] = 14'h0;

@@ -54,9 +54,9 @@ module f1tenth_nc_rom27 (
         mem[35] = 13'h1b0a;
         mem[36] = 13'h1ca1;
         mem[37] = 13'h5c3;
-        mem[38] = 13'h18dd;
-        mem[39] = 13'h427;
-        mem[40] = 13'h99a;
+        mem[38] = 13'h427;
+        mem[39] = 13'h99a;
+        mem[40] = 13'h18dd;
         mem[41] = 13'h0;
         mem[42] = 13'h0;
         mem[43] = 13'h0;

@@ -54,12 +54,12 @@ module f1tenth_nc_rom28 (
         mem[35] = 14'h88a;
         mem[36] = 14'h3ca5;
         mem[37] = 14'h1268;
-        mem[38] = 14'h3c44;
-        mem[39] = 14'h3f93;
-        mem[40] = 14'h64;
-        mem[41] = 14'h440;
-        mem[42] = 14'h660;
-        mem[43] = 14'h3b80;
+        mem[38] = 14'h3b80;
+        mem[39] = 14'h3c44;
+        mem[40] = 14'h3f93;
+        mem[41] = 14'h64;
+        mem[42] = 14'h440;
+        mem[43] = 14'h660;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

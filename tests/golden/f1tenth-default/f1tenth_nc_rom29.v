@@ -52,13 +52,13 @@ module f1tenth_nc_rom29 (
         mem[33] = 13'h1b76;
         mem[34] = 13'hbb1;
         mem[35] = 13'h1f8c;
-        mem[36] = 13'h2e8;
-        mem[37] = 13'h7e0;
-        mem[38] = 13'h45f;
-        mem[39] = 13'h520;
-        mem[40] = 13'h5c8;
-        mem[41] = 13'h1592;
-        mem[42] = 13'he9;
+        mem[36] = 13'h5c8;
+        mem[37] = 13'h1592;
+        mem[38] = 13'he9;
+        mem[39] = 13'h2e8;
+        mem[40] = 13'h7e0;
+        mem[41] = 13'h45f;
+        mem[42] = 13'h520;
         mem[43] = 13'h155;
     end
     always @(posedge clk) begin

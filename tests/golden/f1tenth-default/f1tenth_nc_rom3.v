@@ -53,9 +53,9 @@ module f1tenth_nc_rom3 (
         mem[34] = 14'h84c;
         mem[35] = 14'h3d68;
         mem[36] = 14'h3907;
-        mem[37] = 14'h3dde;
-        mem[38] = 14'h3dff;
-        mem[39] = 14'h38ca;
+        mem[37] = 14'h38ca;
+        mem[38] = 14'h340;
+        mem[39] = 14'h3dde;
         mem[40] = 14'h0;
         mem[41] = 14'h0;
         mem[42] = 14'h0;

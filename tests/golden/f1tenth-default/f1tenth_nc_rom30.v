@@ -53,9 +53,9 @@ module f1tenth_nc_rom30 (
         mem[34] = 14'h3bad;
         mem[35] = 14'h3a4c;
         mem[36] = 14'h3d18;
-        mem[37] = 14'h3cb;
-        mem[38] = 14'hb1;
-        mem[39] = 14'h3e12;
+        mem[37] = 14'h3e12;
+        mem[38] = 14'h3cb;
+        mem[39] = 14'hb1;
         mem[40] = 14'h25b;
         mem[41] = 14'h2b8;
         mem[42] = 14'h0;

@@ -50,10 +50,10 @@ module f1tenth_nc_rom31 (
         mem[31] = 14'h5f0;
         mem[32] = 14'h476;
         mem[33] = 14'h234;
-        mem[34] = 14'h25b;
-        mem[35] = 14'h350;
-        mem[36] = 14'h3fa3;
-        mem[37] = 14'h3c3;
+        mem[34] = 14'h3fa3;
+        mem[35] = 14'h3c3;
+        mem[36] = 14'h25b;
+        mem[37] = 14'h350;
         mem[38] = 14'h742;
         mem[39] = 14'h0;
         mem[40] = 14'h0;

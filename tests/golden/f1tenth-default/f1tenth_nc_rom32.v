@@ -52,11 +52,11 @@ module f1tenth_nc_rom32 (
         mem[33] = 13'h18b8;
         mem[34] = 13'h2ef;
         mem[35] = 13'h16d8;
-        mem[36] = 13'h1978;
-        mem[37] = 13'hc3c;
-        mem[38] = 13'h1d00;
-        mem[39] = 13'h366;
-        mem[40] = 13'h36e;
+        mem[36] = 13'h366;
+        mem[37] = 13'h36e;
+        mem[38] = 13'h1978;
+        mem[39] = 13'hc3c;
+        mem[40] = 13'h1d00;
         mem[41] = 13'h19f0;
         mem[42] = 13'h1956;
         mem[43] = 13'h0;

@@ -51,9 +51,9 @@ module f1tenth_nc_rom33 (
         mem[32] = 13'h1bb7;
         mem[33] = 13'h7d8;
         mem[34] = 13'h1d1e;
-        mem[35] = 13'he5;
-        mem[36] = 13'h1b4c;
-        mem[37] = 13'h15a6;
+        mem[35] = 13'h1b4c;
+        mem[36] = 13'h15a6;
+        mem[37] = 13'he5;
         mem[38] = 13'h1a99;
         mem[39] = 13'h71b;
         mem[40] = 13'h1be7;

@@ -51,9 +51,9 @@ module f1tenth_nc_rom34 (
         mem[32] = 15'h77d7;
         mem[33] = 15'h7de9;
         mem[34] = 15'h7fc0;
-        mem[35] = 15'h419;
-        mem[36] = 15'h2f5;
-        mem[37] = 15'h3fe;
+        mem[35] = 15'h3fe;
+        mem[36] = 15'h419;
+        mem[37] = 15'h2f5;
         mem[38] = 15'h436;
         mem[39] = 15'h3a5;
         mem[40] = 15'h0;

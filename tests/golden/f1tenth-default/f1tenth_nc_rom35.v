@@ -48,10 +48,10 @@ module f1tenth_nc_rom35 (
         mem[29] = 13'h46c;
         mem[30] = 13'h1bc1;
         mem[31] = 13'h3ec;
-        mem[32] = 13'h4ea;
-        mem[33] = 13'h2d7;
-        mem[34] = 13'h1a3a;
-        mem[35] = 13'h1d4b;
+        mem[32] = 13'h1a3a;
+        mem[33] = 13'h1d4b;
+        mem[34] = 13'h4ea;
+        mem[35] = 13'h2d7;
         mem[36] = 13'h19c9;
         mem[37] = 13'h3d1;
         mem[38] = 13'h1cf5;

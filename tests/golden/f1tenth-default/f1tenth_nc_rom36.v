@@ -51,9 +51,9 @@ module f1tenth_nc_rom36 (
         mem[32] = 14'h5fd;
         mem[33] = 14'h3ad;
         mem[34] = 14'h2e5;
-        mem[35] = 14'h392d;
-        mem[36] = 14'h3c1b;
-        mem[37] = 14'h3e3b;
+        mem[35] = 14'h3c1b;
+        mem[36] = 14'h3e3b;
+        mem[37] = 14'h392d;
         mem[38] = 14'h77a;
         mem[39] = 14'h0;
         mem[40] = 14'h0;

@@ -49,9 +49,9 @@ module f1tenth_nc_rom38 (
         mem[30] = 13'h634;
         mem[31] = 13'h4a8;
         mem[32] = 13'h9b;
-        mem[33] = 13'h1f08;
-        mem[34] = 13'h6a3;
-        mem[35] = 13'h1913;
+        mem[33] = 13'h1913;
+        mem[34] = 13'h1f08;
+        mem[35] = 13'h6a3;
         mem[36] = 13'h1a10;
         mem[37] = 13'h378;
         mem[38] = 13'h1b28;

@@ -49,11 +49,11 @@ module f1tenth_nc_rom40 (
         mem[30] = 13'h3b3;
         mem[31] = 13'h1d86;
         mem[32] = 13'h1af1;
-        mem[33] = 13'h690;
-        mem[34] = 13'h443;
-        mem[35] = 13'h1f23;
-        mem[36] = 13'h3e9;
-        mem[37] = 13'h17ef;
+        mem[33] = 13'h3e9;
+        mem[34] = 13'h17ef;
+        mem[35] = 13'h690;
+        mem[36] = 13'h443;
+        mem[37] = 13'h1f23;
         mem[38] = 13'h0;
         mem[39] = 13'h0;
         mem[40] = 13'h0;

@@ -49,11 +49,11 @@ module f1tenth_nc_rom41 (
         mem[30] = 14'h3f14;
         mem[31] = 14'h3c93;
         mem[32] = 14'h5af;
-        mem[33] = 14'h43a;
-        mem[34] = 14'h3b31;
-        mem[35] = 14'ha86;
-        mem[36] = 14'h865;
-        mem[37] = 14'h3d23;
+        mem[33] = 14'h865;
+        mem[34] = 14'h3d23;
+        mem[35] = 14'h43a;
+        mem[36] = 14'h3b31;
+        mem[37] = 14'ha86;
         mem[38] = 14'h38e;
         mem[39] = 14'h0;
         mem[40] = 14'h0;

@@ -47,11 +47,11 @@ module f1tenth_nc_rom42 (
         mem[28] = 12'h491;
         mem[29] = 12'ha5;
         mem[30] = 12'he5;
-        mem[31] = 12'h3c6;
-        mem[32] = 12'h1e5;
-        mem[33] = 12'h465;
-        mem[34] = 12'hf4e;
-        mem[35] = 12'hbba;
+        mem[31] = 12'h465;
+        mem[32] = 12'hf4e;
+        mem[33] = 12'hbba;
+        mem[34] = 12'h3c6;
+        mem[35] = 12'h1e5;
         mem[36] = 12'h30a;
         mem[37] = 12'h0;
         mem[38] = 12'h0;

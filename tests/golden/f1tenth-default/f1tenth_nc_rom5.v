@@ -53,7 +53,7 @@ module f1tenth_nc_rom5 (
         mem[34] = 13'hd9;
         mem[35] = 13'h1c61;
         mem[36] = 13'h1fa8;
-        mem[37] = 13'h3e5;
+        mem[37] = 13'h309;
         mem[38] = 13'h183f;
         mem[39] = 13'h37b;
         mem[40] = 13'h0;

@@ -53,8 +53,8 @@ module f1tenth_nc_rom7 (
         mem[34] = 13'h1ac;
         mem[35] = 13'hbc;
         mem[36] = 13'h19f3;
-        mem[37] = 13'h3f6;
-        mem[38] = 13'h793;
+        mem[37] = 13'h385;
+        mem[38] = 13'h70c;
         mem[39] = 13'h9bc;
         mem[40] = 13'h0;
         mem[41] = 13'h0;

@@ -53,8 +53,8 @@ module f1tenth_nc_rom8 (
         mem[34] = 13'h353;
         mem[35] = 13'h1b24;
         mem[36] = 13'h320;
-        mem[37] = 13'h9d8;
-        mem[38] = 13'h1e54;
+        mem[37] = 13'h1c29;
+        mem[38] = 13'h9d8;
         mem[39] = 13'h1d89;
         mem[40] = 13'h0;
         mem[41] = 13'h0;

@@ -31,10 +31,10 @@ module tiny_2_2_1 (
     // ---- datapath ----
     wire signed [7:0] n0_in0 = in_data[7:0];
     reg signed [7:0] n1_in0_q;
-    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    always @(posedge clk) if (rst) n1_in0_q <= 8'd0; else if (n_accept) n1_in0_q <= n0_in0;
     wire signed [7:0] n2_in1 = in_data[15:8];
     reg signed [7:0] n3_in1_q;
-    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    always @(posedge clk) if (rst) n3_in1_q <= 8'd0; else if (n_accept) n3_in1_q <= n2_in1;
     wire signed [6:0] n4_fc1_u0_bias = $signed(7'h20);
     wire signed [7:0] n5_fc1_u1_bias = $signed(8'h80);
     wire signed [10:0] n6_fc1_u0_a0 = $signed({{4{n4_fc1_u0_bias[6]}}, n4_fc1_u0_bias}) + ($signed({{3{n3_in1_q[7]}}, n3_in1_q}) <<< 2);
@@ -57,9 +57,9 @@ module tiny_2_2_1 (
     wire signed [13:0] n12_fc1_u1_r_q = n10_fc1_u1_a1;
     wire signed [13:0] n12_fc1_u1_r = n12_fc1_u1_r_q[13:0];
     reg signed [13:0] n13_fc1_y0;
-    always @(posedge clk) if (n_vp[1]) n13_fc1_y0 <= n11_fc1_u0_r;
+    always @(posedge clk) if (rst) n13_fc1_y0 <= 14'd0; else if (n_vp[1]) n13_fc1_y0 <= n11_fc1_u0_r;
     reg signed [13:0] n14_fc1_y1;
-    always @(posedge clk) if (n_vp[1]) n14_fc1_y1 <= n12_fc1_u1_r;
+    always @(posedge clk) if (rst) n14_fc1_y1 <= 14'd0; else if (n_vp[1]) n14_fc1_y1 <= n12_fc1_u1_r;
     wire signed [14:0] n15_fc1_relu_e0_c_c = (($signed({{1{n13_fc1_y0[13]}}, n13_fc1_y0}) < $signed(15'h0)) ? $signed(15'h0) : $signed({{1{n13_fc1_y0[13]}}, n13_fc1_y0}));
     wire signed [11:0] n15_fc1_relu_e0_c = n15_fc1_relu_e0_c_c[11:0];
     wire n15_fc1_relu_e0_c_c_unused = &{1'b0, n15_fc1_relu_e0_c_c[14:12]};
@@ -68,7 +68,7 @@ module tiny_2_2_1 (
     wire n16_fc1_relu_e0_q_x_unused = &{1'b0, n16_fc1_relu_e0_q_x[3:0]};
     wire [7:0] n16_fc1_relu_e0_q = (n16_fc1_relu_e0_q_q[7]) ? (n16_fc1_relu_e0_q_q[7] ? 8'h0 : 8'hff) : n16_fc1_relu_e0_q_q[7:0];
     reg [7:0] n17_fc1_relu_y0;
-    always @(posedge clk) if (n_vp[2]) n17_fc1_relu_y0 <= $signed(n16_fc1_relu_e0_q);
+    always @(posedge clk) if (rst) n17_fc1_relu_y0 <= 8'd0; else if (n_vp[2]) n17_fc1_relu_y0 <= $signed(n16_fc1_relu_e0_q);
     wire signed [14:0] n18_fc1_relu_e1_c_c = (($signed({{1{n14_fc1_y1[13]}}, n14_fc1_y1}) < $signed(15'h0)) ? $signed(15'h0) : $signed({{1{n14_fc1_y1[13]}}, n14_fc1_y1}));
     wire signed [13:0] n18_fc1_relu_e1_c = n18_fc1_relu_e1_c_c[13:0];
     wire n18_fc1_relu_e1_c_c_unused = &{1'b0, n18_fc1_relu_e1_c_c[14:14]};
@@ -77,7 +77,7 @@ module tiny_2_2_1 (
     wire n19_fc1_relu_e1_q_x_unused = &{1'b0, n19_fc1_relu_e1_q_x[3:0]};
     wire [7:0] n19_fc1_relu_e1_q = ((|n19_fc1_relu_e1_q_q[9:8])) ? (n19_fc1_relu_e1_q_q[9] ? 8'h0 : 8'hff) : n19_fc1_relu_e1_q_q[7:0];
     reg [7:0] n20_fc1_relu_y1;
-    always @(posedge clk) if (n_vp[2]) n20_fc1_relu_y1 <= $signed(n19_fc1_relu_e1_q);
+    always @(posedge clk) if (rst) n20_fc1_relu_y1 <= 8'd0; else if (n_vp[2]) n20_fc1_relu_y1 <= $signed(n19_fc1_relu_e1_q);
     wire signed [7:0] n21_fc2_u0_bias = $signed(8'h40);
     wire signed [9:0] n22_fc2_u0_a0 = $signed({{2{n21_fc2_u0_bias[7]}}, n21_fc2_u0_bias}) - ($signed({{2{1'b0}}, n17_fc1_relu_y0}) <<< 2);
     wire [8:0] n23_fc2_u0_a0_h;

@@ -31,7 +31,7 @@ module tiny_sigmoid_exact (
     // ---- datapath ----
     wire [5:0] n0_in0 = in_data[5:0];
     reg [5:0] n1_in0_q;
-    always @(posedge clk) if (n_accept) n1_in0_q <= $signed(n0_in0);
+    always @(posedge clk) if (rst) n1_in0_q <= 6'd0; else if (n_accept) n1_in0_q <= $signed(n0_in0);
     wire signed [7:0] n2_fc1_u1_bias = $signed(8'h40);
     wire signed [8:0] n3_fc1_u2_bias = $signed(9'h140);
     wire signed [6:0] n4_fc1_u3_bias = $signed(7'h20);
@@ -48,13 +48,13 @@ module tiny_sigmoid_exact (
     wire signed [7:0] n12_fc1_u3_r_q = n8_fc1_u3_a0;
     wire signed [10:0] n12_fc1_u3_r = $signed({{3{n12_fc1_u3_r_q[7]}}, n12_fc1_u3_r_q});
     reg signed [10:0] n13_fc1_y0;
-    always @(posedge clk) if (n_vp[1]) n13_fc1_y0 <= n9_fc1_u0_r;
+    always @(posedge clk) if (rst) n13_fc1_y0 <= 11'd0; else if (n_vp[1]) n13_fc1_y0 <= n9_fc1_u0_r;
     reg signed [10:0] n14_fc1_y1;
-    always @(posedge clk) if (n_vp[1]) n14_fc1_y1 <= n10_fc1_u1_r;
+    always @(posedge clk) if (rst) n14_fc1_y1 <= 11'd0; else if (n_vp[1]) n14_fc1_y1 <= n10_fc1_u1_r;
     reg signed [10:0] n15_fc1_y2;
-    always @(posedge clk) if (n_vp[1]) n15_fc1_y2 <= n11_fc1_u2_r;
+    always @(posedge clk) if (rst) n15_fc1_y2 <= 11'd0; else if (n_vp[1]) n15_fc1_y2 <= n11_fc1_u2_r;
     reg signed [10:0] n16_fc1_y3;
-    always @(posedge clk) if (n_vp[1]) n16_fc1_y3 <= n12_fc1_u3_r;
+    always @(posedge clk) if (rst) n16_fc1_y3 <= 11'd0; else if (n_vp[1]) n16_fc1_y3 <= n12_fc1_u3_r;
     wire signed [12:0] n17_fc1_sigmoid_ix_x = $signed({{2{n13_fc1_y0[10]}}, n13_fc1_y0});
     wire signed [12:0] n17_fc1_sigmoid_ix_i = (n17_fc1_sigmoid_ix_x < $signed(13'h1f40)) ? $signed(13'h0) : (n17_fc1_sigmoid_ix_x > $signed(13'h2ae)) ? $signed(13'h36e) : n17_fc1_sigmoid_ix_x - $signed(13'h1f40);
     wire [9:0] n17_fc1_sigmoid_ix = n17_fc1_sigmoid_ix_i[9:0];

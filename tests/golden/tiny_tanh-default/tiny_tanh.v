@@ -31,10 +31,10 @@ module tiny_tanh (
     // ---- datapath ----
     wire signed [5:0] n0_in0 = in_data[5:0];
     reg signed [5:0] n1_in0_q;
-    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    always @(posedge clk) if (rst) n1_in0_q <= 6'd0; else if (n_accept) n1_in0_q <= n0_in0;
     wire signed [5:0] n2_in1 = in_data[11:6];
     reg signed [5:0] n3_in1_q;
-    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    always @(posedge clk) if (rst) n3_in1_q <= 6'd0; else if (n_accept) n3_in1_q <= n2_in1;
     wire signed [5:0] n4_fc1_u1_bias = $signed(6'h10);
     wire signed [6:0] n5_fc1_u2_bias = $signed(7'h40);
     wire [7:0] n6_fc1_u0_a0_sa = {{2{n3_in1_q[5]}}, n3_in1_q};
@@ -70,11 +70,11 @@ module tiny_tanh (
     wire signed [10:0] n16_fc1_u2_r = n16_fc1_u2_r_q[10:0];
     wire n16_fc1_u2_r_q_unused = &{1'b0, n16_fc1_u2_r_q[11:11]};
     reg signed [10:0] n17_fc1_y0;
-    always @(posedge clk) if (n_vp[1]) n17_fc1_y0 <= n14_fc1_u0_r;
+    always @(posedge clk) if (rst) n17_fc1_y0 <= 11'd0; else if (n_vp[1]) n17_fc1_y0 <= n14_fc1_u0_r;
     reg signed [10:0] n18_fc1_y1;
-    always @(posedge clk) if (n_vp[1]) n18_fc1_y1 <= n15_fc1_u1_r;
+    always @(posedge clk) if (rst) n18_fc1_y1 <= 11'd0; else if (n_vp[1]) n18_fc1_y1 <= n15_fc1_u1_r;
     reg signed [10:0] n19_fc1_y2;
-    always @(posedge clk) if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
+    always @(posedge clk) if (rst) n19_fc1_y2 <= 11'd0; else if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
     wire signed [10:0] n20_fc1_tanh_ix_x = n17_fc1_y0;
     wire signed [7:0] n20_fc1_tanh_ix_t = $signed({n20_fc1_tanh_ix_x[10], n20_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n20_fc1_tanh_ix_x[10] & (|n20_fc1_tanh_ix_x[3:0])});
     wire signed [8:0] n20_fc1_tanh_ix_w = $signed({{1{n20_fc1_tanh_ix_t[7]}}, n20_fc1_tanh_ix_t});

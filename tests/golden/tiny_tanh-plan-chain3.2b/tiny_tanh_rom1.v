@@ -22,7 +22,7 @@ module tiny_tanh_rom1 (
         mem[3] = 7'h0;
         mem[4] = 7'h0;
         mem[5] = 7'h0;
-        mem[6] = 7'h10;
+        mem[6] = 7'h78;
         mem[7] = 7'h20;
     end
     always @(posedge clk) begin

@@ -31,10 +31,10 @@ module tiny_tanh (
     // ---- datapath ----
     wire signed [5:0] n0_in0 = in_data[5:0];
     reg signed [5:0] n1_in0_q;
-    always @(posedge clk) if (n_accept) n1_in0_q <= n0_in0;
+    always @(posedge clk) if (rst) n1_in0_q <= 6'd0; else if (n_accept) n1_in0_q <= n0_in0;
     wire signed [5:0] n2_in1 = in_data[11:6];
     reg signed [5:0] n3_in1_q;
-    always @(posedge clk) if (n_accept) n3_in1_q <= n2_in1;
+    always @(posedge clk) if (rst) n3_in1_q <= 6'd0; else if (n_accept) n3_in1_q <= n2_in1;
     wire signed [5:0] n4_fc1_u1_bias = $signed(6'h10);
     wire signed [6:0] n5_fc1_u2_bias = $signed(7'h40);
     wire [7:0] n6_fc1_u0_a0_sa = {{2{n3_in1_q[5]}}, n3_in1_q};
@@ -70,11 +70,11 @@ module tiny_tanh (
     wire signed [10:0] n16_fc1_u2_r = n16_fc1_u2_r_q[10:0];
     wire n16_fc1_u2_r_q_unused = &{1'b0, n16_fc1_u2_r_q[11:11]};
     reg signed [10:0] n17_fc1_y0;
-    always @(posedge clk) if (n_vp[1]) n17_fc1_y0 <= n14_fc1_u0_r;
+    always @(posedge clk) if (rst) n17_fc1_y0 <= 11'd0; else if (n_vp[1]) n17_fc1_y0 <= n14_fc1_u0_r;
     reg signed [10:0] n18_fc1_y1;
-    always @(posedge clk) if (n_vp[1]) n18_fc1_y1 <= n15_fc1_u1_r;
+    always @(posedge clk) if (rst) n18_fc1_y1 <= 11'd0; else if (n_vp[1]) n18_fc1_y1 <= n15_fc1_u1_r;
     reg signed [10:0] n19_fc1_y2;
-    always @(posedge clk) if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
+    always @(posedge clk) if (rst) n19_fc1_y2 <= 11'd0; else if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
     wire signed [10:0] n20_fc1_tanh_l0_xm = ({11{n_vp[2]}} & n17_fc1_y0) | ({11{n_vp[3]}} & n19_fc1_y2);
     wire signed [10:0] n21_fc1_tanh_ix_x = n20_fc1_tanh_l0_xm;
     wire signed [7:0] n21_fc1_tanh_ix_t = $signed({n21_fc1_tanh_ix_x[10], n21_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n21_fc1_tanh_ix_x[10] & (|n21_fc1_tanh_ix_x[3:0])});
@@ -87,9 +87,9 @@ module tiny_tanh (
     reg signed [7:0] n23_fc1_tanh_e0_st;
     always @(posedge clk) if (n_vp[3]) n23_fc1_tanh_e0_st <= n22_fc1_tanh_l0_rom;
     reg signed [7:0] n24_fc1_tanh_y0;
-    always @(posedge clk) if (n_vp[4]) n24_fc1_tanh_y0 <= n23_fc1_tanh_e0_st;
+    always @(posedge clk) if (rst) n24_fc1_tanh_y0 <= 8'd0; else if (n_vp[4]) n24_fc1_tanh_y0 <= n23_fc1_tanh_e0_st;
     reg signed [7:0] n25_fc1_tanh_y2;
-    always @(posedge clk) if (n_vp[4]) n25_fc1_tanh_y2 <= n22_fc1_tanh_l0_rom;
+    always @(posedge clk) if (rst) n25_fc1_tanh_y2 <= 8'd0; else if (n_vp[4]) n25_fc1_tanh_y2 <= n22_fc1_tanh_l0_rom;
     wire signed [10:0] n26_fc1_tanh_ix_x = n18_fc1_y1;
     wire signed [7:0] n26_fc1_tanh_ix_t = $signed({n26_fc1_tanh_ix_x[10], n26_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n26_fc1_tanh_ix_x[10] & (|n26_fc1_tanh_ix_x[3:0])});
     wire signed [8:0] n26_fc1_tanh_ix_w = $signed({{1{n26_fc1_tanh_ix_t[7]}}, n26_fc1_tanh_ix_t});
@@ -99,10 +99,10 @@ module tiny_tanh (
     wire signed [7:0] n27_fc1_tanh_l1_rom;
     tiny_tanh_rom0 u_n27_fc1_tanh_l1_rom (.clk(clk), .en(n_vp[2]), .addr(n26_fc1_tanh_ix), .q(n27_fc1_tanh_l1_rom));
     reg signed [7:0] n28_fc1_tanh_y1;
-    always @(posedge clk) if (n_vp[4]) n28_fc1_tanh_y1 <= n27_fc1_tanh_l1_rom;
+    always @(posedge clk) if (rst) n28_fc1_tanh_y1 <= 8'd0; else if (n_vp[4]) n28_fc1_tanh_y1 <= n27_fc1_tanh_l1_rom;
     wire signed [7:0] n29_fc2_d0_xm = ({8{n_vp[5]}} & n24_fc1_tanh_y0) | ({8{n_vp[6]}} & n28_fc1_tanh_y1) | ({8{n_vp[7]}} & n25_fc1_tanh_y2);
     reg signed [7:0] n30_fc2_d0_xr;
-    always @(posedge clk) n30_fc2_d0_xr <= n29_fc2_d0_xm;
+    always @(posedge clk) if (rst) n30_fc2_d0_xr <= 8'd0; else n30_fc2_d0_xr <= n29_fc2_d0_xm;
     wire [1:0] n31_fc2_phase = {n_vp[7], n_vp[6]};
     wire signed [6:0] n32_fc2_d0_wr;
     tiny_tanh_rom1 u_n32_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n31_fc2_phase), .q(n32_fc2_d0_wr));
@@ -111,7 +111,7 @@ module tiny_tanh (
     wire signed [13:0] n35_fc2_d0_fb = ({14{n_vp[6]}} & {{3{n34_fc2_d0_b0[10]}}, n34_fc2_d0_b0}) | ({14{~n_vp[6]}} & n37_fc2_d0_acc);
     wire signed [13:0] n36_fc2_d0_s = $signed({{1{n33_fc2_d0_m[12]}}, n33_fc2_d0_m}) + n35_fc2_d0_fb;
     reg signed [13:0] n37_fc2_d0_acc;
-    always @(posedge clk) n37_fc2_d0_acc <= n36_fc2_d0_s;
+    always @(posedge clk) if (rst) n37_fc2_d0_acc <= 14'd0; else n37_fc2_d0_acc <= n36_fc2_d0_s;
     wire signed [13:0] n38_fc2_d0_r_x = n37_fc2_d0_acc;
     wire signed [6:0] n38_fc2_d0_r_q = $signed(n38_fc2_d0_r_x[13:7]);
     wire n38_fc2_d0_r_x_unused = &{1'b0, n38_fc2_d0_r_x[6:0]};
