@@ -13,7 +13,7 @@
 //!
 //! Then every node is costed on its own (LUTs, flip-flops, DSP48 slices, block RAM).
 
-use crate::hw::{Datapath, Op, RomStyle, rules};
+use crate::hw::{Datapath, Op, RomStyle, control, rules};
 use crate::quant::{self, Format, Overflow, Rounding, mask};
 use crate::target::Device;
 use serde::Serialize;
@@ -458,8 +458,18 @@ pub fn estimate_with_facts(
                     lut_f[li] += v;
                 }
             }
-            Op::Phase { n: np, .. } => {
-                if f.konst.is_none() {
+            Op::Phase { base, n: np } => {
+                if f.konst.is_some() {
+                    continue;
+                }
+                if dp.phase_counted(*np) {
+                    // a window counter (hw::control), once per window
+                    if windows.insert((*base, *np)) {
+                        let bits = control::counter_bits(*np);
+                        per[li].ff += bits as u64;
+                        lut_f[li] += counter_luts(bits);
+                    }
+                } else {
                     lut_f[li] += phase_luts(*np, e.need[i] & mask(w));
                 }
             }
@@ -470,11 +480,10 @@ pub fn estimate_with_facts(
                     continue;
                 }
                 let (base, np) = dp.mux_window(petgraph::graph::NodeIndex::new(i)).unwrap();
-                // the binary phase, once per window (the full width: every bit selects)
+                // the binary phase, a window counter (hw::control), once per window
                 if windows.insert((base, np)) {
-                    let bits = 32 - (np - 1).leading_zeros();
-                    lut_f[li] += phase_luts(np, mask(bits));
-                    // registered (see the emitter)
+                    let bits = control::counter_bits(np);
+                    lut_f[li] += counter_luts(bits);
                     per[li].ff += bits as u64;
                 }
                 lut_f[li] += window_mux_luts(&e, i, cases, base, np);
@@ -560,11 +569,22 @@ pub fn estimate_with_facts(
     for (r, x) in per.iter_mut().zip(&lut_f) {
         r.lut += x.round() as u64;
     }
-    // valid pipe, out_valid, in_ready and the accept
+    // the top-level control (hw::control): the valid pipe's flip-flops, the counters of unread
+    // stretches and of in_ready, out_valid; the accept and in_ready
+    let ctl = dp.control();
     let top = &mut per[nl];
-    let vp_len = dp.vp_len();
-    top.ff += vp_len as u64 + 1;
-    top.lut += 1 + or_luts(dp.ii as u64 + 1);
+    top.ff += ctl.top_ffs() as u64 + 1;
+    top.lut += if ctl.ready_counter {
+        2
+    } else {
+        1 + or_luts(dp.ii as u64 + 1)
+    };
+    let counted: f64 = ctl
+        .top_counters
+        .iter()
+        .map(|w| counter_luts(control::counter_bits(w.1)))
+        .sum();
+    top.lut += counted.round() as u64;
     let mut total = Resources::default();
     for r in &per {
         total.add(r);
@@ -929,6 +949,13 @@ fn select_inputs(taps: usize) -> u64 {
         t if t < SHARED_SELECT => 2,
         _ => 1,
     }
+}
+
+/// LUTs of a window counter of `bits` bits (`hw::control`): the incrementer with its load of 1
+/// (a LUT per bit, on the carry chain) and the comparisons with 0 and with its last phase,
+/// which also clear it (the end of a counted stretch reads the latter).
+fn counter_luts(bits: u32) -> f64 {
+    (bits + 2 * bits.div_ceil(6) + 1) as f64
 }
 
 /// LUTs of a binary phase over `np` taps, the bits in `need`: bit b is the OR of the taps

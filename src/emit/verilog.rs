@@ -2,6 +2,7 @@
 //! template; ROMs become modules of their own. Every bit a node does not read is collected into
 //! an `*_unused` sink, the Verilator idiom, so the output is clean under `-Wall` without waivers.
 
+use crate::hw::control::{Control, TapSource, counter_bits};
 use crate::hw::{Datapath, NodeId, Op, RomStyle, Term, rules};
 use crate::quant::{Format, Overflow, Rounding, mask};
 use std::collections::BTreeMap;
@@ -28,8 +29,8 @@ struct E<'a> {
     add3_module: bool,
     /// some mux is read at a binary phase (the 16:1 mux module is written)
     mux16_module: bool,
-    /// the binary phase wires of windowed muxes, by (base, n)
-    phases: BTreeMap<(u32, u32), String>,
+    /// how the taps and phases are made (`hw::control`)
+    ctl: Control,
 }
 
 /// Tap sets at least this long are written as runs and over several lines (see `E::taps`).
@@ -92,24 +93,11 @@ impl<'a> E<'a> {
             format!("{{{fill}, {nm}}}")
         }
     }
-    /// The binary phase over taps [base, base + n): p when tap base + p is high, else 0. It is
-    /// a register: the same number one cycle earlier from the taps before (the valid pipe
-    /// shifts by one tap a cycle), cleared by the reset as the pipe is, so a mux read at it
-    /// starts from a flip-flop.
+    /// The binary phase over taps [base, base + n): p when tap base + p is high (p ≥ 1), else
+    /// 0 — the window counter `(base, n)` of the control block (see `hw::control`).
     fn phase_wire(&mut self, base: u32, n: u32) -> String {
-        if let Some(w) = self.phases.get(&(base, n)) {
-            return w.clone();
-        }
-        let name = format!("n_ph{base}_{n}");
-        let w = (32 - (n - 1).leading_zeros()).max(1);
-        // p ≥ 1 has bits, so the tap before base + p exists
-        let bits = self.phase_bits(base as i64 - 1, n, w);
-        self.lines.push(format!("reg [{}:0] {name};", w - 1));
-        self.lines.push(format!(
-            "always @(posedge clk) if (rst) {name} <= {w}'d0; else {name} <= {bits};"
-        ));
-        self.phases.insert((base, n), name.clone());
-        name
+        debug_assert!(self.ctl.counters.contains(&(base, n)));
+        counter_name(base, n)
     }
     /// `{bit w−1, …, bit 0}` of the binary phase over taps [base, base + n): bit b is the OR of
     /// the taps whose phase has bit b set. (`base` may be −1 when phase 0 has no bits.)
@@ -131,16 +119,18 @@ impl<'a> E<'a> {
         format!("{{{}}}", bits.join(", "))
     }
     fn tap(&self, t: u32) -> String {
-        if t == 0 {
-            "n_accept".into()
-        } else {
-            format!("n_vp[{t}]")
+        match self.ctl.source(t) {
+            Some(TapSource::Accept) => "n_accept".into(),
+            Some(TapSource::Ff { run }) => format!("{}[{t}]", run_name(run)),
+            Some(TapSource::Counter { .. }) => format!("n_vt{t}"),
+            None => panic!("tap {t} is read but the control plan does not make it"),
         }
     }
     /// The OR of the taps `ts`. Long sets (at least `LONG_TAPS`) are written compactly: each
-    /// run of three or more consecutive valid-pipe taps as one reduction `|n_vp[hi:lo]`, and
-    /// the terms `TERMS_PER_LINE` to a line, so that no line outgrows what simulators and
-    /// synthesis front ends read (Verilator 5.006 stops at 40 000 preprocessor tokens on a line).
+    /// run of three or more consecutive taps of one flip-flop run of the valid pipe as one
+    /// reduction `|n_vp[hi:lo]`, and the terms `TERMS_PER_LINE` to a line, so that no line
+    /// outgrows what simulators and synthesis front ends read (Verilator 5.006 stops at 40 000
+    /// preprocessor tokens on a line).
     fn taps(&self, ts: &[u32]) -> String {
         if ts.len() < LONG_TAPS {
             let v: Vec<String> = ts.iter().map(|&t| self.tap(t)).collect();
@@ -152,18 +142,77 @@ impl<'a> E<'a> {
         }
         let mut v: Vec<String> = Vec::new();
         for (first, last) in crate::hw::rules::tap_runs(ts) {
-            if first == 0 {
-                v.push(self.tap(0));
-            }
-            let lo = first.max(1);
-            if last >= lo && last - lo + 1 >= 3 {
-                v.push(format!("(|n_vp[{last}:{lo}])"));
-            } else {
-                v.extend((lo..=last).map(|t| self.tap(t)));
+            // split the run where the taps change source (flip-flop runs, counters)
+            let mut t = first;
+            while t <= last {
+                match self.ctl.source(t) {
+                    Some(TapSource::Ff { run }) => {
+                        let hi = self
+                            .ctl
+                            .runs
+                            .iter()
+                            .find(|r| r.0 == run)
+                            .map_or(t, |r| r.1)
+                            .min(last);
+                        if hi - t + 1 >= 3 {
+                            v.push(format!("(|{}[{hi}:{t}])", run_name(run)));
+                        } else {
+                            v.extend((t..=hi).map(|x| self.tap(x)));
+                        }
+                        t = hi + 1;
+                    }
+                    _ => {
+                        v.push(self.tap(t));
+                        t += 1;
+                    }
+                }
             }
         }
         let lines: Vec<String> = v.chunks(TERMS_PER_LINE).map(|c| c.join(" | ")).collect();
         format!("({})", lines.join("\n        | "))
+    }
+    /// The control block: the valid pipe's flip-flop runs, the window counters and the taps at
+    /// the ends of counted stretches (see `hw::control`).
+    fn control_lines(&self) -> Vec<String> {
+        let mut decl = Vec::new();
+        let mut wires = Vec::new();
+        let mut seq = Vec::new();
+        for &(lo, hi) in &self.ctl.runs {
+            let nm = run_name(lo);
+            let len = hi - lo + 1;
+            let src = self.tap(lo - 1);
+            decl.push(format!("reg [{hi}:{lo}] {nm};"));
+            let shift = if len == 1 {
+                src
+            } else {
+                format!("{{{nm}[{}:{lo}], {src}}}", hi - 1)
+            };
+            seq.push(format!(
+                "always @(posedge clk) begin\n        if (rst) {nm} <= {len}'d0;\n        else {nm} <= {shift};\n    end"
+            ));
+        }
+        for &(base, n) in &self.ctl.counters {
+            let nm = counter_name(base, n);
+            let w = counter_bits(n);
+            decl.push(format!("reg [{}:0] {nm};", w - 1));
+            seq.push(format!(
+                "always @(posedge clk)\n        if (rst) {nm} <= {w}'d0;\n        else if ({}) {nm} <= {w}'d1;\n        else if ({nm} == {w}'d0 || {nm} == {w}'d{}) {nm} <= {w}'d0;\n        else {nm} <= {nm} + {w}'d1;",
+                self.tap(base),
+                n - 1
+            ));
+        }
+        for &(base, n) in &self.ctl.stretches {
+            wires.push(format!(
+                "wire n_vt{} = ({} == {}'d{});",
+                base + n - 1,
+                counter_name(base, n),
+                counter_bits(n),
+                n - 1
+            ));
+        }
+        decl.extend(wires);
+        decl.extend(seq);
+        decl
     }
     fn decl(&self, n: NodeId) -> String {
         let node = &self.dp.graph[n];
@@ -383,6 +432,17 @@ impl<'a> E<'a> {
                 ));
                 self.lines.push(format!("wire {d} = {nm}_i[{}:0];", w - 1));
                 self.read_sink(&format!("{nm}_i"), cw, w);
+            }
+            Op::Phase { base, n } if dp.phase_counted(*n) => {
+                // the window counter (base, n), cut or extended to the node's width
+                let c = counter_name(*base, *n);
+                let cw = counter_bits(*n);
+                let e = match w.cmp(&cw) {
+                    std::cmp::Ordering::Equal => c,
+                    std::cmp::Ordering::Less => format!("{c}[{}:0]", w - 1),
+                    std::cmp::Ordering::Greater => format!("{{{}'d0, {c}}}", w - cw),
+                };
+                self.lines.push(format!("wire {d} = {e};"));
             }
             Op::Phase { base, n } => {
                 let bits = self.phase_bits(*base as i64, *n, w);
@@ -881,6 +941,20 @@ impl<'a> E<'a> {
     }
 }
 
+/// The register of the valid pipe's flip-flop run that starts at tap `lo`.
+fn run_name(lo: u32) -> String {
+    if lo == 1 {
+        "n_vp".into()
+    } else {
+        format!("n_vp{lo}")
+    }
+}
+
+/// The register of the window counter `(base, n)`.
+fn counter_name(base: u32, n: u32) -> String {
+    format!("n_ph{base}_{n}")
+}
+
 /// Sign-extends (or truncates) a signed expression of width `from` to `to` bits.
 fn ext_expr(e: &str, from: u32, to: u32) -> String {
     if to == from {
@@ -904,8 +978,8 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         groups: BTreeMap::new(),
         add_module: false,
         add3_module: false,
-        phases: BTreeMap::new(),
         mux16_module: false,
+        ctl: dp.control(),
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {
@@ -970,24 +1044,24 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
     }
     let mut lines = std::mem::take(&mut e.lines);
     lines.extend(sinks);
-    // valid pipe
+    // control: valid pipe, counters, in_ready and out_valid
     let lat = dp.latency;
-    let vp_len = dp.vp_len();
-    let vp_shift = if vp_len == 1 {
-        "n_accept".to_string()
-    } else {
-        format!("{{n_vp[{}:1], n_accept}}", vp_len - 1)
-    };
+    let control = e.control_lines();
     let in_ready = if dp.ii <= 1 {
         "~rst".to_string()
-    } else {
+    } else if e.ctl.ready_counter {
+        format!(
+            "~rst & ({} == {}'d0)",
+            counter_name(0, dp.ii),
+            counter_bits(dp.ii)
+        )
+    } else if e.ctl.source(dp.ii - 1) == Some(TapSource::Ff { run: 1 }) {
         format!("~rst & ~(|n_vp[{}:1])", dp.ii - 1)
-    };
-    let out_valid_src = if lat == 1 {
-        "n_accept".to_string()
     } else {
-        format!("n_vp[{}]", lat - 1)
+        let ts: Vec<u32> = (1..dp.ii).collect();
+        format!("~rst & ~{}", e.taps(&ts))
     };
+    let out_valid_src = e.tap(lat - 1);
     let mut ctx = tera::Context::new();
     ctx.insert("banner", banner);
     ctx.insert("model", &dp.name);
@@ -1003,8 +1077,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
     ctx.insert("w_out", &w_out);
     ctx.insert("out_fmt", &dp.out_fmt.to_string());
     ctx.insert("name", &dp.name);
-    ctx.insert("vp_len", &vp_len);
-    ctx.insert("vp_shift", &vp_shift);
+    ctx.insert("control", &control);
     ctx.insert("in_ready", &in_ready);
     ctx.insert("out_valid_src", &out_valid_src);
     ctx.insert("lines", &lines);

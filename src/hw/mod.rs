@@ -4,13 +4,15 @@
 //! The estimator, the Verilog emitter and the cycle-accurate interpreter all read it; none of them
 //! re-derives a schedule.
 //!
-//! Timing model: a vector accepted at cycle t travels down a valid shift register `vp`; tap k
-//! (`vp[k]`, tap 0 = the accept itself) is high at cycle t + k. Every enable and every mux
-//! select of the design is an OR of taps, so every action happens at a fixed offset from the
-//! vector's acceptance. Vectors are at least II cycles apart, so the taps of one unit's phases are
-//! one-hot.
+//! Timing model: tap k (tap 0 = the accept itself) of a vector accepted at cycle t is high at
+//! cycle t + k. Every enable and every mux select of the design is an OR of taps, so every
+//! action happens at a fixed offset from the vector's acceptance. Vectors are at least II cycles
+//! apart, so at most one of any II consecutive taps is high, and the taps of one unit's phases
+//! are one-hot. The interpreter keeps every tap (a valid shift register); the RTL makes only the
+//! taps it reads, from flip-flops and counters (`control`).
 
 pub mod build;
+pub mod control;
 pub mod csd;
 pub mod dump;
 pub mod rules;

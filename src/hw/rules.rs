@@ -18,13 +18,11 @@ impl Datapath {
     pub fn max_tap(&self) -> u32 {
         self.used_tap().max(self.latency)
     }
-    /// Length of the valid shift register the RTL builds (`vp[1..=vp_len]`): the taps nodes
-    /// read, the tap before the output valid (`vp[latency − 1]`), and the taps the ready
-    /// signal ORs (`vp[1..II − 1]`).
+    /// Flip-flops of the top-level control the RTL builds (`hw::control`): the valid pipe's
+    /// flip-flop runs and the window counters of unread stretches and of in_ready. (With short
+    /// latencies this is the valid shift register `vp[1..=vp_len]`.)
     pub fn vp_len(&self) -> u32 {
-        self.used_tap()
-            .max(self.latency.saturating_sub(1))
-            .max(self.ii.saturating_sub(1))
+        self.control().top_ffs()
     }
 }
 

@@ -880,7 +880,7 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
         attempt += 1;
         let mut best: Option<(f64, Vec<Pick>)> = None;
         let mut pick = vec![Pick::Option(0); nl];
-        let mut smallest: Option<(f64, Resources, Vec<Pick>)> = None;
+        let mut smallest: Vec<(f64, Resources, Vec<Pick>)> = Vec::new();
         search(
             cands,
             0,
@@ -893,25 +893,29 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             &mut best,
             &mut smallest,
         );
-        let sel = match best {
-            Some((_, sel)) => sel,
-            None => {
-                // the smallest design in the figures of its build, as a compile of it reports
-                // them: taken when those fit (the priced sum can be a little above), else named
-                let Some((_, acc, pick)) = smallest else {
-                    return Err(no_fit(net, dev, opts, lat_bound, None));
-                };
-                match build(net, &plan_of(cands, &pick), dev, opts.clock_mhz) {
-                    Ok(dp) => {
-                        let t = estimate(&dp, dev).0;
-                        if !opts.budget.fits(&t) {
-                            return Err(no_fit(net, dev, opts, lat_bound, Some(t)));
-                        }
-                        pick
-                    }
-                    Err(_) => return Err(no_fit(net, dev, opts, lat_bound, Some(acc))),
+        // the smallest design in the figures of its build, as a compile of it reports them:
+        // the priced sum can be off either way, so the few smallest priced picks are built, and
+        // the smallest that fits is taken when no priced pick did, else the smallest is named
+        let fallback = |smallest: Vec<(f64, Resources, Vec<Pick>)>| {
+            let mut built = Vec::new();
+            let mut priced = None;
+            for (_, acc, pick) in smallest {
+                priced.get_or_insert(acc);
+                let plan = plan_of(cands, &pick);
+                if let Ok(dp) = build(net, &plan, dev, opts.clock_mhz) {
+                    let (t, per) = estimate(&dp, dev);
+                    built.push((area_score(&t), t, pick, plan, dp, per));
                 }
             }
+            built.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let least = built.first().map(|b| b.1).or(priced);
+            match built.into_iter().find(|b| opts.budget.fits(&b.1)) {
+                Some((_, _, pick, plan, dp, per)) => Ok((pick, plan, dp, per)),
+                None => Err(no_fit(net, dev, opts, lat_bound, least)),
+            }
+        };
+        let Some((_, sel)) = best else {
+            break fallback(smallest)?;
         };
         let plan = plan_of(cands, &sel);
         let dp = build(net, &plan, dev, opts.clock_mhz)?;
@@ -920,7 +924,7 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             break (sel, plan, dp, per);
         }
         if attempt == MAX_BUDGET_ROUNDS {
-            return Err(no_fit(net, dev, opts, lat_bound, Some(total)));
+            break fallback(smallest)?;
         }
         let b = &mut search_budget;
         let o = &opts.budget;
@@ -1005,6 +1009,9 @@ fn plan_of(cands: &[Vec<Cand>], pick: &[Pick]) -> Plan {
     }
 }
 
+/// How many of the smallest priced designs `choose` builds when no priced design fits as built.
+const SMALLEST_BUILT: usize = 6;
+
 /// How many times `choose` reduces the budget by what a built design exceeds it.
 const MAX_BUDGET_ROUNDS: usize = 8;
 
@@ -1078,7 +1085,7 @@ fn search(
     obj: Objective,
     lat_bound: Option<u32>,
     best: &mut Option<(f64, Vec<Pick>)>,
-    smallest: &mut Option<(f64, Resources, Vec<Pick>)>,
+    smallest: &mut Vec<(f64, Resources, Vec<Pick>)>,
 ) {
     if k == c.len() {
         // the valid pipe: about a flip-flop per cycle of latency
@@ -1088,8 +1095,10 @@ fn search(
         let in_time = lat_bound.is_none_or(|b| lat <= b);
         // the smallest design that meets the latency bound (what `--objective area` would
         // pick with budget enough), for the error message
-        if in_time && smallest.as_ref().is_none_or(|s| a < s.0) {
-            *smallest = Some((a, acc, pick.clone()));
+        if in_time && (smallest.len() < SMALLEST_BUILT || a < smallest[smallest.len() - 1].0) {
+            let at = smallest.partition_point(|s| s.0 <= a);
+            smallest.insert(at, (a, acc, pick.clone()));
+            smallest.truncate(SMALLEST_BUILT);
         }
         if !budget.fits(&acc) || !in_time {
             return;
@@ -1123,7 +1132,7 @@ fn search(
         if !budget.fits(&r) {
             let a = area_score(&r);
             // still track the smallest design for the error message
-            if smallest.as_ref().map(|s| a >= s.0).unwrap_or(false) {
+            if smallest.len() == SMALLEST_BUILT && a >= smallest[SMALLEST_BUILT - 1].0 {
                 continue;
             }
         }

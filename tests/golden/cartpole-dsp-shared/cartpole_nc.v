@@ -17,15 +17,63 @@ module cartpole_nc (
 );
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
-    reg [123:1] n_vp;
+    reg [55:1] n_vp;
+    reg [123:81] n_vp81;
+    reg [6:0] n_ph0_111;
+    reg [6:0] n_ph0_113;
+    reg [6:0] n_ph0_114;
+    reg [6:0] n_ph0_115;
+    reg [6:0] n_ph1_114;
+    reg [5:0] n_ph9_33;
+    reg [4:0] n_ph55_26;
+    wire n_vt80 = (n_ph55_26 == 5'd25);
     always @(posedge clk) begin
-        if (rst) n_vp <= 123'd0;
-        else n_vp <= {n_vp[122:1], n_accept};
+        if (rst) n_vp <= 55'd0;
+        else n_vp <= {n_vp[54:1], n_accept};
     end
-    assign in_ready = ~rst & ~(|n_vp[113:1]);
+    always @(posedge clk) begin
+        if (rst) n_vp81 <= 43'd0;
+        else n_vp81 <= {n_vp81[122:81], n_vt80};
+    end
+    always @(posedge clk)
+        if (rst) n_ph0_111 <= 7'd0;
+        else if (n_accept) n_ph0_111 <= 7'd1;
+        else if (n_ph0_111 == 7'd0 || n_ph0_111 == 7'd110) n_ph0_111 <= 7'd0;
+        else n_ph0_111 <= n_ph0_111 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_113 <= 7'd0;
+        else if (n_accept) n_ph0_113 <= 7'd1;
+        else if (n_ph0_113 == 7'd0 || n_ph0_113 == 7'd112) n_ph0_113 <= 7'd0;
+        else n_ph0_113 <= n_ph0_113 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_114 <= 7'd0;
+        else if (n_accept) n_ph0_114 <= 7'd1;
+        else if (n_ph0_114 == 7'd0 || n_ph0_114 == 7'd113) n_ph0_114 <= 7'd0;
+        else n_ph0_114 <= n_ph0_114 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_115 <= 7'd0;
+        else if (n_accept) n_ph0_115 <= 7'd1;
+        else if (n_ph0_115 == 7'd0 || n_ph0_115 == 7'd114) n_ph0_115 <= 7'd0;
+        else n_ph0_115 <= n_ph0_115 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph1_114 <= 7'd0;
+        else if (n_vp[1]) n_ph1_114 <= 7'd1;
+        else if (n_ph1_114 == 7'd0 || n_ph1_114 == 7'd113) n_ph1_114 <= 7'd0;
+        else n_ph1_114 <= n_ph1_114 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph9_33 <= 6'd0;
+        else if (n_vp[9]) n_ph9_33 <= 6'd1;
+        else if (n_ph9_33 == 6'd0 || n_ph9_33 == 6'd32) n_ph9_33 <= 6'd0;
+        else n_ph9_33 <= n_ph9_33 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph55_26 <= 5'd0;
+        else if (n_vp[55]) n_ph55_26 <= 5'd1;
+        else if (n_ph55_26 == 5'd0 || n_ph55_26 == 5'd25) n_ph55_26 <= 5'd0;
+        else n_ph55_26 <= n_ph55_26 + 5'd1;
+    assign in_ready = ~rst & (n_ph0_114 == 7'd0);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
-        else out_valid <= n_vp[123];
+        else out_valid <= n_vp81[123];
     end
 
     // ---- datapath ----
@@ -50,21 +98,7 @@ module cartpole_nc (
     wire signed [11:0] n12_in6 = in_data[83:72];
     reg signed [11:0] n13_in6_q;
     always @(posedge clk) if (rst) n13_in6_q <= 12'd0; else if (n_accept) n13_in6_q <= n12_in6;
-    wire [6:0] n14_fc1_phase = {((|n_vp[114:65])), ((|n_vp[64:33]) | (|n_vp[114:97])), ((|n_vp[32:17]) | (|n_vp[64:49]) | (|n_vp[96:81]) | n_vp[113] | n_vp[114]), ((|n_vp[16:9]) | (|n_vp[32:25]) | (|n_vp[48:41]) | (|n_vp[64:57]) | (|n_vp[80:73]) | (|n_vp[96:89]) | (|n_vp[112:105])), ((|n_vp[8:5]) | (|n_vp[16:13]) | (|n_vp[24:21]) | (|n_vp[32:29]) | (|n_vp[40:37]) | (|n_vp[48:45]) | (|n_vp[56:53]) | (|n_vp[64:61]) | (|n_vp[72:69]) | (|n_vp[80:77]) | (|n_vp[88:85]) | (|n_vp[96:93]) | (|n_vp[104:101]) | (|n_vp[112:109])), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8] | n_vp[11] | n_vp[12] | n_vp[15] | n_vp[16] | n_vp[19] | n_vp[20] | n_vp[23] | n_vp[24] | n_vp[27] | n_vp[28] | n_vp[31] | n_vp[32]
-        | n_vp[35] | n_vp[36] | n_vp[39] | n_vp[40] | n_vp[43] | n_vp[44] | n_vp[47] | n_vp[48] | n_vp[51] | n_vp[52] | n_vp[55] | n_vp[56] | n_vp[59] | n_vp[60] | n_vp[63] | n_vp[64]
-        | n_vp[67] | n_vp[68] | n_vp[71] | n_vp[72] | n_vp[75] | n_vp[76] | n_vp[79] | n_vp[80] | n_vp[83] | n_vp[84] | n_vp[87] | n_vp[88] | n_vp[91] | n_vp[92] | n_vp[95] | n_vp[96]
-        | n_vp[99] | n_vp[100] | n_vp[103] | n_vp[104] | n_vp[107] | n_vp[108] | n_vp[111] | n_vp[112]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30] | n_vp[32]
-        | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62] | n_vp[64]
-        | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94] | n_vp[96]
-        | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110] | n_vp[112] | n_vp[114])};
-    reg [6:0] n_ph0_115;
-    always @(posedge clk) if (rst) n_ph0_115 <= 7'd0; else n_ph0_115 <= {((|n_vp[113:63])), ((|n_vp[62:31]) | (|n_vp[113:95])), ((|n_vp[30:15]) | (|n_vp[62:47]) | (|n_vp[94:79]) | (|n_vp[113:111])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[62:55]) | (|n_vp[78:71]) | (|n_vp[94:87]) | (|n_vp[110:103])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | (|n_vp[62:59]) | (|n_vp[70:67]) | (|n_vp[78:75]) | (|n_vp[86:83]) | (|n_vp[94:91]) | (|n_vp[102:99]) | (|n_vp[110:107])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58] | n_vp[61] | n_vp[62]
-        | n_vp[65] | n_vp[66] | n_vp[69] | n_vp[70] | n_vp[73] | n_vp[74] | n_vp[77] | n_vp[78] | n_vp[81] | n_vp[82] | n_vp[85] | n_vp[86] | n_vp[89] | n_vp[90] | n_vp[93] | n_vp[94]
-        | n_vp[97] | n_vp[98] | n_vp[101] | n_vp[102] | n_vp[105] | n_vp[106] | n_vp[109] | n_vp[110] | n_vp[113]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62]
-        | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94]
-        | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110] | n_vp[112])};
+    wire [6:0] n14_fc1_phase = n_ph1_114;
     wire [11:0] n15_fc1_fc2_d0_xm_g0;
     cartpole_nc_mux16 #(.W(12)) u_n15_fc1_fc2_d0_xm_g0 (.s(n_ph0_115[3:0]), .d({n1_in0_q, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, 12'h0}), .y(n15_fc1_fc2_d0_xm_g0));
     wire [11:0] n15_fc1_fc2_d0_xm_g1;
@@ -94,7 +128,7 @@ module cartpole_nc (
     wire signed [13:0] n22_fc1_fc2_d0_b1_1 = $signed(14'h2800);
     wire signed [20:0] n23_fc1_fc2_d0_b1_12 = $signed(21'h16c800);
     wire signed [21:0] n24_fc1_fc2_d0_b1_23 = $signed(22'h1e2000);
-    wire signed [26:0] n25_fc1_fc2_d0_fb = ({27{n_vp[2]}} & {{7{n19_fc1_fc2_d0_b0_0[19]}}, n19_fc1_fc2_d0_b0_0}) | ({27{n_vp[9]}} & {{7{n20_fc1_fc2_d0_b0_1[19]}}, n20_fc1_fc2_d0_b0_1}) | ({27{n_vp[16]}} & {{7{n21_fc1_fc2_d0_b0_2[19]}}, n21_fc1_fc2_d0_b0_2}) | ({27{n_vp[23]}} & {{13{n22_fc1_fc2_d0_b1_1[13]}}, n22_fc1_fc2_d0_b1_1}) | ({27{n_vp[55]}} & {{6{n23_fc1_fc2_d0_b1_12[20]}}, n23_fc1_fc2_d0_b1_12}) | ({27{n_vp[87]}} & {{5{n24_fc1_fc2_d0_b1_23[21]}}, n24_fc1_fc2_d0_b1_23}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n27_fc1_fc2_d0_acc);
+    wire signed [26:0] n25_fc1_fc2_d0_fb = ({27{n_vp[2]}} & {{7{n19_fc1_fc2_d0_b0_0[19]}}, n19_fc1_fc2_d0_b0_0}) | ({27{n_vp[9]}} & {{7{n20_fc1_fc2_d0_b0_1[19]}}, n20_fc1_fc2_d0_b0_1}) | ({27{n_vp[16]}} & {{7{n21_fc1_fc2_d0_b0_2[19]}}, n21_fc1_fc2_d0_b0_2}) | ({27{n_vp[23]}} & {{13{n22_fc1_fc2_d0_b1_1[13]}}, n22_fc1_fc2_d0_b1_1}) | ({27{n_vp[55]}} & {{6{n23_fc1_fc2_d0_b1_12[20]}}, n23_fc1_fc2_d0_b1_12}) | ({27{n_vp81[87]}} & {{5{n24_fc1_fc2_d0_b1_23[21]}}, n24_fc1_fc2_d0_b1_23}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n27_fc1_fc2_d0_acc);
     wire signed [26:0] n26_fc1_fc2_d0_s = $signed({{2{n18_fc1_fc2_d0_m[24]}}, n18_fc1_fc2_d0_m}) + n25_fc1_fc2_d0_fb;
     reg signed [26:0] n27_fc1_fc2_d0_acc;
     always @(posedge clk) if (rst) n27_fc1_fc2_d0_acc <= 27'd0; else n27_fc1_fc2_d0_acc <= n26_fc1_fc2_d0_s;
@@ -136,7 +170,7 @@ module cartpole_nc (
     wire signed [19:0] n37_fc1_fc2_d1_b1_2 = $signed(20'h56000);
     wire signed [18:0] n38_fc1_fc2_d1_b1_13 = $signed(19'h38800);
     wire signed [16:0] n39_fc1_fc2_d1_b1_24 = $signed(17'hc000);
-    wire signed [26:0] n40_fc1_fc2_d1_fb = ({27{n_vp[2]}} & {{9{n34_fc1_fc2_d1_b0_3[17]}}, n34_fc1_fc2_d1_b0_3}) | ({27{n_vp[9]}} & {{8{n35_fc1_fc2_d1_b0_4[18]}}, n35_fc1_fc2_d1_b0_4}) | ({27{n_vp[16]}} & {{6{n36_fc1_fc2_d1_b0_5[20]}}, n36_fc1_fc2_d1_b0_5}) | ({27{n_vp[23]}} & {{7{n37_fc1_fc2_d1_b1_2[19]}}, n37_fc1_fc2_d1_b1_2}) | ({27{n_vp[55]}} & {{8{n38_fc1_fc2_d1_b1_13[18]}}, n38_fc1_fc2_d1_b1_13}) | ({27{n_vp[87]}} & {{10{n39_fc1_fc2_d1_b1_24[16]}}, n39_fc1_fc2_d1_b1_24}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n42_fc1_fc2_d1_acc);
+    wire signed [26:0] n40_fc1_fc2_d1_fb = ({27{n_vp[2]}} & {{9{n34_fc1_fc2_d1_b0_3[17]}}, n34_fc1_fc2_d1_b0_3}) | ({27{n_vp[9]}} & {{8{n35_fc1_fc2_d1_b0_4[18]}}, n35_fc1_fc2_d1_b0_4}) | ({27{n_vp[16]}} & {{6{n36_fc1_fc2_d1_b0_5[20]}}, n36_fc1_fc2_d1_b0_5}) | ({27{n_vp[23]}} & {{7{n37_fc1_fc2_d1_b1_2[19]}}, n37_fc1_fc2_d1_b1_2}) | ({27{n_vp[55]}} & {{8{n38_fc1_fc2_d1_b1_13[18]}}, n38_fc1_fc2_d1_b1_13}) | ({27{n_vp81[87]}} & {{10{n39_fc1_fc2_d1_b1_24[16]}}, n39_fc1_fc2_d1_b1_24}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n42_fc1_fc2_d1_acc);
     wire signed [26:0] n41_fc1_fc2_d1_s = $signed({{3{n33_fc1_fc2_d1_m[23]}}, n33_fc1_fc2_d1_m}) + n40_fc1_fc2_d1_fb;
     reg signed [26:0] n42_fc1_fc2_d1_acc;
     always @(posedge clk) if (rst) n42_fc1_fc2_d1_acc <= 27'd0; else n42_fc1_fc2_d1_acc <= n41_fc1_fc2_d1_s;
@@ -178,7 +212,7 @@ module cartpole_nc (
     wire signed [18:0] n52_fc1_fc2_d2_b1_3 = $signed(19'h3b000);
     wire signed [22:0] n53_fc1_fc2_d2_b1_14 = $signed(23'h5e0800);
     wire signed [19:0] n54_fc1_fc2_d2_b1_25 = $signed(20'h41800);
-    wire signed [26:0] n55_fc1_fc2_d2_fb = ({27{n_vp[2]}} & {{6{n49_fc1_fc2_d2_b0_6[20]}}, n49_fc1_fc2_d2_b0_6}) | ({27{n_vp[9]}} & {{10{n50_fc1_fc2_d2_b0_7[16]}}, n50_fc1_fc2_d2_b0_7}) | ({27{n_vp[16]}} & {{7{n51_fc1_fc2_d2_b0_8[19]}}, n51_fc1_fc2_d2_b0_8}) | ({27{n_vp[23]}} & {{8{n52_fc1_fc2_d2_b1_3[18]}}, n52_fc1_fc2_d2_b1_3}) | ({27{n_vp[55]}} & {{4{n53_fc1_fc2_d2_b1_14[22]}}, n53_fc1_fc2_d2_b1_14}) | ({27{n_vp[87]}} & {{7{n54_fc1_fc2_d2_b1_25[19]}}, n54_fc1_fc2_d2_b1_25}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n57_fc1_fc2_d2_acc);
+    wire signed [26:0] n55_fc1_fc2_d2_fb = ({27{n_vp[2]}} & {{6{n49_fc1_fc2_d2_b0_6[20]}}, n49_fc1_fc2_d2_b0_6}) | ({27{n_vp[9]}} & {{10{n50_fc1_fc2_d2_b0_7[16]}}, n50_fc1_fc2_d2_b0_7}) | ({27{n_vp[16]}} & {{7{n51_fc1_fc2_d2_b0_8[19]}}, n51_fc1_fc2_d2_b0_8}) | ({27{n_vp[23]}} & {{8{n52_fc1_fc2_d2_b1_3[18]}}, n52_fc1_fc2_d2_b1_3}) | ({27{n_vp[55]}} & {{4{n53_fc1_fc2_d2_b1_14[22]}}, n53_fc1_fc2_d2_b1_14}) | ({27{n_vp81[87]}} & {{7{n54_fc1_fc2_d2_b1_25[19]}}, n54_fc1_fc2_d2_b1_25}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n57_fc1_fc2_d2_acc);
     wire signed [26:0] n56_fc1_fc2_d2_s = $signed({{3{n48_fc1_fc2_d2_m[23]}}, n48_fc1_fc2_d2_m}) + n55_fc1_fc2_d2_fb;
     reg signed [26:0] n57_fc1_fc2_d2_acc;
     always @(posedge clk) if (rst) n57_fc1_fc2_d2_acc <= 27'd0; else n57_fc1_fc2_d2_acc <= n56_fc1_fc2_d2_s;
@@ -220,7 +254,7 @@ module cartpole_nc (
     wire signed [19:0] n67_fc1_fc2_d3_b1_4 = $signed(20'h60000);
     wire signed [15:0] n68_fc1_fc2_d3_b1_15 = $signed(16'h7000);
     wire signed [20:0] n69_fc1_fc2_d3_b1_26 = $signed(21'hb5800);
-    wire signed [26:0] n70_fc1_fc2_d3_fb = ({27{n_vp[2]}} & {{6{n64_fc1_fc2_d3_b0_9[20]}}, n64_fc1_fc2_d3_b0_9}) | ({27{n_vp[9]}} & {{6{n65_fc1_fc2_d3_b0_10[20]}}, n65_fc1_fc2_d3_b0_10}) | ({27{n_vp[16]}} & {{7{n66_fc1_fc2_d3_b0_11[19]}}, n66_fc1_fc2_d3_b0_11}) | ({27{n_vp[23]}} & {{7{n67_fc1_fc2_d3_b1_4[19]}}, n67_fc1_fc2_d3_b1_4}) | ({27{n_vp[55]}} & {{11{n68_fc1_fc2_d3_b1_15[15]}}, n68_fc1_fc2_d3_b1_15}) | ({27{n_vp[87]}} & {{6{n69_fc1_fc2_d3_b1_26[20]}}, n69_fc1_fc2_d3_b1_26}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n72_fc1_fc2_d3_acc);
+    wire signed [26:0] n70_fc1_fc2_d3_fb = ({27{n_vp[2]}} & {{6{n64_fc1_fc2_d3_b0_9[20]}}, n64_fc1_fc2_d3_b0_9}) | ({27{n_vp[9]}} & {{6{n65_fc1_fc2_d3_b0_10[20]}}, n65_fc1_fc2_d3_b0_10}) | ({27{n_vp[16]}} & {{7{n66_fc1_fc2_d3_b0_11[19]}}, n66_fc1_fc2_d3_b0_11}) | ({27{n_vp[23]}} & {{7{n67_fc1_fc2_d3_b1_4[19]}}, n67_fc1_fc2_d3_b1_4}) | ({27{n_vp[55]}} & {{11{n68_fc1_fc2_d3_b1_15[15]}}, n68_fc1_fc2_d3_b1_15}) | ({27{n_vp81[87]}} & {{6{n69_fc1_fc2_d3_b1_26[20]}}, n69_fc1_fc2_d3_b1_26}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n72_fc1_fc2_d3_acc);
     wire signed [26:0] n71_fc1_fc2_d3_s = $signed({{2{n63_fc1_fc2_d3_m[24]}}, n63_fc1_fc2_d3_m}) + n70_fc1_fc2_d3_fb;
     reg signed [26:0] n72_fc1_fc2_d3_acc;
     always @(posedge clk) if (rst) n72_fc1_fc2_d3_acc <= 27'd0; else n72_fc1_fc2_d3_acc <= n71_fc1_fc2_d3_s;
@@ -262,7 +296,7 @@ module cartpole_nc (
     wire signed [20:0] n82_fc1_fc2_d4_b1_5 = $signed(21'h156000);
     wire signed [18:0] n83_fc1_fc2_d4_b1_16 = $signed(19'h44800);
     wire signed [16:0] n84_fc1_fc2_d4_b1_27 = $signed(17'hb800);
-    wire signed [27:0] n85_fc1_fc2_d4_fb = ({28{n_vp[2]}} & {{8{n79_fc1_fc2_d4_b0_12[19]}}, n79_fc1_fc2_d4_b0_12}) | ({28{n_vp[9]}} & {{8{n80_fc1_fc2_d4_b0_13[19]}}, n80_fc1_fc2_d4_b0_13}) | ({28{n_vp[16]}} & {{9{n81_fc1_fc2_d4_b0_14[18]}}, n81_fc1_fc2_d4_b0_14}) | ({28{n_vp[23]}} & {{7{n82_fc1_fc2_d4_b1_5[20]}}, n82_fc1_fc2_d4_b1_5}) | ({28{n_vp[55]}} & {{9{n83_fc1_fc2_d4_b1_16[18]}}, n83_fc1_fc2_d4_b1_16}) | ({28{n_vp[87]}} & {{11{n84_fc1_fc2_d4_b1_27[16]}}, n84_fc1_fc2_d4_b1_27}) | ({28{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n87_fc1_fc2_d4_acc);
+    wire signed [27:0] n85_fc1_fc2_d4_fb = ({28{n_vp[2]}} & {{8{n79_fc1_fc2_d4_b0_12[19]}}, n79_fc1_fc2_d4_b0_12}) | ({28{n_vp[9]}} & {{8{n80_fc1_fc2_d4_b0_13[19]}}, n80_fc1_fc2_d4_b0_13}) | ({28{n_vp[16]}} & {{9{n81_fc1_fc2_d4_b0_14[18]}}, n81_fc1_fc2_d4_b0_14}) | ({28{n_vp[23]}} & {{7{n82_fc1_fc2_d4_b1_5[20]}}, n82_fc1_fc2_d4_b1_5}) | ({28{n_vp[55]}} & {{9{n83_fc1_fc2_d4_b1_16[18]}}, n83_fc1_fc2_d4_b1_16}) | ({28{n_vp81[87]}} & {{11{n84_fc1_fc2_d4_b1_27[16]}}, n84_fc1_fc2_d4_b1_27}) | ({28{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n87_fc1_fc2_d4_acc);
     wire signed [27:0] n86_fc1_fc2_d4_s = $signed({{3{n78_fc1_fc2_d4_m[24]}}, n78_fc1_fc2_d4_m}) + n85_fc1_fc2_d4_fb;
     reg signed [27:0] n87_fc1_fc2_d4_acc;
     always @(posedge clk) if (rst) n87_fc1_fc2_d4_acc <= 28'd0; else n87_fc1_fc2_d4_acc <= n86_fc1_fc2_d4_s;
@@ -305,7 +339,7 @@ module cartpole_nc (
     wire signed [20:0] n97_fc1_fc2_d5_b1_6 = $signed(21'h127000);
     wire signed [17:0] n98_fc1_fc2_d5_b1_17 = $signed(18'h1d800);
     wire signed [20:0] n99_fc1_fc2_d5_b1_28 = $signed(21'hc4800);
-    wire signed [26:0] n100_fc1_fc2_d5_fb = ({27{n_vp[2]}} & {{8{n94_fc1_fc2_d5_b0_15[18]}}, n94_fc1_fc2_d5_b0_15}) | ({27{n_vp[9]}} & {{5{n95_fc1_fc2_d5_b0_16[21]}}, n95_fc1_fc2_d5_b0_16}) | ({27{n_vp[16]}} & {{9{n96_fc1_fc2_d5_b0_17[17]}}, n96_fc1_fc2_d5_b0_17}) | ({27{n_vp[23]}} & {{6{n97_fc1_fc2_d5_b1_6[20]}}, n97_fc1_fc2_d5_b1_6}) | ({27{n_vp[55]}} & {{9{n98_fc1_fc2_d5_b1_17[17]}}, n98_fc1_fc2_d5_b1_17}) | ({27{n_vp[87]}} & {{6{n99_fc1_fc2_d5_b1_28[20]}}, n99_fc1_fc2_d5_b1_28}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n102_fc1_fc2_d5_acc);
+    wire signed [26:0] n100_fc1_fc2_d5_fb = ({27{n_vp[2]}} & {{8{n94_fc1_fc2_d5_b0_15[18]}}, n94_fc1_fc2_d5_b0_15}) | ({27{n_vp[9]}} & {{5{n95_fc1_fc2_d5_b0_16[21]}}, n95_fc1_fc2_d5_b0_16}) | ({27{n_vp[16]}} & {{9{n96_fc1_fc2_d5_b0_17[17]}}, n96_fc1_fc2_d5_b0_17}) | ({27{n_vp[23]}} & {{6{n97_fc1_fc2_d5_b1_6[20]}}, n97_fc1_fc2_d5_b1_6}) | ({27{n_vp[55]}} & {{9{n98_fc1_fc2_d5_b1_17[17]}}, n98_fc1_fc2_d5_b1_17}) | ({27{n_vp81[87]}} & {{6{n99_fc1_fc2_d5_b1_28[20]}}, n99_fc1_fc2_d5_b1_28}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n102_fc1_fc2_d5_acc);
     wire signed [26:0] n101_fc1_fc2_d5_s = $signed({{2{n93_fc1_fc2_d5_m[24]}}, n93_fc1_fc2_d5_m}) + n100_fc1_fc2_d5_fb;
     reg signed [26:0] n102_fc1_fc2_d5_acc;
     always @(posedge clk) if (rst) n102_fc1_fc2_d5_acc <= 27'd0; else n102_fc1_fc2_d5_acc <= n101_fc1_fc2_d5_s;
@@ -347,7 +381,7 @@ module cartpole_nc (
     wire signed [16:0] n112_fc1_fc2_d6_b1_7 = $signed(17'h10000);
     wire signed [19:0] n113_fc1_fc2_d6_b1_18 = $signed(20'h95000);
     wire signed [20:0] n114_fc1_fc2_d6_b1_29 = $signed(21'h131000);
-    wire signed [26:0] n115_fc1_fc2_d6_fb = ({27{n_vp[2]}} & {{6{n109_fc1_fc2_d6_b0_18[20]}}, n109_fc1_fc2_d6_b0_18}) | ({27{n_vp[9]}} & {{7{n110_fc1_fc2_d6_b0_19[19]}}, n110_fc1_fc2_d6_b0_19}) | ({27{n_vp[16]}} & {{6{n111_fc1_fc2_d6_b0_20[20]}}, n111_fc1_fc2_d6_b0_20}) | ({27{n_vp[23]}} & {{10{n112_fc1_fc2_d6_b1_7[16]}}, n112_fc1_fc2_d6_b1_7}) | ({27{n_vp[55]}} & {{7{n113_fc1_fc2_d6_b1_18[19]}}, n113_fc1_fc2_d6_b1_18}) | ({27{n_vp[87]}} & {{6{n114_fc1_fc2_d6_b1_29[20]}}, n114_fc1_fc2_d6_b1_29}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n117_fc1_fc2_d6_acc);
+    wire signed [26:0] n115_fc1_fc2_d6_fb = ({27{n_vp[2]}} & {{6{n109_fc1_fc2_d6_b0_18[20]}}, n109_fc1_fc2_d6_b0_18}) | ({27{n_vp[9]}} & {{7{n110_fc1_fc2_d6_b0_19[19]}}, n110_fc1_fc2_d6_b0_19}) | ({27{n_vp[16]}} & {{6{n111_fc1_fc2_d6_b0_20[20]}}, n111_fc1_fc2_d6_b0_20}) | ({27{n_vp[23]}} & {{10{n112_fc1_fc2_d6_b1_7[16]}}, n112_fc1_fc2_d6_b1_7}) | ({27{n_vp[55]}} & {{7{n113_fc1_fc2_d6_b1_18[19]}}, n113_fc1_fc2_d6_b1_18}) | ({27{n_vp81[87]}} & {{6{n114_fc1_fc2_d6_b1_29[20]}}, n114_fc1_fc2_d6_b1_29}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n117_fc1_fc2_d6_acc);
     wire signed [26:0] n116_fc1_fc2_d6_s = $signed({{3{n108_fc1_fc2_d6_m[23]}}, n108_fc1_fc2_d6_m}) + n115_fc1_fc2_d6_fb;
     reg signed [26:0] n117_fc1_fc2_d6_acc;
     always @(posedge clk) if (rst) n117_fc1_fc2_d6_acc <= 27'd0; else n117_fc1_fc2_d6_acc <= n116_fc1_fc2_d6_s;
@@ -389,7 +423,7 @@ module cartpole_nc (
     wire signed [22:0] n127_fc1_fc2_d7_b1_8 = $signed(23'h2e8800);
     wire signed [18:0] n128_fc1_fc2_d7_b1_19 = $signed(19'h34000);
     wire signed [22:0] n129_fc1_fc2_d7_b1_30 = $signed(23'h5e3000);
-    wire signed [26:0] n130_fc1_fc2_d7_fb = ({27{n_vp[2]}} & {{7{n124_fc1_fc2_d7_b0_21[19]}}, n124_fc1_fc2_d7_b0_21}) | ({27{n_vp[9]}} & {{6{n125_fc1_fc2_d7_b0_22[20]}}, n125_fc1_fc2_d7_b0_22}) | ({27{n_vp[16]}} & {{9{n126_fc1_fc2_d7_b0_23[17]}}, n126_fc1_fc2_d7_b0_23}) | ({27{n_vp[23]}} & {{4{n127_fc1_fc2_d7_b1_8[22]}}, n127_fc1_fc2_d7_b1_8}) | ({27{n_vp[55]}} & {{8{n128_fc1_fc2_d7_b1_19[18]}}, n128_fc1_fc2_d7_b1_19}) | ({27{n_vp[87]}} & {{4{n129_fc1_fc2_d7_b1_30[22]}}, n129_fc1_fc2_d7_b1_30}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n132_fc1_fc2_d7_acc);
+    wire signed [26:0] n130_fc1_fc2_d7_fb = ({27{n_vp[2]}} & {{7{n124_fc1_fc2_d7_b0_21[19]}}, n124_fc1_fc2_d7_b0_21}) | ({27{n_vp[9]}} & {{6{n125_fc1_fc2_d7_b0_22[20]}}, n125_fc1_fc2_d7_b0_22}) | ({27{n_vp[16]}} & {{9{n126_fc1_fc2_d7_b0_23[17]}}, n126_fc1_fc2_d7_b0_23}) | ({27{n_vp[23]}} & {{4{n127_fc1_fc2_d7_b1_8[22]}}, n127_fc1_fc2_d7_b1_8}) | ({27{n_vp[55]}} & {{8{n128_fc1_fc2_d7_b1_19[18]}}, n128_fc1_fc2_d7_b1_19}) | ({27{n_vp81[87]}} & {{4{n129_fc1_fc2_d7_b1_30[22]}}, n129_fc1_fc2_d7_b1_30}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n132_fc1_fc2_d7_acc);
     wire signed [26:0] n131_fc1_fc2_d7_s = $signed({{2{n123_fc1_fc2_d7_m[24]}}, n123_fc1_fc2_d7_m}) + n130_fc1_fc2_d7_fb;
     reg signed [26:0] n132_fc1_fc2_d7_acc;
     always @(posedge clk) if (rst) n132_fc1_fc2_d7_acc <= 27'd0; else n132_fc1_fc2_d7_acc <= n131_fc1_fc2_d7_s;
@@ -430,7 +464,7 @@ module cartpole_nc (
     wire signed [21:0] n141_fc1_fc2_d8_b1_9 = $signed(22'h111000);
     wire signed [19:0] n142_fc1_fc2_d8_b1_20 = $signed(20'h63000);
     wire signed [20:0] n143_fc1_fc2_d8_b1_31 = $signed(21'h9d000);
-    wire signed [26:0] n144_fc1_fc2_d8_fb = ({27{n_vp[2]}} & {{7{n124_fc1_fc2_d7_b0_21[19]}}, n124_fc1_fc2_d7_b0_21}) | ({27{n_vp[9]}} & {{6{n139_fc1_fc2_d8_b0_25[20]}}, n139_fc1_fc2_d8_b0_25}) | ({27{n_vp[16]}} & {{7{n140_fc1_fc2_d8_b0_26[19]}}, n140_fc1_fc2_d8_b0_26}) | ({27{n_vp[23]}} & {{5{n141_fc1_fc2_d8_b1_9[21]}}, n141_fc1_fc2_d8_b1_9}) | ({27{n_vp[55]}} & {{7{n142_fc1_fc2_d8_b1_20[19]}}, n142_fc1_fc2_d8_b1_20}) | ({27{n_vp[87]}} & {{6{n143_fc1_fc2_d8_b1_31[20]}}, n143_fc1_fc2_d8_b1_31}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87])}} & n146_fc1_fc2_d8_acc);
+    wire signed [26:0] n144_fc1_fc2_d8_fb = ({27{n_vp[2]}} & {{7{n124_fc1_fc2_d7_b0_21[19]}}, n124_fc1_fc2_d7_b0_21}) | ({27{n_vp[9]}} & {{6{n139_fc1_fc2_d8_b0_25[20]}}, n139_fc1_fc2_d8_b0_25}) | ({27{n_vp[16]}} & {{7{n140_fc1_fc2_d8_b0_26[19]}}, n140_fc1_fc2_d8_b0_26}) | ({27{n_vp[23]}} & {{5{n141_fc1_fc2_d8_b1_9[21]}}, n141_fc1_fc2_d8_b1_9}) | ({27{n_vp[55]}} & {{7{n142_fc1_fc2_d8_b1_20[19]}}, n142_fc1_fc2_d8_b1_20}) | ({27{n_vp81[87]}} & {{6{n143_fc1_fc2_d8_b1_31[20]}}, n143_fc1_fc2_d8_b1_31}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87])}} & n146_fc1_fc2_d8_acc);
     wire signed [26:0] n145_fc1_fc2_d8_s = $signed({{2{n138_fc1_fc2_d8_m[24]}}, n138_fc1_fc2_d8_m}) + n144_fc1_fc2_d8_fb;
     reg signed [26:0] n146_fc1_fc2_d8_acc;
     always @(posedge clk) if (rst) n146_fc1_fc2_d8_acc <= 27'd0; else n146_fc1_fc2_d8_acc <= n145_fc1_fc2_d8_s;
@@ -443,14 +477,6 @@ module cartpole_nc (
     wire signed [17:0] n148_fc1_fc2_d8_r2_q = $signed(n148_fc1_fc2_d8_r2_x[26:9]);
     wire n148_fc1_fc2_d8_r2_x_unused = &{1'b0, n148_fc1_fc2_d8_r2_x[8:0]};
     wire signed [17:0] n148_fc1_fc2_d8_r2 = n148_fc1_fc2_d8_r2_q[17:0];
-    reg [6:0] n_ph0_113;
-    always @(posedge clk) if (rst) n_ph0_113 <= 7'd0; else n_ph0_113 <= {((|n_vp[111:63])), ((|n_vp[62:31]) | (|n_vp[111:95])), ((|n_vp[30:15]) | (|n_vp[62:47]) | (|n_vp[94:79]) | n_vp[111]), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[62:55]) | (|n_vp[78:71]) | (|n_vp[94:87]) | (|n_vp[110:103])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | (|n_vp[62:59]) | (|n_vp[70:67]) | (|n_vp[78:75]) | (|n_vp[86:83]) | (|n_vp[94:91]) | (|n_vp[102:99]) | (|n_vp[110:107])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58] | n_vp[61] | n_vp[62]
-        | n_vp[65] | n_vp[66] | n_vp[69] | n_vp[70] | n_vp[73] | n_vp[74] | n_vp[77] | n_vp[78] | n_vp[81] | n_vp[82] | n_vp[85] | n_vp[86] | n_vp[89] | n_vp[90] | n_vp[93] | n_vp[94]
-        | n_vp[97] | n_vp[98] | n_vp[101] | n_vp[102] | n_vp[105] | n_vp[106] | n_vp[109] | n_vp[110]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62]
-        | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94]
-        | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110])};
     wire [11:0] n149_fc1_fc2_d9_xm_g0;
     cartpole_nc_mux16 #(.W(12)) u_n149_fc1_fc2_d9_xm_g0 (.s(n_ph0_113[3:0]), .d({n1_in0_q, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, 12'h0}), .y(n149_fc1_fc2_d9_xm_g0));
     wire [11:0] n149_fc1_fc2_d9_xm_g1;
@@ -480,7 +506,7 @@ module cartpole_nc (
     wire signed [20:0] n156_fc1_fc2_d9_b1_10 = $signed(21'hd9800);
     wire signed [20:0] n157_fc1_fc2_d9_b1_21 = $signed(21'h8f800);
     wire signed [0:0] n158_fc1_fc2_d9_b1_23 = $signed(1'h0);
-    wire signed [27:0] n159_fc1_fc2_d9_fb = ({28{n_vp[2]}} & {{6{n153_fc1_fc2_d9_b0_27[21]}}, n153_fc1_fc2_d9_b0_27}) | ({28{n_vp[9]}} & {{6{n154_fc1_fc2_d9_b0_28[21]}}, n154_fc1_fc2_d9_b0_28}) | ({28{n_vp[16]}} & {{10{n155_fc1_fc2_d9_b0_29[17]}}, n155_fc1_fc2_d9_b0_29}) | ({28{n_vp[23]}} & {{7{n156_fc1_fc2_d9_b1_10[20]}}, n156_fc1_fc2_d9_b1_10}) | ({28{n_vp[55]}} & {{7{n157_fc1_fc2_d9_b1_21[20]}}, n157_fc1_fc2_d9_b1_21}) | ({28{(n_vp[87] | n_vp[90] | n_vp[93] | n_vp[96] | n_vp[99] | n_vp[102] | n_vp[105] | n_vp[108] | n_vp[111])}} & {{27{n158_fc1_fc2_d9_b1_23[0]}}, n158_fc1_fc2_d9_b1_23}) | ({28{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp[87] | n_vp[90] | n_vp[93] | n_vp[96] | n_vp[99] | n_vp[102] | n_vp[105] | n_vp[108] | n_vp[111])}} & n161_fc1_fc2_d9_acc);
+    wire signed [27:0] n159_fc1_fc2_d9_fb = ({28{n_vp[2]}} & {{6{n153_fc1_fc2_d9_b0_27[21]}}, n153_fc1_fc2_d9_b0_27}) | ({28{n_vp[9]}} & {{6{n154_fc1_fc2_d9_b0_28[21]}}, n154_fc1_fc2_d9_b0_28}) | ({28{n_vp[16]}} & {{10{n155_fc1_fc2_d9_b0_29[17]}}, n155_fc1_fc2_d9_b0_29}) | ({28{n_vp[23]}} & {{7{n156_fc1_fc2_d9_b1_10[20]}}, n156_fc1_fc2_d9_b1_10}) | ({28{n_vp[55]}} & {{7{n157_fc1_fc2_d9_b1_21[20]}}, n157_fc1_fc2_d9_b1_21}) | ({28{(n_vp81[87] | n_vp81[90] | n_vp81[93] | n_vp81[96] | n_vp81[99] | n_vp81[102] | n_vp81[105] | n_vp81[108] | n_vp81[111])}} & {{27{n158_fc1_fc2_d9_b1_23[0]}}, n158_fc1_fc2_d9_b1_23}) | ({28{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[23] | n_vp[55] | n_vp81[87] | n_vp81[90] | n_vp81[93] | n_vp81[96] | n_vp81[99] | n_vp81[102] | n_vp81[105] | n_vp81[108] | n_vp81[111])}} & n161_fc1_fc2_d9_acc);
     wire signed [27:0] n160_fc1_fc2_d9_s = $signed({{4{n152_fc1_fc2_d9_m[23]}}, n152_fc1_fc2_d9_m}) + n159_fc1_fc2_d9_fb;
     reg signed [27:0] n161_fc1_fc2_d9_acc;
     always @(posedge clk) if (rst) n161_fc1_fc2_d9_acc <= 28'd0; else n161_fc1_fc2_d9_acc <= n160_fc1_fc2_d9_s;
@@ -494,14 +520,6 @@ module cartpole_nc (
     wire n163_fc1_fc2_d9_r2_x_unused = &{1'b0, n163_fc1_fc2_d9_r2_x[8:0]};
     wire signed [17:0] n163_fc1_fc2_d9_r2 = n163_fc1_fc2_d9_r2_q[17:0];
     wire n163_fc1_fc2_d9_r2_q_unused = &{1'b0, n163_fc1_fc2_d9_r2_q[18:18]};
-    reg [6:0] n_ph0_111;
-    always @(posedge clk) if (rst) n_ph0_111 <= 7'd0; else n_ph0_111 <= {((|n_vp[109:63])), ((|n_vp[62:31]) | (|n_vp[109:95])), ((|n_vp[30:15]) | (|n_vp[62:47]) | (|n_vp[94:79])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[62:55]) | (|n_vp[78:71]) | (|n_vp[94:87]) | (|n_vp[109:103])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | (|n_vp[62:59]) | (|n_vp[70:67]) | (|n_vp[78:75]) | (|n_vp[86:83]) | (|n_vp[94:91]) | (|n_vp[102:99]) | (|n_vp[109:107])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58] | n_vp[61] | n_vp[62]
-        | n_vp[65] | n_vp[66] | n_vp[69] | n_vp[70] | n_vp[73] | n_vp[74] | n_vp[77] | n_vp[78] | n_vp[81] | n_vp[82] | n_vp[85] | n_vp[86] | n_vp[89] | n_vp[90] | n_vp[93] | n_vp[94]
-        | n_vp[97] | n_vp[98] | n_vp[101] | n_vp[102] | n_vp[105] | n_vp[106] | n_vp[109]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62]
-        | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94]
-        | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108])};
     wire [11:0] n164_fc1_fc2_d10_xm_g0;
     cartpole_nc_mux16 #(.W(12)) u_n164_fc1_fc2_d10_xm_g0 (.s(n_ph0_111[3:0]), .d({n214_fc1_tanh_y0, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, n13_in6_q, n11_in5_q, n9_in4_q, n7_in3_q, n5_in2_q, n3_in1_q, n1_in0_q, 12'h0}), .y(n164_fc1_fc2_d10_xm_g0));
     wire [11:0] n164_fc1_fc2_d10_xm_g1;
@@ -528,7 +546,7 @@ module cartpole_nc (
     wire signed [20:0] n170_fc1_fc2_d10_b1_0 = $signed(21'h177800);
     wire signed [20:0] n171_fc1_fc2_d10_b1_11 = $signed(21'h143800);
     wire signed [21:0] n172_fc1_fc2_d10_b1_22 = $signed(22'h125000);
-    wire signed [26:0] n173_fc1_fc2_d10_fb = ({27{n_vp[2]}} & {{5{n168_fc1_fc2_d10_b0_30[21]}}, n168_fc1_fc2_d10_b0_30}) | ({27{n_vp[9]}} & {{6{n169_fc1_fc2_d10_b0_31[20]}}, n169_fc1_fc2_d10_b0_31}) | ({27{n_vp[16]}} & {{6{n170_fc1_fc2_d10_b1_0[20]}}, n170_fc1_fc2_d10_b1_0}) | ({27{n_vp[48]}} & {{6{n171_fc1_fc2_d10_b1_11[20]}}, n171_fc1_fc2_d10_b1_11}) | ({27{n_vp[80]}} & {{5{n172_fc1_fc2_d10_b1_22[21]}}, n172_fc1_fc2_d10_b1_22}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[48] | n_vp[80])}} & n175_fc1_fc2_d10_acc);
+    wire signed [26:0] n173_fc1_fc2_d10_fb = ({27{n_vp[2]}} & {{5{n168_fc1_fc2_d10_b0_30[21]}}, n168_fc1_fc2_d10_b0_30}) | ({27{n_vp[9]}} & {{6{n169_fc1_fc2_d10_b0_31[20]}}, n169_fc1_fc2_d10_b0_31}) | ({27{n_vp[16]}} & {{6{n170_fc1_fc2_d10_b1_0[20]}}, n170_fc1_fc2_d10_b1_0}) | ({27{n_vp[48]}} & {{6{n171_fc1_fc2_d10_b1_11[20]}}, n171_fc1_fc2_d10_b1_11}) | ({27{n_vt80}} & {{5{n172_fc1_fc2_d10_b1_22[21]}}, n172_fc1_fc2_d10_b1_22}) | ({27{~(n_vp[2] | n_vp[9] | n_vp[16] | n_vp[48] | n_vt80)}} & n175_fc1_fc2_d10_acc);
     wire signed [26:0] n174_fc1_fc2_d10_s = $signed({{3{n167_fc1_fc2_d10_m[23]}}, n167_fc1_fc2_d10_m}) + n173_fc1_fc2_d10_fb;
     reg signed [26:0] n175_fc1_fc2_d10_acc;
     always @(posedge clk) if (rst) n175_fc1_fc2_d10_acc <= 27'd0; else n175_fc1_fc2_d10_acc <= n174_fc1_fc2_d10_s;
@@ -605,8 +623,6 @@ module cartpole_nc (
     always @(posedge clk) if (rst) n208_fc1_y30 <= 18'd0; else if (n_vp[9]) n208_fc1_y30 <= n176_fc1_fc2_d10_r1;
     reg signed [17:0] n209_fc1_y31;
     always @(posedge clk) if (rst) n209_fc1_y31 <= 18'd0; else if (n_vp[16]) n209_fc1_y31 <= n176_fc1_fc2_d10_r1;
-    reg [5:0] n_ph9_33;
-    always @(posedge clk) if (rst) n_ph9_33 <= 6'd0; else n_ph9_33 <= {n_vp[40], ((|n_vp[39:24])), ((|n_vp[23:16]) | (|n_vp[39:32])), ((|n_vp[15:12]) | (|n_vp[23:20]) | (|n_vp[31:28]) | (|n_vp[39:36])), (n_vp[10] | n_vp[11] | n_vp[14] | n_vp[15] | n_vp[18] | n_vp[19] | n_vp[22] | n_vp[23] | n_vp[26] | n_vp[27] | n_vp[30] | n_vp[31] | n_vp[34] | n_vp[35] | n_vp[38] | n_vp[39]), (n_vp[9] | n_vp[11] | n_vp[13] | n_vp[15] | n_vp[17] | n_vp[19] | n_vp[21] | n_vp[23] | n_vp[25] | n_vp[27] | n_vp[29] | n_vp[31] | n_vp[33] | n_vp[35] | n_vp[37] | n_vp[39])};
     wire [17:0] n210_fc1_tanh_l0_xm_g0;
     cartpole_nc_mux16 #(.W(18)) u_n210_fc1_tanh_l0_xm_g0 (.s(n_ph9_33[3:0]), .d({n188_fc1_y10, n185_fc1_y7, n182_fc1_y4, n179_fc1_y1, n208_fc1_y30, n205_fc1_y27, n202_fc1_y24, n199_fc1_y21, n196_fc1_y18, n193_fc1_y15, n190_fc1_y12, n187_fc1_y9, n184_fc1_y6, n181_fc1_y3, n178_fc1_y0, 18'h0}), .y(n210_fc1_tanh_l0_xm_g0));
     wire [17:0] n210_fc1_tanh_l0_xm_g1;
@@ -710,33 +726,33 @@ module cartpole_nc (
     reg signed [17:0] n256_fc2_y10;
     always @(posedge clk) if (rst) n256_fc2_y10 <= 18'd0; else if (n_vp[55]) n256_fc2_y10 <= n163_fc1_fc2_d9_r2;
     reg signed [17:0] n257_fc2_y11;
-    always @(posedge clk) if (rst) n257_fc2_y11 <= 18'd0; else if (n_vp[80]) n257_fc2_y11 <= n177_fc1_fc2_d10_r2;
+    always @(posedge clk) if (rst) n257_fc2_y11 <= 18'd0; else if (n_vt80) n257_fc2_y11 <= n177_fc1_fc2_d10_r2;
     reg signed [17:0] n258_fc2_y12;
-    always @(posedge clk) if (rst) n258_fc2_y12 <= 18'd0; else if (n_vp[87]) n258_fc2_y12 <= n29_fc1_fc2_d0_r2;
+    always @(posedge clk) if (rst) n258_fc2_y12 <= 18'd0; else if (n_vp81[87]) n258_fc2_y12 <= n29_fc1_fc2_d0_r2;
     reg signed [17:0] n259_fc2_y13;
-    always @(posedge clk) if (rst) n259_fc2_y13 <= 18'd0; else if (n_vp[87]) n259_fc2_y13 <= n44_fc1_fc2_d1_r2;
+    always @(posedge clk) if (rst) n259_fc2_y13 <= 18'd0; else if (n_vp81[87]) n259_fc2_y13 <= n44_fc1_fc2_d1_r2;
     reg signed [17:0] n260_fc2_y14;
-    always @(posedge clk) if (rst) n260_fc2_y14 <= 18'd0; else if (n_vp[87]) n260_fc2_y14 <= n59_fc1_fc2_d2_r2;
+    always @(posedge clk) if (rst) n260_fc2_y14 <= 18'd0; else if (n_vp81[87]) n260_fc2_y14 <= n59_fc1_fc2_d2_r2;
     reg signed [17:0] n261_fc2_y15;
-    always @(posedge clk) if (rst) n261_fc2_y15 <= 18'd0; else if (n_vp[87]) n261_fc2_y15 <= n74_fc1_fc2_d3_r2;
+    always @(posedge clk) if (rst) n261_fc2_y15 <= 18'd0; else if (n_vp81[87]) n261_fc2_y15 <= n74_fc1_fc2_d3_r2;
     reg signed [17:0] n262_fc2_y16;
-    always @(posedge clk) if (rst) n262_fc2_y16 <= 18'd0; else if (n_vp[87]) n262_fc2_y16 <= n89_fc1_fc2_d4_r2;
+    always @(posedge clk) if (rst) n262_fc2_y16 <= 18'd0; else if (n_vp81[87]) n262_fc2_y16 <= n89_fc1_fc2_d4_r2;
     reg signed [17:0] n263_fc2_y17;
-    always @(posedge clk) if (rst) n263_fc2_y17 <= 18'd0; else if (n_vp[87]) n263_fc2_y17 <= n104_fc1_fc2_d5_r2;
+    always @(posedge clk) if (rst) n263_fc2_y17 <= 18'd0; else if (n_vp81[87]) n263_fc2_y17 <= n104_fc1_fc2_d5_r2;
     reg signed [17:0] n264_fc2_y18;
-    always @(posedge clk) if (rst) n264_fc2_y18 <= 18'd0; else if (n_vp[87]) n264_fc2_y18 <= n119_fc1_fc2_d6_r2;
+    always @(posedge clk) if (rst) n264_fc2_y18 <= 18'd0; else if (n_vp81[87]) n264_fc2_y18 <= n119_fc1_fc2_d6_r2;
     reg signed [17:0] n265_fc2_y19;
-    always @(posedge clk) if (rst) n265_fc2_y19 <= 18'd0; else if (n_vp[87]) n265_fc2_y19 <= n134_fc1_fc2_d7_r2;
+    always @(posedge clk) if (rst) n265_fc2_y19 <= 18'd0; else if (n_vp81[87]) n265_fc2_y19 <= n134_fc1_fc2_d7_r2;
     reg signed [17:0] n266_fc2_y20;
-    always @(posedge clk) if (rst) n266_fc2_y20 <= 18'd0; else if (n_vp[87]) n266_fc2_y20 <= n148_fc1_fc2_d8_r2;
+    always @(posedge clk) if (rst) n266_fc2_y20 <= 18'd0; else if (n_vp81[87]) n266_fc2_y20 <= n148_fc1_fc2_d8_r2;
     reg signed [17:0] n267_fc2_y21;
-    always @(posedge clk) if (rst) n267_fc2_y21 <= 18'd0; else if (n_vp[87]) n267_fc2_y21 <= n163_fc1_fc2_d9_r2;
+    always @(posedge clk) if (rst) n267_fc2_y21 <= 18'd0; else if (n_vp81[87]) n267_fc2_y21 <= n163_fc1_fc2_d9_r2;
     reg signed [17:0] n268_fc2_y22;
-    always @(posedge clk) if (rst) n268_fc2_y22 <= 18'd0; else if (n_vp[112]) n268_fc2_y22 <= n177_fc1_fc2_d10_r2;
+    always @(posedge clk) if (rst) n268_fc2_y22 <= 18'd0; else if (n_vp81[112]) n268_fc2_y22 <= n177_fc1_fc2_d10_r2;
     reg signed [26:0] n269_fc2_u23_ps0;
-    always @(posedge clk) if (rst) n269_fc2_u23_ps0 <= 27'd0; else if (n_vp[116]) n269_fc2_u23_ps0 <= n27_fc1_fc2_d0_acc;
+    always @(posedge clk) if (rst) n269_fc2_u23_ps0 <= 27'd0; else if (n_vp81[116]) n269_fc2_u23_ps0 <= n27_fc1_fc2_d0_acc;
     reg signed [27:0] n270_fc2_u23_ps1;
-    always @(posedge clk) if (rst) n270_fc2_u23_ps1 <= 28'd0; else if (n_vp[90]) n270_fc2_u23_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n270_fc2_u23_ps1 <= 28'd0; else if (n_vp81[90]) n270_fc2_u23_ps1 <= n161_fc1_fc2_d9_acc;
     wire [26:0] n271_fc2_u23_sum_h;
     cartpole_nc_add #(.W(27), .SUB(0)) u_n271_fc2_u23_sum (.a(n269_fc2_u23_ps0), .b(n270_fc2_u23_ps1[26:0]), .s(n271_fc2_u23_sum_h));
     wire signed [26:0] n271_fc2_u23_sum = n271_fc2_u23_sum_h;
@@ -745,11 +761,11 @@ module cartpole_nc (
     wire n272_fc2_u23_r_x_unused = &{1'b0, n272_fc2_u23_r_x[8:0]};
     wire signed [17:0] n272_fc2_u23_r = n272_fc2_u23_r_q[17:0];
     reg signed [17:0] n273_fc2_y23;
-    always @(posedge clk) if (rst) n273_fc2_y23 <= 18'd0; else if (n_vp[117]) n273_fc2_y23 <= n272_fc2_u23_r;
+    always @(posedge clk) if (rst) n273_fc2_y23 <= 18'd0; else if (n_vp81[117]) n273_fc2_y23 <= n272_fc2_u23_r;
     reg signed [26:0] n274_fc2_u24_ps0;
-    always @(posedge clk) if (rst) n274_fc2_u24_ps0 <= 27'd0; else if (n_vp[116]) n274_fc2_u24_ps0 <= n42_fc1_fc2_d1_acc;
+    always @(posedge clk) if (rst) n274_fc2_u24_ps0 <= 27'd0; else if (n_vp81[116]) n274_fc2_u24_ps0 <= n42_fc1_fc2_d1_acc;
     reg signed [27:0] n275_fc2_u24_ps1;
-    always @(posedge clk) if (rst) n275_fc2_u24_ps1 <= 28'd0; else if (n_vp[93]) n275_fc2_u24_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n275_fc2_u24_ps1 <= 28'd0; else if (n_vp81[93]) n275_fc2_u24_ps1 <= n161_fc1_fc2_d9_acc;
     wire [25:0] n276_fc2_u24_sum_h;
     cartpole_nc_add #(.W(26), .SUB(0)) u_n276_fc2_u24_sum (.a(n274_fc2_u24_ps0[25:0]), .b(n275_fc2_u24_ps1[25:0]), .s(n276_fc2_u24_sum_h));
     wire signed [25:0] n276_fc2_u24_sum = n276_fc2_u24_sum_h;
@@ -758,11 +774,11 @@ module cartpole_nc (
     wire n277_fc2_u24_r_x_unused = &{1'b0, n277_fc2_u24_r_x[8:0]};
     wire signed [17:0] n277_fc2_u24_r = $signed({{1{n277_fc2_u24_r_q[16]}}, n277_fc2_u24_r_q});
     reg signed [17:0] n278_fc2_y24;
-    always @(posedge clk) if (rst) n278_fc2_y24 <= 18'd0; else if (n_vp[117]) n278_fc2_y24 <= n277_fc2_u24_r;
+    always @(posedge clk) if (rst) n278_fc2_y24 <= 18'd0; else if (n_vp81[117]) n278_fc2_y24 <= n277_fc2_u24_r;
     reg signed [26:0] n279_fc2_u25_ps0;
-    always @(posedge clk) if (rst) n279_fc2_u25_ps0 <= 27'd0; else if (n_vp[116]) n279_fc2_u25_ps0 <= n57_fc1_fc2_d2_acc;
+    always @(posedge clk) if (rst) n279_fc2_u25_ps0 <= 27'd0; else if (n_vp81[116]) n279_fc2_u25_ps0 <= n57_fc1_fc2_d2_acc;
     reg signed [27:0] n280_fc2_u25_ps1;
-    always @(posedge clk) if (rst) n280_fc2_u25_ps1 <= 28'd0; else if (n_vp[96]) n280_fc2_u25_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n280_fc2_u25_ps1 <= 28'd0; else if (n_vp81[96]) n280_fc2_u25_ps1 <= n161_fc1_fc2_d9_acc;
     wire [25:0] n281_fc2_u25_sum_h;
     cartpole_nc_add #(.W(26), .SUB(0)) u_n281_fc2_u25_sum (.a(n279_fc2_u25_ps0[25:0]), .b(n280_fc2_u25_ps1[25:0]), .s(n281_fc2_u25_sum_h));
     wire signed [25:0] n281_fc2_u25_sum = n281_fc2_u25_sum_h;
@@ -771,11 +787,11 @@ module cartpole_nc (
     wire n282_fc2_u25_r_x_unused = &{1'b0, n282_fc2_u25_r_x[8:0]};
     wire signed [17:0] n282_fc2_u25_r = $signed({{1{n282_fc2_u25_r_q[16]}}, n282_fc2_u25_r_q});
     reg signed [17:0] n283_fc2_y25;
-    always @(posedge clk) if (rst) n283_fc2_y25 <= 18'd0; else if (n_vp[117]) n283_fc2_y25 <= n282_fc2_u25_r;
+    always @(posedge clk) if (rst) n283_fc2_y25 <= 18'd0; else if (n_vp81[117]) n283_fc2_y25 <= n282_fc2_u25_r;
     reg signed [26:0] n284_fc2_u26_ps0;
-    always @(posedge clk) if (rst) n284_fc2_u26_ps0 <= 27'd0; else if (n_vp[116]) n284_fc2_u26_ps0 <= n72_fc1_fc2_d3_acc;
+    always @(posedge clk) if (rst) n284_fc2_u26_ps0 <= 27'd0; else if (n_vp81[116]) n284_fc2_u26_ps0 <= n72_fc1_fc2_d3_acc;
     reg signed [27:0] n285_fc2_u26_ps1;
-    always @(posedge clk) if (rst) n285_fc2_u26_ps1 <= 28'd0; else if (n_vp[99]) n285_fc2_u26_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n285_fc2_u26_ps1 <= 28'd0; else if (n_vp81[99]) n285_fc2_u26_ps1 <= n161_fc1_fc2_d9_acc;
     wire [26:0] n286_fc2_u26_sum_h;
     cartpole_nc_add #(.W(27), .SUB(0)) u_n286_fc2_u26_sum (.a(n284_fc2_u26_ps0), .b(n285_fc2_u26_ps1[26:0]), .s(n286_fc2_u26_sum_h));
     wire signed [26:0] n286_fc2_u26_sum = n286_fc2_u26_sum_h;
@@ -784,11 +800,11 @@ module cartpole_nc (
     wire n287_fc2_u26_r_x_unused = &{1'b0, n287_fc2_u26_r_x[8:0]};
     wire signed [17:0] n287_fc2_u26_r = n287_fc2_u26_r_q[17:0];
     reg signed [17:0] n288_fc2_y26;
-    always @(posedge clk) if (rst) n288_fc2_y26 <= 18'd0; else if (n_vp[117]) n288_fc2_y26 <= n287_fc2_u26_r;
+    always @(posedge clk) if (rst) n288_fc2_y26 <= 18'd0; else if (n_vp81[117]) n288_fc2_y26 <= n287_fc2_u26_r;
     reg signed [27:0] n289_fc2_u27_ps0;
-    always @(posedge clk) if (rst) n289_fc2_u27_ps0 <= 28'd0; else if (n_vp[116]) n289_fc2_u27_ps0 <= n87_fc1_fc2_d4_acc;
+    always @(posedge clk) if (rst) n289_fc2_u27_ps0 <= 28'd0; else if (n_vp81[116]) n289_fc2_u27_ps0 <= n87_fc1_fc2_d4_acc;
     reg signed [27:0] n290_fc2_u27_ps1;
-    always @(posedge clk) if (rst) n290_fc2_u27_ps1 <= 28'd0; else if (n_vp[102]) n290_fc2_u27_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n290_fc2_u27_ps1 <= 28'd0; else if (n_vp81[102]) n290_fc2_u27_ps1 <= n161_fc1_fc2_d9_acc;
     wire [27:0] n291_fc2_u27_sum_h;
     cartpole_nc_add #(.W(28), .SUB(0)) u_n291_fc2_u27_sum (.a(n289_fc2_u27_ps0), .b(n290_fc2_u27_ps1), .s(n291_fc2_u27_sum_h));
     wire signed [27:0] n291_fc2_u27_sum = n291_fc2_u27_sum_h;
@@ -798,11 +814,11 @@ module cartpole_nc (
     wire signed [17:0] n292_fc2_u27_r = n292_fc2_u27_r_q[17:0];
     wire n292_fc2_u27_r_q_unused = &{1'b0, n292_fc2_u27_r_q[18:18]};
     reg signed [17:0] n293_fc2_y27;
-    always @(posedge clk) if (rst) n293_fc2_y27 <= 18'd0; else if (n_vp[117]) n293_fc2_y27 <= n292_fc2_u27_r;
+    always @(posedge clk) if (rst) n293_fc2_y27 <= 18'd0; else if (n_vp81[117]) n293_fc2_y27 <= n292_fc2_u27_r;
     reg signed [26:0] n294_fc2_u28_ps0;
-    always @(posedge clk) if (rst) n294_fc2_u28_ps0 <= 27'd0; else if (n_vp[116]) n294_fc2_u28_ps0 <= n102_fc1_fc2_d5_acc;
+    always @(posedge clk) if (rst) n294_fc2_u28_ps0 <= 27'd0; else if (n_vp81[116]) n294_fc2_u28_ps0 <= n102_fc1_fc2_d5_acc;
     reg signed [27:0] n295_fc2_u28_ps1;
-    always @(posedge clk) if (rst) n295_fc2_u28_ps1 <= 28'd0; else if (n_vp[105]) n295_fc2_u28_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n295_fc2_u28_ps1 <= 28'd0; else if (n_vp81[105]) n295_fc2_u28_ps1 <= n161_fc1_fc2_d9_acc;
     wire [25:0] n296_fc2_u28_sum_h;
     cartpole_nc_add #(.W(26), .SUB(0)) u_n296_fc2_u28_sum (.a(n294_fc2_u28_ps0[25:0]), .b(n295_fc2_u28_ps1[25:0]), .s(n296_fc2_u28_sum_h));
     wire signed [25:0] n296_fc2_u28_sum = n296_fc2_u28_sum_h;
@@ -811,11 +827,11 @@ module cartpole_nc (
     wire n297_fc2_u28_r_x_unused = &{1'b0, n297_fc2_u28_r_x[8:0]};
     wire signed [17:0] n297_fc2_u28_r = $signed({{1{n297_fc2_u28_r_q[16]}}, n297_fc2_u28_r_q});
     reg signed [17:0] n298_fc2_y28;
-    always @(posedge clk) if (rst) n298_fc2_y28 <= 18'd0; else if (n_vp[117]) n298_fc2_y28 <= n297_fc2_u28_r;
+    always @(posedge clk) if (rst) n298_fc2_y28 <= 18'd0; else if (n_vp81[117]) n298_fc2_y28 <= n297_fc2_u28_r;
     reg signed [26:0] n299_fc2_u29_ps0;
-    always @(posedge clk) if (rst) n299_fc2_u29_ps0 <= 27'd0; else if (n_vp[116]) n299_fc2_u29_ps0 <= n117_fc1_fc2_d6_acc;
+    always @(posedge clk) if (rst) n299_fc2_u29_ps0 <= 27'd0; else if (n_vp81[116]) n299_fc2_u29_ps0 <= n117_fc1_fc2_d6_acc;
     reg signed [27:0] n300_fc2_u29_ps1;
-    always @(posedge clk) if (rst) n300_fc2_u29_ps1 <= 28'd0; else if (n_vp[108]) n300_fc2_u29_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n300_fc2_u29_ps1 <= 28'd0; else if (n_vp81[108]) n300_fc2_u29_ps1 <= n161_fc1_fc2_d9_acc;
     wire [25:0] n301_fc2_u29_sum_h;
     cartpole_nc_add #(.W(26), .SUB(0)) u_n301_fc2_u29_sum (.a(n299_fc2_u29_ps0[25:0]), .b(n300_fc2_u29_ps1[25:0]), .s(n301_fc2_u29_sum_h));
     wire signed [25:0] n301_fc2_u29_sum = n301_fc2_u29_sum_h;
@@ -824,11 +840,11 @@ module cartpole_nc (
     wire n302_fc2_u29_r_x_unused = &{1'b0, n302_fc2_u29_r_x[8:0]};
     wire signed [17:0] n302_fc2_u29_r = $signed({{1{n302_fc2_u29_r_q[16]}}, n302_fc2_u29_r_q});
     reg signed [17:0] n303_fc2_y29;
-    always @(posedge clk) if (rst) n303_fc2_y29 <= 18'd0; else if (n_vp[117]) n303_fc2_y29 <= n302_fc2_u29_r;
+    always @(posedge clk) if (rst) n303_fc2_y29 <= 18'd0; else if (n_vp81[117]) n303_fc2_y29 <= n302_fc2_u29_r;
     reg signed [26:0] n304_fc2_u30_ps0;
-    always @(posedge clk) if (rst) n304_fc2_u30_ps0 <= 27'd0; else if (n_vp[116]) n304_fc2_u30_ps0 <= n132_fc1_fc2_d7_acc;
+    always @(posedge clk) if (rst) n304_fc2_u30_ps0 <= 27'd0; else if (n_vp81[116]) n304_fc2_u30_ps0 <= n132_fc1_fc2_d7_acc;
     reg signed [27:0] n305_fc2_u30_ps1;
-    always @(posedge clk) if (rst) n305_fc2_u30_ps1 <= 28'd0; else if (n_vp[111]) n305_fc2_u30_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n305_fc2_u30_ps1 <= 28'd0; else if (n_vp81[111]) n305_fc2_u30_ps1 <= n161_fc1_fc2_d9_acc;
     wire [26:0] n306_fc2_u30_sum_h;
     cartpole_nc_add #(.W(27), .SUB(0)) u_n306_fc2_u30_sum (.a(n304_fc2_u30_ps0), .b(n305_fc2_u30_ps1[26:0]), .s(n306_fc2_u30_sum_h));
     wire signed [26:0] n306_fc2_u30_sum = n306_fc2_u30_sum_h;
@@ -837,11 +853,11 @@ module cartpole_nc (
     wire n307_fc2_u30_r_x_unused = &{1'b0, n307_fc2_u30_r_x[8:0]};
     wire signed [17:0] n307_fc2_u30_r = n307_fc2_u30_r_q[17:0];
     reg signed [17:0] n308_fc2_y30;
-    always @(posedge clk) if (rst) n308_fc2_y30 <= 18'd0; else if (n_vp[117]) n308_fc2_y30 <= n307_fc2_u30_r;
+    always @(posedge clk) if (rst) n308_fc2_y30 <= 18'd0; else if (n_vp81[117]) n308_fc2_y30 <= n307_fc2_u30_r;
     reg signed [26:0] n309_fc2_u31_ps0;
-    always @(posedge clk) if (rst) n309_fc2_u31_ps0 <= 27'd0; else if (n_vp[116]) n309_fc2_u31_ps0 <= n146_fc1_fc2_d8_acc;
+    always @(posedge clk) if (rst) n309_fc2_u31_ps0 <= 27'd0; else if (n_vp81[116]) n309_fc2_u31_ps0 <= n146_fc1_fc2_d8_acc;
     reg signed [27:0] n310_fc2_u31_ps1;
-    always @(posedge clk) if (rst) n310_fc2_u31_ps1 <= 28'd0; else if (n_vp[114]) n310_fc2_u31_ps1 <= n161_fc1_fc2_d9_acc;
+    always @(posedge clk) if (rst) n310_fc2_u31_ps1 <= 28'd0; else if (n_vp81[114]) n310_fc2_u31_ps1 <= n161_fc1_fc2_d9_acc;
     wire [26:0] n311_fc2_u31_sum_h;
     cartpole_nc_add #(.W(27), .SUB(0)) u_n311_fc2_u31_sum (.a(n309_fc2_u31_ps0), .b(n310_fc2_u31_ps1[26:0]), .s(n311_fc2_u31_sum_h));
     wire signed [26:0] n311_fc2_u31_sum = n311_fc2_u31_sum_h;
@@ -850,13 +866,13 @@ module cartpole_nc (
     wire n312_fc2_u31_r_x_unused = &{1'b0, n312_fc2_u31_r_x[8:0]};
     wire signed [17:0] n312_fc2_u31_r = n312_fc2_u31_r_q[17:0];
     reg signed [17:0] n313_fc2_y31;
-    always @(posedge clk) if (rst) n313_fc2_y31 <= 18'd0; else if (n_vp[117]) n313_fc2_y31 <= n312_fc2_u31_r;
+    always @(posedge clk) if (rst) n313_fc2_y31 <= 18'd0; else if (n_vp81[117]) n313_fc2_y31 <= n312_fc2_u31_r;
     wire signed [17:0] n314_fc2_tanh_ix_x = n246_fc2_y0;
     wire [9:0] n314_fc2_tanh_ix_t = n314_fc2_tanh_ix_x[14:5] + {9'd0, n314_fc2_tanh_ix_x[17] & (|n314_fc2_tanh_ix_x[4:0])};
     wire [9:0] n314_fc2_tanh_ix_i = (n314_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n314_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n314_fc2_tanh_ix_t[9], n314_fc2_tanh_ix_t[8:0]};
     wire [9:0] n314_fc2_tanh_ix = n314_fc2_tanh_ix_i;
     wire signed [11:0] n315_fc2_tanh_l0_rom;
-    cartpole_nc_rom12_dp u_n315_fc2_tanh_l0_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n314_fc2_tanh_ix), .q_a(n315_fc2_tanh_l0_rom), .en_b(n_vp[118]), .addr_b(n317_fc2_tanh_ix), .q_b(n318_fc2_tanh_l1_rom));
+    cartpole_nc_rom12_dp u_n315_fc2_tanh_l0_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n314_fc2_tanh_ix), .q_a(n315_fc2_tanh_l0_rom), .en_b(n_vp81[118]), .addr_b(n317_fc2_tanh_ix), .q_b(n318_fc2_tanh_l1_rom));
     reg signed [11:0] n316_fc2_tanh_y0;
     always @(posedge clk) if (rst) n316_fc2_tanh_y0 <= 12'd0; else n316_fc2_tanh_y0 <= n315_fc2_tanh_l0_rom;
     wire signed [17:0] n317_fc2_tanh_ix_x = n247_fc2_y1;
@@ -871,7 +887,7 @@ module cartpole_nc (
     wire [9:0] n320_fc2_tanh_ix_i = (n320_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n320_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n320_fc2_tanh_ix_t[9], n320_fc2_tanh_ix_t[8:0]};
     wire [9:0] n320_fc2_tanh_ix = n320_fc2_tanh_ix_i;
     wire signed [11:0] n321_fc2_tanh_l2_rom;
-    cartpole_nc_rom12_dp u_n321_fc2_tanh_l2_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n320_fc2_tanh_ix), .q_a(n321_fc2_tanh_l2_rom), .en_b(n_vp[118]), .addr_b(n323_fc2_tanh_ix), .q_b(n324_fc2_tanh_l3_rom));
+    cartpole_nc_rom12_dp u_n321_fc2_tanh_l2_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n320_fc2_tanh_ix), .q_a(n321_fc2_tanh_l2_rom), .en_b(n_vp81[118]), .addr_b(n323_fc2_tanh_ix), .q_b(n324_fc2_tanh_l3_rom));
     reg signed [11:0] n322_fc2_tanh_y2;
     always @(posedge clk) if (rst) n322_fc2_tanh_y2 <= 12'd0; else n322_fc2_tanh_y2 <= n321_fc2_tanh_l2_rom;
     wire signed [17:0] n323_fc2_tanh_ix_x = n249_fc2_y3;
@@ -886,7 +902,7 @@ module cartpole_nc (
     wire [9:0] n326_fc2_tanh_ix_i = (n326_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n326_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n326_fc2_tanh_ix_t[9], n326_fc2_tanh_ix_t[8:0]};
     wire [9:0] n326_fc2_tanh_ix = n326_fc2_tanh_ix_i;
     wire signed [11:0] n327_fc2_tanh_l4_rom;
-    cartpole_nc_rom12_dp u_n327_fc2_tanh_l4_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n326_fc2_tanh_ix), .q_a(n327_fc2_tanh_l4_rom), .en_b(n_vp[118]), .addr_b(n329_fc2_tanh_ix), .q_b(n330_fc2_tanh_l5_rom));
+    cartpole_nc_rom12_dp u_n327_fc2_tanh_l4_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n326_fc2_tanh_ix), .q_a(n327_fc2_tanh_l4_rom), .en_b(n_vp81[118]), .addr_b(n329_fc2_tanh_ix), .q_b(n330_fc2_tanh_l5_rom));
     reg signed [11:0] n328_fc2_tanh_y4;
     always @(posedge clk) if (rst) n328_fc2_tanh_y4 <= 12'd0; else n328_fc2_tanh_y4 <= n327_fc2_tanh_l4_rom;
     wire signed [17:0] n329_fc2_tanh_ix_x = n251_fc2_y5;
@@ -901,7 +917,7 @@ module cartpole_nc (
     wire [9:0] n332_fc2_tanh_ix_i = (n332_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n332_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n332_fc2_tanh_ix_t[9], n332_fc2_tanh_ix_t[8:0]};
     wire [9:0] n332_fc2_tanh_ix = n332_fc2_tanh_ix_i;
     wire signed [11:0] n333_fc2_tanh_l6_rom;
-    cartpole_nc_rom12_dp u_n333_fc2_tanh_l6_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n332_fc2_tanh_ix), .q_a(n333_fc2_tanh_l6_rom), .en_b(n_vp[118]), .addr_b(n335_fc2_tanh_ix), .q_b(n336_fc2_tanh_l7_rom));
+    cartpole_nc_rom12_dp u_n333_fc2_tanh_l6_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n332_fc2_tanh_ix), .q_a(n333_fc2_tanh_l6_rom), .en_b(n_vp81[118]), .addr_b(n335_fc2_tanh_ix), .q_b(n336_fc2_tanh_l7_rom));
     reg signed [11:0] n334_fc2_tanh_y6;
     always @(posedge clk) if (rst) n334_fc2_tanh_y6 <= 12'd0; else n334_fc2_tanh_y6 <= n333_fc2_tanh_l6_rom;
     wire signed [17:0] n335_fc2_tanh_ix_x = n253_fc2_y7;
@@ -916,7 +932,7 @@ module cartpole_nc (
     wire [9:0] n338_fc2_tanh_ix_i = (n338_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n338_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n338_fc2_tanh_ix_t[9], n338_fc2_tanh_ix_t[8:0]};
     wire [9:0] n338_fc2_tanh_ix = n338_fc2_tanh_ix_i;
     wire signed [11:0] n339_fc2_tanh_l8_rom;
-    cartpole_nc_rom12_dp u_n339_fc2_tanh_l8_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n338_fc2_tanh_ix), .q_a(n339_fc2_tanh_l8_rom), .en_b(n_vp[118]), .addr_b(n341_fc2_tanh_ix), .q_b(n342_fc2_tanh_l9_rom));
+    cartpole_nc_rom12_dp u_n339_fc2_tanh_l8_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n338_fc2_tanh_ix), .q_a(n339_fc2_tanh_l8_rom), .en_b(n_vp81[118]), .addr_b(n341_fc2_tanh_ix), .q_b(n342_fc2_tanh_l9_rom));
     reg signed [11:0] n340_fc2_tanh_y8;
     always @(posedge clk) if (rst) n340_fc2_tanh_y8 <= 12'd0; else n340_fc2_tanh_y8 <= n339_fc2_tanh_l8_rom;
     wire signed [17:0] n341_fc2_tanh_ix_x = n255_fc2_y9;
@@ -931,7 +947,7 @@ module cartpole_nc (
     wire [9:0] n344_fc2_tanh_ix_i = (n344_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n344_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n344_fc2_tanh_ix_t[9], n344_fc2_tanh_ix_t[8:0]};
     wire [9:0] n344_fc2_tanh_ix = n344_fc2_tanh_ix_i;
     wire signed [11:0] n345_fc2_tanh_l10_rom;
-    cartpole_nc_rom12_dp u_n345_fc2_tanh_l10_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n344_fc2_tanh_ix), .q_a(n345_fc2_tanh_l10_rom), .en_b(n_vp[118]), .addr_b(n347_fc2_tanh_ix), .q_b(n348_fc2_tanh_l11_rom));
+    cartpole_nc_rom12_dp u_n345_fc2_tanh_l10_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n344_fc2_tanh_ix), .q_a(n345_fc2_tanh_l10_rom), .en_b(n_vp81[118]), .addr_b(n347_fc2_tanh_ix), .q_b(n348_fc2_tanh_l11_rom));
     reg signed [11:0] n346_fc2_tanh_y10;
     always @(posedge clk) if (rst) n346_fc2_tanh_y10 <= 12'd0; else n346_fc2_tanh_y10 <= n345_fc2_tanh_l10_rom;
     wire signed [17:0] n347_fc2_tanh_ix_x = n257_fc2_y11;
@@ -946,7 +962,7 @@ module cartpole_nc (
     wire [9:0] n350_fc2_tanh_ix_i = (n350_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n350_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n350_fc2_tanh_ix_t[9], n350_fc2_tanh_ix_t[8:0]};
     wire [9:0] n350_fc2_tanh_ix = n350_fc2_tanh_ix_i;
     wire signed [11:0] n351_fc2_tanh_l12_rom;
-    cartpole_nc_rom12_dp u_n351_fc2_tanh_l12_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n350_fc2_tanh_ix), .q_a(n351_fc2_tanh_l12_rom), .en_b(n_vp[118]), .addr_b(n353_fc2_tanh_ix), .q_b(n354_fc2_tanh_l13_rom));
+    cartpole_nc_rom12_dp u_n351_fc2_tanh_l12_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n350_fc2_tanh_ix), .q_a(n351_fc2_tanh_l12_rom), .en_b(n_vp81[118]), .addr_b(n353_fc2_tanh_ix), .q_b(n354_fc2_tanh_l13_rom));
     reg signed [11:0] n352_fc2_tanh_y12;
     always @(posedge clk) if (rst) n352_fc2_tanh_y12 <= 12'd0; else n352_fc2_tanh_y12 <= n351_fc2_tanh_l12_rom;
     wire signed [17:0] n353_fc2_tanh_ix_x = n259_fc2_y13;
@@ -961,7 +977,7 @@ module cartpole_nc (
     wire [9:0] n356_fc2_tanh_ix_i = (n356_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n356_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n356_fc2_tanh_ix_t[9], n356_fc2_tanh_ix_t[8:0]};
     wire [9:0] n356_fc2_tanh_ix = n356_fc2_tanh_ix_i;
     wire signed [11:0] n357_fc2_tanh_l14_rom;
-    cartpole_nc_rom12_dp u_n357_fc2_tanh_l14_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n356_fc2_tanh_ix), .q_a(n357_fc2_tanh_l14_rom), .en_b(n_vp[118]), .addr_b(n359_fc2_tanh_ix), .q_b(n360_fc2_tanh_l15_rom));
+    cartpole_nc_rom12_dp u_n357_fc2_tanh_l14_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n356_fc2_tanh_ix), .q_a(n357_fc2_tanh_l14_rom), .en_b(n_vp81[118]), .addr_b(n359_fc2_tanh_ix), .q_b(n360_fc2_tanh_l15_rom));
     reg signed [11:0] n358_fc2_tanh_y14;
     always @(posedge clk) if (rst) n358_fc2_tanh_y14 <= 12'd0; else n358_fc2_tanh_y14 <= n357_fc2_tanh_l14_rom;
     wire signed [17:0] n359_fc2_tanh_ix_x = n261_fc2_y15;
@@ -976,7 +992,7 @@ module cartpole_nc (
     wire [9:0] n362_fc2_tanh_ix_i = (n362_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n362_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n362_fc2_tanh_ix_t[9], n362_fc2_tanh_ix_t[8:0]};
     wire [9:0] n362_fc2_tanh_ix = n362_fc2_tanh_ix_i;
     wire signed [11:0] n363_fc2_tanh_l16_rom;
-    cartpole_nc_rom12_dp u_n363_fc2_tanh_l16_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n362_fc2_tanh_ix), .q_a(n363_fc2_tanh_l16_rom), .en_b(n_vp[118]), .addr_b(n365_fc2_tanh_ix), .q_b(n366_fc2_tanh_l17_rom));
+    cartpole_nc_rom12_dp u_n363_fc2_tanh_l16_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n362_fc2_tanh_ix), .q_a(n363_fc2_tanh_l16_rom), .en_b(n_vp81[118]), .addr_b(n365_fc2_tanh_ix), .q_b(n366_fc2_tanh_l17_rom));
     reg signed [11:0] n364_fc2_tanh_y16;
     always @(posedge clk) if (rst) n364_fc2_tanh_y16 <= 12'd0; else n364_fc2_tanh_y16 <= n363_fc2_tanh_l16_rom;
     wire signed [17:0] n365_fc2_tanh_ix_x = n263_fc2_y17;
@@ -991,7 +1007,7 @@ module cartpole_nc (
     wire [9:0] n368_fc2_tanh_ix_i = (n368_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n368_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n368_fc2_tanh_ix_t[9], n368_fc2_tanh_ix_t[8:0]};
     wire [9:0] n368_fc2_tanh_ix = n368_fc2_tanh_ix_i;
     wire signed [11:0] n369_fc2_tanh_l18_rom;
-    cartpole_nc_rom12_dp u_n369_fc2_tanh_l18_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n368_fc2_tanh_ix), .q_a(n369_fc2_tanh_l18_rom), .en_b(n_vp[118]), .addr_b(n371_fc2_tanh_ix), .q_b(n372_fc2_tanh_l19_rom));
+    cartpole_nc_rom12_dp u_n369_fc2_tanh_l18_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n368_fc2_tanh_ix), .q_a(n369_fc2_tanh_l18_rom), .en_b(n_vp81[118]), .addr_b(n371_fc2_tanh_ix), .q_b(n372_fc2_tanh_l19_rom));
     reg signed [11:0] n370_fc2_tanh_y18;
     always @(posedge clk) if (rst) n370_fc2_tanh_y18 <= 12'd0; else n370_fc2_tanh_y18 <= n369_fc2_tanh_l18_rom;
     wire signed [17:0] n371_fc2_tanh_ix_x = n265_fc2_y19;
@@ -1006,7 +1022,7 @@ module cartpole_nc (
     wire [9:0] n374_fc2_tanh_ix_i = (n374_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n374_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n374_fc2_tanh_ix_t[9], n374_fc2_tanh_ix_t[8:0]};
     wire [9:0] n374_fc2_tanh_ix = n374_fc2_tanh_ix_i;
     wire signed [11:0] n375_fc2_tanh_l20_rom;
-    cartpole_nc_rom12_dp u_n375_fc2_tanh_l20_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n374_fc2_tanh_ix), .q_a(n375_fc2_tanh_l20_rom), .en_b(n_vp[118]), .addr_b(n377_fc2_tanh_ix), .q_b(n378_fc2_tanh_l21_rom));
+    cartpole_nc_rom12_dp u_n375_fc2_tanh_l20_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n374_fc2_tanh_ix), .q_a(n375_fc2_tanh_l20_rom), .en_b(n_vp81[118]), .addr_b(n377_fc2_tanh_ix), .q_b(n378_fc2_tanh_l21_rom));
     reg signed [11:0] n376_fc2_tanh_y20;
     always @(posedge clk) if (rst) n376_fc2_tanh_y20 <= 12'd0; else n376_fc2_tanh_y20 <= n375_fc2_tanh_l20_rom;
     wire signed [17:0] n377_fc2_tanh_ix_x = n267_fc2_y21;
@@ -1021,7 +1037,7 @@ module cartpole_nc (
     wire [9:0] n380_fc2_tanh_ix_i = (n380_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n380_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n380_fc2_tanh_ix_t[9], n380_fc2_tanh_ix_t[8:0]};
     wire [9:0] n380_fc2_tanh_ix = n380_fc2_tanh_ix_i;
     wire signed [11:0] n381_fc2_tanh_l22_rom;
-    cartpole_nc_rom12_dp u_n381_fc2_tanh_l22_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n380_fc2_tanh_ix), .q_a(n381_fc2_tanh_l22_rom), .en_b(n_vp[118]), .addr_b(n383_fc2_tanh_ix), .q_b(n384_fc2_tanh_l23_rom));
+    cartpole_nc_rom12_dp u_n381_fc2_tanh_l22_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n380_fc2_tanh_ix), .q_a(n381_fc2_tanh_l22_rom), .en_b(n_vp81[118]), .addr_b(n383_fc2_tanh_ix), .q_b(n384_fc2_tanh_l23_rom));
     reg signed [11:0] n382_fc2_tanh_y22;
     always @(posedge clk) if (rst) n382_fc2_tanh_y22 <= 12'd0; else n382_fc2_tanh_y22 <= n381_fc2_tanh_l22_rom;
     wire signed [17:0] n383_fc2_tanh_ix_x = n273_fc2_y23;
@@ -1036,7 +1052,7 @@ module cartpole_nc (
     wire [9:0] n386_fc2_tanh_ix_i = (n386_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n386_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n386_fc2_tanh_ix_t[9], n386_fc2_tanh_ix_t[8:0]};
     wire [9:0] n386_fc2_tanh_ix = n386_fc2_tanh_ix_i;
     wire signed [11:0] n387_fc2_tanh_l24_rom;
-    cartpole_nc_rom12_dp u_n387_fc2_tanh_l24_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n386_fc2_tanh_ix), .q_a(n387_fc2_tanh_l24_rom), .en_b(n_vp[118]), .addr_b(n389_fc2_tanh_ix), .q_b(n390_fc2_tanh_l25_rom));
+    cartpole_nc_rom12_dp u_n387_fc2_tanh_l24_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n386_fc2_tanh_ix), .q_a(n387_fc2_tanh_l24_rom), .en_b(n_vp81[118]), .addr_b(n389_fc2_tanh_ix), .q_b(n390_fc2_tanh_l25_rom));
     reg signed [11:0] n388_fc2_tanh_y24;
     always @(posedge clk) if (rst) n388_fc2_tanh_y24 <= 12'd0; else n388_fc2_tanh_y24 <= n387_fc2_tanh_l24_rom;
     wire signed [17:0] n389_fc2_tanh_ix_x = n283_fc2_y25;
@@ -1051,7 +1067,7 @@ module cartpole_nc (
     wire [9:0] n392_fc2_tanh_ix_i = (n392_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n392_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n392_fc2_tanh_ix_t[9], n392_fc2_tanh_ix_t[8:0]};
     wire [9:0] n392_fc2_tanh_ix = n392_fc2_tanh_ix_i;
     wire signed [11:0] n393_fc2_tanh_l26_rom;
-    cartpole_nc_rom12_dp u_n393_fc2_tanh_l26_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n392_fc2_tanh_ix), .q_a(n393_fc2_tanh_l26_rom), .en_b(n_vp[118]), .addr_b(n395_fc2_tanh_ix), .q_b(n396_fc2_tanh_l27_rom));
+    cartpole_nc_rom12_dp u_n393_fc2_tanh_l26_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n392_fc2_tanh_ix), .q_a(n393_fc2_tanh_l26_rom), .en_b(n_vp81[118]), .addr_b(n395_fc2_tanh_ix), .q_b(n396_fc2_tanh_l27_rom));
     reg signed [11:0] n394_fc2_tanh_y26;
     always @(posedge clk) if (rst) n394_fc2_tanh_y26 <= 12'd0; else n394_fc2_tanh_y26 <= n393_fc2_tanh_l26_rom;
     wire signed [17:0] n395_fc2_tanh_ix_x = n293_fc2_y27;
@@ -1066,7 +1082,7 @@ module cartpole_nc (
     wire [9:0] n398_fc2_tanh_ix_i = (n398_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n398_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n398_fc2_tanh_ix_t[9], n398_fc2_tanh_ix_t[8:0]};
     wire [9:0] n398_fc2_tanh_ix = n398_fc2_tanh_ix_i;
     wire signed [11:0] n399_fc2_tanh_l28_rom;
-    cartpole_nc_rom12_dp u_n399_fc2_tanh_l28_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n398_fc2_tanh_ix), .q_a(n399_fc2_tanh_l28_rom), .en_b(n_vp[118]), .addr_b(n401_fc2_tanh_ix), .q_b(n402_fc2_tanh_l29_rom));
+    cartpole_nc_rom12_dp u_n399_fc2_tanh_l28_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n398_fc2_tanh_ix), .q_a(n399_fc2_tanh_l28_rom), .en_b(n_vp81[118]), .addr_b(n401_fc2_tanh_ix), .q_b(n402_fc2_tanh_l29_rom));
     reg signed [11:0] n400_fc2_tanh_y28;
     always @(posedge clk) if (rst) n400_fc2_tanh_y28 <= 12'd0; else n400_fc2_tanh_y28 <= n399_fc2_tanh_l28_rom;
     wire signed [17:0] n401_fc2_tanh_ix_x = n303_fc2_y29;
@@ -1081,7 +1097,7 @@ module cartpole_nc (
     wire [9:0] n404_fc2_tanh_ix_i = (n404_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n404_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n404_fc2_tanh_ix_t[9], n404_fc2_tanh_ix_t[8:0]};
     wire [9:0] n404_fc2_tanh_ix = n404_fc2_tanh_ix_i;
     wire signed [11:0] n405_fc2_tanh_l30_rom;
-    cartpole_nc_rom12_dp u_n405_fc2_tanh_l30_rom (.clk(clk), .en_a(n_vp[118]), .addr_a(n404_fc2_tanh_ix), .q_a(n405_fc2_tanh_l30_rom), .en_b(n_vp[118]), .addr_b(n407_fc2_tanh_ix), .q_b(n408_fc2_tanh_l31_rom));
+    cartpole_nc_rom12_dp u_n405_fc2_tanh_l30_rom (.clk(clk), .en_a(n_vp81[118]), .addr_a(n404_fc2_tanh_ix), .q_a(n405_fc2_tanh_l30_rom), .en_b(n_vp81[118]), .addr_b(n407_fc2_tanh_ix), .q_b(n408_fc2_tanh_l31_rom));
     reg signed [11:0] n406_fc2_tanh_y30;
     always @(posedge clk) if (rst) n406_fc2_tanh_y30 <= 12'd0; else n406_fc2_tanh_y30 <= n405_fc2_tanh_l30_rom;
     wire signed [17:0] n407_fc2_tanh_ix_x = n313_fc2_y31;
@@ -1515,7 +1531,7 @@ module cartpole_nc (
     wire signed [11:0] n553_fc3_u0_r = n553_fc3_u0_r_q[11:0];
     wire n553_fc3_u0_r_q_unused = &{1'b0, n553_fc3_u0_r_q[15:12]};
     reg signed [11:0] n554_fc3_y0;
-    always @(posedge clk) if (n_vp[123]) n554_fc3_y0 <= n553_fc3_u0_r;
+    always @(posedge clk) if (n_vp81[123]) n554_fc3_y0 <= n553_fc3_u0_r;
     wire n270_fc2_u23_ps1_unused = &{1'b0, n270_fc2_u23_ps1[27]};
     wire n274_fc2_u24_ps0_unused = &{1'b0, n274_fc2_u24_ps0[26]};
     wire n275_fc2_u24_ps1_unused = &{1'b0, n275_fc2_u24_ps1[27], n275_fc2_u24_ps1[26]};

@@ -17,15 +17,119 @@ module f1tenth_nc (
 );
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
-    reg [288:1] n_vp;
+    reg [123:1] n_vp;
+    reg [154:147] n_vp147;
+    reg [184:178] n_vp178;
+    reg [205:202] n_vp202;
+    reg [243:223] n_vp223;
+    reg [7:0] n_ph0_222;
+    reg [7:0] n_ph0_223;
+    reg [7:0] n_ph1_222;
+    reg [6:0] n_ph14_108;
+    reg [4:0] n_ph123_24;
+    reg [4:0] n_ph154_24;
+    reg [4:0] n_ph184_18;
+    reg [4:0] n_ph205_18;
+    reg [3:0] n_ph225_15;
+    reg [5:0] n_ph241_46;
+    reg [5:0] n_ph242_45;
+    reg [4:0] n_ph243_25;
+    reg [4:0] n_ph267_22;
+    wire n_vt146 = (n_ph123_24 == 5'd23);
+    wire n_vt177 = (n_ph154_24 == 5'd23);
+    wire n_vt201 = (n_ph184_18 == 5'd17);
+    wire n_vt222 = (n_ph205_18 == 5'd17);
+    wire n_vt267 = (n_ph243_25 == 5'd24);
+    wire n_vt288 = (n_ph267_22 == 5'd21);
     always @(posedge clk) begin
-        if (rst) n_vp <= 288'd0;
-        else n_vp <= {n_vp[287:1], n_accept};
+        if (rst) n_vp <= 123'd0;
+        else n_vp <= {n_vp[122:1], n_accept};
     end
-    assign in_ready = ~rst & ~(|n_vp[221:1]);
+    always @(posedge clk) begin
+        if (rst) n_vp147 <= 8'd0;
+        else n_vp147 <= {n_vp147[153:147], n_vt146};
+    end
+    always @(posedge clk) begin
+        if (rst) n_vp178 <= 7'd0;
+        else n_vp178 <= {n_vp178[183:178], n_vt177};
+    end
+    always @(posedge clk) begin
+        if (rst) n_vp202 <= 4'd0;
+        else n_vp202 <= {n_vp202[204:202], n_vt201};
+    end
+    always @(posedge clk) begin
+        if (rst) n_vp223 <= 21'd0;
+        else n_vp223 <= {n_vp223[242:223], n_vt222};
+    end
+    always @(posedge clk)
+        if (rst) n_ph0_222 <= 8'd0;
+        else if (n_accept) n_ph0_222 <= 8'd1;
+        else if (n_ph0_222 == 8'd0 || n_ph0_222 == 8'd221) n_ph0_222 <= 8'd0;
+        else n_ph0_222 <= n_ph0_222 + 8'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_223 <= 8'd0;
+        else if (n_accept) n_ph0_223 <= 8'd1;
+        else if (n_ph0_223 == 8'd0 || n_ph0_223 == 8'd222) n_ph0_223 <= 8'd0;
+        else n_ph0_223 <= n_ph0_223 + 8'd1;
+    always @(posedge clk)
+        if (rst) n_ph1_222 <= 8'd0;
+        else if (n_vp[1]) n_ph1_222 <= 8'd1;
+        else if (n_ph1_222 == 8'd0 || n_ph1_222 == 8'd221) n_ph1_222 <= 8'd0;
+        else n_ph1_222 <= n_ph1_222 + 8'd1;
+    always @(posedge clk)
+        if (rst) n_ph14_108 <= 7'd0;
+        else if (n_vp[14]) n_ph14_108 <= 7'd1;
+        else if (n_ph14_108 == 7'd0 || n_ph14_108 == 7'd107) n_ph14_108 <= 7'd0;
+        else n_ph14_108 <= n_ph14_108 + 7'd1;
+    always @(posedge clk)
+        if (rst) n_ph123_24 <= 5'd0;
+        else if (n_vp[123]) n_ph123_24 <= 5'd1;
+        else if (n_ph123_24 == 5'd0 || n_ph123_24 == 5'd23) n_ph123_24 <= 5'd0;
+        else n_ph123_24 <= n_ph123_24 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph154_24 <= 5'd0;
+        else if (n_vp147[154]) n_ph154_24 <= 5'd1;
+        else if (n_ph154_24 == 5'd0 || n_ph154_24 == 5'd23) n_ph154_24 <= 5'd0;
+        else n_ph154_24 <= n_ph154_24 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph184_18 <= 5'd0;
+        else if (n_vp178[184]) n_ph184_18 <= 5'd1;
+        else if (n_ph184_18 == 5'd0 || n_ph184_18 == 5'd17) n_ph184_18 <= 5'd0;
+        else n_ph184_18 <= n_ph184_18 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph205_18 <= 5'd0;
+        else if (n_vp202[205]) n_ph205_18 <= 5'd1;
+        else if (n_ph205_18 == 5'd0 || n_ph205_18 == 5'd17) n_ph205_18 <= 5'd0;
+        else n_ph205_18 <= n_ph205_18 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph225_15 <= 4'd0;
+        else if (n_vp223[225]) n_ph225_15 <= 4'd1;
+        else if (n_ph225_15 == 4'd0 || n_ph225_15 == 4'd14) n_ph225_15 <= 4'd0;
+        else n_ph225_15 <= n_ph225_15 + 4'd1;
+    always @(posedge clk)
+        if (rst) n_ph241_46 <= 6'd0;
+        else if (n_vp223[241]) n_ph241_46 <= 6'd1;
+        else if (n_ph241_46 == 6'd0 || n_ph241_46 == 6'd45) n_ph241_46 <= 6'd0;
+        else n_ph241_46 <= n_ph241_46 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph242_45 <= 6'd0;
+        else if (n_vp223[242]) n_ph242_45 <= 6'd1;
+        else if (n_ph242_45 == 6'd0 || n_ph242_45 == 6'd44) n_ph242_45 <= 6'd0;
+        else n_ph242_45 <= n_ph242_45 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph243_25 <= 5'd0;
+        else if (n_vp223[243]) n_ph243_25 <= 5'd1;
+        else if (n_ph243_25 == 5'd0 || n_ph243_25 == 5'd24) n_ph243_25 <= 5'd0;
+        else n_ph243_25 <= n_ph243_25 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph267_22 <= 5'd0;
+        else if (n_vt267) n_ph267_22 <= 5'd1;
+        else if (n_ph267_22 == 5'd0 || n_ph267_22 == 5'd21) n_ph267_22 <= 5'd0;
+        else n_ph267_22 <= n_ph267_22 + 5'd1;
+    assign in_ready = ~rst & (n_ph0_222 == 8'd0);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
-        else out_valid <= n_vp[288];
+        else out_valid <= n_vt288;
     end
 
     // ---- datapath ----
@@ -221,35 +325,7 @@ module f1tenth_nc (
     wire signed [15:0] n126_in63 = in_data[1023:1008];
     reg signed [15:0] n127_in63_q;
     always @(posedge clk) if (rst) n127_in63_q <= 16'd0; else if (n_accept) n127_in63_q <= n126_in63;
-    wire [7:0] n128_fc1_phase = {((|n_vp[222:129])), ((|n_vp[128:65]) | (|n_vp[222:193])), ((|n_vp[64:33]) | (|n_vp[128:97]) | (|n_vp[192:161])), ((|n_vp[32:17]) | (|n_vp[64:49]) | (|n_vp[96:81]) | (|n_vp[128:113]) | (|n_vp[160:145]) | (|n_vp[192:177]) | (|n_vp[222:209])), ((|n_vp[16:9]) | (|n_vp[32:25]) | (|n_vp[48:41]) | (|n_vp[64:57]) | (|n_vp[80:73]) | (|n_vp[96:89]) | (|n_vp[112:105]) | (|n_vp[128:121]) | (|n_vp[144:137]) | (|n_vp[160:153]) | (|n_vp[176:169]) | (|n_vp[192:185]) | (|n_vp[208:201]) | (|n_vp[222:217])), ((|n_vp[8:5]) | (|n_vp[16:13]) | (|n_vp[24:21]) | (|n_vp[32:29]) | (|n_vp[40:37]) | (|n_vp[48:45]) | (|n_vp[56:53]) | (|n_vp[64:61]) | (|n_vp[72:69]) | (|n_vp[80:77]) | (|n_vp[88:85]) | (|n_vp[96:93]) | (|n_vp[104:101]) | (|n_vp[112:109]) | (|n_vp[120:117]) | (|n_vp[128:125])
-        | (|n_vp[136:133]) | (|n_vp[144:141]) | (|n_vp[152:149]) | (|n_vp[160:157]) | (|n_vp[168:165]) | (|n_vp[176:173]) | (|n_vp[184:181]) | (|n_vp[192:189]) | (|n_vp[200:197]) | (|n_vp[208:205]) | (|n_vp[216:213]) | n_vp[221] | n_vp[222]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8] | n_vp[11] | n_vp[12] | n_vp[15] | n_vp[16] | n_vp[19] | n_vp[20] | n_vp[23] | n_vp[24] | n_vp[27] | n_vp[28] | n_vp[31] | n_vp[32]
-        | n_vp[35] | n_vp[36] | n_vp[39] | n_vp[40] | n_vp[43] | n_vp[44] | n_vp[47] | n_vp[48] | n_vp[51] | n_vp[52] | n_vp[55] | n_vp[56] | n_vp[59] | n_vp[60] | n_vp[63] | n_vp[64]
-        | n_vp[67] | n_vp[68] | n_vp[71] | n_vp[72] | n_vp[75] | n_vp[76] | n_vp[79] | n_vp[80] | n_vp[83] | n_vp[84] | n_vp[87] | n_vp[88] | n_vp[91] | n_vp[92] | n_vp[95] | n_vp[96]
-        | n_vp[99] | n_vp[100] | n_vp[103] | n_vp[104] | n_vp[107] | n_vp[108] | n_vp[111] | n_vp[112] | n_vp[115] | n_vp[116] | n_vp[119] | n_vp[120] | n_vp[123] | n_vp[124] | n_vp[127] | n_vp[128]
-        | n_vp[131] | n_vp[132] | n_vp[135] | n_vp[136] | n_vp[139] | n_vp[140] | n_vp[143] | n_vp[144] | n_vp[147] | n_vp[148] | n_vp[151] | n_vp[152] | n_vp[155] | n_vp[156] | n_vp[159] | n_vp[160]
-        | n_vp[163] | n_vp[164] | n_vp[167] | n_vp[168] | n_vp[171] | n_vp[172] | n_vp[175] | n_vp[176] | n_vp[179] | n_vp[180] | n_vp[183] | n_vp[184] | n_vp[187] | n_vp[188] | n_vp[191] | n_vp[192]
-        | n_vp[195] | n_vp[196] | n_vp[199] | n_vp[200] | n_vp[203] | n_vp[204] | n_vp[207] | n_vp[208] | n_vp[211] | n_vp[212] | n_vp[215] | n_vp[216] | n_vp[219] | n_vp[220]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30] | n_vp[32]
-        | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62] | n_vp[64]
-        | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94] | n_vp[96]
-        | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110] | n_vp[112] | n_vp[114] | n_vp[116] | n_vp[118] | n_vp[120] | n_vp[122] | n_vp[124] | n_vp[126] | n_vp[128]
-        | n_vp[130] | n_vp[132] | n_vp[134] | n_vp[136] | n_vp[138] | n_vp[140] | n_vp[142] | n_vp[144] | n_vp[146] | n_vp[148] | n_vp[150] | n_vp[152] | n_vp[154] | n_vp[156] | n_vp[158] | n_vp[160]
-        | n_vp[162] | n_vp[164] | n_vp[166] | n_vp[168] | n_vp[170] | n_vp[172] | n_vp[174] | n_vp[176] | n_vp[178] | n_vp[180] | n_vp[182] | n_vp[184] | n_vp[186] | n_vp[188] | n_vp[190] | n_vp[192]
-        | n_vp[194] | n_vp[196] | n_vp[198] | n_vp[200] | n_vp[202] | n_vp[204] | n_vp[206] | n_vp[208] | n_vp[210] | n_vp[212] | n_vp[214] | n_vp[216] | n_vp[218] | n_vp[220] | n_vp[222])};
-    reg [7:0] n_ph0_223;
-    always @(posedge clk) if (rst) n_ph0_223 <= 8'd0; else n_ph0_223 <= {((|n_vp[221:127])), ((|n_vp[126:63]) | (|n_vp[221:191])), ((|n_vp[62:31]) | (|n_vp[126:95]) | (|n_vp[190:159])), ((|n_vp[30:15]) | (|n_vp[62:47]) | (|n_vp[94:79]) | (|n_vp[126:111]) | (|n_vp[158:143]) | (|n_vp[190:175]) | (|n_vp[221:207])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[62:55]) | (|n_vp[78:71]) | (|n_vp[94:87]) | (|n_vp[110:103]) | (|n_vp[126:119]) | (|n_vp[142:135]) | (|n_vp[158:151]) | (|n_vp[174:167]) | (|n_vp[190:183]) | (|n_vp[206:199]) | (|n_vp[221:215])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | (|n_vp[62:59]) | (|n_vp[70:67]) | (|n_vp[78:75]) | (|n_vp[86:83]) | (|n_vp[94:91]) | (|n_vp[102:99]) | (|n_vp[110:107]) | (|n_vp[118:115]) | (|n_vp[126:123])
-        | (|n_vp[134:131]) | (|n_vp[142:139]) | (|n_vp[150:147]) | (|n_vp[158:155]) | (|n_vp[166:163]) | (|n_vp[174:171]) | (|n_vp[182:179]) | (|n_vp[190:187]) | (|n_vp[198:195]) | (|n_vp[206:203]) | (|n_vp[214:211]) | (|n_vp[221:219])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58] | n_vp[61] | n_vp[62]
-        | n_vp[65] | n_vp[66] | n_vp[69] | n_vp[70] | n_vp[73] | n_vp[74] | n_vp[77] | n_vp[78] | n_vp[81] | n_vp[82] | n_vp[85] | n_vp[86] | n_vp[89] | n_vp[90] | n_vp[93] | n_vp[94]
-        | n_vp[97] | n_vp[98] | n_vp[101] | n_vp[102] | n_vp[105] | n_vp[106] | n_vp[109] | n_vp[110] | n_vp[113] | n_vp[114] | n_vp[117] | n_vp[118] | n_vp[121] | n_vp[122] | n_vp[125] | n_vp[126]
-        | n_vp[129] | n_vp[130] | n_vp[133] | n_vp[134] | n_vp[137] | n_vp[138] | n_vp[141] | n_vp[142] | n_vp[145] | n_vp[146] | n_vp[149] | n_vp[150] | n_vp[153] | n_vp[154] | n_vp[157] | n_vp[158]
-        | n_vp[161] | n_vp[162] | n_vp[165] | n_vp[166] | n_vp[169] | n_vp[170] | n_vp[173] | n_vp[174] | n_vp[177] | n_vp[178] | n_vp[181] | n_vp[182] | n_vp[185] | n_vp[186] | n_vp[189] | n_vp[190]
-        | n_vp[193] | n_vp[194] | n_vp[197] | n_vp[198] | n_vp[201] | n_vp[202] | n_vp[205] | n_vp[206] | n_vp[209] | n_vp[210] | n_vp[213] | n_vp[214] | n_vp[217] | n_vp[218] | n_vp[221]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62]
-        | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94]
-        | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110] | n_vp[112] | n_vp[114] | n_vp[116] | n_vp[118] | n_vp[120] | n_vp[122] | n_vp[124] | n_vp[126]
-        | n_vp[128] | n_vp[130] | n_vp[132] | n_vp[134] | n_vp[136] | n_vp[138] | n_vp[140] | n_vp[142] | n_vp[144] | n_vp[146] | n_vp[148] | n_vp[150] | n_vp[152] | n_vp[154] | n_vp[156] | n_vp[158]
-        | n_vp[160] | n_vp[162] | n_vp[164] | n_vp[166] | n_vp[168] | n_vp[170] | n_vp[172] | n_vp[174] | n_vp[176] | n_vp[178] | n_vp[180] | n_vp[182] | n_vp[184] | n_vp[186] | n_vp[188] | n_vp[190]
-        | n_vp[192] | n_vp[194] | n_vp[196] | n_vp[198] | n_vp[200] | n_vp[202] | n_vp[204] | n_vp[206] | n_vp[208] | n_vp[210] | n_vp[212] | n_vp[214] | n_vp[216] | n_vp[218] | n_vp[220])};
+    wire [7:0] n128_fc1_phase = n_ph1_222;
     wire [15:0] n129_fc1_fc2_d0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n129_fc1_fc2_d0_xm_g0 (.s(n_ph0_223[3:0]), .d({n79_in39_q, n77_in38_q, n75_in37_q, n73_in36_q, n61_in30_q, n59_in29_q, n55_in27_q, n53_in26_q, n51_in25_q, n49_in24_q, n47_in23_q, n45_in22_q, n43_in21_q, n41_in20_q, n37_in18_q, 16'h0}), .y(n129_fc1_fc2_d0_xm_g0));
     wire [15:0] n129_fc1_fc2_d0_xm_g1;
@@ -294,8 +370,8 @@ module f1tenth_nc (
     wire signed [22:0] n139_fc1_fc2_d0_b1_33 = $signed(23'h3ba000);
     wire signed [22:0] n140_fc1_fc2_d0_b1_43 = $signed(23'h2f0000);
     wire signed [16:0] n141_fc1_fc2_d0_b1_48 = $signed(17'h8000);
-    wire signed [31:0] n142_fc1_fc2_d0_fb = ({32{n_vp[28]}} & {{6{n133_fc1_fc2_d0_b0_25[25]}}, n133_fc1_fc2_d0_b0_25}) | ({32{n_vp[52]}} & {{7{n134_fc1_fc2_d0_b0_33[24]}}, n134_fc1_fc2_d0_b0_33}) | ({32{n_vp[75]}} & {{8{n135_fc1_fc2_d0_b0_38[23]}}, n135_fc1_fc2_d0_b0_38}) | ({32{n_vp[98]}} & {{8{n136_fc1_fc2_d0_b0_39[23]}}, n136_fc1_fc2_d0_b0_39}) | ({32{n_vp[2]}} & {{9{n137_fc1_fc2_d0_b0_60[22]}}, n137_fc1_fc2_d0_b0_60}) | ({32{n_vp[184]}} & {{8{n138_fc1_fc2_d0_b1_30[23]}}, n138_fc1_fc2_d0_b1_30}) | ({32{n_vp[114]}} & {{9{n139_fc1_fc2_d0_b1_33[22]}}, n139_fc1_fc2_d0_b1_33}) | ({32{n_vp[154]}} & {{9{n140_fc1_fc2_d0_b1_43[22]}}, n140_fc1_fc2_d0_b1_43}) |
-        ({32{n_vp[205]}} & {{15{n141_fc1_fc2_d0_b1_48[16]}}, n141_fc1_fc2_d0_b1_48}) | ({32{~(n_vp[2] | n_vp[28] | n_vp[52] | n_vp[75] | n_vp[98] | n_vp[114] | n_vp[154] | n_vp[184] | n_vp[205])}} & n144_fc1_fc2_d0_acc);
+    wire signed [31:0] n142_fc1_fc2_d0_fb = ({32{n_vp[28]}} & {{6{n133_fc1_fc2_d0_b0_25[25]}}, n133_fc1_fc2_d0_b0_25}) | ({32{n_vp[52]}} & {{7{n134_fc1_fc2_d0_b0_33[24]}}, n134_fc1_fc2_d0_b0_33}) | ({32{n_vp[75]}} & {{8{n135_fc1_fc2_d0_b0_38[23]}}, n135_fc1_fc2_d0_b0_38}) | ({32{n_vp[98]}} & {{8{n136_fc1_fc2_d0_b0_39[23]}}, n136_fc1_fc2_d0_b0_39}) | ({32{n_vp[2]}} & {{9{n137_fc1_fc2_d0_b0_60[22]}}, n137_fc1_fc2_d0_b0_60}) | ({32{n_vp178[184]}} & {{8{n138_fc1_fc2_d0_b1_30[23]}}, n138_fc1_fc2_d0_b1_30}) | ({32{n_vp[114]}} & {{9{n139_fc1_fc2_d0_b1_33[22]}}, n139_fc1_fc2_d0_b1_33}) | ({32{n_vp147[154]}} & {{9{n140_fc1_fc2_d0_b1_43[22]}}, n140_fc1_fc2_d0_b1_43}) |
+        ({32{n_vp202[205]}} & {{15{n141_fc1_fc2_d0_b1_48[16]}}, n141_fc1_fc2_d0_b1_48}) | ({32{~(n_vp[2] | n_vp[28] | n_vp[52] | n_vp[75] | n_vp[98] | n_vp[114] | n_vp147[154] | n_vp178[184] | n_vp202[205])}} & n144_fc1_fc2_d0_acc);
     wire signed [31:0] n143_fc1_fc2_d0_s = $signed({{2{n132_fc1_fc2_d0_m[29]}}, n132_fc1_fc2_d0_m}) + n142_fc1_fc2_d0_fb;
     reg signed [31:0] n144_fc1_fc2_d0_acc;
     always @(posedge clk) if (rst) n144_fc1_fc2_d0_acc <= 32'd0; else n144_fc1_fc2_d0_acc <= n143_fc1_fc2_d0_s;
@@ -350,8 +426,8 @@ module f1tenth_nc (
     wire signed [23:0] n158_fc1_fc2_d1_b1_24 = $signed(24'h59f000);
     wire signed [21:0] n159_fc1_fc2_d1_b1_25 = $signed(22'h16b000);
     wire signed [21:0] n160_fc1_fc2_d1_b1_62 = $signed(22'h197000);
-    wire signed [31:0] n161_fc1_fc2_d1_fb = ({32{n_vp[53]}} & {{10{n150_fc1_fc2_d1_b0_0[21]}}, n150_fc1_fc2_d1_b0_0}) | ({32{n_vp[109]}} & {{12{n151_fc1_fc2_d1_b0_3[19]}}, n151_fc1_fc2_d1_b0_3}) | ({32{n_vp[9]}} & {{8{n152_fc1_fc2_d1_b0_6[23]}}, n152_fc1_fc2_d1_b0_6}) | ({32{n_vp[73]}} & {{12{n153_fc1_fc2_d1_b0_11[19]}}, n153_fc1_fc2_d1_b0_11}) | ({32{n_vp[91]}} & {{8{n154_fc1_fc2_d1_b0_24[23]}}, n154_fc1_fc2_d1_b0_24}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[31]}} & {{9{n156_fc1_fc2_d1_b0_53[22]}}, n156_fc1_fc2_d1_b0_53}) | ({32{n_vp[182]}} & {{8{n157_fc1_fc2_d1_b1_13[23]}}, n157_fc1_fc2_d1_b1_13}) |
-        ({32{n_vp[114]}} & {{8{n158_fc1_fc2_d1_b1_24[23]}}, n158_fc1_fc2_d1_b1_24}) | ({32{n_vp[152]}} & {{10{n159_fc1_fc2_d1_b1_25[21]}}, n159_fc1_fc2_d1_b1_25}) | ({32{n_vp[203]}} & {{10{n160_fc1_fc2_d1_b1_62[21]}}, n160_fc1_fc2_d1_b1_62}) | ({32{~(n_vp[2] | n_vp[9] | n_vp[31] | n_vp[53] | n_vp[73] | n_vp[91] | n_vp[109] | n_vp[114] | n_vp[152] | n_vp[182] | n_vp[203])}} & n163_fc1_fc2_d1_acc);
+    wire signed [31:0] n161_fc1_fc2_d1_fb = ({32{n_vp[53]}} & {{10{n150_fc1_fc2_d1_b0_0[21]}}, n150_fc1_fc2_d1_b0_0}) | ({32{n_vp[109]}} & {{12{n151_fc1_fc2_d1_b0_3[19]}}, n151_fc1_fc2_d1_b0_3}) | ({32{n_vp[9]}} & {{8{n152_fc1_fc2_d1_b0_6[23]}}, n152_fc1_fc2_d1_b0_6}) | ({32{n_vp[73]}} & {{12{n153_fc1_fc2_d1_b0_11[19]}}, n153_fc1_fc2_d1_b0_11}) | ({32{n_vp[91]}} & {{8{n154_fc1_fc2_d1_b0_24[23]}}, n154_fc1_fc2_d1_b0_24}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[31]}} & {{9{n156_fc1_fc2_d1_b0_53[22]}}, n156_fc1_fc2_d1_b0_53}) | ({32{n_vp178[182]}} & {{8{n157_fc1_fc2_d1_b1_13[23]}}, n157_fc1_fc2_d1_b1_13}) |
+        ({32{n_vp[114]}} & {{8{n158_fc1_fc2_d1_b1_24[23]}}, n158_fc1_fc2_d1_b1_24}) | ({32{n_vp147[152]}} & {{10{n159_fc1_fc2_d1_b1_25[21]}}, n159_fc1_fc2_d1_b1_25}) | ({32{n_vp202[203]}} & {{10{n160_fc1_fc2_d1_b1_62[21]}}, n160_fc1_fc2_d1_b1_62}) | ({32{~(n_vp[2] | n_vp[9] | n_vp[31] | n_vp[53] | n_vp[73] | n_vp[91] | n_vp[109] | n_vp[114] | n_vp147[152] | n_vp178[182] | n_vp202[203])}} & n163_fc1_fc2_d1_acc);
     wire signed [31:0] n162_fc1_fc2_d1_s = $signed({{3{n149_fc1_fc2_d1_m[28]}}, n149_fc1_fc2_d1_m}) + n161_fc1_fc2_d1_fb;
     reg signed [31:0] n163_fc1_fc2_d1_acc;
     always @(posedge clk) if (rst) n163_fc1_fc2_d1_acc <= 32'd0; else n163_fc1_fc2_d1_acc <= n162_fc1_fc2_d1_s;
@@ -360,21 +436,6 @@ module f1tenth_nc (
     wire n164_fc1_fc2_d1_r1_x_unused = &{1'b0, n164_fc1_fc2_d1_r1_x[11:0]};
     wire signed [15:0] n164_fc1_fc2_d1_r1 = n164_fc1_fc2_d1_r1_q[15:0];
     wire n164_fc1_fc2_d1_r1_q_unused = &{1'b0, n164_fc1_fc2_d1_r1_q[19:16]};
-    reg [7:0] n_ph0_222;
-    always @(posedge clk) if (rst) n_ph0_222 <= 8'd0; else n_ph0_222 <= {((|n_vp[220:127])), ((|n_vp[126:63]) | (|n_vp[220:191])), ((|n_vp[62:31]) | (|n_vp[126:95]) | (|n_vp[190:159])), ((|n_vp[30:15]) | (|n_vp[62:47]) | (|n_vp[94:79]) | (|n_vp[126:111]) | (|n_vp[158:143]) | (|n_vp[190:175]) | (|n_vp[220:207])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[62:55]) | (|n_vp[78:71]) | (|n_vp[94:87]) | (|n_vp[110:103]) | (|n_vp[126:119]) | (|n_vp[142:135]) | (|n_vp[158:151]) | (|n_vp[174:167]) | (|n_vp[190:183]) | (|n_vp[206:199]) | (|n_vp[220:215])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | (|n_vp[62:59]) | (|n_vp[70:67]) | (|n_vp[78:75]) | (|n_vp[86:83]) | (|n_vp[94:91]) | (|n_vp[102:99]) | (|n_vp[110:107]) | (|n_vp[118:115]) | (|n_vp[126:123])
-        | (|n_vp[134:131]) | (|n_vp[142:139]) | (|n_vp[150:147]) | (|n_vp[158:155]) | (|n_vp[166:163]) | (|n_vp[174:171]) | (|n_vp[182:179]) | (|n_vp[190:187]) | (|n_vp[198:195]) | (|n_vp[206:203]) | (|n_vp[214:211]) | n_vp[219] | n_vp[220]), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58] | n_vp[61] | n_vp[62]
-        | n_vp[65] | n_vp[66] | n_vp[69] | n_vp[70] | n_vp[73] | n_vp[74] | n_vp[77] | n_vp[78] | n_vp[81] | n_vp[82] | n_vp[85] | n_vp[86] | n_vp[89] | n_vp[90] | n_vp[93] | n_vp[94]
-        | n_vp[97] | n_vp[98] | n_vp[101] | n_vp[102] | n_vp[105] | n_vp[106] | n_vp[109] | n_vp[110] | n_vp[113] | n_vp[114] | n_vp[117] | n_vp[118] | n_vp[121] | n_vp[122] | n_vp[125] | n_vp[126]
-        | n_vp[129] | n_vp[130] | n_vp[133] | n_vp[134] | n_vp[137] | n_vp[138] | n_vp[141] | n_vp[142] | n_vp[145] | n_vp[146] | n_vp[149] | n_vp[150] | n_vp[153] | n_vp[154] | n_vp[157] | n_vp[158]
-        | n_vp[161] | n_vp[162] | n_vp[165] | n_vp[166] | n_vp[169] | n_vp[170] | n_vp[173] | n_vp[174] | n_vp[177] | n_vp[178] | n_vp[181] | n_vp[182] | n_vp[185] | n_vp[186] | n_vp[189] | n_vp[190]
-        | n_vp[193] | n_vp[194] | n_vp[197] | n_vp[198] | n_vp[201] | n_vp[202] | n_vp[205] | n_vp[206] | n_vp[209] | n_vp[210] | n_vp[213] | n_vp[214] | n_vp[217] | n_vp[218]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62]
-        | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76] | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94]
-        | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108] | n_vp[110] | n_vp[112] | n_vp[114] | n_vp[116] | n_vp[118] | n_vp[120] | n_vp[122] | n_vp[124] | n_vp[126]
-        | n_vp[128] | n_vp[130] | n_vp[132] | n_vp[134] | n_vp[136] | n_vp[138] | n_vp[140] | n_vp[142] | n_vp[144] | n_vp[146] | n_vp[148] | n_vp[150] | n_vp[152] | n_vp[154] | n_vp[156] | n_vp[158]
-        | n_vp[160] | n_vp[162] | n_vp[164] | n_vp[166] | n_vp[168] | n_vp[170] | n_vp[172] | n_vp[174] | n_vp[176] | n_vp[178] | n_vp[180] | n_vp[182] | n_vp[184] | n_vp[186] | n_vp[188] | n_vp[190]
-        | n_vp[192] | n_vp[194] | n_vp[196] | n_vp[198] | n_vp[200] | n_vp[202] | n_vp[204] | n_vp[206] | n_vp[208] | n_vp[210] | n_vp[212] | n_vp[214] | n_vp[216] | n_vp[218] | n_vp[220])};
     wire [15:0] n165_fc1_fc2_d2_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n165_fc1_fc2_d2_xm_g0 (.s(n_ph0_222[3:0]), .d({n27_in13_q, n25_in12_q, n11_in5_q, n125_in62_q, n123_in61_q, n121_in60_q, n113_in56_q, n83_in41_q, n79_in39_q, n77_in38_q, n55_in27_q, n51_in25_q, n49_in24_q, n47_in23_q, n45_in22_q, 16'h0}), .y(n165_fc1_fc2_d2_xm_g0));
     wire [15:0] n165_fc1_fc2_d2_xm_g1;
@@ -421,8 +482,8 @@ module f1tenth_nc (
     wire signed [22:0] n177_fc1_fc2_d2_b1_17 = $signed(23'h36e000);
     wire signed [22:0] n178_fc1_fc2_d2_b1_49 = $signed(23'h214000);
     wire signed [21:0] n179_fc1_fc2_d2_b1_54 = $signed(22'h2e6000);
-    wire signed [31:0] n180_fc1_fc2_d2_fb = ({32{(n_vp[2] | n_vp[222])}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[30]}} & {{9{n169_fc1_fc2_d2_b0_15[22]}}, n169_fc1_fc2_d2_b0_15}) | ({32{n_vp[105]}} & {{11{n170_fc1_fc2_d2_b0_22[20]}}, n170_fc1_fc2_d2_b0_22}) | ({32{n_vp[45]}} & {{10{n171_fc1_fc2_d2_b0_31[21]}}, n171_fc1_fc2_d2_b0_31}) | ({32{n_vp[60]}} & {{11{n172_fc1_fc2_d2_b0_42[20]}}, n172_fc1_fc2_d2_b0_42}) | ({32{n_vp[14]}} & {{8{n173_fc1_fc2_d2_b0_44[23]}}, n173_fc1_fc2_d2_b0_44}) | ({32{n_vp[75]}} & {{8{n174_fc1_fc2_d2_b0_49[23]}}, n174_fc1_fc2_d2_b0_49}) | ({32{n_vp[90]}} & {{9{n175_fc1_fc2_d2_b0_62[22]}}, n175_fc1_fc2_d2_b0_62}) |
-        ({32{n_vp[180]}} & {{12{n176_fc1_fc2_d2_b1_6[19]}}, n176_fc1_fc2_d2_b1_6}) | ({32{n_vp[114]}} & {{9{n177_fc1_fc2_d2_b1_17[22]}}, n177_fc1_fc2_d2_b1_17}) | ({32{n_vp[201]}} & {{9{n178_fc1_fc2_d2_b1_49[22]}}, n178_fc1_fc2_d2_b1_49}) | ({32{n_vp[149]}} & {{10{n179_fc1_fc2_d2_b1_54[21]}}, n179_fc1_fc2_d2_b1_54}) | ({32{~(n_vp[2] | n_vp[14] | n_vp[30] | n_vp[45] | n_vp[60] | n_vp[75] | n_vp[90] | n_vp[105] | n_vp[114] | n_vp[149] | n_vp[180] | n_vp[201] | n_vp[222])}} & n182_fc1_fc2_d2_acc);
+    wire signed [31:0] n180_fc1_fc2_d2_fb = ({32{(n_vp[2] | n_vt222)}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[30]}} & {{9{n169_fc1_fc2_d2_b0_15[22]}}, n169_fc1_fc2_d2_b0_15}) | ({32{n_vp[105]}} & {{11{n170_fc1_fc2_d2_b0_22[20]}}, n170_fc1_fc2_d2_b0_22}) | ({32{n_vp[45]}} & {{10{n171_fc1_fc2_d2_b0_31[21]}}, n171_fc1_fc2_d2_b0_31}) | ({32{n_vp[60]}} & {{11{n172_fc1_fc2_d2_b0_42[20]}}, n172_fc1_fc2_d2_b0_42}) | ({32{n_vp[14]}} & {{8{n173_fc1_fc2_d2_b0_44[23]}}, n173_fc1_fc2_d2_b0_44}) | ({32{n_vp[75]}} & {{8{n174_fc1_fc2_d2_b0_49[23]}}, n174_fc1_fc2_d2_b0_49}) | ({32{n_vp[90]}} & {{9{n175_fc1_fc2_d2_b0_62[22]}}, n175_fc1_fc2_d2_b0_62}) |
+        ({32{n_vp178[180]}} & {{12{n176_fc1_fc2_d2_b1_6[19]}}, n176_fc1_fc2_d2_b1_6}) | ({32{n_vp[114]}} & {{9{n177_fc1_fc2_d2_b1_17[22]}}, n177_fc1_fc2_d2_b1_17}) | ({32{n_vt201}} & {{9{n178_fc1_fc2_d2_b1_49[22]}}, n178_fc1_fc2_d2_b1_49}) | ({32{n_vp147[149]}} & {{10{n179_fc1_fc2_d2_b1_54[21]}}, n179_fc1_fc2_d2_b1_54}) | ({32{~(n_vp[2] | n_vp[14] | n_vp[30] | n_vp[45] | n_vp[60] | n_vp[75] | n_vp[90] | n_vp[105] | n_vp[114] | n_vp147[149] | n_vp178[180] | n_vt201 | n_vt222)}} & n182_fc1_fc2_d2_acc);
     wire signed [31:0] n181_fc1_fc2_d2_s = $signed({{2{n168_fc1_fc2_d2_m[29]}}, n168_fc1_fc2_d2_m}) + n180_fc1_fc2_d2_fb;
     reg signed [31:0] n182_fc1_fc2_d2_acc;
     always @(posedge clk) if (rst) n182_fc1_fc2_d2_acc <= 32'd0; else n182_fc1_fc2_d2_acc <= n181_fc1_fc2_d2_s;
@@ -480,7 +541,7 @@ module f1tenth_nc (
     wire signed [20:0] n199_fc1_fc2_d3_b1_39 = $signed(21'haf000);
     wire signed [23:0] n200_fc1_fc2_d3_b1_40 = $signed(24'h9ce000);
     wire signed [31:0] n201_fc1_fc2_d3_fb = ({32{n_vp[21]}} & {{9{n188_fc1_fc2_d3_b0_2[22]}}, n188_fc1_fc2_d3_b0_2}) | ({32{n_vp[112]}} & {{8{n189_fc1_fc2_d3_b0_5[23]}}, n189_fc1_fc2_d3_b0_5}) | ({32{n_vp[34]}} & {{10{n190_fc1_fc2_d3_b0_10[21]}}, n190_fc1_fc2_d3_b0_10}) | ({32{n_vp[47]}} & {{9{n191_fc1_fc2_d3_b0_21[22]}}, n191_fc1_fc2_d3_b0_21}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[60]}} & {{8{n192_fc1_fc2_d3_b0_32[23]}}, n192_fc1_fc2_d3_b0_32}) | ({32{n_vp[7]}} & {{9{n193_fc1_fc2_d3_b0_37[22]}}, n193_fc1_fc2_d3_b0_37}) | ({32{n_vp[73]}} & {{9{n194_fc1_fc2_d3_b0_50[22]}}, n194_fc1_fc2_d3_b0_50}) |
-        ({32{n_vp[86]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{n_vp[99]}} & {{8{n196_fc1_fc2_d3_b0_61[23]}}, n196_fc1_fc2_d3_b0_61}) | ({32{n_vp[149]}} & {{13{n197_fc1_fc2_d3_b1_18[18]}}, n197_fc1_fc2_d3_b1_18}) | ({32{n_vp[114]}} & {{9{n198_fc1_fc2_d3_b1_27[22]}}, n198_fc1_fc2_d3_b1_27}) | ({32{n_vp[179]}} & {{11{n199_fc1_fc2_d3_b1_39[20]}}, n199_fc1_fc2_d3_b1_39}) | ({32{n_vp[204]}} & {{8{n200_fc1_fc2_d3_b1_40[23]}}, n200_fc1_fc2_d3_b1_40}) | ({32{~(n_vp[2] | n_vp[7] | n_vp[21] | n_vp[34] | n_vp[47] | n_vp[60] | n_vp[73] | n_vp[86] | n_vp[99] | n_vp[112] | n_vp[114] | n_vp[149] | n_vp[179] | n_vp[204])}} & n203_fc1_fc2_d3_acc);
+        ({32{n_vp[86]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{n_vp[99]}} & {{8{n196_fc1_fc2_d3_b0_61[23]}}, n196_fc1_fc2_d3_b0_61}) | ({32{n_vp147[149]}} & {{13{n197_fc1_fc2_d3_b1_18[18]}}, n197_fc1_fc2_d3_b1_18}) | ({32{n_vp[114]}} & {{9{n198_fc1_fc2_d3_b1_27[22]}}, n198_fc1_fc2_d3_b1_27}) | ({32{n_vp178[179]}} & {{11{n199_fc1_fc2_d3_b1_39[20]}}, n199_fc1_fc2_d3_b1_39}) | ({32{n_vp202[204]}} & {{8{n200_fc1_fc2_d3_b1_40[23]}}, n200_fc1_fc2_d3_b1_40}) | ({32{~(n_vp[2] | n_vp[7] | n_vp[21] | n_vp[34] | n_vp[47] | n_vp[60] | n_vp[73] | n_vp[86] | n_vp[99] | n_vp[112] | n_vp[114] | n_vp147[149] | n_vp178[179] | n_vp202[204])}} & n203_fc1_fc2_d3_acc);
     wire signed [31:0] n202_fc1_fc2_d3_s = $signed({{3{n187_fc1_fc2_d3_m[28]}}, n187_fc1_fc2_d3_m}) + n201_fc1_fc2_d3_fb;
     reg signed [31:0] n203_fc1_fc2_d3_acc;
     always @(posedge clk) if (rst) n203_fc1_fc2_d3_acc <= 32'd0; else n203_fc1_fc2_d3_acc <= n202_fc1_fc2_d3_s;
@@ -538,7 +599,7 @@ module f1tenth_nc (
     wire signed [21:0] n220_fc1_fc2_d4_b1_22 = $signed(22'h278000);
     wire signed [22:0] n221_fc1_fc2_d4_b1_26 = $signed(23'h47b000);
     wire signed [31:0] n222_fc1_fc2_d4_fb = ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[12]}} & {{10{n209_fc1_fc2_d4_b0_7[21]}}, n209_fc1_fc2_d4_b0_7}) | ({32{n_vp[24]}} & {{9{n210_fc1_fc2_d4_b0_8[22]}}, n210_fc1_fc2_d4_b0_8}) | ({32{n_vp[96]}} & {{9{n211_fc1_fc2_d4_b0_9[22]}}, n211_fc1_fc2_d4_b0_9}) | ({32{n_vp[107]}} & {{8{n212_fc1_fc2_d4_b0_16[23]}}, n212_fc1_fc2_d4_b0_16}) | ({32{n_vp[36]}} & {{10{n213_fc1_fc2_d4_b0_35[21]}}, n213_fc1_fc2_d4_b0_35}) | ({32{n_vp[48]}} & {{11{n214_fc1_fc2_d4_b0_40[20]}}, n214_fc1_fc2_d4_b0_40}) | ({32{n_vp[60]}} & {{8{n215_fc1_fc2_d4_b0_47[23]}}, n215_fc1_fc2_d4_b0_47}) |
-        ({32{n_vp[72]}} & {{10{n216_fc1_fc2_d4_b0_48[21]}}, n216_fc1_fc2_d4_b0_48}) | ({32{n_vp[84]}} & {{13{n217_fc1_fc2_d4_b0_54[18]}}, n217_fc1_fc2_d4_b0_54}) | ({32{n_vp[114]}} & {{8{n218_fc1_fc2_d4_b1_12[23]}}, n218_fc1_fc2_d4_b1_12}) | ({32{n_vp[203]}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp[178]}} & {{10{n220_fc1_fc2_d4_b1_22[21]}}, n220_fc1_fc2_d4_b1_22}) | ({32{n_vp[147]}} & {{9{n221_fc1_fc2_d4_b1_26[22]}}, n221_fc1_fc2_d4_b1_26}) | ({32{~(n_vp[2] | n_vp[12] | n_vp[24] | n_vp[36] | n_vp[48] | n_vp[60] | n_vp[72] | n_vp[84] | n_vp[96] | n_vp[107] | n_vp[114] | n_vp[147] | n_vp[178] | n_vp[203])}} & n224_fc1_fc2_d4_acc);
+        ({32{n_vp[72]}} & {{10{n216_fc1_fc2_d4_b0_48[21]}}, n216_fc1_fc2_d4_b0_48}) | ({32{n_vp[84]}} & {{13{n217_fc1_fc2_d4_b0_54[18]}}, n217_fc1_fc2_d4_b0_54}) | ({32{n_vp[114]}} & {{8{n218_fc1_fc2_d4_b1_12[23]}}, n218_fc1_fc2_d4_b1_12}) | ({32{n_vp202[203]}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp178[178]}} & {{10{n220_fc1_fc2_d4_b1_22[21]}}, n220_fc1_fc2_d4_b1_22}) | ({32{n_vp147[147]}} & {{9{n221_fc1_fc2_d4_b1_26[22]}}, n221_fc1_fc2_d4_b1_26}) | ({32{~(n_vp[2] | n_vp[12] | n_vp[24] | n_vp[36] | n_vp[48] | n_vp[60] | n_vp[72] | n_vp[84] | n_vp[96] | n_vp[107] | n_vp[114] | n_vp147[147] | n_vp178[178] | n_vp202[203])}} & n224_fc1_fc2_d4_acc);
     wire signed [31:0] n223_fc1_fc2_d4_s = $signed({{3{n208_fc1_fc2_d4_m[28]}}, n208_fc1_fc2_d4_m}) + n222_fc1_fc2_d4_fb;
     reg signed [31:0] n224_fc1_fc2_d4_acc;
     always @(posedge clk) if (rst) n224_fc1_fc2_d4_acc <= 32'd0; else n224_fc1_fc2_d4_acc <= n223_fc1_fc2_d4_s;
@@ -597,8 +658,8 @@ module f1tenth_nc (
     wire signed [18:0] n242_fc1_fc2_d5_b1_53 = $signed(19'h3e000);
     wire signed [21:0] n243_fc1_fc2_d5_b1_60 = $signed(22'h2f6000);
     wire signed [31:0] n244_fc1_fc2_d5_fb = ({32{n_vp[50]}} & {{10{n230_fc1_fc2_d5_b0_4[21]}}, n230_fc1_fc2_d5_b0_4}) | ({32{n_vp[90]}} & {{8{n231_fc1_fc2_d5_b0_12[23]}}, n231_fc1_fc2_d5_b0_12}) | ({32{n_vp[99]}} & {{10{n232_fc1_fc2_d5_b0_13[21]}}, n232_fc1_fc2_d5_b0_13}) | ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[60]}} & {{11{n233_fc1_fc2_d5_b0_26[20]}}, n233_fc1_fc2_d5_b0_26}) | ({32{n_vp[6]}} & {{11{n234_fc1_fc2_d5_b0_28[20]}}, n234_fc1_fc2_d5_b0_28}) | ({32{n_vp[70]}} & {{10{n235_fc1_fc2_d5_b0_30[21]}}, n235_fc1_fc2_d5_b0_30}) | ({32{n_vp[108]}} & {{12{n236_fc1_fc2_d5_b0_36[19]}}, n236_fc1_fc2_d5_b0_36}) |
-        ({32{n_vp[17]}} & {{8{n237_fc1_fc2_d5_b0_41[23]}}, n237_fc1_fc2_d5_b0_41}) | ({32{n_vp[28]}} & {{8{n238_fc1_fc2_d5_b0_46[23]}}, n238_fc1_fc2_d5_b0_46}) | ({32{n_vp[39]}} & {{8{n239_fc1_fc2_d5_b0_57[23]}}, n239_fc1_fc2_d5_b0_57}) | ({32{n_vp[80]}} & {{10{n240_fc1_fc2_d5_b0_63[21]}}, n240_fc1_fc2_d5_b0_63}) | ({32{n_vp[146]}} & {{9{n241_fc1_fc2_d5_b1_4[22]}}, n241_fc1_fc2_d5_b1_4}) | ({32{n_vp[114]}} & {{13{n242_fc1_fc2_d5_b1_53[18]}}, n242_fc1_fc2_d5_b1_53}) | ({32{n_vp[177]}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp[205]}} & {{10{n243_fc1_fc2_d5_b1_60[21]}}, n243_fc1_fc2_d5_b1_60}) |
-        ({32{~(n_vp[2] | n_vp[6] | n_vp[17] | n_vp[28] | n_vp[39] | n_vp[50] | n_vp[60] | n_vp[70] | n_vp[80] | n_vp[90] | n_vp[99] | n_vp[108] | n_vp[114] | n_vp[146] | n_vp[177] | n_vp[205])}} & n246_fc1_fc2_d5_acc);
+        ({32{n_vp[17]}} & {{8{n237_fc1_fc2_d5_b0_41[23]}}, n237_fc1_fc2_d5_b0_41}) | ({32{n_vp[28]}} & {{8{n238_fc1_fc2_d5_b0_46[23]}}, n238_fc1_fc2_d5_b0_46}) | ({32{n_vp[39]}} & {{8{n239_fc1_fc2_d5_b0_57[23]}}, n239_fc1_fc2_d5_b0_57}) | ({32{n_vp[80]}} & {{10{n240_fc1_fc2_d5_b0_63[21]}}, n240_fc1_fc2_d5_b0_63}) | ({32{n_vt146}} & {{9{n241_fc1_fc2_d5_b1_4[22]}}, n241_fc1_fc2_d5_b1_4}) | ({32{n_vp[114]}} & {{13{n242_fc1_fc2_d5_b1_53[18]}}, n242_fc1_fc2_d5_b1_53}) | ({32{n_vt177}} & {{12{n219_fc1_fc2_d4_b1_19[19]}}, n219_fc1_fc2_d4_b1_19}) | ({32{n_vp202[205]}} & {{10{n243_fc1_fc2_d5_b1_60[21]}}, n243_fc1_fc2_d5_b1_60}) |
+        ({32{~(n_vp[2] | n_vp[6] | n_vp[17] | n_vp[28] | n_vp[39] | n_vp[50] | n_vp[60] | n_vp[70] | n_vp[80] | n_vp[90] | n_vp[99] | n_vp[108] | n_vp[114] | n_vt146 | n_vt177 | n_vp202[205])}} & n246_fc1_fc2_d5_acc);
     wire signed [31:0] n245_fc1_fc2_d5_s = $signed({{2{n229_fc1_fc2_d5_m[29]}}, n229_fc1_fc2_d5_m}) + n244_fc1_fc2_d5_fb;
     reg signed [31:0] n246_fc1_fc2_d5_acc;
     always @(posedge clk) if (rst) n246_fc1_fc2_d5_acc <= 32'd0; else n246_fc1_fc2_d5_acc <= n245_fc1_fc2_d5_s;
@@ -662,8 +723,8 @@ module f1tenth_nc (
     wire signed [23:0] n269_fc1_fc2_d6_b1_44 = $signed(24'ha84000);
     wire signed [31:0] n270_fc1_fc2_d6_fb = ({32{n_vp[23]}} & {{12{n252_fc1_fc2_d6_b0_1[19]}}, n252_fc1_fc2_d6_b0_1}) | ({32{n_vp[31]}} & {{11{n253_fc1_fc2_d6_b0_14[20]}}, n253_fc1_fc2_d6_b0_14}) | ({32{n_vp[104]}} & {{9{n254_fc1_fc2_d6_b0_18[22]}}, n254_fc1_fc2_d6_b0_18}) | ({32{n_vp[39]}} & {{8{n255_fc1_fc2_d6_b0_19[23]}}, n255_fc1_fc2_d6_b0_19}) | ({32{n_vp[109]}} & {{11{n256_fc1_fc2_d6_b0_20[20]}}, n256_fc1_fc2_d6_b0_20}) | ({32{n_vp[47]}} & {{10{n257_fc1_fc2_d6_b0_23[21]}}, n257_fc1_fc2_d6_b0_23}) | ({32{n_vp[55]}} & {{14{n258_fc1_fc2_d6_b0_29[17]}}, n258_fc1_fc2_d6_b0_29}) | ({32{n_vp[63]}} & {{7{n259_fc1_fc2_d6_b0_34[24]}}, n259_fc1_fc2_d6_b0_34}) |
         ({32{n_vp[2]}} & {{31{n155_fc1_fc2_d1_b0_39[0]}}, n155_fc1_fc2_d1_b0_39}) | ({32{n_vp[92]}} & {{10{n260_fc1_fc2_d6_b0_43[21]}}, n260_fc1_fc2_d6_b0_43}) | ({32{n_vp[71]}} & {{8{n261_fc1_fc2_d6_b0_45[23]}}, n261_fc1_fc2_d6_b0_45}) | ({32{n_vp[78]}} & {{9{n262_fc1_fc2_d6_b0_51[22]}}, n262_fc1_fc2_d6_b0_51}) | ({32{n_vp[5]}} & {{10{n263_fc1_fc2_d6_b0_55[21]}}, n263_fc1_fc2_d6_b0_55}) | ({32{n_vp[14]}} & {{10{n264_fc1_fc2_d6_b0_56[21]}}, n264_fc1_fc2_d6_b0_56}) | ({32{n_vp[98]}} & {{10{n265_fc1_fc2_d6_b0_58[21]}}, n265_fc1_fc2_d6_b0_58}) | ({32{n_vp[85]}} & {{11{n266_fc1_fc2_d6_b0_59[20]}}, n266_fc1_fc2_d6_b0_59}) |
-        ({32{n_vp[146]}} & {{8{n267_fc1_fc2_d6_b1_5[23]}}, n267_fc1_fc2_d6_b1_5}) | ({32{n_vp[177]}} & {{9{n268_fc1_fc2_d6_b1_42[22]}}, n268_fc1_fc2_d6_b1_42}) | ({32{n_vp[204]}} & {{8{n269_fc1_fc2_d6_b1_44[23]}}, n269_fc1_fc2_d6_b1_44}) | ({32{n_vp[114]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{~(n_vp[2] | n_vp[5] | n_vp[14] | n_vp[23] | n_vp[31] | n_vp[39] | n_vp[47] | n_vp[55] | n_vp[63] | n_vp[71] | n_vp[78] | n_vp[85] | n_vp[92] | n_vp[98] | n_vp[104] | n_vp[109]
-        | n_vp[114] | n_vp[146] | n_vp[177] | n_vp[204])}} & n272_fc1_fc2_d6_acc);
+        ({32{n_vt146}} & {{8{n267_fc1_fc2_d6_b1_5[23]}}, n267_fc1_fc2_d6_b1_5}) | ({32{n_vt177}} & {{9{n268_fc1_fc2_d6_b1_42[22]}}, n268_fc1_fc2_d6_b1_42}) | ({32{n_vp202[204]}} & {{8{n269_fc1_fc2_d6_b1_44[23]}}, n269_fc1_fc2_d6_b1_44}) | ({32{n_vp[114]}} & {{10{n195_fc1_fc2_d3_b0_52[21]}}, n195_fc1_fc2_d3_b0_52}) | ({32{~(n_vp[2] | n_vp[5] | n_vp[14] | n_vp[23] | n_vp[31] | n_vp[39] | n_vp[47] | n_vp[55] | n_vp[63] | n_vp[71] | n_vp[78] | n_vp[85] | n_vp[92] | n_vp[98] | n_vp[104] | n_vp[109]
+        | n_vp[114] | n_vt146 | n_vt177 | n_vp202[204])}} & n272_fc1_fc2_d6_acc);
     wire signed [31:0] n271_fc1_fc2_d6_s = $signed({{3{n251_fc1_fc2_d6_m[28]}}, n251_fc1_fc2_d6_m}) + n270_fc1_fc2_d6_fb;
     reg signed [31:0] n272_fc1_fc2_d6_acc;
     always @(posedge clk) if (rst) n272_fc1_fc2_d6_acc <= 32'd0; else n272_fc1_fc2_d6_acc <= n271_fc1_fc2_d6_s;
@@ -868,14 +929,6 @@ module f1tenth_nc (
     always @(posedge clk) if (rst) n358_fc1_y62 <= 16'd0; else if (n_vp[105]) n358_fc1_y62 <= n183_fc1_fc2_d2_r1;
     reg signed [15:0] n359_fc1_y63;
     always @(posedge clk) if (rst) n359_fc1_y63 <= 16'd0; else if (n_vp[90]) n359_fc1_y63 <= n247_fc1_fc2_d5_r1;
-    reg [6:0] n_ph14_108;
-    always @(posedge clk) if (rst) n_ph14_108 <= 7'd0; else n_ph14_108 <= {((|n_vp[120:77])), ((|n_vp[76:45]) | (|n_vp[120:109])), ((|n_vp[44:29]) | (|n_vp[76:61]) | (|n_vp[108:93])), ((|n_vp[28:21]) | (|n_vp[44:37]) | (|n_vp[60:53]) | (|n_vp[76:69]) | (|n_vp[92:85]) | (|n_vp[108:101]) | (|n_vp[120:117])), ((|n_vp[20:17]) | (|n_vp[28:25]) | (|n_vp[36:33]) | (|n_vp[44:41]) | (|n_vp[52:49]) | (|n_vp[60:57]) | (|n_vp[68:65]) | (|n_vp[76:73]) | (|n_vp[84:81]) | (|n_vp[92:89]) | (|n_vp[100:97]) | (|n_vp[108:105]) | (|n_vp[116:113])), (n_vp[15] | n_vp[16] | n_vp[19] | n_vp[20] | n_vp[23] | n_vp[24] | n_vp[27] | n_vp[28] | n_vp[31] | n_vp[32] | n_vp[35] | n_vp[36] | n_vp[39] | n_vp[40] | n_vp[43] | n_vp[44]
-        | n_vp[47] | n_vp[48] | n_vp[51] | n_vp[52] | n_vp[55] | n_vp[56] | n_vp[59] | n_vp[60] | n_vp[63] | n_vp[64] | n_vp[67] | n_vp[68] | n_vp[71] | n_vp[72] | n_vp[75] | n_vp[76]
-        | n_vp[79] | n_vp[80] | n_vp[83] | n_vp[84] | n_vp[87] | n_vp[88] | n_vp[91] | n_vp[92] | n_vp[95] | n_vp[96] | n_vp[99] | n_vp[100] | n_vp[103] | n_vp[104] | n_vp[107] | n_vp[108]
-        | n_vp[111] | n_vp[112] | n_vp[115] | n_vp[116] | n_vp[119] | n_vp[120]), (n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30] | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44]
-        | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60] | n_vp[62] | n_vp[64] | n_vp[66] | n_vp[68] | n_vp[70] | n_vp[72] | n_vp[74] | n_vp[76]
-        | n_vp[78] | n_vp[80] | n_vp[82] | n_vp[84] | n_vp[86] | n_vp[88] | n_vp[90] | n_vp[92] | n_vp[94] | n_vp[96] | n_vp[98] | n_vp[100] | n_vp[102] | n_vp[104] | n_vp[106] | n_vp[108]
-        | n_vp[110] | n_vp[112] | n_vp[114] | n_vp[116] | n_vp[118] | n_vp[120])};
     wire [15:0] n360_fc1_tanh_l0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n360_fc1_tanh_l0_xm_g0 (.s(n_ph14_108[3:0]), .d({n337_fc1_y41, 16'h0, 16'h0, 16'h0, n289_fc1_y7, n352_fc1_y56, 16'h0, n329_fc1_y37, 16'h0, 16'h0, 16'h0, n316_fc1_y28, 16'h0, 16'h0, n351_fc1_y55, 16'h0}), .y(n360_fc1_tanh_l0_xm_g0));
     wire [15:0] n360_fc1_tanh_l0_xm_g1;
@@ -1029,49 +1082,49 @@ module f1tenth_nc (
     reg signed [15:0] n425_fc1_tanh_y39;
     always @(posedge clk) if (rst) n425_fc1_tanh_y39 <= 16'd0; else if (n_vp[123]) n425_fc1_tanh_y39 <= n363_fc1_tanh_l0_rom;
     reg signed [15:0] n426_fc2_y4;
-    always @(posedge clk) if (rst) n426_fc2_y4 <= 16'd0; else if (n_vp[177]) n426_fc2_y4 <= n247_fc1_fc2_d5_r1;
+    always @(posedge clk) if (rst) n426_fc2_y4 <= 16'd0; else if (n_vt177) n426_fc2_y4 <= n247_fc1_fc2_d5_r1;
     reg signed [15:0] n427_fc2_y5;
-    always @(posedge clk) if (rst) n427_fc2_y5 <= 16'd0; else if (n_vp[177]) n427_fc2_y5 <= n273_fc1_fc2_d6_r1;
+    always @(posedge clk) if (rst) n427_fc2_y5 <= 16'd0; else if (n_vt177) n427_fc2_y5 <= n273_fc1_fc2_d6_r1;
     reg signed [15:0] n428_fc2_y6;
-    always @(posedge clk) if (rst) n428_fc2_y6 <= 16'd0; else if (n_vp[201]) n428_fc2_y6 <= n183_fc1_fc2_d2_r1;
+    always @(posedge clk) if (rst) n428_fc2_y6 <= 16'd0; else if (n_vt201) n428_fc2_y6 <= n183_fc1_fc2_d2_r1;
     reg signed [15:0] n429_fc2_y12;
-    always @(posedge clk) if (rst) n429_fc2_y12 <= 16'd0; else if (n_vp[147]) n429_fc2_y12 <= n225_fc1_fc2_d4_r1;
+    always @(posedge clk) if (rst) n429_fc2_y12 <= 16'd0; else if (n_vp147[147]) n429_fc2_y12 <= n225_fc1_fc2_d4_r1;
     reg signed [15:0] n430_fc2_y13;
-    always @(posedge clk) if (rst) n430_fc2_y13 <= 16'd0; else if (n_vp[203]) n430_fc2_y13 <= n164_fc1_fc2_d1_r1;
+    always @(posedge clk) if (rst) n430_fc2_y13 <= 16'd0; else if (n_vp202[203]) n430_fc2_y13 <= n164_fc1_fc2_d1_r1;
     reg signed [15:0] n431_fc2_y17;
-    always @(posedge clk) if (rst) n431_fc2_y17 <= 16'd0; else if (n_vp[149]) n431_fc2_y17 <= n183_fc1_fc2_d2_r1;
+    always @(posedge clk) if (rst) n431_fc2_y17 <= 16'd0; else if (n_vp147[149]) n431_fc2_y17 <= n183_fc1_fc2_d2_r1;
     reg signed [15:0] n432_fc2_y18;
-    always @(posedge clk) if (rst) n432_fc2_y18 <= 16'd0; else if (n_vp[179]) n432_fc2_y18 <= n204_fc1_fc2_d3_r1;
+    always @(posedge clk) if (rst) n432_fc2_y18 <= 16'd0; else if (n_vp178[179]) n432_fc2_y18 <= n204_fc1_fc2_d3_r1;
     reg signed [15:0] n433_fc2_y19;
-    always @(posedge clk) if (rst) n433_fc2_y19 <= 16'd0; else if (n_vp[223]) n433_fc2_y19 <= n225_fc1_fc2_d4_r1;
+    always @(posedge clk) if (rst) n433_fc2_y19 <= 16'd0; else if (n_vp223[223]) n433_fc2_y19 <= n225_fc1_fc2_d4_r1;
     reg signed [15:0] n434_fc2_y22;
-    always @(posedge clk) if (rst) n434_fc2_y22 <= 16'd0; else if (n_vp[203]) n434_fc2_y22 <= n225_fc1_fc2_d4_r1;
+    always @(posedge clk) if (rst) n434_fc2_y22 <= 16'd0; else if (n_vp202[203]) n434_fc2_y22 <= n225_fc1_fc2_d4_r1;
     reg signed [15:0] n435_fc2_y24;
-    always @(posedge clk) if (rst) n435_fc2_y24 <= 16'd0; else if (n_vp[152]) n435_fc2_y24 <= n164_fc1_fc2_d1_r1;
+    always @(posedge clk) if (rst) n435_fc2_y24 <= 16'd0; else if (n_vp147[152]) n435_fc2_y24 <= n164_fc1_fc2_d1_r1;
     reg signed [15:0] n436_fc2_y25;
-    always @(posedge clk) if (rst) n436_fc2_y25 <= 16'd0; else if (n_vp[182]) n436_fc2_y25 <= n164_fc1_fc2_d1_r1;
+    always @(posedge clk) if (rst) n436_fc2_y25 <= 16'd0; else if (n_vp178[182]) n436_fc2_y25 <= n164_fc1_fc2_d1_r1;
     reg signed [15:0] n437_fc2_y26;
-    always @(posedge clk) if (rst) n437_fc2_y26 <= 16'd0; else if (n_vp[178]) n437_fc2_y26 <= n225_fc1_fc2_d4_r1;
+    always @(posedge clk) if (rst) n437_fc2_y26 <= 16'd0; else if (n_vp178[178]) n437_fc2_y26 <= n225_fc1_fc2_d4_r1;
     reg signed [15:0] n438_fc2_y27;
-    always @(posedge clk) if (rst) n438_fc2_y27 <= 16'd0; else if (n_vp[149]) n438_fc2_y27 <= n204_fc1_fc2_d3_r1;
+    always @(posedge clk) if (rst) n438_fc2_y27 <= 16'd0; else if (n_vp147[149]) n438_fc2_y27 <= n204_fc1_fc2_d3_r1;
     reg signed [15:0] n439_fc2_y30;
-    always @(posedge clk) if (rst) n439_fc2_y30 <= 16'd0; else if (n_vp[205]) n439_fc2_y30 <= n145_fc1_fc2_d0_r1;
+    always @(posedge clk) if (rst) n439_fc2_y30 <= 16'd0; else if (n_vp202[205]) n439_fc2_y30 <= n145_fc1_fc2_d0_r1;
     reg signed [15:0] n440_fc2_y33;
-    always @(posedge clk) if (rst) n440_fc2_y33 <= 16'd0; else if (n_vp[154]) n440_fc2_y33 <= n145_fc1_fc2_d0_r1;
+    always @(posedge clk) if (rst) n440_fc2_y33 <= 16'd0; else if (n_vp147[154]) n440_fc2_y33 <= n145_fc1_fc2_d0_r1;
     reg signed [15:0] n441_fc2_y39;
-    always @(posedge clk) if (rst) n441_fc2_y39 <= 16'd0; else if (n_vp[204]) n441_fc2_y39 <= n204_fc1_fc2_d3_r1;
+    always @(posedge clk) if (rst) n441_fc2_y39 <= 16'd0; else if (n_vp202[204]) n441_fc2_y39 <= n204_fc1_fc2_d3_r1;
     reg signed [15:0] n442_fc2_y40;
-    always @(posedge clk) if (rst) n442_fc2_y40 <= 16'd0; else if (n_vp[224]) n442_fc2_y40 <= n204_fc1_fc2_d3_r1;
+    always @(posedge clk) if (rst) n442_fc2_y40 <= 16'd0; else if (n_vp223[224]) n442_fc2_y40 <= n204_fc1_fc2_d3_r1;
     reg signed [15:0] n443_fc2_y42;
-    always @(posedge clk) if (rst) n443_fc2_y42 <= 16'd0; else if (n_vp[204]) n443_fc2_y42 <= n273_fc1_fc2_d6_r1;
+    always @(posedge clk) if (rst) n443_fc2_y42 <= 16'd0; else if (n_vp202[204]) n443_fc2_y42 <= n273_fc1_fc2_d6_r1;
     reg signed [15:0] n444_fc2_y43;
-    always @(posedge clk) if (rst) n444_fc2_y43 <= 16'd0; else if (n_vp[184]) n444_fc2_y43 <= n145_fc1_fc2_d0_r1;
+    always @(posedge clk) if (rst) n444_fc2_y43 <= 16'd0; else if (n_vp178[184]) n444_fc2_y43 <= n145_fc1_fc2_d0_r1;
     reg signed [15:0] n445_fc2_y44;
-    always @(posedge clk) if (rst) n445_fc2_y44 <= 16'd0; else if (n_vp[224]) n445_fc2_y44 <= n273_fc1_fc2_d6_r1;
+    always @(posedge clk) if (rst) n445_fc2_y44 <= 16'd0; else if (n_vp223[224]) n445_fc2_y44 <= n273_fc1_fc2_d6_r1;
     reg signed [31:0] n446_fc2_u48_ps0;
-    always @(posedge clk) if (rst) n446_fc2_u48_ps0 <= 32'd0; else if (n_vp[224]) n446_fc2_u48_ps0 <= n144_fc1_fc2_d0_acc;
+    always @(posedge clk) if (rst) n446_fc2_u48_ps0 <= 32'd0; else if (n_vp223[224]) n446_fc2_u48_ps0 <= n144_fc1_fc2_d0_acc;
     reg signed [31:0] n447_fc2_u48_ps1;
-    always @(posedge clk) if (rst) n447_fc2_u48_ps1 <= 32'd0; else if (n_vp[223]) n447_fc2_u48_ps1 <= n182_fc1_fc2_d2_acc;
+    always @(posedge clk) if (rst) n447_fc2_u48_ps1 <= 32'd0; else if (n_vp223[223]) n447_fc2_u48_ps1 <= n182_fc1_fc2_d2_acc;
     wire [30:0] n448_fc2_u48_sum_h;
     f1tenth_nc_add #(.W(31), .SUB(0)) u_n448_fc2_u48_sum (.a(n446_fc2_u48_ps0[30:0]), .b(n447_fc2_u48_ps1[30:0]), .s(n448_fc2_u48_sum_h));
     wire signed [30:0] n448_fc2_u48_sum = n448_fc2_u48_sum_h;
@@ -1081,28 +1134,26 @@ module f1tenth_nc (
     wire signed [15:0] n449_fc2_u48_r = n449_fc2_u48_r_q[15:0];
     wire n449_fc2_u48_r_q_unused = &{1'b0, n449_fc2_u48_r_q[18:16]};
     reg signed [15:0] n450_fc2_y48;
-    always @(posedge clk) if (rst) n450_fc2_y48 <= 16'd0; else if (n_vp[225]) n450_fc2_y48 <= n449_fc2_u48_r;
+    always @(posedge clk) if (rst) n450_fc2_y48 <= 16'd0; else if (n_vp223[225]) n450_fc2_y48 <= n449_fc2_u48_r;
     reg signed [15:0] n451_fc2_y49;
-    always @(posedge clk) if (rst) n451_fc2_y49 <= 16'd0; else if (n_vp[222]) n451_fc2_y49 <= n183_fc1_fc2_d2_r1;
+    always @(posedge clk) if (rst) n451_fc2_y49 <= 16'd0; else if (n_vt222) n451_fc2_y49 <= n183_fc1_fc2_d2_r1;
     reg signed [15:0] n452_fc2_y53;
-    always @(posedge clk) if (rst) n452_fc2_y53 <= 16'd0; else if (n_vp[146]) n452_fc2_y53 <= n247_fc1_fc2_d5_r1;
+    always @(posedge clk) if (rst) n452_fc2_y53 <= 16'd0; else if (n_vt146) n452_fc2_y53 <= n247_fc1_fc2_d5_r1;
     reg signed [15:0] n453_fc2_y54;
-    always @(posedge clk) if (rst) n453_fc2_y54 <= 16'd0; else if (n_vp[180]) n453_fc2_y54 <= n183_fc1_fc2_d2_r1;
+    always @(posedge clk) if (rst) n453_fc2_y54 <= 16'd0; else if (n_vp178[180]) n453_fc2_y54 <= n183_fc1_fc2_d2_r1;
     reg signed [15:0] n454_fc2_y55;
-    always @(posedge clk) if (rst) n454_fc2_y55 <= 16'd0; else if (n_vp[205]) n454_fc2_y55 <= n247_fc1_fc2_d5_r1;
+    always @(posedge clk) if (rst) n454_fc2_y55 <= 16'd0; else if (n_vp202[205]) n454_fc2_y55 <= n247_fc1_fc2_d5_r1;
     reg signed [15:0] n455_fc2_y59;
-    always @(posedge clk) if (rst) n455_fc2_y59 <= 16'd0; else if (n_vp[146]) n455_fc2_y59 <= n273_fc1_fc2_d6_r1;
+    always @(posedge clk) if (rst) n455_fc2_y59 <= 16'd0; else if (n_vt146) n455_fc2_y59 <= n273_fc1_fc2_d6_r1;
     reg signed [15:0] n456_fc2_y60;
-    always @(posedge clk) if (rst) n456_fc2_y60 <= 16'd0; else if (n_vp[223]) n456_fc2_y60 <= n247_fc1_fc2_d5_r1;
+    always @(posedge clk) if (rst) n456_fc2_y60 <= 16'd0; else if (n_vp223[223]) n456_fc2_y60 <= n247_fc1_fc2_d5_r1;
     reg signed [15:0] n457_fc2_y62;
-    always @(posedge clk) if (rst) n457_fc2_y62 <= 16'd0; else if (n_vp[224]) n457_fc2_y62 <= n164_fc1_fc2_d1_r1;
-    reg [3:0] n_ph225_15;
-    always @(posedge clk) if (rst) n_ph225_15 <= 4'd0; else n_ph225_15 <= {(n_vp[232] | n_vp[233] | n_vp[234] | n_vp[235] | n_vp[236] | n_vp[237] | n_vp[238]), (n_vp[228] | n_vp[229] | n_vp[230] | n_vp[231] | n_vp[236] | n_vp[237] | n_vp[238]), (n_vp[226] | n_vp[227] | n_vp[230] | n_vp[231] | n_vp[234] | n_vp[235] | n_vp[238]), (n_vp[225] | n_vp[227] | n_vp[229] | n_vp[231] | n_vp[233] | n_vp[235] | n_vp[237])};
+    always @(posedge clk) if (rst) n457_fc2_y62 <= 16'd0; else if (n_vp223[224]) n457_fc2_y62 <= n164_fc1_fc2_d1_r1;
     wire [15:0] n458_fc2_tanh_l0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n458_fc2_tanh_l0_xm_g0 (.s(n_ph225_15[3:0]), .d({16'h0, n456_fc2_y60, n454_fc2_y55, n452_fc2_y53, n450_fc2_y48, n444_fc2_y43, n442_fc2_y40, n440_fc2_y33, n438_fc2_y27, n436_fc2_y25, n434_fc2_y22, n432_fc2_y18, n430_fc2_y13, n428_fc2_y6, n426_fc2_y4, 16'h0}), .y(n458_fc2_tanh_l0_xm_g0));
     wire signed [15:0] n458_fc2_tanh_l0_xm = n458_fc2_tanh_l0_xm_g0;
     reg signed [15:0] n459_fc2_tanh_l0_xr;
-    always @(posedge clk) if (rst) n459_fc2_tanh_l0_xr <= 16'd0; else if (((|n_vp[239:226]))) n459_fc2_tanh_l0_xr <= n458_fc2_tanh_l0_xm;
+    always @(posedge clk) if (rst) n459_fc2_tanh_l0_xr <= 16'd0; else if (((|n_vp223[239:226]))) n459_fc2_tanh_l0_xr <= n458_fc2_tanh_l0_xm;
     wire signed [15:0] n460_fc2_tanh_ix_x = n459_fc2_tanh_l0_xr;
     wire signed [11:0] n460_fc2_tanh_ix_t = $signed({n460_fc2_tanh_ix_x[15], n460_fc2_tanh_ix_x[15:5]}) + $signed({11'd0, n460_fc2_tanh_ix_x[15] & (|n460_fc2_tanh_ix_x[4:0])});
     wire signed [12:0] n460_fc2_tanh_ix_w = $signed({{1{n460_fc2_tanh_ix_t[11]}}, n460_fc2_tanh_ix_t});
@@ -1110,66 +1161,66 @@ module f1tenth_nc (
     wire [9:0] n460_fc2_tanh_ix = n460_fc2_tanh_ix_i[9:0];
     wire n460_fc2_tanh_ix_i_unused = &{1'b0, n460_fc2_tanh_ix_i[12:10]};
     wire signed [15:0] n461_fc2_tanh_l0_rom;
-    f1tenth_nc_rom8_dp u_n461_fc2_tanh_l0_rom (.clk(clk), .en_a(((|n_vp[240:227]))), .addr_a(n460_fc2_tanh_ix), .q_a(n461_fc2_tanh_l0_rom), .en_b(((|n_vp[240:227]))), .addr_b(n491_fc2_tanh_ix), .q_b(n492_fc2_tanh_l1_rom));
+    f1tenth_nc_rom8_dp u_n461_fc2_tanh_l0_rom (.clk(clk), .en_a(((|n_vp223[240:227]))), .addr_a(n460_fc2_tanh_ix), .q_a(n461_fc2_tanh_l0_rom), .en_b(((|n_vp223[240:227]))), .addr_b(n491_fc2_tanh_ix), .q_b(n492_fc2_tanh_l1_rom));
     reg signed [15:0] n462_fc2_tanh_e4_st;
-    always @(posedge clk) if (n_vp[228]) n462_fc2_tanh_e4_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[228]) n462_fc2_tanh_e4_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n463_fc2_tanh_y4;
-    always @(posedge clk) if (rst) n463_fc2_tanh_y4 <= 16'd0; else if (n_vp[241]) n463_fc2_tanh_y4 <= n462_fc2_tanh_e4_st;
+    always @(posedge clk) if (rst) n463_fc2_tanh_y4 <= 16'd0; else if (n_vp223[241]) n463_fc2_tanh_y4 <= n462_fc2_tanh_e4_st;
     reg signed [15:0] n464_fc2_tanh_e6_st;
-    always @(posedge clk) if (n_vp[229]) n464_fc2_tanh_e6_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[229]) n464_fc2_tanh_e6_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n465_fc2_tanh_y6;
-    always @(posedge clk) if (rst) n465_fc2_tanh_y6 <= 16'd0; else if (n_vp[241]) n465_fc2_tanh_y6 <= n464_fc2_tanh_e6_st;
+    always @(posedge clk) if (rst) n465_fc2_tanh_y6 <= 16'd0; else if (n_vp223[241]) n465_fc2_tanh_y6 <= n464_fc2_tanh_e6_st;
     reg signed [15:0] n466_fc2_tanh_e13_st;
-    always @(posedge clk) if (n_vp[230]) n466_fc2_tanh_e13_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[230]) n466_fc2_tanh_e13_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n467_fc2_tanh_y13;
-    always @(posedge clk) if (rst) n467_fc2_tanh_y13 <= 16'd0; else if (n_vp[241]) n467_fc2_tanh_y13 <= n466_fc2_tanh_e13_st;
+    always @(posedge clk) if (rst) n467_fc2_tanh_y13 <= 16'd0; else if (n_vp223[241]) n467_fc2_tanh_y13 <= n466_fc2_tanh_e13_st;
     reg signed [15:0] n468_fc2_tanh_e18_st;
-    always @(posedge clk) if (n_vp[231]) n468_fc2_tanh_e18_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[231]) n468_fc2_tanh_e18_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n469_fc2_tanh_y18;
-    always @(posedge clk) if (rst) n469_fc2_tanh_y18 <= 16'd0; else if (n_vp[241]) n469_fc2_tanh_y18 <= n468_fc2_tanh_e18_st;
+    always @(posedge clk) if (rst) n469_fc2_tanh_y18 <= 16'd0; else if (n_vp223[241]) n469_fc2_tanh_y18 <= n468_fc2_tanh_e18_st;
     reg signed [15:0] n470_fc2_tanh_e22_st;
-    always @(posedge clk) if (n_vp[232]) n470_fc2_tanh_e22_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[232]) n470_fc2_tanh_e22_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n471_fc2_tanh_y22;
-    always @(posedge clk) if (rst) n471_fc2_tanh_y22 <= 16'd0; else if (n_vp[241]) n471_fc2_tanh_y22 <= n470_fc2_tanh_e22_st;
+    always @(posedge clk) if (rst) n471_fc2_tanh_y22 <= 16'd0; else if (n_vp223[241]) n471_fc2_tanh_y22 <= n470_fc2_tanh_e22_st;
     reg signed [15:0] n472_fc2_tanh_e25_st;
-    always @(posedge clk) if (n_vp[233]) n472_fc2_tanh_e25_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[233]) n472_fc2_tanh_e25_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n473_fc2_tanh_y25;
-    always @(posedge clk) if (rst) n473_fc2_tanh_y25 <= 16'd0; else if (n_vp[241]) n473_fc2_tanh_y25 <= n472_fc2_tanh_e25_st;
+    always @(posedge clk) if (rst) n473_fc2_tanh_y25 <= 16'd0; else if (n_vp223[241]) n473_fc2_tanh_y25 <= n472_fc2_tanh_e25_st;
     reg signed [15:0] n474_fc2_tanh_e27_st;
-    always @(posedge clk) if (n_vp[234]) n474_fc2_tanh_e27_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[234]) n474_fc2_tanh_e27_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n475_fc2_tanh_y27;
-    always @(posedge clk) if (rst) n475_fc2_tanh_y27 <= 16'd0; else if (n_vp[241]) n475_fc2_tanh_y27 <= n474_fc2_tanh_e27_st;
+    always @(posedge clk) if (rst) n475_fc2_tanh_y27 <= 16'd0; else if (n_vp223[241]) n475_fc2_tanh_y27 <= n474_fc2_tanh_e27_st;
     reg signed [15:0] n476_fc2_tanh_e33_st;
-    always @(posedge clk) if (n_vp[235]) n476_fc2_tanh_e33_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[235]) n476_fc2_tanh_e33_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n477_fc2_tanh_y33;
-    always @(posedge clk) if (rst) n477_fc2_tanh_y33 <= 16'd0; else if (n_vp[241]) n477_fc2_tanh_y33 <= n476_fc2_tanh_e33_st;
+    always @(posedge clk) if (rst) n477_fc2_tanh_y33 <= 16'd0; else if (n_vp223[241]) n477_fc2_tanh_y33 <= n476_fc2_tanh_e33_st;
     reg signed [15:0] n478_fc2_tanh_e40_st;
-    always @(posedge clk) if (n_vp[236]) n478_fc2_tanh_e40_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[236]) n478_fc2_tanh_e40_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n479_fc2_tanh_y40;
-    always @(posedge clk) if (rst) n479_fc2_tanh_y40 <= 16'd0; else if (n_vp[241]) n479_fc2_tanh_y40 <= n478_fc2_tanh_e40_st;
+    always @(posedge clk) if (rst) n479_fc2_tanh_y40 <= 16'd0; else if (n_vp223[241]) n479_fc2_tanh_y40 <= n478_fc2_tanh_e40_st;
     reg signed [15:0] n480_fc2_tanh_e43_st;
-    always @(posedge clk) if (n_vp[237]) n480_fc2_tanh_e43_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[237]) n480_fc2_tanh_e43_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n481_fc2_tanh_y43;
-    always @(posedge clk) if (rst) n481_fc2_tanh_y43 <= 16'd0; else if (n_vp[241]) n481_fc2_tanh_y43 <= n480_fc2_tanh_e43_st;
+    always @(posedge clk) if (rst) n481_fc2_tanh_y43 <= 16'd0; else if (n_vp223[241]) n481_fc2_tanh_y43 <= n480_fc2_tanh_e43_st;
     reg signed [15:0] n482_fc2_tanh_e48_st;
-    always @(posedge clk) if (n_vp[238]) n482_fc2_tanh_e48_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[238]) n482_fc2_tanh_e48_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n483_fc2_tanh_y48;
-    always @(posedge clk) if (rst) n483_fc2_tanh_y48 <= 16'd0; else if (n_vp[241]) n483_fc2_tanh_y48 <= n482_fc2_tanh_e48_st;
+    always @(posedge clk) if (rst) n483_fc2_tanh_y48 <= 16'd0; else if (n_vp223[241]) n483_fc2_tanh_y48 <= n482_fc2_tanh_e48_st;
     reg signed [15:0] n484_fc2_tanh_e53_st;
-    always @(posedge clk) if (n_vp[239]) n484_fc2_tanh_e53_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[239]) n484_fc2_tanh_e53_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n485_fc2_tanh_y53;
-    always @(posedge clk) if (rst) n485_fc2_tanh_y53 <= 16'd0; else if (n_vp[241]) n485_fc2_tanh_y53 <= n484_fc2_tanh_e53_st;
+    always @(posedge clk) if (rst) n485_fc2_tanh_y53 <= 16'd0; else if (n_vp223[241]) n485_fc2_tanh_y53 <= n484_fc2_tanh_e53_st;
     reg signed [15:0] n486_fc2_tanh_e55_st;
-    always @(posedge clk) if (n_vp[240]) n486_fc2_tanh_e55_st <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (n_vp223[240]) n486_fc2_tanh_e55_st <= n461_fc2_tanh_l0_rom;
     reg signed [15:0] n487_fc2_tanh_y55;
-    always @(posedge clk) if (rst) n487_fc2_tanh_y55 <= 16'd0; else if (n_vp[241]) n487_fc2_tanh_y55 <= n486_fc2_tanh_e55_st;
+    always @(posedge clk) if (rst) n487_fc2_tanh_y55 <= 16'd0; else if (n_vp223[241]) n487_fc2_tanh_y55 <= n486_fc2_tanh_e55_st;
     reg signed [15:0] n488_fc2_tanh_y60;
-    always @(posedge clk) if (rst) n488_fc2_tanh_y60 <= 16'd0; else if (n_vp[241]) n488_fc2_tanh_y60 <= n461_fc2_tanh_l0_rom;
+    always @(posedge clk) if (rst) n488_fc2_tanh_y60 <= 16'd0; else if (n_vp223[241]) n488_fc2_tanh_y60 <= n461_fc2_tanh_l0_rom;
     wire [15:0] n489_fc2_tanh_l1_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n489_fc2_tanh_l1_xm_g0 (.s(n_ph225_15[3:0]), .d({16'h0, n457_fc2_y62, n455_fc2_y59, n453_fc2_y54, n451_fc2_y49, n445_fc2_y44, n443_fc2_y42, n441_fc2_y39, n439_fc2_y30, n437_fc2_y26, n435_fc2_y24, n433_fc2_y19, n431_fc2_y17, n429_fc2_y12, n427_fc2_y5, 16'h0}), .y(n489_fc2_tanh_l1_xm_g0));
     wire signed [15:0] n489_fc2_tanh_l1_xm = n489_fc2_tanh_l1_xm_g0;
     reg signed [15:0] n490_fc2_tanh_l1_xr;
-    always @(posedge clk) if (rst) n490_fc2_tanh_l1_xr <= 16'd0; else if (((|n_vp[239:226]))) n490_fc2_tanh_l1_xr <= n489_fc2_tanh_l1_xm;
+    always @(posedge clk) if (rst) n490_fc2_tanh_l1_xr <= 16'd0; else if (((|n_vp223[239:226]))) n490_fc2_tanh_l1_xr <= n489_fc2_tanh_l1_xm;
     wire signed [15:0] n491_fc2_tanh_ix_x = n490_fc2_tanh_l1_xr;
     wire signed [11:0] n491_fc2_tanh_ix_t = $signed({n491_fc2_tanh_ix_x[15], n491_fc2_tanh_ix_x[15:5]}) + $signed({11'd0, n491_fc2_tanh_ix_x[15] & (|n491_fc2_tanh_ix_x[4:0])});
     wire signed [12:0] n491_fc2_tanh_ix_w = $signed({{1{n491_fc2_tanh_ix_t[11]}}, n491_fc2_tanh_ix_t});
@@ -1178,63 +1229,59 @@ module f1tenth_nc (
     wire n491_fc2_tanh_ix_i_unused = &{1'b0, n491_fc2_tanh_ix_i[12:10]};
     wire signed [15:0] n492_fc2_tanh_l1_rom;
     reg signed [15:0] n493_fc2_tanh_e5_st;
-    always @(posedge clk) if (n_vp[228]) n493_fc2_tanh_e5_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[228]) n493_fc2_tanh_e5_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n494_fc2_tanh_y5;
-    always @(posedge clk) if (rst) n494_fc2_tanh_y5 <= 16'd0; else if (n_vp[241]) n494_fc2_tanh_y5 <= n493_fc2_tanh_e5_st;
+    always @(posedge clk) if (rst) n494_fc2_tanh_y5 <= 16'd0; else if (n_vp223[241]) n494_fc2_tanh_y5 <= n493_fc2_tanh_e5_st;
     reg signed [15:0] n495_fc2_tanh_e12_st;
-    always @(posedge clk) if (n_vp[229]) n495_fc2_tanh_e12_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[229]) n495_fc2_tanh_e12_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n496_fc2_tanh_y12;
-    always @(posedge clk) if (rst) n496_fc2_tanh_y12 <= 16'd0; else if (n_vp[241]) n496_fc2_tanh_y12 <= n495_fc2_tanh_e12_st;
+    always @(posedge clk) if (rst) n496_fc2_tanh_y12 <= 16'd0; else if (n_vp223[241]) n496_fc2_tanh_y12 <= n495_fc2_tanh_e12_st;
     reg signed [15:0] n497_fc2_tanh_e17_st;
-    always @(posedge clk) if (n_vp[230]) n497_fc2_tanh_e17_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[230]) n497_fc2_tanh_e17_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n498_fc2_tanh_y17;
-    always @(posedge clk) if (rst) n498_fc2_tanh_y17 <= 16'd0; else if (n_vp[241]) n498_fc2_tanh_y17 <= n497_fc2_tanh_e17_st;
+    always @(posedge clk) if (rst) n498_fc2_tanh_y17 <= 16'd0; else if (n_vp223[241]) n498_fc2_tanh_y17 <= n497_fc2_tanh_e17_st;
     reg signed [15:0] n499_fc2_tanh_e19_st;
-    always @(posedge clk) if (n_vp[231]) n499_fc2_tanh_e19_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[231]) n499_fc2_tanh_e19_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n500_fc2_tanh_y19;
-    always @(posedge clk) if (rst) n500_fc2_tanh_y19 <= 16'd0; else if (n_vp[241]) n500_fc2_tanh_y19 <= n499_fc2_tanh_e19_st;
+    always @(posedge clk) if (rst) n500_fc2_tanh_y19 <= 16'd0; else if (n_vp223[241]) n500_fc2_tanh_y19 <= n499_fc2_tanh_e19_st;
     reg signed [15:0] n501_fc2_tanh_e24_st;
-    always @(posedge clk) if (n_vp[232]) n501_fc2_tanh_e24_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[232]) n501_fc2_tanh_e24_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n502_fc2_tanh_y24;
-    always @(posedge clk) if (rst) n502_fc2_tanh_y24 <= 16'd0; else if (n_vp[241]) n502_fc2_tanh_y24 <= n501_fc2_tanh_e24_st;
+    always @(posedge clk) if (rst) n502_fc2_tanh_y24 <= 16'd0; else if (n_vp223[241]) n502_fc2_tanh_y24 <= n501_fc2_tanh_e24_st;
     reg signed [15:0] n503_fc2_tanh_e26_st;
-    always @(posedge clk) if (n_vp[233]) n503_fc2_tanh_e26_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[233]) n503_fc2_tanh_e26_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n504_fc2_tanh_y26;
-    always @(posedge clk) if (rst) n504_fc2_tanh_y26 <= 16'd0; else if (n_vp[241]) n504_fc2_tanh_y26 <= n503_fc2_tanh_e26_st;
+    always @(posedge clk) if (rst) n504_fc2_tanh_y26 <= 16'd0; else if (n_vp223[241]) n504_fc2_tanh_y26 <= n503_fc2_tanh_e26_st;
     reg signed [15:0] n505_fc2_tanh_e30_st;
-    always @(posedge clk) if (n_vp[234]) n505_fc2_tanh_e30_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[234]) n505_fc2_tanh_e30_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n506_fc2_tanh_y30;
-    always @(posedge clk) if (rst) n506_fc2_tanh_y30 <= 16'd0; else if (n_vp[241]) n506_fc2_tanh_y30 <= n505_fc2_tanh_e30_st;
+    always @(posedge clk) if (rst) n506_fc2_tanh_y30 <= 16'd0; else if (n_vp223[241]) n506_fc2_tanh_y30 <= n505_fc2_tanh_e30_st;
     reg signed [15:0] n507_fc2_tanh_e39_st;
-    always @(posedge clk) if (n_vp[235]) n507_fc2_tanh_e39_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[235]) n507_fc2_tanh_e39_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n508_fc2_tanh_y39;
-    always @(posedge clk) if (rst) n508_fc2_tanh_y39 <= 16'd0; else if (n_vp[241]) n508_fc2_tanh_y39 <= n507_fc2_tanh_e39_st;
+    always @(posedge clk) if (rst) n508_fc2_tanh_y39 <= 16'd0; else if (n_vp223[241]) n508_fc2_tanh_y39 <= n507_fc2_tanh_e39_st;
     reg signed [15:0] n509_fc2_tanh_e42_st;
-    always @(posedge clk) if (n_vp[236]) n509_fc2_tanh_e42_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[236]) n509_fc2_tanh_e42_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n510_fc2_tanh_y42;
-    always @(posedge clk) if (rst) n510_fc2_tanh_y42 <= 16'd0; else if (n_vp[241]) n510_fc2_tanh_y42 <= n509_fc2_tanh_e42_st;
+    always @(posedge clk) if (rst) n510_fc2_tanh_y42 <= 16'd0; else if (n_vp223[241]) n510_fc2_tanh_y42 <= n509_fc2_tanh_e42_st;
     reg signed [15:0] n511_fc2_tanh_e44_st;
-    always @(posedge clk) if (n_vp[237]) n511_fc2_tanh_e44_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[237]) n511_fc2_tanh_e44_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n512_fc2_tanh_y44;
-    always @(posedge clk) if (rst) n512_fc2_tanh_y44 <= 16'd0; else if (n_vp[241]) n512_fc2_tanh_y44 <= n511_fc2_tanh_e44_st;
+    always @(posedge clk) if (rst) n512_fc2_tanh_y44 <= 16'd0; else if (n_vp223[241]) n512_fc2_tanh_y44 <= n511_fc2_tanh_e44_st;
     reg signed [15:0] n513_fc2_tanh_e49_st;
-    always @(posedge clk) if (n_vp[238]) n513_fc2_tanh_e49_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[238]) n513_fc2_tanh_e49_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n514_fc2_tanh_y49;
-    always @(posedge clk) if (rst) n514_fc2_tanh_y49 <= 16'd0; else if (n_vp[241]) n514_fc2_tanh_y49 <= n513_fc2_tanh_e49_st;
+    always @(posedge clk) if (rst) n514_fc2_tanh_y49 <= 16'd0; else if (n_vp223[241]) n514_fc2_tanh_y49 <= n513_fc2_tanh_e49_st;
     reg signed [15:0] n515_fc2_tanh_e54_st;
-    always @(posedge clk) if (n_vp[239]) n515_fc2_tanh_e54_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[239]) n515_fc2_tanh_e54_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n516_fc2_tanh_y54;
-    always @(posedge clk) if (rst) n516_fc2_tanh_y54 <= 16'd0; else if (n_vp[241]) n516_fc2_tanh_y54 <= n515_fc2_tanh_e54_st;
+    always @(posedge clk) if (rst) n516_fc2_tanh_y54 <= 16'd0; else if (n_vp223[241]) n516_fc2_tanh_y54 <= n515_fc2_tanh_e54_st;
     reg signed [15:0] n517_fc2_tanh_e59_st;
-    always @(posedge clk) if (n_vp[240]) n517_fc2_tanh_e59_st <= n492_fc2_tanh_l1_rom;
+    always @(posedge clk) if (n_vp223[240]) n517_fc2_tanh_e59_st <= n492_fc2_tanh_l1_rom;
     reg signed [15:0] n518_fc2_tanh_y59;
-    always @(posedge clk) if (rst) n518_fc2_tanh_y59 <= 16'd0; else if (n_vp[241]) n518_fc2_tanh_y59 <= n517_fc2_tanh_e59_st;
+    always @(posedge clk) if (rst) n518_fc2_tanh_y59 <= 16'd0; else if (n_vp223[241]) n518_fc2_tanh_y59 <= n517_fc2_tanh_e59_st;
     reg signed [15:0] n519_fc2_tanh_y62;
-    always @(posedge clk) if (rst) n519_fc2_tanh_y62 <= 16'd0; else if (n_vp[241]) n519_fc2_tanh_y62 <= n492_fc2_tanh_l1_rom;
-    reg [5:0] n_ph241_46;
-    always @(posedge clk) if (rst) n_ph241_46 <= 6'd0; else n_ph241_46 <= {((|n_vp[285:272])), ((|n_vp[271:256])), ((|n_vp[255:248]) | (|n_vp[271:264]) | (|n_vp[285:280])), ((|n_vp[247:244]) | (|n_vp[255:252]) | (|n_vp[263:260]) | (|n_vp[271:268]) | (|n_vp[279:276]) | n_vp[284] | n_vp[285]), (n_vp[242] | n_vp[243] | n_vp[246] | n_vp[247] | n_vp[250] | n_vp[251] | n_vp[254] | n_vp[255] | n_vp[258] | n_vp[259] | n_vp[262] | n_vp[263] | n_vp[266] | n_vp[267] | n_vp[270] | n_vp[271]
-        | n_vp[274] | n_vp[275] | n_vp[278] | n_vp[279] | n_vp[282] | n_vp[283]), (n_vp[241] | n_vp[243] | n_vp[245] | n_vp[247] | n_vp[249] | n_vp[251] | n_vp[253] | n_vp[255] | n_vp[257] | n_vp[259] | n_vp[261] | n_vp[263] | n_vp[265] | n_vp[267] | n_vp[269] | n_vp[271]
-        | n_vp[273] | n_vp[275] | n_vp[277] | n_vp[279] | n_vp[281] | n_vp[283] | n_vp[285])};
+    always @(posedge clk) if (rst) n519_fc2_tanh_y62 <= 16'd0; else if (n_vp223[241]) n519_fc2_tanh_y62 <= n492_fc2_tanh_l1_rom;
     wire [12:0] n520_fc3_d0_xm_g0;
     f1tenth_nc_mux16 #(.W(13)) u_n520_fc3_d0_xm_g0 (.s(n_ph241_46[3:0]), .d({n481_fc2_tanh_y43[12:0], n510_fc2_tanh_y42[12:0], n508_fc2_tanh_y39[12:0], n477_fc2_tanh_y33[12:0], n506_fc2_tanh_y30[12:0], n475_fc2_tanh_y27[12:0], n473_fc2_tanh_y25[12:0], n502_fc2_tanh_y24[12:0], n471_fc2_tanh_y22[12:0], n469_fc2_tanh_y18[12:0], n467_fc2_tanh_y13[12:0], n496_fc2_tanh_y12[12:0], n465_fc2_tanh_y6[12:0], n494_fc2_tanh_y5[12:0], n463_fc2_tanh_y4[12:0], 13'h0}), .y(n520_fc3_d0_xm_g0));
     wire [12:0] n520_fc3_d0_xm_g1;
@@ -1245,15 +1292,13 @@ module f1tenth_nc (
     wire signed [12:0] n520_fc3_d0_xm = n520_fc3_d0_xm_gt[n_ph241_46[5:4] * 13 +: 13];
     reg signed [12:0] n521_fc3_d0_xr;
     always @(posedge clk) if (rst) n521_fc3_d0_xr <= 13'd0; else n521_fc3_d0_xr <= n520_fc3_d0_xm;
-    wire [5:0] n522_fc3_phase = {((|n_vp[286:274])), ((|n_vp[273:258])), ((|n_vp[257:250]) | (|n_vp[273:266]) | (|n_vp[286:282])), ((|n_vp[249:246]) | (|n_vp[257:254]) | (|n_vp[265:262]) | (|n_vp[273:270]) | (|n_vp[281:278]) | n_vp[286]), (n_vp[244] | n_vp[245] | n_vp[248] | n_vp[249] | n_vp[252] | n_vp[253] | n_vp[256] | n_vp[257] | n_vp[260] | n_vp[261] | n_vp[264] | n_vp[265] | n_vp[268] | n_vp[269] | n_vp[272] | n_vp[273]
-        | n_vp[276] | n_vp[277] | n_vp[280] | n_vp[281] | n_vp[284] | n_vp[285]), (n_vp[243] | n_vp[245] | n_vp[247] | n_vp[249] | n_vp[251] | n_vp[253] | n_vp[255] | n_vp[257] | n_vp[259] | n_vp[261] | n_vp[263] | n_vp[265] | n_vp[267] | n_vp[269] | n_vp[271] | n_vp[273]
-        | n_vp[275] | n_vp[277] | n_vp[279] | n_vp[281] | n_vp[283] | n_vp[285])};
+    wire [5:0] n522_fc3_phase = n_ph242_45;
     wire signed [10:0] n523_fc3_d0_wr;
     f1tenth_nc_rom9 u_n523_fc3_d0_wr (.clk(clk), .en(1'b1), .addr(n522_fc3_phase), .q(n523_fc3_d0_wr));
     wire signed [22:0] n524_fc3_d0_m = $signed({{10{n521_fc3_d0_xr[12]}}, n521_fc3_d0_xr}) * $signed({{12{n523_fc3_d0_wr[10]}}, n523_fc3_d0_wr});
     wire signed [21:0] n525_fc3_d0_b0 = $signed(22'h1a2000);
     wire signed [20:0] n526_fc3_d0_b1 = $signed(21'h168000);
-    wire signed [25:0] n527_fc3_d0_fb = ({26{n_vp[243]}} & {{4{n525_fc3_d0_b0[21]}}, n525_fc3_d0_b0}) | ({26{n_vp[267]}} & {{5{n526_fc3_d0_b1[20]}}, n526_fc3_d0_b1}) | ({26{~(n_vp[243] | n_vp[267])}} & n529_fc3_d0_acc);
+    wire signed [25:0] n527_fc3_d0_fb = ({26{n_vp223[243]}} & {{4{n525_fc3_d0_b0[21]}}, n525_fc3_d0_b0}) | ({26{n_vt267}} & {{5{n526_fc3_d0_b1[20]}}, n526_fc3_d0_b1}) | ({26{~(n_vp223[243] | n_vt267)}} & n529_fc3_d0_acc);
     wire signed [25:0] n528_fc3_d0_s = $signed({{3{n524_fc3_d0_m[22]}}, n524_fc3_d0_m}) + n527_fc3_d0_fb;
     reg signed [25:0] n529_fc3_d0_acc;
     always @(posedge clk) if (rst) n529_fc3_d0_acc <= 26'd0; else n529_fc3_d0_acc <= n528_fc3_d0_s;
@@ -1262,11 +1307,11 @@ module f1tenth_nc (
     wire n530_fc3_d0_r_x_unused = &{1'b0, n530_fc3_d0_r_x[11:0]};
     wire signed [15:0] n530_fc3_d0_r = $signed({{2{n530_fc3_d0_r_q[13]}}, n530_fc3_d0_r_q});
     reg signed [15:0] n531_fc3_u0_st;
-    always @(posedge clk) if (n_vp[267]) n531_fc3_u0_st <= n530_fc3_d0_r;
+    always @(posedge clk) if (n_vt267) n531_fc3_u0_st <= n530_fc3_d0_r;
     reg signed [15:0] n532_fc3_y0;
-    always @(posedge clk) if (n_vp[288]) n532_fc3_y0 <= n531_fc3_u0_st;
+    always @(posedge clk) if (n_vt288) n532_fc3_y0 <= n531_fc3_u0_st;
     reg signed [15:0] n533_fc3_y1;
-    always @(posedge clk) if (n_vp[288]) n533_fc3_y1 <= n530_fc3_d0_r;
+    always @(posedge clk) if (n_vt288) n533_fc3_y1 <= n530_fc3_d0_r;
     wire n277_fc1_u3_ps0_unused = &{1'b0, n277_fc1_u3_ps0[31]};
     wire n278_fc1_u3_ps1_unused = &{1'b0, n278_fc1_u3_ps1[31]};
     wire n283_fc1_u5_ps0_unused = &{1'b0, n283_fc1_u5_ps0[31]};

@@ -18,11 +18,41 @@ module f1tenth_nc (
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
     reg [70:1] n_vp;
+    reg [5:0] n_ph0_60;
+    reg [5:0] n_ph0_61;
+    reg [5:0] n_ph1_60;
+    reg [5:0] n_ph11_37;
+    reg [5:0] n_ph13_35;
     always @(posedge clk) begin
         if (rst) n_vp <= 70'd0;
         else n_vp <= {n_vp[69:1], n_accept};
     end
-    assign in_ready = ~rst & ~(|n_vp[59:1]);
+    always @(posedge clk)
+        if (rst) n_ph0_60 <= 6'd0;
+        else if (n_accept) n_ph0_60 <= 6'd1;
+        else if (n_ph0_60 == 6'd0 || n_ph0_60 == 6'd59) n_ph0_60 <= 6'd0;
+        else n_ph0_60 <= n_ph0_60 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_61 <= 6'd0;
+        else if (n_accept) n_ph0_61 <= 6'd1;
+        else if (n_ph0_61 == 6'd0 || n_ph0_61 == 6'd60) n_ph0_61 <= 6'd0;
+        else n_ph0_61 <= n_ph0_61 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph1_60 <= 6'd0;
+        else if (n_vp[1]) n_ph1_60 <= 6'd1;
+        else if (n_ph1_60 == 6'd0 || n_ph1_60 == 6'd59) n_ph1_60 <= 6'd0;
+        else n_ph1_60 <= n_ph1_60 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph11_37 <= 6'd0;
+        else if (n_vp[11]) n_ph11_37 <= 6'd1;
+        else if (n_ph11_37 == 6'd0 || n_ph11_37 == 6'd36) n_ph11_37 <= 6'd0;
+        else n_ph11_37 <= n_ph11_37 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph13_35 <= 6'd0;
+        else if (n_vp[13]) n_ph13_35 <= 6'd1;
+        else if (n_ph13_35 == 6'd0 || n_ph13_35 == 6'd34) n_ph13_35 <= 6'd0;
+        else n_ph13_35 <= n_ph13_35 + 6'd1;
+    assign in_ready = ~rst & (n_ph0_60 == 6'd0);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
         else out_valid <= n_vp[70];
@@ -221,13 +251,7 @@ module f1tenth_nc (
     wire signed [15:0] n126_in63 = in_data[1023:1008];
     reg signed [15:0] n127_in63_q;
     always @(posedge clk) if (rst) n127_in63_q <= 16'd0; else if (n_accept) n127_in63_q <= n126_in63;
-    wire [5:0] n128_fc1_phase = {((|n_vp[60:33])), ((|n_vp[32:17]) | (|n_vp[60:49])), ((|n_vp[16:9]) | (|n_vp[32:25]) | (|n_vp[48:41]) | (|n_vp[60:57])), ((|n_vp[8:5]) | (|n_vp[16:13]) | (|n_vp[24:21]) | (|n_vp[32:29]) | (|n_vp[40:37]) | (|n_vp[48:45]) | (|n_vp[56:53])), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8] | n_vp[11] | n_vp[12] | n_vp[15] | n_vp[16] | n_vp[19] | n_vp[20] | n_vp[23] | n_vp[24] | n_vp[27] | n_vp[28] | n_vp[31] | n_vp[32]
-        | n_vp[35] | n_vp[36] | n_vp[39] | n_vp[40] | n_vp[43] | n_vp[44] | n_vp[47] | n_vp[48] | n_vp[51] | n_vp[52] | n_vp[55] | n_vp[56] | n_vp[59] | n_vp[60]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30] | n_vp[32]
-        | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58] | n_vp[60])};
-    reg [5:0] n_ph0_61;
-    always @(posedge clk) if (rst) n_ph0_61 <= 6'd0; else n_ph0_61 <= {((|n_vp[59:31])), ((|n_vp[30:15]) | (|n_vp[59:47])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[46:39]) | (|n_vp[59:55])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | (|n_vp[46:43]) | (|n_vp[54:51]) | n_vp[59]), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42] | n_vp[45] | n_vp[46] | n_vp[49] | n_vp[50] | n_vp[53] | n_vp[54] | n_vp[57] | n_vp[58]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44] | n_vp[46] | n_vp[48] | n_vp[50] | n_vp[52] | n_vp[54] | n_vp[56] | n_vp[58])};
+    wire [5:0] n128_fc1_phase = n_ph1_60;
     wire [15:0] n129_fc1_fc2_d0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n129_fc1_fc2_d0_xm_g0 (.s(n_ph0_61[3:0]), .d({n79_in39_q, n77_in38_q, n75_in37_q, n73_in36_q, n61_in30_q, n59_in29_q, n55_in27_q, n53_in26_q, n51_in25_q, n49_in24_q, n47_in23_q, n45_in22_q, n43_in21_q, n41_in20_q, n37_in18_q, 16'h0}), .y(n129_fc1_fc2_d0_xm_g0));
     wire [15:0] n129_fc1_fc2_d0_xm_g1;
@@ -1353,10 +1377,6 @@ module f1tenth_nc (
     always @(posedge clk) if (rst) n582_fc1_y62 <= 16'd0; else if (n_vp[19]) n582_fc1_y62 <= n246_fc1_fc2_d10_r1;
     reg signed [15:0] n583_fc1_y63;
     always @(posedge clk) if (rst) n583_fc1_y63 <= 16'd0; else if (n_vp[30]) n583_fc1_y63 <= n362_fc1_fc2_d20_r1;
-    reg [5:0] n_ph11_37;
-    always @(posedge clk) if (rst) n_ph11_37 <= 6'd0; else n_ph11_37 <= {(n_vp[42] | n_vp[43] | n_vp[44] | n_vp[45] | n_vp[46]), ((|n_vp[41:26])), ((|n_vp[25:18]) | (|n_vp[41:34])), ((|n_vp[17:14]) | (|n_vp[25:22]) | (|n_vp[33:30]) | (|n_vp[41:38]) | n_vp[46]), (n_vp[12] | n_vp[13] | n_vp[16] | n_vp[17] | n_vp[20] | n_vp[21] | n_vp[24] | n_vp[25] | n_vp[28] | n_vp[29] | n_vp[32] | n_vp[33] | n_vp[36] | n_vp[37] | n_vp[40] | n_vp[41]
-        | n_vp[44] | n_vp[45]), (n_vp[11] | n_vp[13] | n_vp[15] | n_vp[17] | n_vp[19] | n_vp[21] | n_vp[23] | n_vp[25] | n_vp[27] | n_vp[29] | n_vp[31] | n_vp[33] | n_vp[35] | n_vp[37] | n_vp[39] | n_vp[41]
-        | n_vp[43] | n_vp[45])};
     wire [15:0] n584_fc1_tanh_l0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n584_fc1_tanh_l0_xm_g0 (.s(n_ph11_37[3:0]), .d({n478_fc1_y21, n573_fc1_y57, n429_fc1_y3, n575_fc1_y59, n498_fc1_y30, n558_fc1_y50, n442_fc1_y8, 16'h0, n459_fc1_y13, n517_fc1_y37, 16'h0, n480_fc1_y23, n559_fc1_y51, 16'h0, n477_fc1_y20, 16'h0}), .y(n584_fc1_tanh_l0_xm_g0));
     wire [15:0] n584_fc1_tanh_l0_xm_g1;
@@ -1441,10 +1461,6 @@ module f1tenth_nc (
     always @(posedge clk) if (rst) n619_fc1_tanh_y49 <= 16'd0; else if (n_vp[48]) n619_fc1_tanh_y49 <= n587_fc1_tanh_l0_rom;
     reg signed [15:0] n620_fc1_tanh_y55;
     always @(posedge clk) if (rst) n620_fc1_tanh_y55 <= 16'd0; else if (n_vp[49]) n620_fc1_tanh_y55 <= n587_fc1_tanh_l0_rom;
-    reg [5:0] n_ph13_35;
-    always @(posedge clk) if (rst) n_ph13_35 <= 6'd0; else n_ph13_35 <= {(n_vp[44] | n_vp[45] | n_vp[46]), ((|n_vp[43:28])), ((|n_vp[27:20]) | (|n_vp[43:36])), ((|n_vp[19:16]) | (|n_vp[27:24]) | (|n_vp[35:32]) | (|n_vp[43:40])), (n_vp[14] | n_vp[15] | n_vp[18] | n_vp[19] | n_vp[22] | n_vp[23] | n_vp[26] | n_vp[27] | n_vp[30] | n_vp[31] | n_vp[34] | n_vp[35] | n_vp[38] | n_vp[39] | n_vp[42] | n_vp[43]
-        | n_vp[46]), (n_vp[13] | n_vp[15] | n_vp[17] | n_vp[19] | n_vp[21] | n_vp[23] | n_vp[25] | n_vp[27] | n_vp[29] | n_vp[31] | n_vp[33] | n_vp[35] | n_vp[37] | n_vp[39] | n_vp[41] | n_vp[43]
-        | n_vp[45])};
     wire [15:0] n621_fc1_tanh_l1_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n621_fc1_tanh_l1_xm_g0 (.s(n_ph13_35[3:0]), .d({16'h0, n516_fc1_y36, n547_fc1_y47, n497_fc1_y29, n461_fc1_y15, n427_fc1_y1, n530_fc1_y42, n582_fc1_y62, n496_fc1_y28, 16'h0, n566_fc1_y54, 16'h0, 16'h0, 16'h0, n572_fc1_y56, 16'h0}), .y(n621_fc1_tanh_l1_xm_g0));
     wire [15:0] n621_fc1_tanh_l1_xm_g1;

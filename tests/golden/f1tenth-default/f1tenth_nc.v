@@ -18,11 +18,89 @@ module f1tenth_nc (
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
     reg [54:1] n_vp;
+    reg [5:0] n_ph0_38;
+    reg [5:0] n_ph0_39;
+    reg [5:0] n_ph0_40;
+    reg [5:0] n_ph0_41;
+    reg [5:0] n_ph0_42;
+    reg [5:0] n_ph0_43;
+    reg [5:0] n_ph0_44;
+    reg [5:0] n_ph0_45;
+    reg [5:0] n_ph1_44;
+    reg [4:0] n_ph7_21;
+    reg [3:0] n_ph12_16;
+    reg [3:0] n_ph13_15;
+    reg [3:0] n_ph27_11;
     always @(posedge clk) begin
         if (rst) n_vp <= 54'd0;
         else n_vp <= {n_vp[53:1], n_accept};
     end
-    assign in_ready = ~rst & ~(|n_vp[43:1]);
+    always @(posedge clk)
+        if (rst) n_ph0_38 <= 6'd0;
+        else if (n_accept) n_ph0_38 <= 6'd1;
+        else if (n_ph0_38 == 6'd0 || n_ph0_38 == 6'd37) n_ph0_38 <= 6'd0;
+        else n_ph0_38 <= n_ph0_38 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_39 <= 6'd0;
+        else if (n_accept) n_ph0_39 <= 6'd1;
+        else if (n_ph0_39 == 6'd0 || n_ph0_39 == 6'd38) n_ph0_39 <= 6'd0;
+        else n_ph0_39 <= n_ph0_39 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_40 <= 6'd0;
+        else if (n_accept) n_ph0_40 <= 6'd1;
+        else if (n_ph0_40 == 6'd0 || n_ph0_40 == 6'd39) n_ph0_40 <= 6'd0;
+        else n_ph0_40 <= n_ph0_40 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_41 <= 6'd0;
+        else if (n_accept) n_ph0_41 <= 6'd1;
+        else if (n_ph0_41 == 6'd0 || n_ph0_41 == 6'd40) n_ph0_41 <= 6'd0;
+        else n_ph0_41 <= n_ph0_41 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_42 <= 6'd0;
+        else if (n_accept) n_ph0_42 <= 6'd1;
+        else if (n_ph0_42 == 6'd0 || n_ph0_42 == 6'd41) n_ph0_42 <= 6'd0;
+        else n_ph0_42 <= n_ph0_42 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_43 <= 6'd0;
+        else if (n_accept) n_ph0_43 <= 6'd1;
+        else if (n_ph0_43 == 6'd0 || n_ph0_43 == 6'd42) n_ph0_43 <= 6'd0;
+        else n_ph0_43 <= n_ph0_43 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_44 <= 6'd0;
+        else if (n_accept) n_ph0_44 <= 6'd1;
+        else if (n_ph0_44 == 6'd0 || n_ph0_44 == 6'd43) n_ph0_44 <= 6'd0;
+        else n_ph0_44 <= n_ph0_44 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph0_45 <= 6'd0;
+        else if (n_accept) n_ph0_45 <= 6'd1;
+        else if (n_ph0_45 == 6'd0 || n_ph0_45 == 6'd44) n_ph0_45 <= 6'd0;
+        else n_ph0_45 <= n_ph0_45 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph1_44 <= 6'd0;
+        else if (n_vp[1]) n_ph1_44 <= 6'd1;
+        else if (n_ph1_44 == 6'd0 || n_ph1_44 == 6'd43) n_ph1_44 <= 6'd0;
+        else n_ph1_44 <= n_ph1_44 + 6'd1;
+    always @(posedge clk)
+        if (rst) n_ph7_21 <= 5'd0;
+        else if (n_vp[7]) n_ph7_21 <= 5'd1;
+        else if (n_ph7_21 == 5'd0 || n_ph7_21 == 5'd20) n_ph7_21 <= 5'd0;
+        else n_ph7_21 <= n_ph7_21 + 5'd1;
+    always @(posedge clk)
+        if (rst) n_ph12_16 <= 4'd0;
+        else if (n_vp[12]) n_ph12_16 <= 4'd1;
+        else if (n_ph12_16 == 4'd0 || n_ph12_16 == 4'd15) n_ph12_16 <= 4'd0;
+        else n_ph12_16 <= n_ph12_16 + 4'd1;
+    always @(posedge clk)
+        if (rst) n_ph13_15 <= 4'd0;
+        else if (n_vp[13]) n_ph13_15 <= 4'd1;
+        else if (n_ph13_15 == 4'd0 || n_ph13_15 == 4'd14) n_ph13_15 <= 4'd0;
+        else n_ph13_15 <= n_ph13_15 + 4'd1;
+    always @(posedge clk)
+        if (rst) n_ph27_11 <= 4'd0;
+        else if (n_vp[27]) n_ph27_11 <= 4'd1;
+        else if (n_ph27_11 == 4'd0 || n_ph27_11 == 4'd10) n_ph27_11 <= 4'd0;
+        else n_ph27_11 <= n_ph27_11 + 4'd1;
+    assign in_ready = ~rst & (n_ph0_44 == 6'd0);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
         else out_valid <= n_vp[54];
@@ -221,13 +299,7 @@ module f1tenth_nc (
     wire signed [15:0] n126_in63 = in_data[1023:1008];
     reg signed [15:0] n127_in63_q;
     always @(posedge clk) if (rst) n127_in63_q <= 16'd0; else if (n_accept) n127_in63_q <= n126_in63;
-    wire [5:0] n128_fc1_phase = {((|n_vp[44:33])), ((|n_vp[32:17])), ((|n_vp[16:9]) | (|n_vp[32:25]) | (|n_vp[44:41])), ((|n_vp[8:5]) | (|n_vp[16:13]) | (|n_vp[24:21]) | (|n_vp[32:29]) | (|n_vp[40:37])), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8] | n_vp[11] | n_vp[12] | n_vp[15] | n_vp[16] | n_vp[19] | n_vp[20] | n_vp[23] | n_vp[24] | n_vp[27] | n_vp[28] | n_vp[31] | n_vp[32]
-        | n_vp[35] | n_vp[36] | n_vp[39] | n_vp[40] | n_vp[43] | n_vp[44]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30] | n_vp[32]
-        | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42] | n_vp[44])};
-    reg [5:0] n_ph0_41;
-    always @(posedge clk) if (rst) n_ph0_41 <= 6'd0; else n_ph0_41 <= {((|n_vp[39:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23]) | n_vp[39]), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38])};
+    wire [5:0] n128_fc1_phase = n_ph1_44;
     wire [15:0] n129_fc1_fc2_d0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n129_fc1_fc2_d0_xm_g0 (.s(n_ph0_41[3:0]), .d({n79_in39_q, n77_in38_q, n75_in37_q, n73_in36_q, n61_in30_q, n59_in29_q, n55_in27_q, n53_in26_q, n51_in25_q, n49_in24_q, n47_in23_q, n45_in22_q, n43_in21_q, n41_in20_q, n37_in18_q, 16'h0}), .y(n129_fc1_fc2_d0_xm_g0));
     wire [15:0] n129_fc1_fc2_d0_xm_g1;
@@ -540,10 +612,6 @@ module f1tenth_nc (
     wire n258_fc1_fc2_d12_r1_x_unused = &{1'b0, n258_fc1_fc2_d12_r1_x[11:0]};
     wire signed [15:0] n258_fc1_fc2_d12_r1 = n258_fc1_fc2_d12_r1_q[15:0];
     wire n258_fc1_fc2_d12_r1_q_unused = &{1'b0, n258_fc1_fc2_d12_r1_q[18:16]};
-    reg [5:0] n_ph0_40;
-    always @(posedge clk) if (rst) n_ph0_40 <= 6'd0; else n_ph0_40 <= {((|n_vp[38:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38])};
     wire [15:0] n259_fc1_fc2_d13_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n259_fc1_fc2_d13_xm_g0 (.s(n_ph0_40[3:0]), .d({n111_in55_q, n107_in53_q, n99_in49_q, n93_in46_q, n91_in45_q, n89_in44_q, n83_in41_q, n81_in40_q, n5_in2_q, n1_in0_q, n125_in62_q, n123_in61_q, n85_in42_q, n83_in41_q, n71_in35_q, 16'h0}), .y(n259_fc1_fc2_d13_xm_g0));
     wire [15:0] n259_fc1_fc2_d13_xm_g1;
@@ -641,10 +709,6 @@ module f1tenth_nc (
     wire n299_fc1_fc2_d16_r1_x_unused = &{1'b0, n299_fc1_fc2_d16_r1_x[11:0]};
     wire signed [15:0] n299_fc1_fc2_d16_r1 = n299_fc1_fc2_d16_r1_q[15:0];
     wire n299_fc1_fc2_d16_r1_q_unused = &{1'b0, n299_fc1_fc2_d16_r1_q[19:16]};
-    reg [5:0] n_ph0_39;
-    always @(posedge clk) if (rst) n_ph0_39 <= 6'd0; else n_ph0_39 <= {(n_vp[31] | n_vp[32] | n_vp[33] | n_vp[34] | n_vp[35] | n_vp[36] | n_vp[37]), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[37:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36])};
     wire [15:0] n300_fc1_fc2_d17_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n300_fc1_fc2_d17_xm_g0 (.s(n_ph0_39[3:0]), .d({n93_in46_q, n91_in45_q, n79_in39_q, n77_in38_q, n65_in32_q, n63_in31_q, n61_in30_q, n45_in22_q, n43_in21_q, n41_in20_q, n39_in19_q, n123_in61_q, n121_in60_q, n91_in45_q, n87_in43_q, 16'h0}), .y(n300_fc1_fc2_d17_xm_g0));
     wire [15:0] n300_fc1_fc2_d17_xm_g1;
@@ -718,10 +782,6 @@ module f1tenth_nc (
     wire n330_fc1_fc2_d19_r1_x_unused = &{1'b0, n330_fc1_fc2_d19_r1_x[11:0]};
     wire signed [15:0] n330_fc1_fc2_d19_r1 = n330_fc1_fc2_d19_r1_q[15:0];
     wire n330_fc1_fc2_d19_r1_q_unused = &{1'b0, n330_fc1_fc2_d19_r1_q[18:16]};
-    reg [5:0] n_ph0_38;
-    always @(posedge clk) if (rst) n_ph0_38 <= 6'd0; else n_ph0_38 <= {(n_vp[31] | n_vp[32] | n_vp[33] | n_vp[34] | n_vp[35] | n_vp[36]), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | n_vp[35] | n_vp[36]), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36])};
     wire [15:0] n331_fc1_fc2_d20_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n331_fc1_fc2_d20_xm_g0 (.s(n_ph0_38[3:0]), .d({n1_in0_q, n127_in63_q, n125_in62_q, n123_in61_q, n105_in52_q, n93_in46_q, n83_in41_q, n81_in40_q, n79_in39_q, n77_in38_q, n41_in20_q, n33_in16_q, n23_in11_q, n5_in2_q, n127_in63_q, 16'h0}), .y(n331_fc1_fc2_d20_xm_g0));
     wire [15:0] n331_fc1_fc2_d20_xm_g1;
@@ -892,10 +952,6 @@ module f1tenth_nc (
     wire n402_fc1_fc2_d26_r1_x_unused = &{1'b0, n402_fc1_fc2_d26_r1_x[11:0]};
     wire signed [15:0] n402_fc1_fc2_d26_r1 = n402_fc1_fc2_d26_r1_q[15:0];
     wire n402_fc1_fc2_d26_r1_q_unused = &{1'b0, n402_fc1_fc2_d26_r1_q[18:16]};
-    reg [5:0] n_ph0_42;
-    always @(posedge clk) if (rst) n_ph0_42 <= 6'd0; else n_ph0_42 <= {((|n_vp[40:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23]) | n_vp[39] | n_vp[40]), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40])};
     wire [15:0] n403_fc1_fc2_d27_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n403_fc1_fc2_d27_xm_g0 (.s(n_ph0_42[3:0]), .d({n121_in60_q, n119_in59_q, n105_in52_q, n95_in47_q, n91_in45_q, n87_in43_q, n85_in42_q, n61_in30_q, n39_in19_q, n27_in13_q, n125_in62_q, n123_in61_q, n117_in58_q, n97_in48_q, n87_in43_q, 16'h0}), .y(n403_fc1_fc2_d27_xm_g0));
     wire [15:0] n403_fc1_fc2_d27_xm_g1;
@@ -921,10 +977,6 @@ module f1tenth_nc (
     wire n413_fc1_fc2_d27_r1_x_unused = &{1'b0, n413_fc1_fc2_d27_r1_x[11:0]};
     wire signed [15:0] n413_fc1_fc2_d27_r1 = n413_fc1_fc2_d27_r1_q[15:0];
     wire n413_fc1_fc2_d27_r1_q_unused = &{1'b0, n413_fc1_fc2_d27_r1_q[18:16]};
-    reg [5:0] n_ph0_45;
-    always @(posedge clk) if (rst) n_ph0_45 <= 6'd0; else n_ph0_45 <= {((|n_vp[43:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[43:39])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35]) | n_vp[43]), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42])};
     wire [15:0] n414_fc1_fc2_d28_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n414_fc1_fc2_d28_xm_g0 (.s(n_ph0_45[3:0]), .d({n81_in40_q, n79_in39_q, n73_in36_q, n69_in34_q, n31_in15_q, n125_in62_q, n123_in61_q, n121_in60_q, n83_in41_q, n81_in40_q, n69_in34_q, n51_in25_q, n47_in23_q, n45_in22_q, n41_in20_q, 16'h0}), .y(n414_fc1_fc2_d28_xm_g0));
     wire [15:0] n414_fc1_fc2_d28_xm_g1;
@@ -972,10 +1024,6 @@ module f1tenth_nc (
     wire n432_fc1_fc2_d29_r1_x_unused = &{1'b0, n432_fc1_fc2_d29_r1_x[11:0]};
     wire signed [15:0] n432_fc1_fc2_d29_r1 = n432_fc1_fc2_d29_r1_q[15:0];
     wire n432_fc1_fc2_d29_r1_q_unused = &{1'b0, n432_fc1_fc2_d29_r1_q[19:16]};
-    reg [5:0] n_ph0_43;
-    always @(posedge clk) if (rst) n_ph0_43 <= 6'd0; else n_ph0_43 <= {((|n_vp[41:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[41:39])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40])};
     wire [15:0] n433_fc1_fc2_d30_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n433_fc1_fc2_d30_xm_g0 (.s(n_ph0_43[3:0]), .d({n125_in62_q, n123_in61_q, n121_in60_q, n109_in54_q, n105_in52_q, n55_in27_q, n47_in23_q, n45_in22_q, n39_in19_q, n27_in13_q, n127_in63_q, n125_in62_q, n121_in60_q, n117_in58_q, n113_in56_q, 16'h0}), .y(n433_fc1_fc2_d30_xm_g0));
     wire [15:0] n433_fc1_fc2_d30_xm_g1;
@@ -1023,10 +1071,6 @@ module f1tenth_nc (
     wire n451_fc1_fc2_d31_r1_x_unused = &{1'b0, n451_fc1_fc2_d31_r1_x[11:0]};
     wire signed [15:0] n451_fc1_fc2_d31_r1 = n451_fc1_fc2_d31_r1_q[15:0];
     wire n451_fc1_fc2_d31_r1_q_unused = &{1'b0, n451_fc1_fc2_d31_r1_q[19:16]};
-    reg [5:0] n_ph0_44;
-    always @(posedge clk) if (rst) n_ph0_44 <= 6'd0; else n_ph0_44 <= {((|n_vp[42:31])), ((|n_vp[30:15])), ((|n_vp[14:7]) | (|n_vp[30:23]) | (|n_vp[42:39])), ((|n_vp[6:3]) | (|n_vp[14:11]) | (|n_vp[22:19]) | (|n_vp[30:27]) | (|n_vp[38:35])), (n_vp[1] | n_vp[2] | n_vp[5] | n_vp[6] | n_vp[9] | n_vp[10] | n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26] | n_vp[29] | n_vp[30]
-        | n_vp[33] | n_vp[34] | n_vp[37] | n_vp[38] | n_vp[41] | n_vp[42]), (n_accept | n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8] | n_vp[10] | n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26] | n_vp[28] | n_vp[30]
-        | n_vp[32] | n_vp[34] | n_vp[36] | n_vp[38] | n_vp[40] | n_vp[42])};
     wire [15:0] n452_fc1_fc2_d32_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n452_fc1_fc2_d32_xm_g0 (.s(n_ph0_44[3:0]), .d({n91_in45_q, n81_in40_q, n79_in39_q, n71_in35_q, n69_in34_q, n125_in62_q, n121_in60_q, n119_in59_q, n103_in51_q, n83_in41_q, n81_in40_q, n67_in33_q, n53_in26_q, n49_in24_q, n39_in19_q, 16'h0}), .y(n452_fc1_fc2_d32_xm_g0));
     wire [15:0] n452_fc1_fc2_d32_xm_g1;
@@ -1269,8 +1313,6 @@ module f1tenth_nc (
     wire n553_fc1_fc2_d41_r1_x_unused = &{1'b0, n553_fc1_fc2_d41_r1_x[11:0]};
     wire signed [15:0] n553_fc1_fc2_d41_r1 = n553_fc1_fc2_d41_r1_q[15:0];
     wire n553_fc1_fc2_d41_r1_q_unused = &{1'b0, n553_fc1_fc2_d41_r1_q[19:16]};
-    reg [3:0] n_ph27_11;
-    always @(posedge clk) if (rst) n_ph27_11 <= 4'd0; else n_ph27_11 <= {(n_vp[34] | n_vp[35] | n_vp[36]), (n_vp[30] | n_vp[31] | n_vp[32] | n_vp[33]), (n_vp[28] | n_vp[29] | n_vp[32] | n_vp[33] | n_vp[36]), (n_vp[27] | n_vp[29] | n_vp[31] | n_vp[33] | n_vp[35])};
     wire [15:0] n554_fc1_fc2_d42_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n554_fc1_fc2_d42_xm_g0 (.s(n_ph27_11[3:0]), .d({16'h0, 16'h0, 16'h0, 16'h0, 16'h0, n802_fc1_tanh_y62, n850_fc1_tanh_y59, n842_fc1_tanh_y54, n813_fc1_tanh_y49, n801_fc1_tanh_y47, n786_fc1_tanh_y46, n857_fc1_tanh_y44, n849_fc1_tanh_y42, n833_fc1_tanh_y38, n823_fc1_tanh_y37, 16'h0}), .y(n554_fc1_fc2_d42_xm_g0));
     wire signed [15:0] n554_fc1_fc2_d42_xm = n554_fc1_fc2_d42_xm_g0;
@@ -1834,8 +1876,6 @@ module f1tenth_nc (
     wire n763_fc1_u63_r_q_unused = &{1'b0, n763_fc1_u63_r_q[17:16]};
     reg signed [15:0] n764_fc1_y63;
     always @(posedge clk) if (rst) n764_fc1_y63 <= 16'd0; else if (n_vp[22]) n764_fc1_y63 <= n763_fc1_u63_r;
-    reg [4:0] n_ph7_21;
-    always @(posedge clk) if (rst) n_ph7_21 <= 5'd0; else n_ph7_21 <= {(n_vp[22] | n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26]), ((|n_vp[21:14])), ((|n_vp[13:10]) | (|n_vp[21:18]) | n_vp[26]), (n_vp[8] | n_vp[9] | n_vp[12] | n_vp[13] | n_vp[16] | n_vp[17] | n_vp[20] | n_vp[21] | n_vp[24] | n_vp[25]), (n_vp[7] | n_vp[9] | n_vp[11] | n_vp[13] | n_vp[15] | n_vp[17] | n_vp[19] | n_vp[21] | n_vp[23] | n_vp[25])};
     wire [15:0] n765_fc1_tanh_l0_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n765_fc1_tanh_l0_xm_g0 (.s(n_ph7_21[3:0]), .d({n627_fc1_y18, n631_fc1_y22, n567_fc1_y1, n659_fc1_y31, n725_fc1_y52, n589_fc1_y7, n626_fc1_y16, n689_fc1_y40, n610_fc1_y12, n578_fc1_y4, n737_fc1_y56, n696_fc1_y43, n702_fc1_y45, 16'h0, n629_fc1_y20, 16'h0}), .y(n765_fc1_tanh_l0_xm_g0));
     wire [15:0] n765_fc1_tanh_l0_xm_g1;
@@ -1890,8 +1930,6 @@ module f1tenth_nc (
     always @(posedge clk) if (rst) n786_fc1_tanh_y46 <= 16'd0; else if (n_vp[28]) n786_fc1_tanh_y46 <= n768_fc1_tanh_l0_rom;
     reg signed [15:0] n787_fc1_tanh_y61;
     always @(posedge clk) if (rst) n787_fc1_tanh_y61 <= 16'd0; else if (n_vp[29]) n787_fc1_tanh_y61 <= n768_fc1_tanh_l0_rom;
-    reg [3:0] n_ph12_16;
-    always @(posedge clk) if (rst) n_ph12_16 <= 4'd0; else n_ph12_16 <= {((|n_vp[26:19])), ((|n_vp[18:15]) | (|n_vp[26:23])), (n_vp[13] | n_vp[14] | n_vp[17] | n_vp[18] | n_vp[21] | n_vp[22] | n_vp[25] | n_vp[26]), (n_vp[12] | n_vp[14] | n_vp[16] | n_vp[18] | n_vp[20] | n_vp[22] | n_vp[24] | n_vp[26])};
     wire [15:0] n788_fc1_tanh_l1_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n788_fc1_tanh_l1_xm_g0 (.s(n_ph12_16[3:0]), .d({n759_fc1_y62, n712_fc1_y47, n664_fc1_y32, n615_fc1_y13, n572_fc1_y2, n670_fc1_y34, 16'h0, n713_fc1_y48, n690_fc1_y41, 16'h0, n628_fc1_y19, 16'h0, 16'h0, n657_fc1_y29, n672_fc1_y36, 16'h0}), .y(n788_fc1_tanh_l1_xm_g0));
     wire signed [15:0] n788_fc1_tanh_l1_xm = n788_fc1_tanh_l1_xm_g0;
@@ -1926,8 +1964,6 @@ module f1tenth_nc (
     always @(posedge clk) if (rst) n801_fc1_tanh_y47 <= 16'd0; else if (n_vp[28]) n801_fc1_tanh_y47 <= n791_fc1_tanh_l1_rom;
     reg signed [15:0] n802_fc1_tanh_y62;
     always @(posedge clk) if (rst) n802_fc1_tanh_y62 <= 16'd0; else if (n_vp[29]) n802_fc1_tanh_y62 <= n791_fc1_tanh_l1_rom;
-    reg [3:0] n_ph13_15;
-    always @(posedge clk) if (rst) n_ph13_15 <= 4'd0; else n_ph13_15 <= {(n_vp[20] | n_vp[21] | n_vp[22] | n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26]), (n_vp[16] | n_vp[17] | n_vp[18] | n_vp[19] | n_vp[24] | n_vp[25] | n_vp[26]), (n_vp[14] | n_vp[15] | n_vp[18] | n_vp[19] | n_vp[22] | n_vp[23] | n_vp[26]), (n_vp[13] | n_vp[15] | n_vp[17] | n_vp[19] | n_vp[21] | n_vp[23] | n_vp[25])};
     wire [15:0] n803_fc1_tanh_l2_xm_g0;
     f1tenth_nc_mux16 #(.W(16)) u_n803_fc1_tanh_l2_xm_g0 (.s(n_ph13_15[3:0]), .d({16'h0, n764_fc1_y63, n718_fc1_y49, n669_fc1_y33, n620_fc1_y14, n577_fc1_y3, n671_fc1_y35, 16'h0, 16'h0, 16'h0, 16'h0, n630_fc1_y21, 16'h0, 16'h0, n658_fc1_y30, 16'h0}), .y(n803_fc1_tanh_l2_xm_g0));
     wire signed [15:0] n803_fc1_tanh_l2_xm = n803_fc1_tanh_l2_xm_g0;

@@ -18,10 +18,16 @@ module sparse_4_8_2 (
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
     reg [11:1] n_vp;
+    reg [2:0] n_ph1_8;
     always @(posedge clk) begin
         if (rst) n_vp <= 11'd0;
         else n_vp <= {n_vp[10:1], n_accept};
     end
+    always @(posedge clk)
+        if (rst) n_ph1_8 <= 3'd0;
+        else if (n_vp[1]) n_ph1_8 <= 3'd1;
+        else if (n_ph1_8 == 3'd0 || n_ph1_8 == 3'd7) n_ph1_8 <= 3'd0;
+        else n_ph1_8 <= n_ph1_8 + 3'd1;
     assign in_ready = ~rst & ~(|n_vp[7:1]);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
@@ -39,7 +45,7 @@ module sparse_4_8_2 (
     wire signed [3:0] n5_in3 = in_data[15:12];
     reg signed [3:0] n6_in3_q;
     always @(posedge clk) if (rst) n6_in3_q <= 4'd0; else if (n_accept) n6_in3_q <= n5_in3;
-    wire [2:0] n7_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
+    wire [2:0] n7_fc1_phase = n_ph1_8;
     wire signed [4:0] n8_fc1_fc2_d0_xm = ({5{(n_vp[1] | n_vp[3])}} & {{1{n1_in0_q[3]}}, n1_in0_q}) | ({5{n_vp[2]}} & {{1{n6_in3_q[3]}}, n6_in3_q}) | ({5{n_vp[4]}} & n52_fc1_hard_tanh_y5) | ({5{n_vp[6]}} & n55_fc1_hard_tanh_y1) | ({5{n_vp[8]}} & n64_fc1_hard_tanh_y2);
     reg signed [4:0] n9_fc1_fc2_d0_xr;
     always @(posedge clk) if (rst) n9_fc1_fc2_d0_xr <= 5'd0; else n9_fc1_fc2_d0_xr <= n8_fc1_fc2_d0_xm;

@@ -18,10 +18,16 @@ module tiny_tanh (
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
     reg [11:1] n_vp;
+    reg [2:0] n_ph1_8;
     always @(posedge clk) begin
         if (rst) n_vp <= 11'd0;
         else n_vp <= {n_vp[10:1], n_accept};
     end
+    always @(posedge clk)
+        if (rst) n_ph1_8 <= 3'd0;
+        else if (n_vp[1]) n_ph1_8 <= 3'd1;
+        else if (n_ph1_8 == 3'd0 || n_ph1_8 == 3'd7) n_ph1_8 <= 3'd0;
+        else n_ph1_8 <= n_ph1_8 + 3'd1;
     assign in_ready = ~rst & ~(|n_vp[7:1]);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
@@ -35,7 +41,7 @@ module tiny_tanh (
     wire signed [5:0] n2_in1 = in_data[11:6];
     reg signed [5:0] n3_in1_q;
     always @(posedge clk) if (rst) n3_in1_q <= 6'd0; else if (n_accept) n3_in1_q <= n2_in1;
-    wire [2:0] n4_fc1_phase = {(n_vp[5] | n_vp[6] | n_vp[7] | n_vp[8]), (n_vp[3] | n_vp[4] | n_vp[7] | n_vp[8]), (n_vp[2] | n_vp[4] | n_vp[6] | n_vp[8])};
+    wire [2:0] n4_fc1_phase = n_ph1_8;
     wire signed [7:0] n5_fc1_fc2_d0_xm = ({8{(n_vp[1] | n_vp[3])}} & {{2{n1_in0_q[5]}}, n1_in0_q}) | ({8{n_vp[2]}} & {{2{n3_in1_q[5]}}, n3_in1_q}) | ({8{n_vp[7]}} & n37_fc1_tanh_y0) | ({8{n_vp[8]}} & n36_fc1_tanh_l0_rom);
     reg signed [7:0] n6_fc1_fc2_d0_xr;
     always @(posedge clk) if (rst) n6_fc1_fc2_d0_xr <= 8'd0; else n6_fc1_fc2_d0_xr <= n5_fc1_fc2_d0_xm;
