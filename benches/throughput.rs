@@ -2,13 +2,17 @@
 //!   cargo bench --bench throughput
 //! - parse + validate of models/f1tenth.json (target < 20 ms)
 //! - reference throughput on f1tenth, one core (target ≥ 200k vectors/s)
-//! - end-to-end compile of f1tenth.json for zynq7020 at default options (target < 1 s)
+//! - end-to-end compile of f1tenth.json (target < 1 s) and cartpole.json (target < 0.5 s) for
+//!   zynq7020 at default options: the `mlp2rtl` command as a user runs it, a fresh process each
+//!   time (no memo of an earlier compile), its CPU time on every core (the pricing is spread
+//!   over them), the least of three runs
 //! - cycle-accurate interpreter throughput on both paper models
 //!
 //! Every figure is CPU time of the measuring thread, so it does not depend on what else the
 //! machine is running. MLP2RTL_BENCH=interp runs only the interpreter part (=lanes: only its
 //! lane-parallel figure); MLP2RTL_BENCH_SCALE sets its size (default 10).
 use mlp2rtl::CompileOptions;
+
 use mlp2rtl::model::{LoadOptions, load_str};
 use mlp2rtl::reference::Reference;
 
@@ -19,12 +23,12 @@ fn main() {
     let mut state = 0x9e3779b97f4a7c15u64;
     let hw = CompileOptions::new(mlp2rtl::target::find("zynq7020").unwrap());
     if !only_interp {
-        others(&opts, &hw, &mut state);
+        others(&opts, &mut state);
     }
     interpreter(&opts, &hw, &mut state);
 }
 
-fn others(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
+fn others(opts: &LoadOptions, state: &mut u64) {
     let text =
         std::fs::read_to_string("models/f1tenth.json").expect("run from the repository root");
     // parse + validate
@@ -70,16 +74,30 @@ fn others(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
         (reps * vectors.len()) as f64 / secs
     );
 
-    // compile (schedule + build + estimate + emit, in memory; one thread)
-    let t = thread_cpu_seconds();
-    let a = mlp2rtl::compile(&net, hw).unwrap();
+    // compile, as the command (a fresh process each run): CPU time of every thread
+    let out = std::env::temp_dir().join(format!("mlp2rtl-bench-{}", std::process::id()));
+    for (path, target) in [("models/f1tenth.json", 1.0), ("models/cartpole.json", 0.5)] {
+        let mut least = f64::INFINITY;
+        for _ in 0..3 {
+            let t = children_cpu_seconds();
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_mlp2rtl"))
+                .args([path, "--target", "zynq7020", "--force", "-o"])
+                .arg(&out)
+                .stdout(std::process::Stdio::null())
+                .status()
+                .expect("mlp2rtl runs");
+            assert!(st.success(), "mlp2rtl {path} failed");
+            least = least.min(children_cpu_seconds() - t);
+        }
+        println!(
+            "compile {path} (mlp2rtl {path} --target zynq7020): {least:.3} s of CPU time, least of 3 (target < {target} s)"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
     println!(
-        "compile f1tenth.json (zynq7020, defaults): {:.3} s of CPU time (target < 1 s), {} files, latency {} cycles",
-        thread_cpu_seconds() - t,
-        a.files.len(),
-        a.sched.dp.latency
+        "peak memory of a compile: {} MB (target < 200 MB)",
+        children_peak_rss_kb() / 1024
     );
-    println!("peak memory so far: {} MB (target < 200 MB)", peak_rss_mb());
 }
 
 fn interpreter(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
@@ -175,26 +193,31 @@ fn interpreter(opts: &LoadOptions, hw: &CompileOptions, state: &mut u64) {
 }
 
 /// CPU time of the calling thread (so the figure does not depend on what else the machine runs).
+/// User and system CPU time of the child processes waited for so far, all their threads.
+fn children_cpu_seconds() -> f64 {
+    // SAFETY: getrusage fills the struct it is given; a zeroed rusage is a valid value
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) } != 0 {
+        return 0.0;
+    }
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(u.ru_utime) + s(u.ru_stime)
+}
+
+/// The largest peak resident memory of the child processes waited for so far, in KB.
+fn children_peak_rss_kb() -> u64 {
+    // SAFETY: as in children_cpu_seconds
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) } != 0 {
+        return 0;
+    }
+    u.ru_maxrss.max(0) as u64
+}
+
 fn thread_cpu_seconds() -> f64 {
     std::fs::read_to_string("/proc/thread-self/schedstat")
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
         .map(|ns| ns * 1e-9)
         .unwrap_or(0.0)
-}
-
-fn peak_rss_mb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .unwrap_or("0")
-                    .parse::<u64>()
-                    .unwrap_or(0)
-            })
-        })
-        .unwrap_or(0)
-        / 1024
 }

@@ -71,6 +71,7 @@ impl CompileOptions {
             objective: self.objective,
             budget: self.budget,
             max_latency_ns: self.max_latency_ns,
+            every_dsp_count: false,
         })
     }
 }

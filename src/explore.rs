@@ -4,10 +4,9 @@
 //! beats in latency, LUTs and DSPs together form the Pareto front.
 
 use crate::error::Result;
-use crate::estimate::estimate;
 use crate::model::Network;
 use crate::passes::schedule::{
-    Budget, Candidates, Objective, Options, candidates, check_lower_bound, choose,
+    Budget, Candidates, Objective, Options, candidates, check_lower_bound, choose_plan,
 };
 use crate::target::Device;
 
@@ -57,6 +56,8 @@ pub fn explore(net: &Network, dev: &Device, clock_mhz: f64) -> Result<Exploratio
         objective: Objective::Latency,
         budget: full,
         max_latency_ns: None,
+        // (each point is chosen from these prices alone, so every count is priced)
+        every_dsp_count: true,
     };
     // a model that cannot fit even the whole device is refused before anything is priced
     check_lower_bound(net, dev, &base)?;
@@ -122,17 +123,17 @@ fn point(
     cands: &Candidates,
     budget: String,
 ) -> Option<Point> {
-    let s = choose(net, dev, opts, cands).ok()?;
-    let (r, _) = estimate(&s.dp, dev);
+    let (_, f) = choose_plan(net, dev, opts, cands).ok()?;
+    let r = f.total;
     Some(Point {
         budget,
         objective: match opts.objective {
             Objective::Latency => "latency".into(),
             Objective::Area => "area".into(),
         },
-        latency_cycles: s.dp.latency,
-        latency_ns: s.dp.latency as f64 * 1000.0 / opts.clock_mhz,
-        ii: s.dp.ii,
+        latency_cycles: f.latency,
+        latency_ns: f.latency as f64 * 1000.0 / opts.clock_mhz,
+        ii: f.ii,
         lut: r.lut,
         ff: r.ff,
         dsp: r.dsp,

@@ -4,6 +4,11 @@ mod cli;
 
 use clap::Parser;
 
+/// A compile builds and drops many small datapaths (every option of every layer is priced by
+/// building it); mimalloc serves those allocations faster than the system allocator.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// A closed pipe ends the program quietly, as it does other command-line tools
 /// (`mlp2rtl check model.json | head -1`): writing to it raises SIGPIPE, whose default action
 /// ends the process, instead of an error that `println!` turns into a panic.

@@ -8,7 +8,7 @@ mod common;
 use mlp2rtl::estimate::estimate;
 use mlp2rtl::hw::build::LayerChoice;
 use mlp2rtl::model::{LoadOptions, load_file, load_str};
-use mlp2rtl::passes::schedule::{Options, schedule_priced};
+use mlp2rtl::passes::schedule::{Options, schedule, schedule_priced};
 
 /// Priced against built figures of the layers checked: (layers, priced LUT, built LUT, priced
 /// FF, built FF).
@@ -30,6 +30,7 @@ fn check(net: &mlp2rtl::model::Network, opts: &mlp2rtl::CompileOptions, t: &mut 
         objective: opts.objective,
         budget: opts.budget,
         max_latency_ns: opts.max_latency_ns,
+        every_dsp_count: false,
     };
     let Ok((c, s)) = schedule_priced(net, opts.device, &so) else {
         return;
@@ -128,4 +129,87 @@ fn prices_hold_on_random_models() {
     // in all, within 15%
     assert!(t.lut.0 <= t.lut.1 * 115 / 100, "LUT");
     assert!(t.ff.0 <= t.ff.1 * 115 / 100, "FF");
+}
+
+/// DSP chains are priced at a coarse grid of DSP counts, then at the counts around the one a
+/// plan chooses; the plan is as fast (latency, then II) as the one chosen from every count.
+#[test]
+fn coarse_dsp_counts_choose_as_every_count_does() {
+    let mut nets = Vec::new();
+    for m in ["cartpole", "f1tenth"] {
+        let p = common::root().join(format!("models/{m}.json"));
+        nets.push((load_file(&p, &LoadOptions::default()).unwrap(), vec![None]));
+    }
+    // models whose dense layers all chain, at DSP caps where the chains are chosen
+    for seed in 1..=16u64 {
+        let mut rng = common::Rng(seed);
+        let depth = rng.range(2, 4) as usize;
+        let widths: Vec<usize> = (0..=depth).map(|_| rng.range(6, 40) as usize).collect();
+        let zeros = *rng.pick(&[0.0, 0.5, 0.8]);
+        let text = common::uniform_model(seed, &widths, seed % 2 == 0, zeros, rng.range(4, 10));
+        let net = load_str(&text, &format!("uni{seed}"), &LoadOptions::default()).unwrap();
+        let b = [
+            "lut=4%,dsp=3",
+            "lut=6%,dsp=7",
+            "lut=8%,dsp=13",
+            "lut=10%,dsp=29",
+            "lut=3%",
+        ];
+        nets.push((
+            net,
+            vec![Some(b[seed as usize % 5]), Some(b[(seed as usize + 2) % 5])],
+        ));
+    }
+    let (mut compared, mut chains) = (0, 0);
+    for (net, budgets) in &nets {
+        for b in budgets {
+            let o = common::compile_options("zynq7020", *b);
+            let coarse = Options {
+                clock_mhz: o.clock_mhz,
+                objective: o.objective,
+                budget: o.budget,
+                max_latency_ns: o.max_latency_ns,
+                every_dsp_count: false,
+            };
+            let every = Options {
+                every_dsp_count: true,
+                ..coarse.clone()
+            };
+            let what = format!("{} {b:?}", net.name);
+            match (
+                schedule(net, o.device, &coarse),
+                schedule(net, o.device, &every),
+            ) {
+                (Ok(a), Ok(e)) => {
+                    assert_eq!(
+                        (a.dp.latency, a.dp.ii),
+                        (e.dp.latency, e.dp.ii),
+                        "{what}: coarse {:?}, every count {:?}",
+                        a.plan.layers,
+                        e.plan.layers
+                    );
+                    compared += 1;
+                    let chain = |p: &mlp2rtl::hw::build::Plan| {
+                        p.layers
+                            .iter()
+                            .any(|c| matches!(c, LayerChoice::Chain { .. }))
+                    };
+                    if chain(&a.plan) || chain(&e.plan) {
+                        chains += 1;
+                    }
+                }
+                (Err(_), Err(_)) => {}
+                (a, e) => panic!(
+                    "{what}: coarse {:?}, every count {:?}",
+                    a.map(|s| s.dp.latency).map_err(|e| e.message),
+                    e.map(|s| s.dp.latency).map_err(|e| e.message)
+                ),
+            }
+        }
+    }
+    eprintln!("{compared} plans compared, {chains} with a DSP chain");
+    assert!(
+        compared >= 25 && chains >= 12,
+        "{compared} plans, {chains} with a chain"
+    );
 }

@@ -92,6 +92,11 @@ pub struct Options {
     pub budget: Budget,
     /// Upper bound on latency for the area objective (ns).
     pub max_latency_ns: Option<f64>,
+    /// Price DSP chains at every DSP count at once instead of a coarse grid refined around
+    /// the chosen count (`coarse_counts`): slower, for checking that both choose alike. (The
+    /// area objective always prices every count: the smallest design is seldom a chain the
+    /// coarse grid's choice leads to.)
+    pub every_dsp_count: bool,
 }
 
 /// What the search picked for one layer.
@@ -308,6 +313,40 @@ fn dsp_counts(most: usize, budget: &Budget, capped: bool) -> Vec<usize> {
     counts
 }
 
+/// Which DSP counts of a chain are priced (see `coarse_counts`).
+#[derive(Clone, Copy)]
+enum Grid {
+    All,
+    Coarse,
+    /// The counts between the coarse neighbours of this one.
+    Around(usize),
+}
+
+/// The DSP counts a DSP chain is first priced at, out of `counts` (descending): 1 to 4, then
+/// steps of at least 30%, the largest count within the budget and the largest of all. A chain
+/// builds several layers for every count, so pricing every count would cost most of a compile;
+/// the counts around the one a plan chooses are priced afterwards (`Candidates::refine`), and
+/// latency falls steadily with the count, so the fastest plan is the one every count would
+/// give (`tests/pricing.rs` checks it). The area objective prices every count.
+fn coarse_counts(counts: &[usize], budget: &Budget) -> Vec<usize> {
+    let mut up: Vec<usize> = counts.to_vec();
+    up.sort_unstable();
+    up.dedup();
+    let edge = up.iter().copied().filter(|&p| p as u64 <= budget.dsp).max();
+    let top = up.last().copied();
+    let mut kept: Vec<usize> = Vec::new();
+    for &p in &up {
+        let step = kept
+            .last()
+            .is_none_or(|&q| p <= 4 || p as f64 >= q as f64 * 1.3);
+        if step || Some(p) == edge || Some(p) == top {
+            kept.push(p);
+        }
+    }
+    kept.reverse();
+    kept
+}
+
 /// Whether activation `a` is read from a table ROM (else it is logic).
 fn table_act(a: &crate::model::Activation) -> bool {
     matches!(a.func, ActFunc::Table(_) | ActFunc::Exact(_))
@@ -388,6 +427,7 @@ fn chain_choices(
     dev: &Device,
     period: f64,
     budget: &Budget,
+    grid: Grid,
 ) -> Vec<LayerChoice> {
     let nz = |l: &crate::model::Layer| match &l.kind {
         LayerKind::Dense(d) => d.w.iter().flatten().filter(|w| **w != 0).count(),
@@ -409,11 +449,29 @@ fn chain_choices(
     let widest = tables.iter().map(|l| l.n_in).max().unwrap_or(0).max(1);
     let bram_ok = big && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period);
     let most = total.min(dev.dsp as usize).max(1);
-    let counts = dsp_counts(
+    let all = dsp_counts(
         most,
         budget,
         denses.iter().all(|&d| products_take_dsps(net, d)),
     );
+    let coarse = coarse_counts(&all, budget);
+    let counts: Vec<usize> = match grid {
+        Grid::All => all,
+        Grid::Coarse => coarse,
+        Grid::Around(d) => {
+            // the counts between the coarse neighbours of d (d's own are priced)
+            let lo = coarse.iter().copied().filter(|&p| p < d).max().unwrap_or(0);
+            let hi = coarse
+                .iter()
+                .copied()
+                .filter(|&p| p > d)
+                .min()
+                .unwrap_or(usize::MAX);
+            all.into_iter()
+                .filter(|&p| p > lo && p < hi && !coarse.contains(&p))
+                .collect()
+        }
+    };
     // the layers overlap, so a few ports keep up with the results (up to 16; LUT ROM ports
     // cost a table each: at most two)
     let mut v = Vec::new();
@@ -470,8 +528,19 @@ fn base_plan(net: &Network) -> Plan {
     }
 }
 
+/// What the estimate says of a plan as built.
+#[derive(Debug, Clone)]
+pub struct Figures {
+    pub total: Resources,
+    pub per: Vec<Resources>,
+    pub latency: u32,
+    pub ii: u32,
+}
+
 /// Every layer's evaluated options (for one clock), to choose plans from under many budgets.
 pub struct Candidates {
+    /// The figures of the plans built so far (by plan and clock): many budgets choose the same.
+    built: Mutex<std::collections::HashMap<(Plan, u64), Figures>>,
     cands: Vec<Vec<Cand>>,
     /// What each layer's options were priced from (None: the network's inputs).
     entries: Vec<Option<Entry>>,
@@ -480,6 +549,25 @@ pub struct Candidates {
 }
 
 impl Candidates {
+    /// The figures of `plan` as built (from the memo when it was built before).
+    fn figures(&self, net: &Network, dev: &Device, clock_mhz: f64, plan: &Plan) -> Result<Figures> {
+        let key = (plan.clone(), clock_mhz.to_bits());
+        let memo = || self.built.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(f) = memo().get(&key) {
+            return Ok(f.clone());
+        }
+        let dp = build(net, plan, dev, clock_mhz)?;
+        let (total, per) = estimate(&dp, dev);
+        let f = Figures {
+            total,
+            per,
+            latency: dp.latency,
+            ii: dp.ii,
+        };
+        memo().insert(key, f.clone());
+        Ok(f)
+    }
+
     /// The options of layer `k` as priced: the choice, the layers it builds, its resources and
     /// cycles.
     pub fn priced(&self, k: usize) -> Vec<(LayerChoice, usize, Resources, u32)> {
@@ -495,7 +583,7 @@ impl Candidates {
 }
 
 /// How many times `schedule` prices layers again from a chosen plan.
-const SETTLE_ROUNDS: usize = 3;
+const SETTLE_ROUNDS: usize = 5;
 
 /// Chooses the plan and builds its datapath.
 pub fn schedule(net: &Network, dev: &Device, opts: &Options) -> Result<Scheduled> {
@@ -512,9 +600,10 @@ pub fn schedule_priced(
     let mut c = candidates(net, dev, opts)?;
     // price again from what the chosen plan's layers hand on, until the plan reads what its
     // options were priced from (a few rounds at most)
+    // and price the DSP counts around the chains the plan chooses
     for _ in 0..SETTLE_ROUNDS {
         let s = choose(net, dev, opts, &c)?;
-        if !c.settle(net, dev, opts, &s.plan)? {
+        if !c.refine(net, dev, opts, &s.plan)? && !c.settle(net, dev, opts, &s.plan)? {
             return Ok((c, s));
         }
     }
@@ -638,7 +727,12 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
         while crate::hw::build::chainable_over(net, k, dense)
             && (0..dense).all(|i| dsp_ok(net, k + 2 * i, dev, period))
         {
-            for choice in chain_choices(net, k, dense, dev, period, &opts.budget) {
+            let grid = if opts.every_dsp_count || opts.objective == Objective::Area {
+                Grid::All
+            } else {
+                Grid::Coarse
+            };
+            for choice in chain_choices(net, k, dense, dev, period, &opts.budget, grid) {
                 js.push(Job {
                     k,
                     choice,
@@ -651,6 +745,7 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
     let total = jobs.iter().map(Vec::len).sum::<usize>() as u64;
     let progress = Mutex::new(crate::progress::Progress::new("pricing", total));
     let mut c = Candidates {
+        built: Default::default(),
         cands: vec![Vec::new(); nl],
         entries: vec![None; nl],
         top: Resources::default(),
@@ -711,6 +806,57 @@ impl Candidates {
         self.cands[k] = priced.into_iter().collect::<Result<Vec<Cand>>>()?;
         self.entries[k] = entry;
         Ok(())
+    }
+
+    /// Prices the DSP counts around each DSP chain of `plan` that the first pricing skipped
+    /// (`coarse_counts`), from the input the chain was priced from. Returns whether any option
+    /// was added.
+    pub fn refine(
+        &mut self,
+        net: &Network,
+        dev: &Device,
+        opts: &Options,
+        plan: &Plan,
+    ) -> Result<bool> {
+        let period = 1000.0 / opts.clock_mhz;
+        let mut added = false;
+        if opts.every_dsp_count || opts.objective == Objective::Area {
+            return Ok(false);
+        }
+        for (k, c) in plan.layers.iter().enumerate() {
+            let LayerChoice::Chain { dsps, dense, .. } = *c else {
+                continue;
+            };
+            let jobs: Vec<Job> =
+                chain_choices(net, k, dense, dev, period, &opts.budget, Grid::Around(dsps))
+                    .into_iter()
+                    .filter(|ch| !self.cands[k].iter().any(|o| o.choice == *ch))
+                    .map(|choice| Job {
+                        k,
+                        choice,
+                        span: 2 * dense - 1,
+                    })
+                    .collect();
+            if jobs.is_empty() {
+                continue;
+            }
+            let progress = Mutex::new(crate::progress::Progress::new("pricing", jobs.len() as u64));
+            let entry = self.entries[k].clone();
+            let priced = price_all(
+                net,
+                dev,
+                opts.clock_mhz,
+                &self.base,
+                &jobs,
+                entry.as_ref(),
+                &progress,
+            );
+            for r in priced {
+                self.cands[k].push(r?);
+            }
+            added = true;
+        }
+        Ok(added)
     }
 
     /// Prices again, along `plan`, every layer whose input differs from what the plan's layers
@@ -863,8 +1009,23 @@ fn price(
     })
 }
 
-/// The best plan among `c` under `opts` (budget, objective, latency bound), built.
-pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Result<Scheduled> {
+/// The best plan among `c` under `opts` (budget, objective, latency bound), with the figures
+/// of its build (the build is not kept: `choose` builds the plan it returns).
+pub fn choose_plan(
+    net: &Network,
+    dev: &Device,
+    opts: &Options,
+    c: &Candidates,
+) -> Result<(Plan, Figures)> {
+    choose_picks(net, dev, opts, c).map(|(_, p, f)| (p, f))
+}
+
+fn choose_picks(
+    net: &Network,
+    dev: &Device,
+    opts: &Options,
+    c: &Candidates,
+) -> Result<(Vec<Pick>, Plan, Figures)> {
     let period = 1000.0 / opts.clock_mhz;
     let (cands, top) = (&c.cands, c.top);
     let nl = net.layers.len();
@@ -876,13 +1037,15 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
     // chosen design always fits the budget in the estimate.
     let mut search_budget = opts.budget;
     let mut attempt = 0;
-    let (sel, plan, mut dp, per) = loop {
+    let live = Live::of(cands);
+    let r = loop {
         attempt += 1;
         let mut best: Option<(f64, Vec<Pick>)> = None;
         let mut pick = vec![Pick::Option(0); nl];
         let mut smallest: Vec<(f64, Resources, Vec<Pick>)> = Vec::new();
         search(
             cands,
+            &live,
             0,
             &mut pick,
             top,
@@ -902,15 +1065,14 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             for (_, acc, pick) in smallest {
                 priced.get_or_insert(acc);
                 let plan = plan_of(cands, &pick);
-                if let Ok(dp) = build(net, &plan, dev, opts.clock_mhz) {
-                    let (t, per) = estimate(&dp, dev);
-                    built.push((area_score(&t), t, pick, plan, dp, per));
+                if let Ok(f) = c.figures(net, dev, opts.clock_mhz, &plan) {
+                    built.push((area_score(&f.total), pick, plan, f));
                 }
             }
             built.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let least = built.first().map(|b| b.1).or(priced);
-            match built.into_iter().find(|b| opts.budget.fits(&b.1)) {
-                Some((_, _, pick, plan, dp, per)) => Ok((pick, plan, dp, per)),
+            let least = built.first().map(|b| b.3.total).or(priced);
+            match built.into_iter().find(|b| opts.budget.fits(&b.3.total)) {
+                Some((_, pick, plan, f)) => Ok((pick, plan, f)),
                 None => Err(no_fit(net, dev, opts, lat_bound, least)),
             }
         };
@@ -918,10 +1080,10 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             break fallback(smallest)?;
         };
         let plan = plan_of(cands, &sel);
-        let dp = build(net, &plan, dev, opts.clock_mhz)?;
-        let (total, per) = estimate(&dp, dev);
+        let f = c.figures(net, dev, opts.clock_mhz, &plan)?;
+        let total = f.total;
         if opts.budget.fits(&total) {
-            break (sel, plan, dp, per);
+            break (sel, plan, f);
         }
         if attempt == MAX_BUDGET_ROUNDS {
             break fallback(smallest)?;
@@ -935,6 +1097,15 @@ pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Re
             .bram18
             .saturating_sub(total.bram18.saturating_sub(o.bram18));
     };
+    Ok(r)
+}
+
+/// The best plan among `c` under `opts` (budget, objective, latency bound), built.
+pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Result<Scheduled> {
+    let (sel, plan, f) = choose_picks(net, dev, opts, c)?;
+    let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
+    let per = f.per;
+    let cands = &c.cands;
     // the chosen options are described in the figures of the design as built (the table's)
     let mut reasons = Vec::new();
     for (k, p) in sel.iter().enumerate() {
@@ -1070,6 +1241,70 @@ fn no_fit(
     )
 }
 
+/// The options of each layer the search needs: not those another option of the layer (as many
+/// layers built) matches or beats in cycles, II and every resource, so it is never worse under
+/// any budget or objective. Of options alike in all that counts, the first is kept (the one the
+/// search would take).
+fn undominated(cands: &[Vec<Cand>]) -> Vec<Vec<usize>> {
+    let le = |a: &Cand, b: &Cand| {
+        a.span == b.span
+            && a.latency <= b.latency
+            && a.reuse <= b.reuse
+            && a.res.lut <= b.res.lut
+            && a.res.ff <= b.res.ff
+            && a.res.dsp <= b.res.dsp
+            && a.res.bram18 <= b.res.bram18
+    };
+    let same = |a: &Cand, b: &Cand| {
+        (a.latency, a.res.lut, a.res.ff, a.res.dsp, a.res.bram18)
+            == (b.latency, b.res.lut, b.res.ff, b.res.dsp, b.res.bram18)
+    };
+    cands
+        .iter()
+        .map(|v| {
+            (0..v.len())
+                .filter(|&i| {
+                    !v.iter()
+                        .enumerate()
+                        .any(|(j, o)| j != i && le(o, &v[i]) && (j < i || !same(o, &v[i])))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// What the search looks at: each layer's undominated options, and the least cycles and area
+/// score the layers from k on can add (`min_lat[k]`, `min_area[k]`; 0 past the last).
+struct Live {
+    idx: Vec<Vec<usize>>,
+    min_lat: Vec<u32>,
+    min_area: Vec<f64>,
+}
+
+impl Live {
+    fn of(cands: &[Vec<Cand>]) -> Live {
+        let idx = undominated(cands);
+        let n = cands.len();
+        let (mut min_lat, mut min_area) = (vec![0u32; n + 1], vec![0f64; n + 1]);
+        for k in (0..n).rev() {
+            let (mut l, mut a) = (u32::MAX, f64::INFINITY);
+            for &i in &idx[k] {
+                let o = &cands[k][i];
+                let next = (k + o.span).min(n);
+                l = l.min(o.latency.saturating_add(min_lat[next]));
+                a = a.min(area_score(&o.res) + min_area[next]);
+            }
+            min_lat[k] = l;
+            min_area[k] = a;
+        }
+        Live {
+            idx,
+            min_lat,
+            min_area,
+        }
+    }
+}
+
 fn area_score(r: &Resources) -> f64 {
     r.lut as f64 + 0.5 * r.ff as f64 + 60.0 * r.dsp as f64 + 100.0 * r.bram18 as f64
 }
@@ -1077,6 +1312,7 @@ fn area_score(r: &Resources) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn search(
     c: &[Vec<Cand>],
+    live: &Live,
     k: usize,
     pick: &mut Vec<Pick>,
     acc: Resources,
@@ -1121,27 +1357,32 @@ fn search(
         }
         return;
     }
-    for (i, cand) in c[k].iter().enumerate() {
+    for &i in &live.idx[k] {
+        let cand = &c[k][i];
         let mut r = acc;
         r.add(&cand.res);
+        let next = k + cand.span;
+        // the least the layers after can add
+        let lat_lb = lat + cand.latency + live.min_lat[next];
+        let area_lb = area_score(&r) + live.min_area[next];
         // prune: past the latency bound (latency only grows), over budget already (resources
         // only grow), or cannot beat the best latency
-        if lat_bound.is_some_and(|b| lat + cand.latency > b) {
+        if lat_bound.is_some_and(|b| lat_lb > b) {
             continue;
         }
         if !budget.fits(&r) {
-            let a = area_score(&r);
             // still track the smallest design for the error message
-            if smallest.len() == SMALLEST_BUILT && a >= smallest[SMALLEST_BUILT - 1].0 {
+            if smallest.len() == SMALLEST_BUILT && area_lb >= smallest[SMALLEST_BUILT - 1].0 {
                 continue;
             }
-        }
-        if obj == Objective::Latency
-            && budget.fits(&r)
-            && let Some((s, _)) = best
-            && ((lat + cand.latency) as f64) * 1e9 > *s
-        {
-            continue;
+        } else if let Some((s, _)) = best {
+            let lb = match obj {
+                Objective::Latency => lat_lb as f64 * 1e9,
+                Objective::Area => area_lb * 1e3 + lat_lb as f64,
+            };
+            if lb > *s {
+                continue;
+            }
         }
         pick[k] = Pick::Option(i);
         for p in pick.iter_mut().take(k + cand.span).skip(k + 1) {
@@ -1149,7 +1390,8 @@ fn search(
         }
         search(
             c,
-            k + cand.span,
+            live,
+            next,
             pick,
             r,
             lat + cand.latency,

@@ -444,3 +444,53 @@ pub fn compile_options(target: &str, budget: Option<&str>) -> mlp2rtl::CompileOp
     o.budget = mlp2rtl::passes::schedule::Budget::parse(budget, dev).unwrap();
     o
 }
+
+/// A model of the shape `tools/gen-model` writes: `widths` (inputs, then each dense layer's
+/// units), Q16.6 inputs and results, `wbits`-bit weights in [-2, 2) (a share `zeros` of them
+/// zero), a 1024-entry tanh table or a relu between dense layers, automatic accumulators: every
+/// dense layer can join a DSP chain.
+pub fn uniform_model(seed: u64, widths: &[usize], tanh: bool, zeros: f64, wbits: i64) -> String {
+    let mut rng = Rng(seed);
+    let mut layers = Vec::new();
+    let half = 1i64 << (wbits - 1);
+    for (k, w) in widths.windows(2).enumerate() {
+        let (n_in, units) = (w[0], w[1]);
+        let kernel: Vec<Vec<i64>> = (0..n_in)
+            .map(|_| {
+                (0..units)
+                    .map(|_| {
+                        if (rng.below(1000) as f64) < zeros * 1000.0 {
+                            0
+                        } else {
+                            let c = rng.range(-half, half - 2);
+                            if c >= 0 { c + 1 } else { c }
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let bias: Vec<i64> = (0..units).map(|_| rng.range(-half, half - 1)).collect();
+        layers.push(serde_json::json!({
+            "type": "dense", "name": format!("fc{}", k + 1), "units": units,
+            "weight_quant": format!("Q{wbits}.1"), "bias_quant": format!("Q{wbits}.1"),
+            "accum_quant": "auto", "result_quant": "Q16.6",
+            "kernel_raw": kernel, "bias_raw": bias,
+        }));
+        if k + 2 < widths.len() {
+            let q = "ap_fixed<16,6,AP_RND_CONV,AP_SAT>";
+            layers.push(if tanh {
+                serde_json::json!({"type": "tanh", "name": format!("fc{}_tanh", k + 1), "quant": q,
+                    "table": {"size": 1024, "range": 8.0, "quant": "Q18.8"}})
+            } else {
+                serde_json::json!({"type": "relu", "name": format!("fc{}_relu", k + 1), "quant": q})
+            });
+        }
+    }
+    serde_json::json!({
+        "format": "mlp2rtl.model/1",
+        "name": format!("uni{seed}"),
+        "input": {"size": widths[0], "quant": "Q16.6"},
+        "layers": layers,
+    })
+    .to_string()
+}
