@@ -32,6 +32,10 @@ impl Progress {
             terminal: std::io::stderr().is_terminal(),
         }
     }
+    /// The step turned out to have `total` units.
+    pub fn set_total(&mut self, total: u64) {
+        self.bar.set_length(total);
+    }
     /// One more unit done; `msg` says which.
     pub fn inc(&mut self, msg: &str) {
         self.bar.inc(1);

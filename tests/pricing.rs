@@ -132,7 +132,10 @@ fn prices_hold_on_random_models() {
 }
 
 /// DSP chains are priced at a coarse grid of DSP counts, then at the counts around the one a
-/// plan chooses; the plan is as fast (latency, then II) as the one chosen from every count.
+/// plan chooses, leaving out chains slower than the fastest plan without any; the plan is as
+/// fast (latency, then II) as the one chosen from every count. And every chain priced (at every
+/// count) takes at least as many cycles as it has products for each DSP MAC, the bound that
+/// leaves chains out.
 #[test]
 fn coarse_dsp_counts_choose_as_every_count_does() {
     let mut nets = Vec::new();
@@ -160,7 +163,7 @@ fn coarse_dsp_counts_choose_as_every_count_does() {
             vec![Some(b[seed as usize % 5]), Some(b[(seed as usize + 2) % 5])],
         ));
     }
-    let (mut compared, mut chains) = (0, 0);
+    let (mut compared, mut chains, mut bounded) = (0, 0, 0);
     for (net, budgets) in &nets {
         for b in budgets {
             let o = common::compile_options("zynq7020", *b);
@@ -178,9 +181,32 @@ fn coarse_dsp_counts_choose_as_every_count_does() {
             let what = format!("{} {b:?}", net.name);
             match (
                 schedule(net, o.device, &coarse),
-                schedule(net, o.device, &every),
+                schedule_priced(net, o.device, &every),
             ) {
-                (Ok(a), Ok(e)) => {
+                (Ok(a), Ok((c, e))) => {
+                    let needed = mlp2rtl::hw::build::needed_values(net);
+                    for k in 0..net.layers.len() {
+                        for (choice, span, _, latency) in c.priced(k) {
+                            let LayerChoice::Chain { dsps, .. } = choice else {
+                                continue;
+                            };
+                            // the products of the units anything reads
+                            let products: usize = (k..k + span)
+                                .map(|i| match &net.layers[i].kind {
+                                    mlp2rtl::model::LayerKind::Dense(d) => (0..d.units())
+                                        .filter(|&u| needed[i + 1][u])
+                                        .map(|u| d.unit_weights(u).len())
+                                        .sum(),
+                                    _ => 0,
+                                })
+                                .sum();
+                            assert!(
+                                latency as usize >= products.div_ceil(dsps),
+                                "{what}: layer {k} {choice:?}: {latency} cycles for {products} products"
+                            );
+                            bounded += 1;
+                        }
+                    }
                     assert_eq!(
                         (a.dp.latency, a.dp.ii),
                         (e.dp.latency, e.dp.ii),
@@ -202,14 +228,16 @@ fn coarse_dsp_counts_choose_as_every_count_does() {
                 (a, e) => panic!(
                     "{what}: coarse {:?}, every count {:?}",
                     a.map(|s| s.dp.latency).map_err(|e| e.message),
-                    e.map(|s| s.dp.latency).map_err(|e| e.message)
+                    e.map(|s| s.1.dp.latency).map_err(|e| e.message)
                 ),
             }
         }
     }
-    eprintln!("{compared} plans compared, {chains} with a DSP chain");
+    eprintln!(
+        "{compared} plans compared, {chains} with a DSP chain; {bounded} chains held to the bound"
+    );
     assert!(
-        compared >= 25 && chains >= 12,
-        "{compared} plans, {chains} with a chain"
+        compared >= 25 && chains >= 12 && bounded >= 500,
+        "{compared} plans, {chains} with a chain, {bounded} chains bounded"
     );
 }

@@ -633,7 +633,7 @@ fn build_layers(
 /// `needed[k][e]`: whether element e of layer k's input (k = layers: the network output) is read
 /// by anything that reaches an output. A dense unit nobody reads and the activations feeding only
 /// zero weights produce no hardware.
-fn needed_values(net: &Network) -> Vec<Vec<bool>> {
+pub fn needed_values(net: &Network) -> Vec<Vec<bool>> {
     let nl = net.layers.len();
     let mut needed = vec![Vec::new(); nl + 1];
     needed[nl] = vec![true; net.output_size()];

@@ -99,6 +99,15 @@ pub struct Options {
     pub every_dsp_count: bool,
 }
 
+impl Options {
+    /// Whether DSP chains are priced on the coarse grid of DSP counts (refined around the
+    /// chosen count) and chains that cannot beat the fastest plan without them are left out:
+    /// the latency objective, unless `every_dsp_count`.
+    fn coarse(&self) -> bool {
+        !self.every_dsp_count && self.objective == Objective::Latency
+    }
+}
+
 /// What the search picked for one layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Pick {
@@ -721,17 +730,18 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             js.push(Job { k, choice, span: 1 });
         }
     }
-    for (k, js) in jobs.iter_mut().enumerate() {
+    let grid = if opts.coarse() {
+        Grid::Coarse
+    } else {
+        Grid::All
+    };
+    let mut chains: Vec<Vec<Job>> = (0..nl).map(|_| Vec::new()).collect();
+    for (k, js) in chains.iter_mut().enumerate() {
         // chains of 2, 3, ... dense layers, as long as the layers after can join
         let mut dense = 2;
         while crate::hw::build::chainable_over(net, k, dense)
             && (0..dense).all(|i| dsp_ok(net, k + 2 * i, dev, period))
         {
-            let grid = if opts.every_dsp_count || opts.objective == Objective::Area {
-                Grid::All
-            } else {
-                Grid::Coarse
-            };
             for choice in chain_choices(net, k, dense, dev, period, &opts.budget, grid) {
                 js.push(Job {
                     k,
@@ -742,7 +752,7 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             dense += 1;
         }
     }
-    let total = jobs.iter().map(Vec::len).sum::<usize>() as u64;
+    let total = jobs.iter().chain(&chains).map(Vec::len).sum::<usize>() as u64;
     let progress = Mutex::new(crate::progress::Progress::new("pricing", total));
     let mut c = Candidates {
         built: Default::default(),
@@ -777,7 +787,68 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             ));
         }
     }
+    // the chains, from what their first layer's options were priced from; under the latency
+    // objective not those that take longer than the fastest plan without chains
+    if opts.coarse()
+        && chains.iter().any(|v| !v.is_empty())
+        && let Ok((pick, _, _)) = choose_picks(net, dev, opts, &c, true)
+    {
+        let fastest = 1 + pick
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| match *p {
+                Pick::Option(i) => Some(c.cands[k][i].latency),
+                Pick::Chained => None,
+            })
+            .sum::<u32>();
+        let needed = crate::hw::build::needed_values(net);
+        for js in &mut chains {
+            // (the input capture register takes the first cycle)
+            js.retain(|j| chain_cycles_at_least(net, &needed, j) < fastest);
+        }
+        let left = jobs.iter().chain(&chains).map(Vec::len).sum::<usize>() as u64;
+        progress
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .set_total(left);
+    }
+    for (k, js) in chains.iter().enumerate() {
+        if js.is_empty() {
+            continue;
+        }
+        let priced = price_all(
+            net,
+            dev,
+            opts.clock_mhz,
+            &c.base,
+            js,
+            c.entries[k].as_ref(),
+            &progress,
+        );
+        for r in priced {
+            c.cands[k].push(r?);
+        }
+    }
     Ok(c)
+}
+
+/// The fewest cycles the layers of chain job `j` can take: each of its DSP MACs does a product
+/// a cycle, and the units nobody reads (`needed`, from `needed_values`) have none
+/// (`tests/pricing.rs` checks every priced chain against it).
+fn chain_cycles_at_least(net: &Network, needed: &[Vec<bool>], j: &Job) -> u32 {
+    let LayerChoice::Chain { dsps, .. } = j.choice else {
+        return 0;
+    };
+    let products: usize = (j.k..j.k + j.span)
+        .map(|k| match &net.layers[k].kind {
+            LayerKind::Dense(d) => (0..d.units())
+                .filter(|&u| needed[k + 1].get(u).copied().unwrap_or(true))
+                .map(|u| d.w.iter().filter(|r| r[u] != 0).count())
+                .sum(),
+            LayerKind::Act(_) => 0,
+        })
+        .sum();
+    products.div_ceil(dsps.max(1)) as u32
 }
 
 impl Candidates {
@@ -820,7 +891,7 @@ impl Candidates {
     ) -> Result<bool> {
         let period = 1000.0 / opts.clock_mhz;
         let mut added = false;
-        if opts.every_dsp_count || opts.objective == Objective::Area {
+        if !opts.coarse() {
             return Ok(false);
         }
         for (k, c) in plan.layers.iter().enumerate() {
@@ -1017,14 +1088,18 @@ pub fn choose_plan(
     opts: &Options,
     c: &Candidates,
 ) -> Result<(Plan, Figures)> {
-    choose_picks(net, dev, opts, c).map(|(_, p, f)| (p, f))
+    choose_picks(net, dev, opts, c, false).map(|(_, p, f)| (p, f))
 }
 
+/// The best pick among `c` under `opts`, its plan and the figures of its build. A `probe` gives
+/// up (with an error that says nothing) where a full choice would build the smallest designs or
+/// search again under a budget reduced by what the build exceeds.
 fn choose_picks(
     net: &Network,
     dev: &Device,
     opts: &Options,
     c: &Candidates,
+    probe: bool,
 ) -> Result<(Vec<Pick>, Plan, Figures)> {
     let period = 1000.0 / opts.clock_mhz;
     let (cands, top) = (&c.cands, c.top);
@@ -1076,7 +1151,11 @@ fn choose_picks(
                 None => Err(no_fit(net, dev, opts, lat_bound, least)),
             }
         };
+        let gave_up = || Error::new(ErrorKind::Hardware, "no plan in the probe");
         let Some((_, sel)) = best else {
+            if probe {
+                return Err(gave_up());
+            }
             break fallback(smallest)?;
         };
         let plan = plan_of(cands, &sel);
@@ -1084,6 +1163,9 @@ fn choose_picks(
         let total = f.total;
         if opts.budget.fits(&total) {
             break (sel, plan, f);
+        }
+        if probe {
+            return Err(gave_up());
         }
         if attempt == MAX_BUDGET_ROUNDS {
             break fallback(smallest)?;
@@ -1102,7 +1184,7 @@ fn choose_picks(
 
 /// The best plan among `c` under `opts` (budget, objective, latency bound), built.
 pub fn choose(net: &Network, dev: &Device, opts: &Options, c: &Candidates) -> Result<Scheduled> {
-    let (sel, plan, f) = choose_picks(net, dev, opts, c)?;
+    let (sel, plan, f) = choose_picks(net, dev, opts, c, false)?;
     let mut dp = build(net, &plan, dev, opts.clock_mhz)?;
     let per = f.per;
     let cands = &c.cands;
