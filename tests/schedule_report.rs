@@ -174,3 +174,24 @@ fn the_smallest_design_of_the_error_compiles_within_its_figures() {
     }
     assert!(checked >= 5, "only {checked} models checked");
 }
+
+/// A clock too fast for a primitive is named where it decides the outcome: a refusal for want
+/// of LUTs at 300 MHz says that no product can take a DSP48E1 there (and the same model at
+/// 200 MHz, with DSPs, compiles).
+#[test]
+fn a_refusal_says_what_the_clock_rules_out() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let net = load_file(&root.join("models/f1tenth.json"), &LoadOptions::default()).unwrap();
+    let mut o = common::compile_options("zynq7020", None);
+    assert!(mlp2rtl::compile(&net, &o).is_ok());
+    o.clock_mhz = 300.0;
+    let e = match mlp2rtl::compile(&net, &o) {
+        Ok(_) => panic!("f1tenth at 300 MHz fits the default budget without DSPs"),
+        Err(e) => e.message,
+    };
+    assert!(e.contains("does not fit the budget"), "{e}");
+    assert!(
+        e.contains("at 300 MHz") && e.contains("DSP48E1 multiply-accumulate"),
+        "{e}"
+    );
+}

@@ -426,6 +426,14 @@ fn clock_notes(net: &Network, dev: &Device, clock_mhz: f64) -> Vec<String> {
     v
 }
 
+/// `clock_notes` as the end of an error message.
+fn clock_suffix(net: &Network, dev: &Device, clock_mhz: f64) -> String {
+    clock_notes(net, dev, clock_mhz)
+        .iter()
+        .map(|n| format!("; {n}"))
+        .collect()
+}
+
 /// The DSP-chain options of the `dense` dense layers from layer k (layers k .. k + 2·dense − 1):
 /// DSP counts (`dsp_counts`) and, when an activation between is a table, read ports (powers of
 /// two, block RAM or LUT ROM); a logic activation has every element's own logic.
@@ -710,7 +718,7 @@ pub fn check_lower_bound(net: &Network, dev: &Device, opts: &Options) -> Result<
                 ),
                 None => "no device of `mlp2rtl targets` has that many: prune or quantize the network further".to_string(),
             }
-        ),
+        ) + &clock_suffix(net, dev, opts.clock_mhz),
     ))
 }
 
@@ -1316,10 +1324,7 @@ fn no_fit(
             s.ff,
             s.dsp,
             s.bram18
-        ) + &clock_notes(net, dev, opts.clock_mhz)
-            .iter()
-            .map(|n| format!("; {n}"))
-            .collect::<String>(),
+        ) + &clock_suffix(net, dev, opts.clock_mhz),
     )
 }
 
