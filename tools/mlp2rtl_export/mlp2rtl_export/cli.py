@@ -17,7 +17,12 @@ SOURCE is one of:
   *.h5           a whole Keras model saved as HDF5 (same layers)
   *.json         the plain-JSON weight dump (layers[k].kernel/bias/activation,
                  inputs/outputs names, normalization.a/.b)
-(PyTorch: call mlp2rtl_export.from_torch(module, ...) from Python.)
+  *.pt, *.pth    PyTorch (needs torch): a TorchScript module (torch.jit.save), a
+                 whole module (torch.save(m); its class must be importable), or a
+                 state_dict with --module package.module:Class; the forward must
+                 be a chain of Linear and ReLU/Tanh/Sigmoid/Hardtanh, and is
+                 checked against the exported float network before writing
+(From Python: mlp2rtl_export.from_torch(module, ...).)
 
 Weights and biases are rounded to their formats exactly (default: to nearest,
 ties to even, saturating); the formats come from the QKeras quantizers where
@@ -55,9 +60,17 @@ def parser():
                    help="result format of the last dense layer (default: --result-quant)")
     p.add_argument("--act-quant", help="output format of tanh/sigmoid/hard_tanh layers (and "
                                        "relu if given; QActivation: the quantizer's)")
-    p.add_argument("--table", default="none",
-                   help="tanh/sigmoid table: 'hls4ml', 'none' (exact; default) or a JSON object "
-                        "such as '{\"size\": 1024, \"range\": 4.0, \"quant\": \"Q18.8\"}'")
+    p.add_argument("--table", default=None,
+                   help="tanh/sigmoid table of every tanh/sigmoid layer: 'hls4ml', 'none' "
+                        "(exact) or a JSON object such as '{\"size\": 1024, \"range\": 4.0, "
+                        "\"quant\": \"Q18.8\"}'; default: none, except for QKeras "
+                        "quantized_tanh/sigmoid, see --activation-semantics")
+    p.add_argument("--activation-semantics", choices=("hls4ml", "source"), default="hls4ml",
+                   help="QKeras quantized_tanh(use_real_tanh)/quantized_sigmoid(use_real_sigmoid) "
+                        "without --table: 'hls4ml' (default) uses hls4ml's table, as an hls4ml "
+                        "build of the model computes; 'source' the quantizer's own arithmetic "
+                        "(the exact function rounded to its format, table none), as QKeras "
+                        "computes")
     p.add_argument("--layer", action="append", metavar="NAME:KEY=FMT[;KEY=FMT]",
                    help="per-layer formats (keys weight, bias, accum, result, act), e.g. "
                         "'fc2:weight=Q10.2;result=Q16.6'; repeatable")
@@ -73,18 +86,28 @@ def parser():
     p.add_argument("--norm-b", help="comma-separated b_i of x_net = a*x_raw + b")
     p.add_argument("--input-names", help="comma-separated input names (default: the source's)")
     p.add_argument("--output-names", help="comma-separated output names (default: the source's)")
+    p.add_argument("--module", metavar="PKG.MOD:CLASS",
+                   help="for a PyTorch state_dict: the nn.Module class its weights belong to")
+    p.add_argument("--module-args", metavar="JSON",
+                   help="constructor arguments of --module (a JSON list or object)")
     return p
 
 
-def read_source(path):
+def read_source(path, args=None):
     low = path.lower()
+    if low.endswith((".pt", ".pth", ".ts")):
+        from .torch_io import read_torch_file
+        return read_torch_file(path, getattr(args, "module", None),
+                               getattr(args, "module_args", None))
+    if getattr(args, "module", None):
+        raise ExportError("--module is only for PyTorch state_dict files (.pt, .pth)")
     if low.endswith(".json"):
         from .readers import read_float_json
         return read_float_json(path)
     if low.endswith((".keras", ".h5", ".hdf5")):
         from .keras_io import read_keras
         return read_keras(path)
-    raise ExportError("%s: unknown kind of file (expected .keras, .h5 or .json)" % path)
+    raise ExportError("%s: unknown kind of file (expected .keras, .h5, .json, .pt or .pth)" % path)
 
 
 def _numbers(text, what):
@@ -101,7 +124,8 @@ def options_from(args):
         rounding=args.rounding, no_saturate=args.no_saturate,
         fold_normalization=args.fold_normalization, norm_a=_numbers(args.norm_a, "a"),
         norm_b=_numbers(args.norm_b, "b"), input_names=args.input_names,
-        output_names=args.output_names, layers=parse_layer_overrides(args.layer))
+        output_names=args.output_names, layers=parse_layer_overrides(args.layer),
+        activation_semantics=args.activation_semantics)
 
 
 def write_atomic(path, text):
@@ -125,7 +149,7 @@ def main(argv=None):
             if not args.fold_normalization:
                 raise ExportError("--norm-a/--norm-b are used only with --fold-normalization")
         try:
-            net = read_source(args.source)
+            net = read_source(args.source, args)
         except ExportError:
             raise
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:

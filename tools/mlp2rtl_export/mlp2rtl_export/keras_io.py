@@ -85,6 +85,14 @@ def _config_layers(config, path):
     layers = config.get("config", {}).get("layers")
     if not isinstance(layers, list):
         raise ExportError("%s: the model config has no layer list" % path)
+    for L in layers:
+        # Keras 3 writes registered classes of other packages as 'package>Class'
+        # (qkeras>QDense, hgq>QDense); the package is kept to recognise HGQ layers
+        cls = L.get("class_name")
+        if isinstance(cls, str) and ">" in cls:
+            pkg, _, base = cls.rpartition(">")
+            L["class_name"] = base
+            L.setdefault("_package", pkg)
     if cls != "Sequential":
         prev = None
         for L in layers:
@@ -191,6 +199,8 @@ def _quantizer(q, where):
         return None
     if isinstance(q, dict):
         cls = q.get("class_name")
+        if isinstance(cls, str) and ">" in cls:
+            cls = cls.rpartition(">")[2]  # Keras 3: 'qkeras>quantized_bits'
         cfg = dict(q.get("config", {}))
         return cls, cfg
     if isinstance(q, str):
@@ -238,8 +248,9 @@ def weight_format(q, where):
     i = cfg.get("integer", 0)
     alpha = cfg.get("alpha")
     if alpha not in (None, 1, 1.0, "1"):
-        raise ExportError("%s: quantized_bits alpha=%r scales the weights per channel; only "
-                          "alpha=1 (or None) has a fixed-point format" % (where, alpha))
+        raise ExportError("%s: quantized_bits alpha=%r scales the weights by a float; only "
+                          "alpha=1 (or None) and alpha='auto_po2' have a fixed-point format: "
+                          "retrain with one of those" % (where, alpha))
     if not cfg.get("keep_negative", True):
         raise ExportError("%s: quantized_bits with keep_negative=False: hls4ml maps it to a "
                           "signed format that QKeras does not use; not exported" % where)
@@ -247,6 +258,115 @@ def weight_format(q, where):
         raise ExportError("%s: quantized_bits(%d, %d) has no fractional part hls4ml maps to "
                           "ap_fixed" % (where, b, i))
     return "ap_fixed<%d,%d>" % (b, i + 1), bool(cfg.get("symmetric", False))
+
+
+def is_po2_alpha(q):
+    return q is not None and q[0] == "quantized_bits" and q[1].get("alpha") in ("auto_po2",)
+
+
+def po2_quantize(kernel_f32, q, where):
+    """The weights QKeras' quantized_bits(alpha='auto_po2') computes from a kernel.
+
+    QKeras (qkeras-v3 1.3.0 and qkeras 0.9.0, quantized_bits.__call__) scales each
+    output channel by a power of two s_j found by five least-squares steps in float32,
+    and rounds |w| / (s_j 2^integer) half up to an integer code z limited to
+    2^(bits-1) - 1; the weight is z * s_j * 2^integer.  The scales are computed here
+    with the same float32 operations; the codes and weights then exactly.  Returns
+    (kernel as Fractions [in][out], format text, exponents e_j of s_j)."""
+    import numpy as np
+    cls, cfg = q
+    b = _bits(cfg, where, cls)
+    i = int(cfg.get("integer", 0))
+    for key in ("elements_per_scale", "scale_axis"):
+        if cfg.get(key) not in (None, [], -1 if key == "scale_axis" else None):
+            raise ExportError("%s: quantized_bits(alpha='auto_po2') with %s=%r is not "
+                              "supported (one scale per output channel only)"
+                              % (where, key, cfg.get(key)))
+    if cfg.get("freeze_scale"):
+        raise ExportError("%s: quantized_bits(alpha='auto_po2', freeze_scale=True) is not "
+                          "supported" % where)
+    if cfg.get("use_stochastic_rounding"):
+        raise ExportError("%s: quantized_bits with use_stochastic_rounding is not supported"
+                          % where)
+    if not cfg.get("keep_negative", True):
+        raise ExportError("%s: quantized_bits(alpha='auto_po2', keep_negative=False) is not "
+                          "supported" % where)
+    symmetric = bool(cfg.get("symmetric", False))
+    if not symmetric:
+        raise ExportError("%s: QKeras implements alpha='auto_po2' only for symmetric "
+                          "quantized_bits" % where)
+    f32 = np.float32
+    eps = f32(1e-7)  # keras.backend.epsilon()
+    x = np.asarray(kernel_f32, dtype=f32)
+    if x.ndim != 2:
+        raise ExportError("%s: auto_po2 folding needs a 2-D kernel" % where)
+    m_i = f32(2.0) ** f32(i)
+    x = (x / m_i).astype(f32)
+    levels = (2 ** (b - 1) - 1) * 2
+    half = f32(levels / 2)
+    ln2 = f32(np.log(f32(2.0)))
+
+    def po2(v):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            e = np.round((np.log((v + eps).astype(f32)).astype(f32) / ln2).astype(f32))
+        return (f32(2.0) ** e.astype(f32)).astype(f32)
+
+    def codes(scale):
+        v = np.floor((np.abs(x) / scale).astype(f32) + f32(0.5)).astype(f32)
+        return (np.sign(x) * np.where(v < half, v, half)).astype(f32)
+
+    scale = ((np.max(np.abs(x), axis=0, keepdims=True) * f32(2)).astype(f32) / f32(levels)
+             ).astype(f32)
+    scale = po2(scale)
+    lo, hi = cfg.get("min_po2_exponent"), cfg.get("max_po2_exponent")
+    for _ in range(5):
+        z = codes(scale)
+        qx = np.mean((x * z).astype(f32), axis=0, keepdims=True, dtype=f32)
+        qq = np.mean((z * z).astype(f32), axis=0, keepdims=True, dtype=f32)
+        scale = po2((qx / (qq + eps)).astype(f32))
+        if lo is not None or hi is not None:
+            scale = np.clip(scale, None if lo is None else f32(2.0 ** lo),
+                            None if hi is None else f32(2.0 ** hi)).astype(f32)
+    exps = []
+    for s in scale[0].tolist():
+        fr = Fraction(s)
+        e = fr.numerator.bit_length() - 1 if fr >= 1 else -(fr.denominator.bit_length() - 1)
+        if fr <= 0 or Fraction(2) ** e != fr:
+            raise ExportError("%s: auto_po2 scale %r is not a power of two" % (where, s))
+        exps.append(e)
+    zmax = 2 ** (b - 1) - 1
+    kernel = []
+    for row in np.asarray(kernel_f32, dtype=f32).tolist():
+        out = []
+        for j, w in enumerate(row):
+            step = Fraction(2) ** (exps[j] + i)
+            a = abs(Fraction(w)) / step
+            z = min(int(a + Fraction(1, 2)), zmax)  # floor(a + 1/2), a >= 0
+            out.append((z if w >= 0 else -z) * step)
+        kernel.append(out)
+    emin, emax = min(exps), max(exps)
+    width = b + emax - emin
+    if width > 64:
+        raise ExportError("%s: the auto_po2 scales range from 2^%d to 2^%d: the folded "
+                          "weights need %d bits, more than 64" % (where, emin, emax, width))
+    return kernel, "ap_fixed<%d,%d>" % (width, emax + i + b), exps
+
+
+def exact_format(values, where, what):
+    """The smallest signed fixed-point format holding every value exactly."""
+    frac = 0
+    mag = 0
+    for v in values:
+        k = v.denominator.bit_length() - 1
+        frac = max(frac, k)
+    for v in values:
+        mag = max(mag, abs(v * 2 ** frac))
+    code_bits = int(mag).bit_length() + 1  # sign
+    bits = max(code_bits, 2)
+    if bits > 64:
+        raise ExportError("%s: the float %s need %d bits to be kept exactly (more than 64); "
+                          "give their format with --layer or --bias-quant" % (where, what, bits))
+    return "ap_fixed<%d,%d>" % (bits, bits - frac)
 
 
 def activation_of(q, where):
@@ -286,6 +406,9 @@ def activation_of(q, where):
         return "hard_tanh", fmt, None
     if cls == "quantized_sigmoid":
         b = _bits(cfg, where, cls)
+        if cfg.get("symmetric"):
+            raise ExportError("%s: quantized_sigmoid(symmetric=True) never outputs 0, which "
+                              "no unsigned saturating format expresses; not exported" % where)
         if not cfg.get("use_real_sigmoid"):
             raise ExportError("%s: quantized_sigmoid without use_real_sigmoid is hls4ml's "
                               "hard sigmoid, which the model format does not have" % where)
@@ -309,8 +432,9 @@ def _to_net(path, layers, weights):
         where = "%s: layer %d %r (%s)" % (path, li, name, cls)
         module = str(L.get("module") or "").lower()
         registered = str(L.get("registered_name") or "").lower()
+        package = str(L.get("_package") or "").lower()
         if module.startswith("hgq") or registered.startswith("hgq") or \
-                cls in HGQ_CLASSES:
+                package.startswith("hgq") or cls in HGQ_CLASSES:
             raise ExportError("%s: HGQ/HGQ2 layers are not exported: their per-weight bit "
                               "widths have no per-layer format; export the model with hls4ml's "
                               "HGQ2 support, or re-quantize to one format per layer" % where)
@@ -338,10 +462,23 @@ def _to_net(path, layers, weights):
                 kq = _quantizer(cfg.get("kernel_quantizer"), where + " kernel_quantizer")
                 if kq is None:
                     raise ExportError("%s: QDense without kernel_quantizer" % where)
-                D.weight_fmt, D.weight_symmetric = weight_format(kq, where + " kernel_quantizer")
+                if is_po2_alpha(kq):
+                    D.kernel, D.weight_fmt, exps = po2_quantize(
+                        k, kq, where + " kernel_quantizer")
+                    D.po2_scales = exps
+                else:
+                    D.weight_fmt, D.weight_symmetric = weight_format(
+                        kq, where + " kernel_quantizer")
                 bq = _quantizer(cfg.get("bias_quantizer"), where + " bias_quantizer")
                 if bq is not None and bias is not None:
+                    if is_po2_alpha(bq):
+                        raise ExportError("%s bias_quantizer: alpha='auto_po2' on a bias is "
+                                          "not supported" % where)
                     D.bias_fmt, D.bias_symmetric = weight_format(bq, where + " bias_quantizer")
+                elif bias is not None:
+                    # QKeras adds the float bias as it is
+                    D.bias_fmt = exact_format(bias, where, "biases")
+                    D.bias_unquantized = True
             _set_act(D, act, where)
             dense.append(D)
             continue
@@ -385,6 +522,8 @@ def _set_act(D, act, where):
         q = _quantizer(act, where)
         t, fmt, table = activation_of(q, where)
         D.act, D.act_fmt, D.act_table = t, fmt, table
+        # the quantizer's own arithmetic: the exact function rounded to its format
+        D.act_exact_semantics = table is not None
         return
     if act not in PLAIN_ACTS:
         raise ExportError("%s: activation %r is not supported (linear, tanh, sigmoid, relu, "

@@ -31,6 +31,11 @@ class Dense:
         self.kernel, self.bias, self.act, self.where = kernel, bias, act, where
         self.weight_fmt = self.bias_fmt = self.act_fmt = self.act_table = None
         self.weight_symmetric = self.bias_symmetric = False
+        self.bias_unquantized = False  # a quantized layer whose bias the source keeps in float
+        self.po2_scales = None  # exponents of folded per-channel power-of-two scales
+        # act_table is hls4ml's, and the source's own arithmetic is the exact function
+        # rounded to act_fmt (QKeras quantized_tanh/sigmoid with the real function)
+        self.act_exact_semantics = False
 
 
 class Net:
@@ -157,8 +162,9 @@ class Options:
 
     def __init__(self, name, input_quant=None, weight_quant=None, bias_quant=None,
                  accum_quant="auto", result_quant=None, last_result_quant=None, act_quant=None,
-                 table="none", rounding="rnd_conv", no_saturate=False, fold_normalization=False,
-                 norm_a=None, norm_b=None, input_names=None, output_names=None, layers=None):
+                 table=None, rounding="rnd_conv", no_saturate=False, fold_normalization=False,
+                 norm_a=None, norm_b=None, input_names=None, output_names=None, layers=None,
+                 activation_semantics="hls4ml"):
         self.name = name
         self.input_quant, self.weight_quant, self.bias_quant = input_quant, weight_quant, bias_quant
         self.accum_quant, self.result_quant = accum_quant, result_quant
@@ -167,6 +173,9 @@ class Options:
         self.fold_normalization, self.norm_a, self.norm_b = fold_normalization, norm_a, norm_b
         self.input_names, self.output_names = input_names, output_names
         self.layers = layers or {}  # {layer name: {key: format}}
+        # whose tanh/sigmoid arithmetic a quantized source's activations follow when
+        # --table is not given: 'hls4ml' (its table) or 'source' (the quantizer's own)
+        self.activation_semantics = activation_semantics
 
 
 def build_model(net, opts):
@@ -194,6 +203,9 @@ def build_model(net, opts):
     g_act = parse_fmt(opts.act_quant, "--act-quant") if opts.act_quant else None
     g_accum = _accum(opts.accum_quant, "--accum-quant")
     table = parse_table(opts.table)
+    if opts.activation_semantics not in ("hls4ml", "source"):
+        raise ExportError("--activation-semantics: expected hls4ml or source, got %r"
+                          % (opts.activation_semantics,))
 
     if opts.fold_normalization:
         fold_check_a = opts.norm_a if opts.norm_a is not None else \
@@ -252,7 +264,14 @@ def build_model(net, opts):
         weight_fmt = pick("weight", L.weight_fmt, g_weight, "--weight-quant")
         bias_fmt = None
         if L.bias is not None:
-            bias_fmt = pick("bias", L.bias_fmt, g_bias, None) or weight_fmt
+            if L.bias_unquantized and opts.bias_quant and "bias" not in over:
+                bias_fmt = parse_fmt(opts.bias_quant, "--bias-quant")
+            else:
+                bias_fmt = pick("bias", L.bias_fmt, g_bias, None) or weight_fmt
+            if L.bias_unquantized and "bias" not in over and not opts.bias_quant:
+                warnings.append("%s: no bias quantizer: the float biases are kept exactly as "
+                                "%s (the source adds them unrounded); give --layer %s:bias=FORMAT "
+                                "or --bias-quant to round them" % (where, _text(bias_fmt), name))
         accum = _accum(over["accum"], "--layer %s:accum" % name) if "accum" in over else g_accum
         result_fmt = pick("result", None, g_last if last else g_result, None)
         act = L.act
@@ -329,7 +348,12 @@ def build_model(net, opts):
             if act_fmt is not None:
                 alayer["quant"] = act_fmt.text
             if act in ("tanh", "sigmoid"):
-                t = table if L.act_table is None else parse_table(L.act_table)
+                if opts.table is not None or L.act_table is None:
+                    t = table  # --table wins where given
+                elif L.act_exact_semantics and opts.activation_semantics == "source":
+                    t = None  # the exact function rounded to the layer's format
+                else:
+                    t = parse_table(L.act_table)
                 if t is not None:
                     alayer["table"] = t
             layers_out.append(alayer)

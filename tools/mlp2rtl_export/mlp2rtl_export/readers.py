@@ -70,7 +70,14 @@ TORCH_SKIPPED = ("Dropout", "Flatten")
 def torch_net(module, source="torch module"):
     """A Net from an `nn.Sequential` (or any object whose children are Linear and
     activation modules, in order). Linear weights are `[out][in]` (transposed to the
-    Keras layout here); Hardtanh must be the default clamp to [-1, 1]."""
+    Keras layout here); Hardtanh must be the default clamp to [-1, 1].
+
+    A real torch module (nn.Module or TorchScript) is read from the graph its
+    forward computes and checked against it (torch_io); other objects are read
+    from their children in order."""
+    from .torch_io import is_torch_module, torch_module_net
+    if is_torch_module(module):
+        return torch_module_net(module, source)
     children = list(module.children()) if hasattr(module, "children") else list(module)
     if not children:
         raise ExportError("%s: no layers (expected an nn.Sequential of Linear and "

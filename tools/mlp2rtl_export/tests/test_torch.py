@@ -1,0 +1,183 @@
+"""Tests of the PyTorch reader with torch itself (skipped where torch is not installed;
+tools/test-heavy runs them in a venv with torch).
+
+    python3 -m unittest discover -s tools/mlp2rtl_export/tests -p 'test_torch.py'
+"""
+
+import contextlib
+import io
+import json
+import os
+import sys
+import tempfile
+import unittest
+import warnings
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+from mlp2rtl_export import ExportError, from_torch  # noqa: E402
+from mlp2rtl_export.cli import main  # noqa: E402
+
+try:
+    import torch
+    import torch.nn as nn
+    import torch.nn.functional as F
+except ImportError:  # pragma: no cover
+    torch = None
+
+KW = dict(name="t", input_quant="Q12.4", weight_quant="ap_fixed<24,4>", act_quant="Q12.8")
+
+
+def run_cli(argv):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = main(argv)
+    return rc, err.getvalue()
+
+
+def _script(m):
+    s = getattr(torch.jit, "script", None)
+    if s is None:  # torch 2.16
+        from torch.jit._script import script as s
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return s(m)
+
+
+def _trace(m, x):
+    t = getattr(torch.jit, "trace", None)
+    if t is None:
+        from torch.jit._trace import trace as t
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return t(m, x)
+
+
+if torch is not None:
+    from torch_modules import FunctionalRelu, ReusedTanh, Skip, WrappedSequential
+
+
+def kinds(text):
+    return [(L["type"], L["name"]) for L in json.loads(text)["layers"]]
+
+
+def float_eval(text, x):
+    """The exported model's dense/activation chain in float64 (weights as written)."""
+    h = x.double()
+    for L in json.loads(text)["layers"]:
+        if L["type"] == "dense":
+            h = h @ torch.tensor(L["kernel"], dtype=torch.float64)
+            if "bias" in L:
+                h = h + torch.tensor(L["bias"], dtype=torch.float64)
+        elif L["type"] == "relu":
+            h = torch.relu(h)
+        elif L["type"] == "tanh":
+            h = torch.tanh(h)
+        elif L["type"] == "sigmoid":
+            h = torch.sigmoid(h)
+    return h
+
+
+@unittest.skipIf(torch is None, "needs torch")
+class TorchGraphTests(unittest.TestCase):
+    def setUp(self):
+        torch.manual_seed(1)
+
+    def test_functional_relu_is_read(self):
+        m = FunctionalRelu()
+        text = from_torch(m, **KW)
+        self.assertEqual(kinds(text), [("dense", "fc1"), ("relu", "fc1_relu"), ("dense", "fc2"),
+                                       ("relu", "fc2_relu"), ("dense", "fc3")])
+
+    def test_reused_activation_module_is_applied_each_time(self):
+        m = ReusedTanh()
+        text = from_torch(m, **KW)
+        self.assertEqual([t for t, _ in kinds(text)],
+                         ["dense", "tanh", "dense", "tanh", "dense"])
+        # weights in ap_fixed<24,4> (20 fractional bits): the exported float network
+        # follows the module to within the weight rounding
+        x = torch.randn(200, 4)
+        with torch.no_grad():
+            d = (float_eval(text, x) - m(x).double()).abs().max().item()
+        self.assertLess(d, 1e-4)
+
+    def test_wrapped_sequential_and_torchscript(self):
+        m = WrappedSequential()
+        a = from_torch(m, **KW)
+        self.assertEqual([t for t, _ in kinds(a)], ["dense", "relu", "dense", "sigmoid"])
+        self.assertEqual(from_torch(_script(m), **KW), a)
+        self.assertEqual(from_torch(_trace(m.eval(), torch.randn(2, 4)), **KW), a)
+
+    def test_refusals_name_the_node(self):
+        with self.assertRaises(ExportError) as cm:
+            from_torch(Skip(), **KW)
+        self.assertIn("branch or skip connection", str(cm.exception))
+
+        class Scaled(nn.Module):
+            def __init__(self):
+                super().__init__()
+                self.fc1 = nn.Linear(3, 2)
+
+            def forward(self, x):
+                return F.leaky_relu(self.fc1(x))
+        with self.assertRaises(ExportError) as cm:
+            from_torch(Scaled(), **KW)
+        self.assertIn("node leaky_relu", str(cm.exception))
+        with self.assertRaises(ExportError) as cm:
+            from_torch(nn.Sequential(nn.Linear(3, 2), nn.Hardtanh(0.0, 6.0)), **KW)
+        self.assertIn("Hardtanh(0.0, 6.0)", str(cm.exception))
+
+    def test_self_check_names_the_first_layer_that_differs(self):
+        from mlp2rtl_export.torch_io import _fx_ops, _ops_to_layers, self_check
+        m = FunctionalRelu()
+        ops, gm = _fx_ops(m, "m")
+        layers, stages = _ops_to_layers(ops, "m")
+        layers[1].act = "linear"  # as a reader that missed the second F.relu would
+        stages = [s for s in stages if not (s[2] == "act" and s[1] == 1)]
+        with self.assertRaises(ExportError) as cm:
+            self_check(m, layers, stages, gm, "m")
+        self.assertIn("self-check failed at layer fc3", str(cm.exception))
+        layers, stages = _ops_to_layers(ops, "m")
+        layers[0].kernel[0][0] += 1  # a wrong weight
+        with self.assertRaises(ExportError) as cm:
+            self_check(m, layers, stages, gm, "m")
+        self.assertIn("self-check failed at layer fc1 ", str(cm.exception))
+        with self.assertRaises(ExportError) as cm:
+            self_check(m, layers, stages, None, "m")  # no intermediate values
+        self.assertIn("self-check failed: the module's outputs differ", str(cm.exception))
+
+    def test_files(self):
+        m = ReusedTanh()
+        want = from_torch(m, **KW)
+        args = ["--name", "t", "--input-quant", "Q12.4", "--weight-quant", "ap_fixed<24,4>",
+                "--act-quant", "Q12.8", "-o", "-"]
+        with tempfile.TemporaryDirectory() as d:
+            ts = os.path.join(d, "m_script.pt")
+            _script(m).save(ts)
+            whole = os.path.join(d, "m_whole.pt")
+            torch.save(m, whole)
+            sd = os.path.join(d, "m_sd.pt")
+            torch.save(m.state_dict(), sd)
+            for path, extra in ((ts, []), (whole, []),
+                                (sd, ["--module", "torch_modules:ReusedTanh"])):
+                out = io.StringIO()
+                with contextlib.redirect_stdout(out):
+                    rc, err = run_cli([path] + args + extra)
+                self.assertEqual(rc, 0, err)
+                self.assertEqual(out.getvalue(), want, path)
+            rc, err = run_cli([sd] + args)
+            self.assertEqual(rc, 1)
+            self.assertIn("--module package.module:Class", err)
+            self.assertNotIn("Traceback", err)
+            rc, err = run_cli([sd] + args + ["--module", "torch_modules:Nope"])
+            self.assertEqual(rc, 1)
+            self.assertIn("has no Nope", err)
+            rc, err = run_cli([sd] + args + ["--module", "torch_modules:WrappedSequential"])
+            self.assertEqual(rc, 1)
+            self.assertIn("cannot build torch_modules:WrappedSequential", err)
+
+
+if __name__ == "__main__":
+    unittest.main()
