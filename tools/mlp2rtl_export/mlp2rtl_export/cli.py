@@ -17,6 +17,9 @@ SOURCE is one of:
   *.h5           a whole Keras model saved as HDF5 (same layers)
   *.json         the plain-JSON weight dump (layers[k].kernel/bias/activation,
                  inputs/outputs names, normalization.a/.b)
+  *.onnx         QONNX (Quant nodes with power-of-two scales, Gemm/MatMul, Add,
+                 Relu/Tanh/Sigmoid), as Brevitas' export_qonnx writes it; read
+                 without onnx installed
   *.pt, *.pth    PyTorch (needs torch): a TorchScript module (torch.jit.save), a
                  whole module (torch.save(m); its class must be importable), or a
                  state_dict with --module package.module:Class; the forward must
@@ -99,6 +102,9 @@ def read_source(path, args=None):
         from .torch_io import read_torch_file
         return read_torch_file(path, getattr(args, "module", None),
                                getattr(args, "module_args", None))
+    if low.endswith(".onnx"):
+        from .onnx_io import read_qonnx
+        return read_qonnx(path)
     if getattr(args, "module", None):
         raise ExportError("--module is only for PyTorch state_dict files (.pt, .pth)")
     if low.endswith(".json"):
@@ -107,7 +113,7 @@ def read_source(path, args=None):
     if low.endswith((".keras", ".h5", ".hdf5")):
         from .keras_io import read_keras
         return read_keras(path)
-    raise ExportError("%s: unknown kind of file (expected .keras, .h5, .json, .pt or .pth)" % path)
+    raise ExportError("%s: unknown kind of file (expected .keras, .h5, .json, .onnx, .pt or .pth)" % path)
 
 
 def _numbers(text, what):

@@ -88,9 +88,9 @@ def _config_layers(config, path):
     for L in layers:
         # Keras 3 writes registered classes of other packages as 'package>Class'
         # (qkeras>QDense, hgq>QDense); the package is kept to recognise HGQ layers
-        cls = L.get("class_name")
-        if isinstance(cls, str) and ">" in cls:
-            pkg, _, base = cls.rpartition(">")
+        lcls = L.get("class_name")
+        if isinstance(lcls, str) and ">" in lcls:
+            pkg, _, base = lcls.rpartition(">")
             L["class_name"] = base
             L.setdefault("_package", pkg)
     if cls != "Sequential":

@@ -31,6 +31,7 @@ class Dense:
         self.kernel, self.bias, self.act, self.where = kernel, bias, act, where
         self.weight_fmt = self.bias_fmt = self.act_fmt = self.act_table = None
         self.weight_symmetric = self.bias_symmetric = False
+        self.result_fmt = None  # the dense result's format, where the source gives it
         self.bias_unquantized = False  # a quantized layer whose bias the source keeps in float
         self.po2_scales = None  # exponents of folded per-channel power-of-two scales
         # act_table is hls4ml's, and the source's own arithmetic is the exact function
@@ -273,7 +274,7 @@ def build_model(net, opts):
                                 "%s (the source adds them unrounded); give --layer %s:bias=FORMAT "
                                 "or --bias-quant to round them" % (where, _text(bias_fmt), name))
         accum = _accum(over["accum"], "--layer %s:accum" % name) if "accum" in over else g_accum
-        result_fmt = pick("result", None, g_last if last else g_result, None)
+        result_fmt = pick("result", L.result_fmt, g_last if last else g_result, None)
         act = L.act
         act_fmt = pick("act", L.act_fmt, g_act, None)
         if act in ("tanh", "sigmoid", "hard_tanh") and act_fmt is None:

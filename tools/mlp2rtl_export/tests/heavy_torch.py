@@ -1,7 +1,7 @@
 """Tests of the PyTorch reader with torch itself (skipped where torch is not installed;
 tools/test-heavy runs them in a venv with torch).
 
-    python3 -m unittest discover -s tools/mlp2rtl_export/tests -p 'test_torch.py'
+    python3 -m unittest discover -s tools/mlp2rtl_export/tests -p 'heavy_*.py'
 """
 
 import contextlib

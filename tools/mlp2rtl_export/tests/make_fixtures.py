@@ -1,0 +1,140 @@
+"""Regenerate the fixtures under tests/fixtures with the real training libraries.
+
+    tools/mlp2rtl_export/tests/make_fixtures.sh      (makes the venvs, runs this in each)
+    python make_fixtures.py keras                    (in a venv with the KERAS pins below)
+    python make_fixtures.py torch                    (in a venv with the TORCH pins below)
+
+Each fixture is a small model saved by the library itself and a JSON file with fixed
+inputs and the library's own outputs on them (model.predict, the torch/Brevitas
+forward pass, qonnx's execution); tests/test_fixtures.py exports the saved files and
+compares `mlp2rtl sim` on the exported model with those outputs, bit for bit, without
+the libraries installed.  Values are written as float.hex() strings so that the
+recorded outputs are read back exactly.  The models are trained for a few steps on
+random data with fixed seeds: the point is the arithmetic, not the accuracy.
+"""
+
+import json
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+FIX = os.path.join(HERE, "fixtures")
+
+KERAS_PINS = {"keras": "3.15.1", "jax": "0.10.2", "qkeras-v3": "1.3.0", "h5py": "3.14.0",
+              "numpy": "2.4.6"}
+TORCH_PINS = {"torch": "2.16.0", "brevitas": "0.13.4", "qonnx": "1.0.0", "onnx": "1.24.0",
+              "onnxoptimizer": "0.4.2", "numpy": "2.4.6"}
+
+
+def check_pins(pins):
+    from importlib.metadata import version
+    bad = []
+    for pkg, want in pins.items():
+        try:
+            got = version(pkg)
+        except Exception:
+            got = None
+        if got is None or got.split("+")[0] != want:
+            bad.append("%s %s (want %s)" % (pkg, got, want))
+    if bad:
+        sys.exit("make_fixtures.py: wrong versions: " + ", ".join(bad))
+
+
+def hexes(a):
+    import numpy as np
+    a = np.asarray(a, dtype=np.float64)
+    return [[float(v).hex() for v in row] for row in a.tolist()]
+
+
+def write_json(path, obj):
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        json.dump(obj, fh, indent=1)
+        fh.write("\n")
+
+
+def grid_inputs(rng, n, width, bits, integer):
+    """n x width inputs on the grid of ap_fixed<bits, integer+1> (QKeras quantized_bits)."""
+    frac = bits - 1 - integer
+    codes = rng.integers(-(1 << (bits - 1)), 1 << (bits - 1), size=(n, width))
+    return (codes / float(1 << frac)).astype("float32")
+
+
+# --------------------------------------------------------------------------
+# QKeras (qkeras-v3 on Keras 3 / JAX)
+# --------------------------------------------------------------------------
+
+def make_keras():
+    os.environ.setdefault("KERAS_BACKEND", "jax")
+    check_pins(KERAS_PINS)
+    import numpy as np
+    import keras
+    from qkeras import QActivation, QDense, quantized_bits, quantized_relu, quantized_sigmoid
+    from qkeras import quantized_tanh
+    out = os.path.join(FIX, "qkeras_v3")
+    os.makedirs(out, exist_ok=True)
+    rng = np.random.default_rng(0)
+    keras.utils.set_random_seed(0)
+
+    def train(m, n_in, n_out):
+        m.compile(optimizer=keras.optimizers.Adam(0.01), loss="mse")
+        x = rng.normal(size=(256, n_in)).astype("float32")
+        y = rng.normal(size=(256, n_out)).astype("float32")
+        m.fit(x, y, epochs=3, batch_size=32, verbose=0)
+
+    models = {}
+    # the default kernel quantizer (alpha=None becomes 'auto_po2' in QDense), a relu, a
+    # QDense without bias quantizer, quantized_tanh with the real tanh
+    models["po2_tanh"] = (keras.Sequential([
+        keras.Input((4,)),
+        QActivation(quantized_bits(8, 3, alpha=1), name="inq"),
+        QDense(8, kernel_quantizer=quantized_bits(8, 0),
+               bias_quantizer=quantized_bits(8, 3, alpha=1), name="d1"),
+        QActivation(quantized_relu(8, 3), name="a1"),
+        QDense(4, kernel_quantizer=quantized_bits(6, 0), name="d2"),
+        QActivation(quantized_tanh(8, use_real_tanh=True), name="a2"),
+        QDense(2, kernel_quantizer=quantized_bits(8, 1, alpha=1),
+               bias_quantizer=quantized_bits(8, 1, alpha=1), name="d3"),
+    ]), (8, 3))
+    # explicit auto_po2 with an integer part, the real sigmoid, alpha=1 elsewhere
+    models["po2_sigmoid"] = (keras.Sequential([
+        keras.Input((6,)),
+        QActivation(quantized_bits(10, 2, alpha=1), name="inq"),
+        QDense(8, kernel_quantizer=quantized_bits(8, 1, alpha="auto_po2"),
+               bias_quantizer=quantized_bits(10, 3, alpha=1), name="d1"),
+        QActivation(quantized_sigmoid(8, use_real_sigmoid=True), name="a1"),
+        QDense(3, kernel_quantizer=quantized_bits(8, 0, alpha=1),
+               bias_quantizer=quantized_bits(8, 2, alpha=1), name="d2"),
+        QActivation(quantized_bits(12, 3, alpha=1), name="outq"),
+    ]), (10, 2))
+    for name, (m, (ibits, iint)) in models.items():
+        n_in = m.input_shape[-1]
+        train(m, n_in, m.output_shape[-1])
+        # an uncompiled copy: the files hold no optimizer state
+        trained = m
+        m = keras.models.clone_model(trained)
+        m.set_weights(trained.get_weights())
+        m.save(os.path.join(out, name + ".keras"))
+        m.save(os.path.join(out, name + ".h5"))
+        x = grid_inputs(rng, 64, n_in, ibits, iint)
+        y = m.predict(x, verbose=0)
+        write_json(os.path.join(out, name + ".io.json"), {
+            "library": "qkeras-v3 %s, keras %s (jax)" % (KERAS_PINS["qkeras-v3"],
+                                                         keras.__version__),
+            "how": "model.predict(inputs)",
+            "inputs": hexes(x), "outputs": hexes(y)})
+        print("wrote", name)
+
+
+def main(argv):
+    what = argv[1:] or ["keras", "torch"]
+    for w in what:
+        if w == "keras":
+            make_keras()
+        elif w == "torch":
+            make_torch()
+        else:
+            sys.exit("usage: make_fixtures.py [keras] [torch]")
+
+
+if __name__ == "__main__":
+    main(sys.argv)

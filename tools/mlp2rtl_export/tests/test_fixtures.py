@@ -1,0 +1,147 @@
+"""The exporter on files saved by the real training libraries (tests/fixtures, made by
+make_fixtures.py with pinned versions): the exported model, evaluated by `mlp2rtl sim`,
+gives the library's own recorded outputs bit for bit.  The libraries themselves are not
+needed; reading .keras/.h5 needs h5py and numpy, and `mlp2rtl sim` needs the binary
+(MLP2RTL_BIN, else target/release or target/debug of this repository, else PATH).
+"""
+
+import contextlib
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+from fractions import Fraction
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
+FIX = os.path.join(HERE, "fixtures")
+sys.path.insert(0, os.path.dirname(HERE))
+
+from mlp2rtl_export.cli import main  # noqa: E402
+
+try:
+    import h5py  # noqa: F401
+    import numpy  # noqa: F401
+except ImportError:  # pragma: no cover
+    h5py = None
+
+
+def mlp2rtl_bin():
+    b = os.environ.get("MLP2RTL_BIN")
+    if b:
+        return b
+    for kind in ("release", "debug"):
+        p = os.path.join(ROOT, "target", kind, "mlp2rtl")
+        if os.path.exists(p):
+            return p
+    return shutil.which("mlp2rtl")
+
+
+BIN = mlp2rtl_bin()
+
+
+def export(src, *args):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main([src, "--name", "fx", "-o", "-"] + list(args))
+    if rc != 0:
+        raise AssertionError("mlp2rtl-export %s failed:\n%s" % (src, err.getvalue()))
+    return out.getvalue(), err.getvalue()
+
+
+def load_io(name):
+    with open(os.path.join(FIX, name), encoding="utf-8") as fh:
+        d = json.load(fh)
+    x = [[Fraction(float.fromhex(v)) for v in row] for row in d["inputs"]]
+    y = [[Fraction(float.fromhex(v)) for v in row] for row in d["outputs"]]
+    return x, y, d
+
+
+def sim(model_text, x):
+    with tempfile.TemporaryDirectory() as d:
+        m = os.path.join(d, "m.json")
+        xi = os.path.join(d, "x.csv")
+        with open(m, "w") as fh:
+            fh.write(model_text)
+        with open(xi, "w") as fh:
+            for row in x:
+                fh.write(",".join(str(float(v)) for v in row) + "\n")
+        o = subprocess.run([BIN, "sim", m, "--input", xi], capture_output=True, text=True)
+        if o.returncode != 0:
+            raise AssertionError("mlp2rtl sim failed:\n" + o.stderr)
+    return [[Fraction(v) for v in line.split(",")] for line in o.stdout.split()]
+
+
+def differing(got, want):
+    """(number of differing outputs, total, largest difference)."""
+    n = worst = 0
+    for g, w in zip(got, want):
+        for a, b in zip(g, w):
+            if a != b:
+                n += 1
+                worst = max(worst, abs(a - b))
+    return n, sum(len(r) for r in want), float(worst)
+
+
+@unittest.skipIf(BIN is None, "needs the mlp2rtl binary (cargo build --release)")
+class QKerasFixtureTests(unittest.TestCase):
+    """qkeras-v3 1.3.0 on Keras 3.15.1 (jax): .keras and Keras 3 .h5 files whose layer
+    classes are written 'qkeras>QDense'; the default kernel quantizer (auto_po2); a
+    QDense without bias quantizer; quantized_tanh/sigmoid with the real function."""
+
+    @unittest.skipIf(h5py is None, "needs h5py and numpy")
+    def test_bit_exact_with_model_predict(self):
+        for name in ("po2_tanh", "po2_sigmoid"):
+            x, y, _ = load_io(os.path.join("qkeras_v3", name + ".io.json"))
+            texts = []
+            for ext in ("keras", "h5"):
+                src = os.path.join(FIX, "qkeras_v3", "%s.%s" % (name, ext))
+                text, err = export(src, "--activation-semantics", "source")
+                texts.append(text)
+                n, total, worst = differing(sim(text, x), y)
+                self.assertEqual(n, 0, "%s: %d/%d outputs differ from model.predict (max %g)"
+                                 % (src, n, total, worst))
+            self.assertEqual(texts[0], texts[1], name + ": .keras and .h5 differ")
+
+    @unittest.skipIf(h5py is None, "needs h5py and numpy")
+    def test_unquantized_bias_is_kept_and_warned(self):
+        src = os.path.join(FIX, "qkeras_v3", "po2_tanh.keras")
+        text, err = export(src)
+        self.assertIn("fc2): no bias quantizer: the float biases are kept exactly", err)
+        fc2 = [L for L in json.loads(text, parse_float=Fraction)["layers"]
+               if L["name"] == "fc2"][0]
+        d = load_keras_bias(src, "d2")
+        self.assertEqual(fc2["bias"],
+                         [Fraction(float(v)) for v in d])
+
+    @unittest.skipIf(h5py is None, "needs h5py and numpy")
+    def test_table_wins_over_activation_semantics(self):
+        src = os.path.join(FIX, "qkeras_v3", "po2_tanh.keras")
+        for sem, table, want in (("hls4ml", None, "hls4ml"), ("source", None, None),
+                                 ("source", "hls4ml", "hls4ml"), ("hls4ml", "none", None)):
+            args = ["--activation-semantics", sem] + (["--table", table] if table else [])
+            text, _ = export(src, *args)
+            tanh = [L for L in json.loads(text)["layers"] if L["type"] == "tanh"][0]
+            self.assertEqual(tanh.get("table"), want, args)
+
+
+def load_keras_bias(path, layer):
+    import zipfile
+    import h5py as h
+    with zipfile.ZipFile(path) as z:
+        cfg = json.loads(z.read("config.json"))
+        blob = z.read("model.weights.h5")
+    names = [L["config"]["name"] for L in cfg["config"]["layers"]
+             if L["class_name"].endswith("QDense")]
+    idx = names.index(layer)
+    f = h.File(io.BytesIO(blob), "r")
+    g = f["layers"]["q_dense" if idx == 0 else "q_dense_%d" % idx]["vars"]
+    return g["1"][()].tolist()
+
+
+if __name__ == "__main__":
+    unittest.main()
