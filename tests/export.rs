@@ -159,6 +159,7 @@ fn exporter_unit_tests_pass() {
         .args(["-m", "unittest", "discover", "-s"])
         .arg(root().join("tools/mlp2rtl_export/tests"))
         .env("KERAS_BACKEND", "jax")
+        .env("MLP2RTL_BIN", BIN)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

@@ -125,6 +125,82 @@ def make_keras():
         print("wrote", name)
 
 
+# --------------------------------------------------------------------------
+# PyTorch, Brevitas, QONNX
+# --------------------------------------------------------------------------
+
+def brevitas_models():
+    """The Brevitas models of the fixtures (also used by tools/test-heavy)."""
+    import torch.nn as nn
+    import brevitas.nn as qnn
+    from brevitas.quant.fixed_point import (Int8ActPerTensorFixedPoint,
+                                            Int8WeightPerChannelFixedPoint,
+                                            Int8WeightPerTensorFixedPoint,
+                                            Uint8ActPerTensorFixedPoint)
+    from brevitas.quant.scaled_int import Int16Bias, Int8WeightPerTensorFloat
+    po2 = nn.Sequential(
+        qnn.QuantIdentity(act_quant=Int8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(4, 8, bias=True, weight_quant=Int8WeightPerChannelFixedPoint,
+                        bias_quant=Int16Bias, return_quant_tensor=True),
+        qnn.QuantReLU(act_quant=Uint8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(8, 8, bias=True, weight_quant=Int8WeightPerTensorFixedPoint,
+                        bias_quant=Int16Bias, return_quant_tensor=True),
+        qnn.QuantTanh(act_quant=Int8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(8, 2, bias=True, weight_quant=Int8WeightPerTensorFixedPoint,
+                        bias_quant=Int16Bias, output_quant=Int8ActPerTensorFixedPoint,
+                        return_quant_tensor=False))
+    floats = nn.Sequential(
+        qnn.QuantIdentity(act_quant=Int8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(4, 2, bias=False, weight_quant=Int8WeightPerTensorFloat))
+    return {"brevitas_po2": po2, "brevitas_float_scale": floats}
+
+
+def make_torch():
+    check_pins(TORCH_PINS)
+    import warnings
+    warnings.simplefilter("ignore")
+    import numpy as np
+    import torch
+    from brevitas.export import export_qonnx
+    from qonnx.core.modelwrapper import ModelWrapper
+    from qonnx.core.onnx_exec import execute_onnx
+    import brevitas
+    from importlib.metadata import version
+    out = os.path.join(FIX, "brevitas")
+    os.makedirs(out, exist_ok=True)
+    torch.manual_seed(0)
+    rng = np.random.default_rng(1)
+    for name, m in brevitas_models().items():
+        n_in = m[1].in_features
+        # calibrate the activation scales, then a few training steps
+        opt = torch.optim.Adam(m.parameters(), lr=0.01)
+        m.train()
+        for _ in range(20):
+            x = torch.randn(64, n_in)
+            loss = (m(x) - torch.randn(64, m[-1].out_features)).pow(2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        m.eval()
+        path = os.path.join(out, name + ".onnx")
+        export_qonnx(m, torch.randn(1, n_in), export_path=path)
+        x = rng.normal(scale=2.0, size=(64, n_in)).astype("float32")
+        with torch.no_grad():
+            y = m(torch.from_numpy(x)).numpy()
+        mw = ModelWrapper(path)
+        iname = mw.graph.input[0].name
+        oname = mw.graph.output[0].name
+        yq = np.concatenate([execute_onnx(mw, {iname: x[i:i + 1]})[oname]
+                             for i in range(len(x))])
+        write_json(os.path.join(out, name + ".io.json"), {
+            "library": "brevitas %s, torch %s, qonnx %s" % (
+                brevitas.__version__, torch.__version__.split("+")[0], version("qonnx")),
+            "how": "inputs: float; outputs: the Brevitas module's forward (eval); "
+                   "qonnx_outputs: qonnx.core.onnx_exec.execute_onnx on the .onnx file",
+            "inputs": hexes(x), "outputs": hexes(y), "qonnx_outputs": hexes(yq)})
+        print("wrote", name)
+
+
 def main(argv):
     what = argv[1:] or ["keras", "torch"]
     for w in what:

@@ -136,6 +136,20 @@ class QKerasTests(unittest.TestCase):
         self.assertEqual(L[3]["type"], "hard_tanh")
         self.assertEqual(L[3]["quant"], "ap_fixed<8,1,AP_RND_CONV,AP_SAT>")
 
+    def test_auto_po2_scales_are_folded(self):
+        # quantized_bits(4, 0, alpha='auto_po2', symmetric=1): codes up to 2^3 - 1 = 7.
+        # Channel 0, x = [0.5, 0.1]: first scale 0.5*2/14 = 0.0714 -> 2^round(-3.81) = 1/16;
+        # codes floor(|x|*16 + 1/2) = [8, 2] -> [7, 2]; least squares (0.5*7 + 0.1*2) /
+        # (49 + 4) = 0.0698 -> 1/16 again: weights [7/16, 2/16].
+        # Channel 1, x = [4, 1]: 4*2/14 = 0.571 -> 1/2; codes [8, 2] -> [7, 2];
+        # (28 + 2) / 53 = 0.566 -> 1/2: weights [3.5, 1.0].
+        # One format for both: 2^-4 steps, magnitude up to 7 * 2^-1: ap_fixed<7,3>.
+        layers = [qdense("d1", 2, qbits(4, 0, alpha="auto_po2", symmetric=1), None)]
+        weights = {"d1": [("kernel", [[0.5, 4.0], [0.1, 1.0]])]}
+        L = json.loads(self.model(layers, weights, input_quant="Q8.4"))["layers"]
+        self.assertEqual(L[0]["weight_quant"], "ap_fixed<7,3>")
+        self.assertEqual(L[0]["kernel"], [[0.4375, 3.5], [0.125, 1.0]])
+
     def test_real_tanh_sigmoid_and_quantized_bits_activation(self):
         layers = [
             qdense("d1", 1, qbits(8, 2), qbits(8, 2),
@@ -167,8 +181,14 @@ class QKerasTests(unittest.TestCase):
 
     def test_refusals_name_layer_and_reason(self):
         w = {"d1": [("kernel", [[0.5]]), ("bias", [0.25])]}
-        self.refused([qdense("d1", 1, qbits(8, 2, alpha="auto_po2"), qbits(8, 2))], w,
-                     ["'d1'", "alpha", "per channel"], input_quant="Q8.2")
+        self.refused([qdense("d1", 1, qbits(8, 2, alpha="auto"), qbits(8, 2))], w,
+                     ["'d1'", "alpha='auto'", "by a float", "auto_po2"], input_quant="Q8.2")
+        self.refused([qdense("d1", 1, qbits(8, 2, alpha="auto_po2", symmetric=False),
+                             qbits(8, 2))], w,
+                     ["'d1'", "only for symmetric"], input_quant="Q8.2")
+        # Keras 3 writes 'package>Class': the package tells HGQ2's QDense from QKeras'
+        self.refused([{"class_name": "hgq>QDense", "config": {"name": "h", "units": 1}}], {},
+                     ["'h'", "HGQ"], input_quant="Q8.2")
         self.refused([qdense("d1", 1, qbits(8, 2), qbits(8, 2)),
                       qact("lr", "quantized_relu(8,2,0,0.1)")], w,
                      ["'lr'", "negative_slope"], input_quant="Q8.2")

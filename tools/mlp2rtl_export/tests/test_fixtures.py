@@ -61,7 +61,7 @@ def load_io(name):
     return x, y, d
 
 
-def sim(model_text, x):
+def sim(model_text, x, quantize_inputs=False):
     with tempfile.TemporaryDirectory() as d:
         m = os.path.join(d, "m.json")
         xi = os.path.join(d, "x.csv")
@@ -69,8 +69,10 @@ def sim(model_text, x):
             fh.write(model_text)
         with open(xi, "w") as fh:
             for row in x:
-                fh.write(",".join(str(float(v)) for v in row) + "\n")
-        o = subprocess.run([BIN, "sim", m, "--input", xi], capture_output=True, text=True)
+                fh.write(",".join(repr(float(v)) for v in row) + "\n")
+        o = subprocess.run([BIN, "sim", m, "--input", xi] +
+                           (["--quantize-inputs"] if quantize_inputs else []),
+                           capture_output=True, text=True)
         if o.returncode != 0:
             raise AssertionError("mlp2rtl sim failed:\n" + o.stderr)
     return [[Fraction(v) for v in line.split(",")] for line in o.stdout.split()]
@@ -127,6 +129,40 @@ class QKerasFixtureTests(unittest.TestCase):
             text, _ = export(src, *args)
             tanh = [L for L in json.loads(text)["layers"] if L["type"] == "tanh"][0]
             self.assertEqual(tanh.get("table"), want, args)
+
+
+@unittest.skipIf(BIN is None, "needs the mlp2rtl binary (cargo build --release)")
+class QonnxFixtureTests(unittest.TestCase):
+    """Brevitas 0.13.4 (torch 2.16) models written by export_qonnx: per-channel and
+    per-tensor power-of-two weight quantizers, Int16Bias, QuantReLU, QuantTanh, an output
+    quantizer; the .onnx is read without onnx or qonnx installed."""
+
+    def test_bit_exact_with_brevitas_forward_and_qonnx_execution(self):
+        x, y, d = load_io(os.path.join("brevitas", "brevitas_po2.io.json"))
+        yq = [[Fraction(float.fromhex(v)) for v in row] for row in d["qonnx_outputs"]]
+        text, err = export(os.path.join(FIX, "brevitas", "brevitas_po2.onnx"))
+        self.assertEqual([(L["type"], L.get("quant")) for L in json.loads(text)["layers"]],
+                         [("dense", None), ("relu", "ap_ufixed<8,2,AP_RND_CONV,AP_SAT>"),
+                          ("dense", None), ("tanh", "ap_fixed<8,1,AP_RND_CONV,AP_SAT>"),
+                          ("dense", None)])
+        # the float inputs go through the model's input quantizer (QuantIdentity: round
+        # half to even, saturate) as mlp2rtl sim --quantize-inputs does
+        got = sim(text, x, quantize_inputs=True)
+        for want, who in ((y, "the Brevitas forward"), (yq, "qonnx execution")):
+            n, total, worst = differing(got, want)
+            self.assertEqual(n, 0, "%d/%d outputs differ from %s (max %g)"
+                             % (n, total, who, worst))
+
+    def test_float_scales_are_refused_with_the_quantizer_to_use(self):
+        src = os.path.join(FIX, "brevitas", "brevitas_float_scale.onnx")
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = main([src, "--name", "fx", "-o", "-"])
+        self.assertEqual(rc, 1)
+        self.assertIn("brevitas_float_scale.onnx: node 1", err.getvalue())
+        self.assertIn("is not a power of two", err.getvalue())
+        self.assertIn("Int8WeightPerTensorFixedPoint", err.getvalue())
+        self.assertNotIn("Traceback", err.getvalue())
 
 
 def load_keras_bias(path, layer):
