@@ -320,7 +320,7 @@ def read_qonnx(path):
             users[i] = users.get(i, 0) + 1
     cur = inputs[0]
     dense = []
-    input_fmt = None
+    input_fmt = input_cast = None
     pending = None  # "dense": a dense layer's output flows; "act": an activation's
     warnings = []
     for k, nd in enumerate(nodes):
@@ -351,6 +351,7 @@ def read_qonnx(path):
                 if input_fmt is not None:
                     raise ExportError("%s: two quantizers on the input" % where)
                 input_fmt = q.input_format()
+                input_cast = fmt
             elif pending == "dense" and dense[-1].result_fmt is None:
                 dense[-1].result_fmt = fmt
             elif pending == "act" and dense[-1].act_fmt is None:
@@ -420,6 +421,7 @@ def read_qonnx(path):
     if not dense:
         raise ExportError("%s: no Gemm/MatMul in the graph" % path)
     net = Net(path, dense, input_fmt=input_fmt)
+    net.input_cast = input_cast  # the source's quantizer of float inputs (rnd_conv, sat)
     net.warnings.extend(warnings)
     return net
 

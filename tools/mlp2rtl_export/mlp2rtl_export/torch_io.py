@@ -399,8 +399,150 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0):
     return d
 
 
+def _is_brevitas(module):
+    return any(type(m).__module__.startswith("brevitas") for m in module.modules()) \
+        if hasattr(module, "modules") else False
+
+
+def _cast(h, text):
+    """Values h (float64 array) cast to a format (its rounding and overflow)."""
+    import numpy as np
+    from .core import parse_fmt
+    f = parse_fmt(text, "format")
+    s = np.ldexp(h, f.frac)
+    if f.rounding == "rnd_conv":
+        c = np.round(s)
+    elif f.rounding == "trn":
+        c = np.floor(s)
+    else:
+        c = np.round(s)  # other modes: close enough for a float check
+    lo, hi = float(f.min_code), float(f.max_code)
+    if f.overflow == "sat_sym" and f.signed:
+        lo += 1
+    if f.overflow == "wrap":
+        span = float(1 << f.bits)
+        c = np.mod(c - lo, span) + lo
+    else:
+        c = np.clip(c, lo, hi)
+    return np.ldexp(c, -f.frac)
+
+
+def quantized_forward(net, x):
+    """The Net with its source formats (input, dense results, activation outputs) in
+    float64: equal to the fixed-point arithmetic for the small formats of quantized
+    sources, up to float rounding of tanh/sigmoid."""
+    import numpy as np
+    cast = getattr(net, "input_cast", None) or net.input_fmt
+    h = _cast(x, cast) if cast else x
+    for L in net.layers:
+        h = h @ np.array([[float(v) for v in row] for row in L.kernel])
+        if L.bias is not None:
+            h = h + np.array([float(v) for v in L.bias])
+        if L.result_fmt:
+            h = _cast(h, L.result_fmt)
+        if L.act == "relu":
+            h = np.maximum(h, 0.0)
+        elif L.act == "tanh":
+            h = np.tanh(h)
+        elif L.act == "sigmoid":
+            h = 1.0 / (1.0 + np.exp(-h))
+        elif L.act == "hard_tanh":
+            h = np.clip(h, -1.0, 1.0)
+        if L.act_fmt:
+            h = _cast(h, L.act_fmt)
+    return h
+
+
+def _brevitas_fixed_point(module, source):
+    """Every enabled weight/activation quantizer scales by a power of two with a zero
+    zero point (Brevitas' *FixedPoint quantizers), else a refusal naming the layer."""
+    for name, proxy in module.named_modules():
+        cls = type(proxy).__name__
+        if cls not in ("WeightQuantProxyFromInjector", "ActQuantProxyFromInjector"):
+            continue
+        if not getattr(proxy, "is_quant_enabled", True):
+            continue
+        parent, _, kind = name.rpartition(".")
+        layer = module.get_submodule(parent) if parent else module
+        where = "%s: layer %s (%s) %s" % (source, parent or "-", type(layer).__name__, kind)
+        parts = {type(s).__name__ for s in proxy.modules()}
+        weight = cls.startswith("Weight")
+        use = ("weight_quant=Int8WeightPerTensorFixedPoint or Int8WeightPerChannelFixedPoint"
+               if weight else "act_quant=Int8ActPerTensorFixedPoint or "
+               "Uint8ActPerTensorFixedPoint")
+        if "PowerOfTwoRestrictValue" not in parts:
+            raise ExportError("%s: the quantizer's scale is a float, not a power of two, so "
+                              "it has no fixed-point format; use %s (brevitas.quant."
+                              "fixed_point)" % (where, use))
+        if "ZeroZeroPoint" not in parts:
+            raise ExportError("%s: the quantizer has a zero point; use %s" % (where, use))
+
+
+def brevitas_net(module, source):
+    """A Brevitas model through Brevitas' own QONNX export, read by onnx_io, then
+    checked against the Brevitas forward pass."""
+    torch = _torch()
+    import os
+    import tempfile
+    import warnings
+    import numpy as np
+    from .onnx_io import read_qonnx
+    try:
+        from brevitas.export import export_qonnx
+    except ImportError as e:
+        raise ExportError("%s: a Brevitas model is read through brevitas.export.export_qonnx, "
+                          "which cannot be imported (%s); pip install onnx onnxoptimizer"
+                          % (source, e))
+    n_in = None
+    for m in module.modules():
+        if hasattr(m, "in_features"):
+            n_in = int(m.in_features)
+            break
+    if n_in is None:
+        raise ExportError("%s: no QuantLinear/Linear layer in the Brevitas model" % source)
+    _brevitas_fixed_point(module, source)
+    was_training = module.training
+    module.eval()
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "model.onnx")
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    export_qonnx(module, torch.zeros(1, n_in), export_path=path)
+            except Exception as e:
+                raise ExportError("%s: Brevitas' export_qonnx failed (%s: %s)"
+                                  % (source, type(e).__name__, str(e).splitlines()[0]
+                                     if str(e) else ""))
+            try:
+                net = read_qonnx(path)
+            except ExportError as e:
+                raise ExportError(str(e).replace(path, source + " (as exported to QONNX)"))
+        net.source = source
+        for L in net.layers:
+            L.where = L.where.replace(path, source)
+        g = torch.Generator().manual_seed(0)
+        x = torch.randn(512, n_in, generator=g) * 2.0
+        with torch.no_grad():
+            y = module(x)
+        y = getattr(y, "value", y).detach().double().numpy()
+        h = quantized_forward(net, x.double().numpy())
+        d = float(np.max(np.abs(y - h)))
+        tol = 1e-3 * (1.0 + float(np.max(np.abs(y))))
+        if y.shape != h.shape or d > tol:
+            raise ExportError("%s: self-check failed: the Brevitas forward differs from the "
+                              "network read from its QONNX export by up to %.3g; nothing "
+                              "written" % (source, d))
+    finally:
+        if was_training:
+            module.train()
+    return net
+
+
 def torch_module_net(module, source="torch module"):
     torch = _torch()
+    if _is_brevitas(module):
+        return brevitas_net(module, source)
     was_training = getattr(module, "training", False)
     try:
         if hasattr(module, "eval"):

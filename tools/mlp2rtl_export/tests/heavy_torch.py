@@ -179,5 +179,48 @@ class TorchGraphTests(unittest.TestCase):
             self.assertIn("cannot build torch_modules:WrappedSequential", err)
 
 
+def _brevitas():
+    try:
+        import brevitas  # noqa: F401
+        import onnxoptimizer  # noqa: F401
+        return True
+    except ImportError:
+        return False
+
+
+@unittest.skipIf(torch is None or not _brevitas(), "needs brevitas, onnx, onnxoptimizer")
+class BrevitasModuleTests(unittest.TestCase):
+    def test_brevitas_module_is_bit_exact_with_its_forward(self):
+        from test_fixtures import BIN, differing, sim
+        from fractions import Fraction
+        from torch_modules import brevitas_po2
+        torch.manual_seed(3)
+        m = brevitas_po2()
+        m.train()
+        for _ in range(10):
+            m(torch.randn(64, 4))
+        m.eval()
+        text = from_torch(m, name="b")
+        x = torch.randn(2000, 4) * 2.0
+        with torch.no_grad():
+            y = m(x).double().tolist()
+        got = sim(text, [[Fraction(float(v)) for v in row] for row in x.tolist()],
+                  quantize_inputs=True)
+        n, total, worst = differing(got, [[Fraction(v) for v in row] for row in y])
+        print("\nBrevitas module: %d/%d outputs differ from its forward (max %g) [%s]"
+              % (n, total, worst, BIN), file=sys.stderr)
+        self.assertEqual(n, 0)
+
+    def test_float_scale_quantizer_is_refused_naming_the_layer(self):
+        import brevitas.nn as qnn
+        from brevitas.quant.scaled_int import Int8WeightPerTensorFloat
+        m = nn.Sequential(nn.Identity(), qnn.QuantLinear(4, 2, bias=False,
+                                                         weight_quant=Int8WeightPerTensorFloat))
+        with self.assertRaises(ExportError) as cm:
+            from_torch(m, name="b", input_quant="Q8.4")
+        self.assertIn("layer 1 (QuantLinear) weight_quant", str(cm.exception))
+        self.assertIn("Int8WeightPerTensorFixedPoint", str(cm.exception))
+
+
 if __name__ == "__main__":
     unittest.main()

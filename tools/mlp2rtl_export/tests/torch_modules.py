@@ -50,3 +50,20 @@ class Skip(nn.Module):
 
     def forward(self, x):
         return self.fc2(self.fc1(x) + x)
+
+
+def brevitas_po2():
+    """A Brevitas MLP with power-of-two (fixed-point) quantizers throughout."""
+    import brevitas.nn as qnn
+    from brevitas.quant.fixed_point import (Int8ActPerTensorFixedPoint,
+                                            Int8WeightPerChannelFixedPoint,
+                                            Uint8ActPerTensorFixedPoint)
+    from brevitas.quant.scaled_int import Int16Bias
+    return nn.Sequential(
+        qnn.QuantIdentity(act_quant=Int8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(4, 8, bias=True, weight_quant=Int8WeightPerChannelFixedPoint,
+                        bias_quant=Int16Bias, return_quant_tensor=True),
+        qnn.QuantReLU(act_quant=Uint8ActPerTensorFixedPoint, return_quant_tensor=True),
+        qnn.QuantLinear(8, 2, bias=True, weight_quant=Int8WeightPerChannelFixedPoint,
+                        bias_quant=Int16Bias, output_quant=Int8ActPerTensorFixedPoint,
+                        return_quant_tensor=False))
