@@ -63,24 +63,12 @@ def grid_inputs(rng, n, width, bits, integer):
 # QKeras (qkeras-v3 on Keras 3 / JAX)
 # --------------------------------------------------------------------------
 
-def make_keras():
-    os.environ.setdefault("KERAS_BACKEND", "jax")
-    check_pins(KERAS_PINS)
-    import numpy as np
+def qkeras_models(jet=False):
+    """The QKeras models of the fixtures (and, with jet, a jet-tagging-sized one for
+    tools/test-heavy): {name: (model, (input bits, input integer bits))}."""
     import keras
     from qkeras import QActivation, QDense, quantized_bits, quantized_relu, quantized_sigmoid
     from qkeras import quantized_tanh
-    out = os.path.join(FIX, "qkeras_v3")
-    os.makedirs(out, exist_ok=True)
-    rng = np.random.default_rng(0)
-    keras.utils.set_random_seed(0)
-
-    def train(m, n_in, n_out):
-        m.compile(optimizer=keras.optimizers.Adam(0.01), loss="mse")
-        x = rng.normal(size=(256, n_in)).astype("float32")
-        y = rng.normal(size=(256, n_out)).astype("float32")
-        m.fit(x, y, epochs=3, batch_size=32, verbose=0)
-
     models = {}
     # the default kernel quantizer (alpha=None becomes 'auto_po2' in QDense), a relu, a
     # QDense without bias quantizer, quantized_tanh with the real tanh
@@ -106,13 +94,52 @@ def make_keras():
                bias_quantizer=quantized_bits(8, 2, alpha=1), name="d2"),
         QActivation(quantized_bits(12, 3, alpha=1), name="outq"),
     ]), (10, 2))
+    if jet:
+        models["jet"] = (keras.Sequential([
+            keras.Input((16,)),
+            QActivation(quantized_bits(12, 5, alpha=1), name="inq"),
+            QDense(64, kernel_quantizer=quantized_bits(6, 0),
+                   bias_quantizer=quantized_bits(6, 0, alpha=1), name="d1"),
+            QActivation(quantized_relu(6, 2), name="a1"),
+            QDense(32, kernel_quantizer=quantized_bits(6, 0),
+                   bias_quantizer=quantized_bits(6, 0, alpha=1), name="d2"),
+            QActivation(quantized_relu(6, 2), name="a2"),
+            QDense(32, kernel_quantizer=quantized_bits(6, 0),
+                   bias_quantizer=quantized_bits(6, 0, alpha=1), name="d3"),
+            QActivation(quantized_relu(6, 2), name="a3"),
+            QDense(5, kernel_quantizer=quantized_bits(6, 0),
+                   bias_quantizer=quantized_bits(6, 0, alpha=1), name="d4"),
+        ]), (12, 5))
+    return models
+
+
+def train_keras(m, rng, steps=3):
+    import keras
+    n_in, n_out = m.input_shape[-1], m.output_shape[-1]
+    m.compile(optimizer=keras.optimizers.Adam(0.01), loss="mse")
+    x = rng.normal(size=(256, n_in)).astype("float32")
+    y = rng.normal(size=(256, n_out)).astype("float32")
+    m.fit(x, y, epochs=steps, batch_size=32, verbose=0)
+    # an uncompiled copy: saved files hold no optimizer state
+    c = keras.models.clone_model(m)
+    c.set_weights(m.get_weights())
+    return c
+
+
+def make_keras():
+    os.environ.setdefault("KERAS_BACKEND", "jax")
+    check_pins(KERAS_PINS)
+    import numpy as np
+    import keras
+    out = os.path.join(FIX, "qkeras_v3")
+    os.makedirs(out, exist_ok=True)
+    rng = np.random.default_rng(0)
+    keras.utils.set_random_seed(0)
+
+    models = qkeras_models()
     for name, (m, (ibits, iint)) in models.items():
         n_in = m.input_shape[-1]
-        train(m, n_in, m.output_shape[-1])
-        # an uncompiled copy: the files hold no optimizer state
-        trained = m
-        m = keras.models.clone_model(trained)
-        m.set_weights(trained.get_weights())
+        m = train_keras(m, rng)
         m.save(os.path.join(out, name + ".keras"))
         m.save(os.path.join(out, name + ".h5"))
         x = grid_inputs(rng, 64, n_in, ibits, iint)

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Regenerate tools/mlp2rtl_export/tests/fixtures with the pinned libraries (venvs from
+# libs-venv.sh, made on first use), then run the fixture tests on the result.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+kpy="$("$here/libs-venv.sh" keras | tail -1)"
+tpy="$("$here/libs-venv.sh" torch | tail -1)"
+KERAS_BACKEND=jax "$kpy" "$here/make_fixtures.py" keras
+"$tpy" "$here/make_fixtures.py" torch
+"$kpy" -m unittest discover -s "$here" -p 'test_fixtures.py'
