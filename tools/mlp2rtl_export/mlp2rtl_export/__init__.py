@@ -1,4 +1,5 @@
-"""mlp2rtl-export: trained networks (Keras, QKeras, PyTorch, float-weights JSON) to model.json v1.
+"""mlp2rtl-export: trained networks (Keras, QKeras, PyTorch, Brevitas, QONNX, float-weights JSON)
+to model.json v1.
 
 From Python:
 
@@ -21,14 +22,15 @@ __version__ = "1.0.0"
 
 
 def from_torch(module, **options):
-    """model.json text of an nn.Sequential of Linear + activations (see the module doc)."""
+    """model.json text of a PyTorch module whose forward is a chain of Linear and
+    activations (read from its graph and checked against it), or of a Brevitas model."""
     from .readers import torch_net
     text, _stats, _warnings = build_model(torch_net(module), Options(**options))
     return text
 
 
 def from_file(path, **options):
-    """model.json text of a .keras / .h5 / float-weights .json file."""
+    """model.json text of a .keras / .h5 / .onnx / .pt / float-weights .json file."""
     from .cli import read_source
     text, _stats, _warnings = build_model(read_source(path), Options(**options))
     return text

@@ -7,10 +7,12 @@ the way hls4ml 1.3.0 maps them:
 | QKeras | format | model layer |
 |---|---|---|
 | QDense kernel/bias `quantized_bits(b, i)` | `ap_fixed<b, i+1>` (values rounded to nearest, ties to even, saturated; `symmetric` drops the most negative code) | dense weight_quant / bias_quant |
+| QDense kernel `quantized_bits(b, i, alpha='auto_po2')` (QDense's default) | the per-channel power-of-two scales folded: one format holding every channel's grid (po2_quantize) | dense weight_quant |
+| QDense without bias_quantizer | the float32 biases kept exactly (exact_format), with a warning | dense bias_quant |
 | QActivation / activation `quantized_bits(b, i)` | `ap_fixed<b, i+1, AP_RND_CONV, AP_SAT>` | linear (a cast) |
 | `quantized_relu(b, i)` | `ap_ufixed<b, i, AP_RND_CONV, AP_SAT>` | relu |
-| `quantized_tanh(b)` | `ap_fixed<b, 1, AP_RND_CONV, AP_SAT>` (`AP_SAT_SYM` if symmetric) | hard_tanh; tanh with hls4ml's table if `use_real_tanh` |
-| `quantized_sigmoid(b)` with `use_real_sigmoid` | `ap_ufixed<b, 0, AP_RND_CONV, AP_SAT>` | sigmoid with hls4ml's table |
+| `quantized_tanh(b)` | `ap_fixed<b, 1, AP_RND_CONV, AP_SAT>` (`AP_SAT_SYM` if symmetric) | hard_tanh; tanh if `use_real_tanh` (hls4ml's table, or exact with --activation-semantics source) |
+| `quantized_sigmoid(b)` with `use_real_sigmoid` | `ap_ufixed<b, 0, AP_RND_CONV, AP_SAT>` | sigmoid (the same choice of table) |
 
 Everything else is refused with the layer's name and what is wrong.
 """

@@ -27,8 +27,10 @@ def _torch():
     try:
         import torch
         import torch.fx  # noqa: F401
-    except ImportError:
-        raise ExportError("reading PyTorch modules needs torch (pip install torch)")
+        import numpy  # noqa: F401  (the self-check)
+    except ImportError as e:
+        raise ExportError("reading PyTorch modules needs torch and numpy (pip install torch "
+                          "numpy): %s" % e)
     return torch
 
 

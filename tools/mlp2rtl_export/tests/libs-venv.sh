@@ -3,6 +3,7 @@
 # tests use, and print its python on the last line:
 #   tools/mlp2rtl_export/tests/libs-venv.sh keras    qkeras-v3 on Keras 3 / JAX (pulls tensorflow)
 #   tools/mlp2rtl_export/tests/libs-venv.sh torch    torch + Brevitas + qonnx (~6 GB with CUDA wheels)
+#   tools/mlp2rtl_export/tests/libs-venv.sh qkeras-tf  classic qkeras 0.9.0 on tensorflow 2.15
 # The venvs live under ${MLP2RTL_LIBS_VENVS:-$HOME/.cache/mlp2rtl-libs}; they are rebuilt when
 # the pins below change (tools/hls4ml_peer/setup.sh does the work).
 set -euo pipefail
@@ -17,7 +18,11 @@ case "${1:-}" in
         dir=torch
         pins="torch==2.16.0 brevitas==0.13.4 qonnx==1.0.0 onnx==1.24.0 onnxoptimizer==0.4.2 onnxruntime==1.32.0 numpy==2.4.6"
         imports="torch, brevitas, qonnx, onnx, onnxoptimizer, numpy" ;;
-    *) echo "usage: libs-venv.sh keras|torch" >&2; exit 2 ;;
+    qkeras-tf)
+        dir=qkeras-tf
+        pins="qkeras==0.9.0 tensorflow==2.15.1 tensorflow-model-optimization==0.7.5 pyparsing==3.1.2 h5py==3.11.0 numpy==1.26.4"
+        imports="qkeras, tensorflow, h5py, numpy" ;;
+    *) echo "usage: libs-venv.sh keras|torch|qkeras-tf" >&2; exit 2 ;;
 esac
 MLP2RTL_PEER_VENV="$base/$dir" MLP2RTL_VENV_PINS="$pins" MLP2RTL_VENV_IMPORTS="$imports" \
     exec "$here/../../hls4ml_peer/setup.sh"

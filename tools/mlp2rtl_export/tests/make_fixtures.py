@@ -2,6 +2,7 @@
 
     tools/mlp2rtl_export/tests/make_fixtures.sh      (makes the venvs, runs this in each)
     python make_fixtures.py keras                    (in a venv with the KERAS pins below)
+    python make_fixtures.py keras-tf                 (classic qkeras 0.9.0: QKERAS_TF_PINS)
     python make_fixtures.py torch                    (in a venv with the TORCH pins below)
 
 Each fixture is a small model saved by the library itself and a JSON file with fixed
@@ -22,6 +23,8 @@ FIX = os.path.join(HERE, "fixtures")
 
 KERAS_PINS = {"keras": "3.15.1", "jax": "0.10.2", "qkeras-v3": "1.3.0", "h5py": "3.14.0",
               "numpy": "2.4.6"}
+QKERAS_TF_PINS = {"qkeras": "0.9.0", "tensorflow": "2.15.1",
+                  "tensorflow-model-optimization": "0.7.5", "h5py": "3.11.0", "numpy": "1.26.4"}
 TORCH_PINS = {"torch": "2.16.0", "brevitas": "0.13.4", "qonnx": "1.0.0", "onnx": "1.24.0",
               "onnxoptimizer": "0.4.2", "numpy": "2.4.6"}
 
@@ -126,12 +129,13 @@ def train_keras(m, rng, steps=3):
     return c
 
 
-def make_keras():
+def make_keras(classic=False):
     os.environ.setdefault("KERAS_BACKEND", "jax")
-    check_pins(KERAS_PINS)
+    check_pins(QKERAS_TF_PINS if classic else KERAS_PINS)
     import numpy as np
     import keras
-    out = os.path.join(FIX, "qkeras_v3")
+    from importlib.metadata import version
+    out = os.path.join(FIX, "qkeras_tf" if classic else "qkeras_v3")
     os.makedirs(out, exist_ok=True)
     rng = np.random.default_rng(0)
     keras.utils.set_random_seed(0)
@@ -140,13 +144,15 @@ def make_keras():
     for name, (m, (ibits, iint)) in models.items():
         n_in = m.input_shape[-1]
         m = train_keras(m, rng)
-        m.save(os.path.join(out, name + ".keras"))
+        if not classic:
+            m.save(os.path.join(out, name + ".keras"))
         m.save(os.path.join(out, name + ".h5"))
         x = grid_inputs(rng, 64, n_in, ibits, iint)
         y = m.predict(x, verbose=0)
         write_json(os.path.join(out, name + ".io.json"), {
-            "library": "qkeras-v3 %s, keras %s (jax)" % (KERAS_PINS["qkeras-v3"],
-                                                         keras.__version__),
+            "library": ("qkeras %s, tensorflow %s" % (version("qkeras"), version("tensorflow"))
+                        if classic else "qkeras-v3 %s, keras %s (jax)"
+                        % (version("qkeras-v3"), keras.__version__)),
             "how": "model.predict(inputs)",
             "inputs": hexes(x), "outputs": hexes(y)})
         print("wrote", name)
@@ -233,10 +239,12 @@ def main(argv):
     for w in what:
         if w == "keras":
             make_keras()
+        elif w == "keras-tf":
+            make_keras(classic=True)
         elif w == "torch":
             make_torch()
         else:
-            sys.exit("usage: make_fixtures.py [keras] [torch]")
+            sys.exit("usage: make_fixtures.py [keras] [keras-tf] [torch]")
 
 
 if __name__ == "__main__":

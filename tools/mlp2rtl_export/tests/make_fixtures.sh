@@ -5,6 +5,8 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 kpy="$("$here/libs-venv.sh" keras | tail -1)"
 tpy="$("$here/libs-venv.sh" torch | tail -1)"
+qpy="$("$here/libs-venv.sh" qkeras-tf | tail -1)"
 KERAS_BACKEND=jax "$kpy" "$here/make_fixtures.py" keras
+"$qpy" "$here/make_fixtures.py" keras-tf
 "$tpy" "$here/make_fixtures.py" torch
 "$kpy" -m unittest discover -s "$here" -p 'test_fixtures.py'

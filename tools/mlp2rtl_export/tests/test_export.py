@@ -365,6 +365,25 @@ class TorchTests(unittest.TestCase):
         self.assertIn("[1] Conv1d", str(cm.exception))
 
 
+class TorchFileWithoutTorchTests(unittest.TestCase):
+    def test_a_pt_file_says_what_it_needs(self):
+        try:
+            import torch  # noqa: F401
+            have_torch = True
+        except ImportError:
+            have_torch = False
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "m.pt")
+            with open(p, "wb") as fh:
+                fh.write(b"not a torch file")
+            rc, err = run_cli([p, "--name", "t", "--input-quant", "Q8.4", "-o",
+                               os.path.join(d, "o.json")])
+            self.assertEqual(rc, 1)
+            self.assertIn("needs torch" if not have_torch else "torch.load failed", err)
+            self.assertNotIn("Traceback", err)
+            self.assertFalse(os.path.exists(os.path.join(d, "o.json")))
+
+
 @unittest.skipIf(keras is None or h5py is None, "needs keras (jax backend) and h5py")
 class KerasFileTests(unittest.TestCase):
     def test_keras_and_h5_give_the_same_model(self):

@@ -110,6 +110,17 @@ class QKerasFixtureTests(unittest.TestCase):
             self.assertEqual(texts[0], texts[1], name + ": .keras and .h5 differ")
 
     @unittest.skipIf(h5py is None, "needs h5py and numpy")
+    def test_classic_qkeras_h5_bit_exact_with_model_predict(self):
+        # the same models saved by qkeras 0.9.0 on TensorFlow 2.15.1 (Keras 2 .h5)
+        for name in ("po2_tanh", "po2_sigmoid"):
+            x, y, _ = load_io(os.path.join("qkeras_tf", name + ".io.json"))
+            src = os.path.join(FIX, "qkeras_tf", name + ".h5")
+            text, err = export(src, "--activation-semantics", "source")
+            n, total, worst = differing(sim(text, x), y)
+            self.assertEqual(n, 0, "%s: %d/%d outputs differ from model.predict (max %g)"
+                             % (src, n, total, worst))
+
+    @unittest.skipIf(h5py is None, "needs h5py and numpy")
     def test_unquantized_bias_is_kept_and_warned(self):
         src = os.path.join(FIX, "qkeras_v3", "po2_tanh.keras")
         text, err = export(src)
