@@ -179,6 +179,28 @@ class TorchGraphTests(unittest.TestCase):
             self.assertIn("cannot build torch_modules:WrappedSequential", err)
 
 
+@unittest.skipIf(torch is None, "needs torch")
+class TorchScriptFixtureTests(unittest.TestCase):
+    """The TorchScript files of tests/fixtures/torch against the module's recorded outputs."""
+
+    def test_fixtures_follow_the_recorded_forward(self):
+        from test_fixtures import FIX, load_io
+        for name in ("reused_tanh_script", "functional_relu_trace"):
+            x, y, _ = load_io(os.path.join("torch", name + ".io.json"))
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                rc, err = run_cli([os.path.join(FIX, "torch", name + ".pt"), "--name", "t",
+                                   "--input-quant", "Q16.8", "--weight-quant",
+                                   "ap_fixed<32,4>", "--act-quant", "ap_fixed<32,2>", "-o", "-"])
+            self.assertEqual(rc, 0, err)
+            got = float_eval(out.getvalue(), torch.tensor([[float(v) for v in r] for r in x]))
+            want = torch.tensor([[float(v) for v in r] for r in y], dtype=torch.float64)
+            d = (got - want).abs().max().item()
+            print("\n%s.pt: the exported float network is within %.3g of the recorded "
+                  "forward" % (name, d), file=sys.stderr)
+            self.assertLess(d, 1e-5)
+
+
 def _brevitas():
     try:
         import brevitas  # noqa: F401

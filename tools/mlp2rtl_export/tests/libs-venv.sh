@@ -4,6 +4,7 @@
 #   tools/mlp2rtl_export/tests/libs-venv.sh keras    qkeras-v3 on Keras 3 / JAX (pulls tensorflow)
 #   tools/mlp2rtl_export/tests/libs-venv.sh torch    torch + Brevitas + qonnx (~6 GB with CUDA wheels)
 #   tools/mlp2rtl_export/tests/libs-venv.sh qkeras-tf  classic qkeras 0.9.0 on tensorflow 2.15
+#   tools/mlp2rtl_export/tests/libs-venv.sh hgq2     HGQ2 0.2.0 on Keras 3 / JAX
 # The venvs live under ${MLP2RTL_LIBS_VENVS:-$HOME/.cache/mlp2rtl-libs}; they are rebuilt when
 # the pins below change (tools/hls4ml_peer/setup.sh does the work).
 set -euo pipefail
@@ -22,7 +23,12 @@ case "${1:-}" in
         dir=qkeras-tf
         pins="qkeras==0.9.0 tensorflow==2.15.1 tensorflow-model-optimization==0.7.5 pyparsing==3.1.2 h5py==3.11.0 numpy==1.26.4"
         imports="qkeras, tensorflow, h5py, numpy" ;;
-    *) echo "usage: libs-venv.sh keras|torch|qkeras-tf" >&2; exit 2 ;;
+    hgq2)
+        # a venv of its own: hgq2 installs a top-level qkeras package of its own
+        dir=hgq2
+        pins="hgq2==0.2.0 quantizers==1.2.2 keras==3.15.1 jax[cpu]==0.10.2 h5py==3.14.0 numpy==2.4.6"
+        imports="hgq, keras, h5py, numpy" ;;
+    *) echo "usage: libs-venv.sh keras|torch|qkeras-tf|hgq2" >&2; exit 2 ;;
 esac
 MLP2RTL_PEER_VENV="$base/$dir" MLP2RTL_VENV_PINS="$pins" MLP2RTL_VENV_IMPORTS="$imports" \
     exec "$here/../../hls4ml_peer/setup.sh"

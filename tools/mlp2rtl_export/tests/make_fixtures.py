@@ -199,6 +199,27 @@ def make_torch():
     from qonnx.core.onnx_exec import execute_onnx
     import brevitas
     from importlib.metadata import version
+    sys.path.insert(0, HERE)
+    import torch_modules as tm
+    tout = os.path.join(FIX, "torch")
+    os.makedirs(tout, exist_ok=True)
+    torch.manual_seed(0)
+    rng = np.random.default_rng(2)
+    from torch.jit._script import script
+    from torch.jit._trace import trace
+    for name, m, how in (("reused_tanh_script", tm.ReusedTanh(), "script"),
+                         ("functional_relu_trace", tm.FunctionalRelu(), "trace")):
+        m.eval()
+        x = rng.normal(scale=2.0, size=(64, 4)).astype("float32")
+        sm = script(m) if how == "script" else trace(m, torch.from_numpy(x[:2]))
+        sm.save(os.path.join(tout, name + ".pt"))
+        with torch.no_grad():
+            y = m(torch.from_numpy(x)).numpy()
+        write_json(os.path.join(tout, name + ".io.json"), {
+            "library": "torch %s" % torch.__version__.split("+")[0],
+            "how": "torch.jit.%s(module).save(); outputs: the module's forward" % how,
+            "inputs": hexes(x), "outputs": hexes(y)})
+        print("wrote", name)
     out = os.path.join(FIX, "brevitas")
     os.makedirs(out, exist_ok=True)
     torch.manual_seed(0)

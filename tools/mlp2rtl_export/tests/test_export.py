@@ -376,10 +376,13 @@ class TorchFileWithoutTorchTests(unittest.TestCase):
             p = os.path.join(d, "m.pt")
             with open(p, "wb") as fh:
                 fh.write(b"not a torch file")
+            if not have_torch:  # a real TorchScript file, saved by torch 2.16
+                p = os.path.join(HERE, "fixtures", "torch", "reused_tanh_script.pt")
             rc, err = run_cli([p, "--name", "t", "--input-quant", "Q8.4", "-o",
                                os.path.join(d, "o.json")])
             self.assertEqual(rc, 1)
-            self.assertIn("needs torch" if not have_torch else "torch.load failed", err)
+            self.assertIn("needs torch and numpy" if not have_torch else "torch.load failed",
+                          err)
             self.assertNotIn("Traceback", err)
             self.assertFalse(os.path.exists(os.path.join(d, "o.json")))
 
