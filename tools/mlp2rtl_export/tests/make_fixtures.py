@@ -3,6 +3,7 @@
     tools/mlp2rtl_export/tests/make_fixtures.sh      (makes the venvs, runs this in each)
     python make_fixtures.py keras                    (in a venv with the KERAS pins below)
     python make_fixtures.py keras-tf                 (classic qkeras 0.9.0: QKERAS_TF_PINS)
+    python make_fixtures.py hgq2                     (HGQ2_PINS; a venv of its own)
     python make_fixtures.py torch                    (in a venv with the TORCH pins below)
 
 Each fixture is a small model saved by the library itself and a JSON file with fixed
@@ -25,6 +26,8 @@ KERAS_PINS = {"keras": "3.15.1", "jax": "0.10.2", "qkeras-v3": "1.3.0", "h5py": 
               "numpy": "2.4.6"}
 QKERAS_TF_PINS = {"qkeras": "0.9.0", "tensorflow": "2.15.1",
                   "tensorflow-model-optimization": "0.7.5", "h5py": "3.11.0", "numpy": "1.26.4"}
+HGQ2_PINS = {"hgq2": "0.2.0", "quantizers": "1.2.2", "keras": "3.15.1", "h5py": "3.14.0",
+             "numpy": "2.4.6"}
 TORCH_PINS = {"torch": "2.16.0", "brevitas": "0.13.4", "qonnx": "1.0.0", "onnx": "1.24.0",
               "onnxoptimizer": "0.4.2", "numpy": "2.4.6"}
 
@@ -158,6 +161,22 @@ def make_keras(classic=False):
         print("wrote", name)
 
 
+def make_hgq2():
+    """A tiny HGQ2 model as .keras and .h5 (Keras 3 writes its class as 'hgq>QDense'; the
+    .h5 has no module name): the exporter must refuse it with the HGQ message."""
+    os.environ.setdefault("KERAS_BACKEND", "jax")
+    check_pins(HGQ2_PINS)
+    import keras
+    from hgq.layers import QDense
+    out = os.path.join(FIX, "hgq2")
+    os.makedirs(out, exist_ok=True)
+    keras.utils.set_random_seed(0)
+    m = keras.Sequential([keras.Input((3,)), QDense(2, name="hq")])
+    for ext in ("keras", "h5"):
+        m.save(os.path.join(out, "tiny." + ext))
+    print("wrote hgq2 tiny")
+
+
 # --------------------------------------------------------------------------
 # PyTorch, Brevitas, QONNX
 # --------------------------------------------------------------------------
@@ -262,10 +281,12 @@ def main(argv):
             make_keras()
         elif w == "keras-tf":
             make_keras(classic=True)
+        elif w == "hgq2":
+            make_hgq2()
         elif w == "torch":
             make_torch()
         else:
-            sys.exit("usage: make_fixtures.py [keras] [keras-tf] [torch]")
+            sys.exit("usage: make_fixtures.py [keras] [keras-tf] [hgq2] [torch]")
 
 
 if __name__ == "__main__":

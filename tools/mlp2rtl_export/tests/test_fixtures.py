@@ -176,6 +176,22 @@ class QonnxFixtureTests(unittest.TestCase):
         self.assertNotIn("Traceback", err.getvalue())
 
 
+class Hgq2FixtureTests(unittest.TestCase):
+    """Files saved by HGQ2 0.2.0 (Keras 3.15.1): refused with the HGQ message, also from
+    the .h5, where only the 'hgq>QDense' class name tells it from QKeras' QDense."""
+
+    @unittest.skipIf(h5py is None, "needs h5py and numpy")
+    def test_hgq2_files_are_refused_as_hgq(self):
+        for ext in ("keras", "h5"):
+            src = os.path.join(FIX, "hgq2", "tiny." + ext)
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = main([src, "--name", "fx", "--input-quant", "Q8.4", "-o", "-"])
+            self.assertEqual(rc, 1)
+            self.assertIn("tiny.%s: layer 1 'hq' (QDense): HGQ/HGQ2 layers are not exported"
+                          % ext, err.getvalue())
+
+
 def load_keras_bias(path, layer):
     import zipfile
     import h5py as h
