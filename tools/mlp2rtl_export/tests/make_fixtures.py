@@ -257,6 +257,11 @@ def make_torch():
         m.eval()
         path = os.path.join(out, name + ".onnx")
         export_qonnx(m, torch.randn(1, n_in), export_path=path)
+        import onnx
+        if not any(t.data_location == 1 for t in
+                   onnx.load(path, load_external_data=False).graph.initializer) \
+                and os.path.exists(path + ".data"):
+            os.unlink(path + ".data")  # written by the exporter, referenced by nothing
         x = rng.normal(scale=2.0, size=(64, n_in)).astype("float32")
         with torch.no_grad():
             y = m(torch.from_numpy(x)).numpy()
