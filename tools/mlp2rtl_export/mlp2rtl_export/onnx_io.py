@@ -270,23 +270,33 @@ class Quant:
         """The input words' format: the cast is the identity on values of its grid."""
         return self.act_format().split(",")[0] + "," + self.act_format().split(",")[1] + ">"
 
-    def apply(self, dims, vals, axis_len=None):
+    def axis(self, dims):
+        """The axis of dims the scales run along (numpy broadcasting), or None."""
+        n = len(self.exps)
+        if n == 1:
+            return None
+        sd = list(self.scale_dims)
+        if len(sd) > len(dims):
+            sd = sd[len(sd) - len(dims):] if all(d == 1 for d in sd[:len(sd) - len(dims)]) \
+                else sd
+        padded = [1] * (len(dims) - len(sd)) + sd
+        axes = [i for i, d in enumerate(padded) if d != 1]
+        if len(padded) != len(dims) or len(axes) != 1 or padded[axes[0]] != dims[axes[0]]:
+            raise ExportError("%s: scales of shape %s for a tensor of shape %s"
+                              % (self.where, self.scale_dims, dims))
+        return axes[0]
+
+    def apply(self, dims, vals):
         """The exact quantized values of a constant tensor (row-major, dims)."""
         rnd = ROUNDINGS[self.rounding][1]
-        n = len(self.exps)
+        axis = self.axis(dims)
+        inner = 1
+        if axis is not None:
+            for d in dims[axis + 1:]:
+                inner *= d
         out = []
-        rows = dims[0] if dims else 1
-        per_row = len(vals) // rows if rows else 0
         for k, v in enumerate(vals):
-            if n == 1:
-                e = self.exps[0]
-            elif n == rows:
-                e = self.exps[k // per_row]
-            elif dims and n == dims[-1]:
-                e = self.exps[k % dims[-1]]
-            else:
-                raise ExportError("%s: %d scales for a tensor of shape %s" % (self.where, n,
-                                                                               dims))
+            e = self.exps[0] if axis is None else self.exps[(k // inner) % dims[axis]]
             step = Fraction(2) ** e
             code = rnd(Fraction(v) / step)
             code = max(self.lo, min(self.hi, code))
@@ -334,7 +344,12 @@ def read_qonnx(path):
         if nd.op in ("Quant", "BipolarQuant", "Trunc") and nd.inputs and nd.inputs[0] in consts:
             q = Quant(nd, consts, where, path)
             dims, vals = consts[nd.inputs[0]]
-            params[nd.outputs[0]] = (dims, q.apply(dims, vals), q)
+            params[nd.outputs[0]] = (dims, q.apply(dims, vals), q, q.axis(dims))
+            continue
+        if nd.op in ("Transpose", "Reshape", "Unsqueeze", "Squeeze", "Identity") and \
+                nd.inputs and nd.inputs[0] != cur and \
+                (nd.inputs[0] in params or nd.inputs[0] in consts):
+            params[nd.outputs[0]] = _reshape_param(nd, params, consts, where)
             continue
         if cur not in nd.inputs:
             raise ExportError("%s: does not take the chain's value %r: only a single chain of "
@@ -371,7 +386,7 @@ def read_qonnx(path):
                 trans = False
             if nd.inputs[0] != cur or len(nd.inputs) < 2:
                 raise ExportError("%s: the chain's value must be the first operand" % where)
-            dims, w, wq = _param(nd.inputs[1], params, consts, where)
+            dims, w, wq, waxis = _param(nd.inputs[1], params, consts, where)
             if len(dims) != 2:
                 raise ExportError("%s: the weight has shape %s, not a matrix" % (where, dims))
             rows, cols = dims
@@ -381,8 +396,7 @@ def read_qonnx(path):
                 kernel = [[w[i * cols + j] for j in range(cols)] for i in range(rows)]
             D = Dense(kernel, None, "linear", where)
             if wq is not None:
-                if len(wq.exps) > 1 and not ((trans and wq.scale_dims[:1] == [rows]) or
-                                             (not trans and wq.scale_dims[-1:] == [cols])):
+                if waxis is not None and waxis != (0 if trans else 1):
                     raise ExportError("%s: weights quantized per input channel have no "
                                       "format per layer; quantize per output channel" % where)
                 D.weight_fmt = wq.weight_format()
@@ -428,18 +442,71 @@ def read_qonnx(path):
 
 def _param(name, params, consts, where):
     if name in params:
-        dims, vals, q = params[name]
-        return dims, vals, q
+        return params[name]
     if name in consts:
         dims, vals = consts[name]
-        return dims, [Fraction(v) for v in vals], None
+        return dims, [Fraction(v) for v in vals], None, None
     raise ExportError("%s: operand %r is neither a constant nor a quantized constant"
                       % (where, name))
 
 
+def _reshape_param(nd, params, consts, where):
+    """Transpose / Reshape / Unsqueeze / Squeeze / Identity of a (quantized) constant, as
+    qonnx's GemmToMatMul leaves them on weights and biases."""
+    dims, vals, q, axis = _param(nd.inputs[0], params, consts, where)
+    if nd.op == "Transpose":
+        perm = nd.attrs.get("perm", list(range(len(dims)))[::-1])
+        if len(dims) != 2 or list(perm) != [1, 0]:
+            if len(dims) == 2 and list(perm) == [0, 1]:
+                return dims, vals, q, axis
+            raise ExportError("%s: only the transpose of a matrix is supported" % where)
+        r, c = dims
+        vals = [vals[i * c + j] for j in range(c) for i in range(r)]
+        return [c, r], vals, q, None if axis is None else 1 - axis
+    if nd.op == "Identity":
+        return dims, vals, q, axis
+    if nd.op == "Reshape":
+        if len(nd.inputs) < 2 or nd.inputs[1] not in consts:
+            raise ExportError("%s: the new shape must be a constant" % where)
+        new = [int(v) for v in consts[nd.inputs[1]][1]]
+        total = len(vals)
+        if new.count(-1) == 1:
+            known = 1
+            for v in new:
+                if v != -1:
+                    known *= v
+            new[new.index(-1)] = total // known
+        new = [dims[i] if v == 0 else v for i, v in enumerate(new)]
+    else:  # Unsqueeze / Squeeze (axes as attribute or input)
+        axes = nd.attrs.get("axes")
+        if axes is None and len(nd.inputs) > 1 and nd.inputs[1] in consts:
+            axes = [int(v) for v in consts[nd.inputs[1]][1]]
+        new = list(dims)
+        if nd.op == "Unsqueeze":
+            for ax in sorted(a % (len(dims) + len(axes)) for a in axes):
+                new.insert(ax, 1)
+        else:
+            axes = [a % len(dims) for a in axes] if axes else \
+                [i for i, d in enumerate(dims) if d == 1]
+            new = [d for i, d in enumerate(dims) if i not in axes]
+    prod = 1
+    for v in new:
+        prod *= v
+    if prod != len(vals):
+        raise ExportError("%s: cannot reshape %s to %s" % (where, dims, new))
+    if axis is not None:
+        n = dims[axis]
+        cand = [i for i, d in enumerate(new) if d == n]
+        if len(cand) != 1 or prod != n:
+            raise ExportError("%s: a per-channel quantized tensor reshaped from %s to %s"
+                              % (where, dims, new))
+        axis = cand[0]
+    return new, vals, q, axis
+
+
 def _set_bias(D, name, params, consts, where, warnings):
     from .keras_io import exact_format
-    dims, b, bq = _param(name, params, consts, where)
+    dims, b, bq, _ = _param(name, params, consts, where)
     units = len(D.kernel[0])
     if len(b) != units:
         raise ExportError("%s: the bias has %d values for %d units" % (where, len(b), units))

@@ -270,6 +270,19 @@ def make_torch():
         oname = mw.graph.output[0].name
         yq = np.concatenate([execute_onnx(mw, {iname: x[i:i + 1]})[oname]
                              for i in range(len(x))])
+        if name == "brevitas_po2":
+            # the same graph with MatMul + Add (qonnx's GemmToMatMul), as qonnx executes it
+            from qonnx.transformation.gemm_to_matmul import GemmToMatMul
+            mm = ModelWrapper(path).transform(GemmToMatMul())
+            mpath = os.path.join(out, name + "_matmul.onnx")
+            mm.save(mpath)
+            mw2 = ModelWrapper(mpath)
+            ym = np.concatenate([execute_onnx(mw2, {iname: x[i:i + 1]})[oname]
+                                 for i in range(len(x))])
+            write_json(os.path.join(out, name + "_matmul.io.json"), {
+                "library": "qonnx %s (GemmToMatMul on %s.onnx)" % (version("qonnx"), name),
+                "how": "outputs: qonnx.core.onnx_exec.execute_onnx on the .onnx file",
+                "inputs": hexes(x), "outputs": hexes(ym)})
         write_json(os.path.join(out, name + ".io.json"), {
             "library": "brevitas %s, torch %s, qonnx %s" % (
                 brevitas.__version__, torch.__version__.split("+")[0], version("qonnx")),

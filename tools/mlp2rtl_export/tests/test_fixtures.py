@@ -164,6 +164,17 @@ class QonnxFixtureTests(unittest.TestCase):
             self.assertEqual(n, 0, "%d/%d outputs differ from %s (max %g)"
                              % (n, total, who, worst))
 
+    def test_matmul_add_graph_bit_exact_with_qonnx_execution(self):
+        # qonnx's GemmToMatMul: MatMul on a transposed quantized weight, Add of a reshaped
+        # quantized bias
+        x, y, _ = load_io(os.path.join("brevitas", "brevitas_po2_matmul.io.json"))
+        text, _ = export(os.path.join(FIX, "brevitas", "brevitas_po2_matmul.onnx"))
+        gemm, _ = export(os.path.join(FIX, "brevitas", "brevitas_po2.onnx"))
+        self.assertEqual(text, gemm)
+        n, total, worst = differing(sim(text, x, quantize_inputs=True), y)
+        self.assertEqual(n, 0, "%d/%d outputs differ from qonnx execution (max %g)"
+                         % (n, total, worst))
+
     def test_float_scales_are_refused_with_the_quantizer_to_use(self):
         src = os.path.join(FIX, "brevitas", "brevitas_float_scale.onnx")
         err = io.StringIO()
