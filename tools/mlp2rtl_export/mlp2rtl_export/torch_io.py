@@ -627,7 +627,11 @@ def read_torch_file(path, module_spec=None, module_args=None):
                               "(constructed with --module-args, a JSON list or object), or "
                               "save the module with torch.jit.script(m).save(path)" % path)
         cls = _load_class(module_spec)
-        args = json.loads(module_args) if module_args else []
+        try:
+            args = json.loads(module_args) if module_args else []
+        except ValueError as e:
+            raise ExportError("--module-args %r: not JSON (%s); give a list such as '[4, 8]' or "
+                              "an object such as '{\"hidden\": 8}'" % (module_args, e))
         try:
             m = cls(**args) if isinstance(args, dict) else cls(*args)
             m.load_state_dict(obj)
