@@ -6,6 +6,7 @@ qkeras-v3 on Keras 3 / JAX): train briefly, save .keras and .h5, export, and com
 """
 
 import os
+import subprocess
 import sys
 import tempfile
 import unittest
@@ -49,6 +50,17 @@ class QKerasRoundTrip(unittest.TestCase):
                                                                BIN), file=sys.stderr)
                         if sem == "source":
                             self.assertEqual(n, 0, "%s.%s" % (name, ext))
+                        if name == "jet" and ext == "keras" and sem == "source":
+                            # the same model through the hardware: Verilator = reference
+                            mp = os.path.join(d, "jet.json")
+                            with open(mp, "w") as fh:
+                                fh.write(text)
+                            o = subprocess.run([BIN, "verify", mp, "--target", "zynq7020",
+                                                "--vectors", "2000", "--quiet"],
+                                               capture_output=True, text=True)
+                            print(o.stdout.strip() or o.stderr.strip(), file=sys.stderr)
+                            self.assertEqual(o.returncode, 0, o.stderr)
+                            self.assertIn(" 0 mismatches", o.stdout)
 
 
 if __name__ == "__main__":
