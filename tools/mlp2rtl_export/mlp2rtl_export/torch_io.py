@@ -74,7 +74,7 @@ def _fx_ops(module, source):
                           % (source, type(e).__name__, str(e).splitlines()[0] if str(e)
                              else ""))
     fn_acts = {torch.relu: "relu", F.relu: "relu", torch.tanh: "tanh", F.tanh: "tanh",
-               torch.sigmoid: "sigmoid", F.sigmoid: "sigmoid", torch.nn.functional.relu6: None}
+               torch.sigmoid: "sigmoid", F.sigmoid: "sigmoid"}
     fn_skip = (F.dropout, torch.dropout, torch.flatten)
     method_acts = {"relu": "relu", "tanh": "tanh", "sigmoid": "sigmoid", "relu_": "relu",
                    "tanh_": "tanh", "sigmoid_": "sigmoid"}
@@ -120,8 +120,7 @@ def _fx_ops(module, source):
             elif cls in ACT_MODULES and type(sub).__module__.startswith("torch.nn"):
                 if cls == "Hardtanh":
                     _hardtanh_ok(sub.min_val, sub.max_val, where)
-                if cls == "ReLU" or cls in ("Tanh", "Sigmoid", "Hardtanh"):
-                    ops.append(Op("act", where, node.name, act=ACT_MODULES[cls]))
+                ops.append(Op("act", where, node.name, act=ACT_MODULES[cls]))
             elif cls in SKIP_MODULES and type(sub).__module__.startswith("torch.nn"):
                 if cls == "Flatten" and (sub.start_dim, sub.end_dim) != (1, -1):
                     raise ExportError("%s: only Flatten(1, -1) is supported" % where)
@@ -144,7 +143,7 @@ def _fx_ops(module, source):
                                       "the module" % where)
                 ops.append(Op("linear", where, node.name, params[w],
                               params[b] if b is not None else None))
-            elif fn in fn_acts and fn_acts[fn] is not None:
+            elif fn in fn_acts:
                 if len(node.args) != 1 or any(k != "inplace" for k in node.kwargs):
                     raise ExportError("%s: called with extra arguments" % where)
                 ops.append(Op("act", where, node.name, act=fn_acts[fn]))
