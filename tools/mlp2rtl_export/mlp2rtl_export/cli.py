@@ -68,12 +68,13 @@ def parser():
                         "(exact) or a JSON object such as '{\"size\": 1024, \"range\": 4.0, "
                         "\"quant\": \"Q18.8\"}'; default: none, except for QKeras "
                         "quantized_tanh/sigmoid, see --activation-semantics")
-    p.add_argument("--activation-semantics", choices=("hls4ml", "source"), default="hls4ml",
+    p.add_argument("--activation-semantics", choices=("hls4ml", "source", "qkeras"),
+                   default="hls4ml",
                    help="QKeras quantized_tanh(use_real_tanh)/quantized_sigmoid(use_real_sigmoid) "
                         "without --table: 'hls4ml' (default) uses hls4ml's table, as an hls4ml "
                         "build of the model computes; 'source' the quantizer's own arithmetic "
                         "(the exact function rounded to its format, table none), as QKeras "
-                        "computes")
+                        "computes; 'qkeras' is another name for 'source')")
     p.add_argument("--layer", action="append", metavar="NAME:KEY=FMT[;KEY=FMT]",
                    help="per-layer formats (keys weight, bias, accum, result, act), e.g. "
                         "'fc2:weight=Q10.2;result=Q16.6'; repeatable")
@@ -131,7 +132,8 @@ def options_from(args):
         fold_normalization=args.fold_normalization, norm_a=_numbers(args.norm_a, "a"),
         norm_b=_numbers(args.norm_b, "b"), input_names=args.input_names,
         output_names=args.output_names, layers=parse_layer_overrides(args.layer),
-        activation_semantics=args.activation_semantics)
+        activation_semantics="source" if args.activation_semantics == "qkeras"
+        else args.activation_semantics)
 
 
 def write_atomic(path, text):

@@ -204,9 +204,10 @@ def build_model(net, opts):
     g_act = parse_fmt(opts.act_quant, "--act-quant") if opts.act_quant else None
     g_accum = _accum(opts.accum_quant, "--accum-quant")
     table = parse_table(opts.table)
-    if opts.activation_semantics not in ("hls4ml", "source"):
+    if opts.activation_semantics not in ("hls4ml", "source", "qkeras"):
         raise ExportError("--activation-semantics: expected hls4ml or source, got %r"
                           % (opts.activation_semantics,))
+    source_semantics = opts.activation_semantics in ("source", "qkeras")
 
     if opts.fold_normalization:
         fold_check_a = opts.norm_a if opts.norm_a is not None else \
@@ -351,7 +352,7 @@ def build_model(net, opts):
             if act in ("tanh", "sigmoid"):
                 if opts.table is not None or L.act_table is None:
                     t = table  # --table wins where given
-                elif L.act_exact_semantics and opts.activation_semantics == "source":
+                elif L.act_exact_semantics and source_semantics:
                     t = None  # the exact function rounded to the layer's format
                 else:
                     t = parse_table(L.act_table)
