@@ -465,6 +465,7 @@ def _to_net(path, layers, weights):
                 if kq is None:
                     raise ExportError("%s: QDense without kernel_quantizer" % where)
                 if is_po2_alpha(kq):
+                    D.float_kernel = kernel
                     D.kernel, D.weight_fmt, exps = po2_quantize(
                         k, kq, where + " kernel_quantizer")
                     D.po2_scales = exps

@@ -34,6 +34,8 @@ class Dense:
         self.result_fmt = None  # the dense result's format, where the source gives it
         self.bias_unquantized = False  # a quantized layer whose bias the source keeps in float
         self.po2_scales = None  # exponents of folded per-channel power-of-two scales
+        # the float weights before the source's own quantizer (for the summary only)
+        self.float_kernel = None
         # act_table is hls4ml's, and the source's own arithmetic is the exact function
         # rounded to act_fmt (QKeras quantized_tanh/sigmoid with the real function)
         self.act_exact_semantics = False
@@ -304,12 +306,13 @@ def build_model(net, opts):
             out_row = []
             for j, v in enumerate(row):
                 qv = q(v, weight_fmt, "kernel[%d][%d]" % (i, j), L.weight_symmetric)
-                st["max_dk"] = max(st["max_dk"], abs(qv - v))
-                if v == 0:
+                v0 = v if L.float_kernel is None else L.float_kernel[i][j]
+                st["max_dk"] = max(st["max_dk"], abs(qv - v0))
+                if v0 == 0:
                     st["zeros_in"] += 1
                 if qv == 0:
                     st["zeros_out"] += 1
-                    if v != 0:
+                    if v0 != 0:
                         st["flushed"] += 1
                 out_row.append(Num(exact_decimal(qv)))
             kernel_txt.append(out_row)

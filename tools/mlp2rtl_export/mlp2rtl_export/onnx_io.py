@@ -396,6 +396,12 @@ def read_qonnx(path):
                 kernel = [[w[i * cols + j] for j in range(cols)] for i in range(rows)]
             D = Dense(kernel, None, "linear", where)
             if wq is not None:
+                src_dims, src = _float_source(nd.inputs[1], nodes, params, consts)
+                if src is not None and src_dims == dims:
+                    D.float_kernel = ([[src[j * cols + i] for j in range(rows)]
+                                       for i in range(cols)] if trans else
+                                      [[src[i * cols + j] for j in range(cols)]
+                                       for i in range(rows)])
                 if waxis is not None and waxis != (0 if trans else 1):
                     raise ExportError("%s: weights quantized per input channel have no "
                                       "format per layer; quantize per output channel" % where)
@@ -448,6 +454,17 @@ def _param(name, params, consts, where):
         return dims, [Fraction(v) for v in vals], None, None
     raise ExportError("%s: operand %r is neither a constant nor a quantized constant"
                       % (where, name))
+
+
+def _float_source(name, nodes, params, consts):
+    """The float values a quantized weight came from (for the summary), where they are the
+    direct input of its Quant node; else (None, None)."""
+    for nd in nodes:
+        if nd.outputs and nd.outputs[0] == name and nd.op == "Quant" and \
+                nd.inputs[0] in consts:
+            dims, vals = consts[nd.inputs[0]]
+            return dims, [Fraction(v) for v in vals]
+    return None, None
 
 
 def _reshape_param(nd, params, consts, where):
