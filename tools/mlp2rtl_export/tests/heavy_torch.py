@@ -233,6 +233,38 @@ class BrevitasModuleTests(unittest.TestCase):
               % (n, total, worst, BIN), file=sys.stderr)
         self.assertEqual(n, 0)
 
+    def test_float_bias_stays_within_float32_rounding(self):
+        # Brevitas' default bias_quant=None: the model keeps the float32 bias exactly and
+        # adds exactly; Brevitas adds in float32, so the last layer's outputs may differ
+        # in their last float32 bits
+        from test_fixtures import differing, sim
+        from fractions import Fraction
+        import brevitas.nn as qnn
+        from brevitas.quant.fixed_point import (Int8ActPerTensorFixedPoint,
+                                                Int8WeightPerChannelFixedPoint,
+                                                Uint8ActPerTensorFixedPoint)
+        torch.manual_seed(4)
+        m = nn.Sequential(
+            qnn.QuantIdentity(act_quant=Int8ActPerTensorFixedPoint, return_quant_tensor=True),
+            qnn.QuantLinear(4, 8, bias=True, weight_quant=Int8WeightPerChannelFixedPoint,
+                            return_quant_tensor=True),
+            qnn.QuantReLU(act_quant=Uint8ActPerTensorFixedPoint, return_quant_tensor=True),
+            qnn.QuantLinear(8, 2, bias=True, weight_quant=Int8WeightPerChannelFixedPoint))
+        m.train()
+        for _ in range(10):
+            m(torch.randn(64, 4))
+        m.eval()
+        text = from_torch(m, name="b")
+        x = torch.randn(2000, 4) * 2.0
+        with torch.no_grad():
+            y = m(x).double().tolist()
+        got = sim(text, [[Fraction(float(v)) for v in row] for row in x.tolist()],
+                  quantize_inputs=True)
+        n, total, worst = differing(got, [[Fraction(v) for v in row] for row in y])
+        print("\nBrevitas, float biases: %d/%d outputs differ from its forward (max %g)"
+              % (n, total, worst), file=sys.stderr)
+        self.assertLess(worst, 1e-6)
+
     def test_float_scale_quantizer_is_refused_naming_the_layer(self):
         import brevitas.nn as qnn
         from brevitas.quant.scaled_int import Int8WeightPerTensorFloat
