@@ -741,3 +741,50 @@ fn long_dsp_chains_verilator_and_icarus() {
         "{tables} table, {logic} logic activations"
     );
 }
+
+/// The hls4ml table index (`Op::TableIndex`: clamp(trunc_toward_zero(x · 2^shift) + size/2)) in
+/// both emitted forms, on every input code: sources with more bits above the index than it has
+/// (the form that compares x itself with the ends, beside the rounding increment), as many, and
+/// fewer; signed and unsigned inputs; through Icarus against the reference.
+#[test]
+fn table_indices_on_every_input_code() {
+    if !have(Simulator::Icarus) {
+        return;
+    }
+    let mut checked = 0;
+    // (input format, table size, range): the bits of the source above the dropped ones and its
+    // sign, against the index's k bits, are (integer bits) − 2 − log2(range) more than k
+    let cases: &[(&str, usize, f64)] = &[
+        ("ap_fixed<8,4>", 16, 4.0),   // as many as k
+        ("ap_fixed<9,3>", 64, 2.0),   // as many
+        ("ap_fixed<10,2>", 256, 1.0), // as many, one bit dropped
+        ("ap_fixed<10,5>", 4, 8.0),   // as many, seven bits dropped
+        ("ap_fixed<7,6>", 8, 8.0),    // one more
+        ("ap_fixed<10,7>", 16, 2.0),  // three more
+        ("ap_ufixed<8,4>", 16, 4.0),  // unsigned: one more
+        ("ap_ufixed<7,3>", 16, 2.0),  // unsigned: one more
+        ("ap_fixed<8,2>", 16, 4.0),   // two fewer
+        ("ap_fixed<8,3>", 32, 8.0),   // two fewer
+        ("ap_fixed<6,5>", 64, 2.0),   // no bit dropped: the index is x shifted left
+    ];
+    for (i, &(fmt, size, range)) in cases.iter().enumerate() {
+        let text = format!(
+            r#"{{"format": "mlp2rtl.model/1", "name": "ix{i}", "input": {{"size": 1, "quant": "{fmt}"}},
+               "layers": [{{"type": "tanh", "name": "t", "quant": "ap_fixed<10,2,AP_RND_CONV,AP_SAT>",
+                            "table": {{"size": {size}, "range": {range}, "quant": "Q12.3"}}}}]}}"#
+        );
+        let net = mlp2rtl::model::load_str(&text, &format!("ix{i}"), &LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{fmt} {size} {range}: {e}"));
+        let dp = datapath(&net, &plan(&net, None, None));
+        let s = run_ok(
+            &net,
+            &dp,
+            &opts(2000, Simulator::Icarus),
+            &format!("table index {fmt} size {size} range {range}"),
+        );
+        let space = 1usize << net.input.fmt.bits;
+        assert!(s.vectors >= space, "{fmt}: {} vectors < {space}", s.vectors);
+        checked += 1;
+    }
+    assert_eq!(checked, cases.len());
+}
