@@ -359,6 +359,12 @@ def build_model(net, opts):
                     t = None  # the exact function rounded to the layer's format
                 else:
                     t = parse_table(L.act_table)
+                    if L.act_exact_semantics:
+                        warnings.append(
+                            "%s: %s: the source computes the exact %s; hls4ml's table is used, "
+                            "the bits an hls4ml build computes, which differ from the source's "
+                            "own outputs (--activation-semantics source for the source's "
+                            "arithmetic)" % (L.where, aname, act))
                 if t is not None:
                     alayer["table"] = t
             layers_out.append(alayer)

@@ -137,9 +137,12 @@ class QKerasFixtureTests(unittest.TestCase):
         for sem, table, want in (("hls4ml", None, "hls4ml"), ("source", None, None),
                                  ("source", "hls4ml", "hls4ml"), ("hls4ml", "none", None)):
             args = ["--activation-semantics", sem] + (["--table", table] if table else [])
-            text, _ = export(src, *args)
+            text, err = export(src, *args)
             tanh = [L for L in json.loads(text)["layers"] if L["type"] == "tanh"][0]
             self.assertEqual(tanh.get("table"), want, args)
+            # the default (hls4ml's table for the source's exact tanh) is never silent
+            warned = "hls4ml's table is used" in err
+            self.assertEqual(warned, sem == "hls4ml" and table is None, (args, err))
 
 
 @unittest.skipIf(BIN is None, "needs the mlp2rtl binary (cargo build --release)")
