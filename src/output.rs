@@ -49,8 +49,19 @@ fn write_error(path: &Path, e: std::io::Error) -> Error {
     )
 }
 
-/// Writes `data` to `path` through a temporary file in the same folder and a rename.
+/// Writes `data` to `path` through a temporary file in the same folder and a rename. A path
+/// that is there and is no regular file or folder (`/dev/null`, `/dev/stdout`, a named pipe) is
+/// written to as it is: a rename would replace the device or pipe with a file.
 pub fn write_file(path: &Path, data: &[u8]) -> Result<()> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        use std::io::Write;
+        return std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(path)
+            .and_then(|mut f| f.write_all(data))
+            .map_err(|e| write_error(path, e));
+    }
     let (dir, name) = split(path);
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     let _unfinished = crate::interrupt::temp(&tmp);
@@ -237,6 +248,23 @@ mod tests {
         write_dir(&d, &[("a.v".into(), "4".into())], true).unwrap();
         assert!(!d.join("mine.txt").exists());
         write_file(&t.join("f.csv"), b"1,2\n").unwrap();
+        // a named pipe is written through, not replaced by a file
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            let fifo = t.join("pipe");
+            let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+            // SAFETY: mkfifo on a NUL-terminated path this test owns.
+            assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+            let reader = {
+                let fifo = fifo.clone();
+                std::thread::spawn(move || std::fs::read(&fifo).unwrap())
+            };
+            write_file(&fifo, b"through\n").unwrap();
+            assert_eq!(reader.join().unwrap(), b"through\n");
+            assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+            std::fs::remove_file(&fifo).unwrap();
+        }
         assert_eq!(std::fs::read_to_string(t.join("f.csv")).unwrap(), "1,2\n");
         let leftovers: Vec<_> = std::fs::read_dir(&t)
             .unwrap()

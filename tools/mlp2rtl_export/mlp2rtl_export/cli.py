@@ -137,7 +137,13 @@ def options_from(args):
 
 
 def write_atomic(path, text):
-    """Write through a temporary file in the same folder, then rename: never a partial file."""
+    """Write through a temporary file in the same folder, then rename: never a partial file.
+    A path that is there and is no regular file or folder (/dev/null, /dev/stdout, a named
+    pipe) is written to as it is: a rename would replace the device or pipe with a file."""
+    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+        with open(path, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        return
     d = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".mlp2rtl-export-", dir=d)
     try:

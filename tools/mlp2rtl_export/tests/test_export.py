@@ -268,6 +268,24 @@ class FloatJsonTests(unittest.TestCase):
         # 0.75 in Q6.1 (5 fractional bits) is exact
         self.assertEqual(L[2]["kernel"], [[0.75]])
 
+    @unittest.skipUnless(hasattr(os, "mkfifo"), "needs named pipes")
+    def test_a_pipe_is_written_through_not_replaced(self):
+        # -o /dev/null, /dev/stdout or a named pipe: the output goes into it; a rename of a
+        # temporary file would replace the device or pipe with a file
+        import stat
+        import threading
+        fifo = os.path.join(self.tmp.name, "pipe")
+        os.mkfifo(fifo)
+        got = []
+        t = threading.Thread(target=lambda: got.append(open(fifo).read()))
+        t.start()
+        rc, err = run_cli([self.src, "--name", "m", "--input-quant", "Q8.4",
+                           "--weight-quant", "Q8.4", "--act-quant", "Q8.2", "-o", fifo])
+        t.join(30)
+        self.assertEqual(rc, 0, err)
+        self.assertTrue(stat.S_ISFIFO(os.stat(fifo).st_mode))
+        self.assertEqual(json.loads(got[0])["name"], "m")
+
     def test_errors(self):
         rc, err = run_cli([self.src, "--name", "m", "--input-quant", "Q8.4",
                            "--weight-quant", "Q8.4", "--act-quant", "Q8.2", "--layer",
