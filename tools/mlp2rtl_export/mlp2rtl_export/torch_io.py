@@ -307,6 +307,20 @@ def _ops_to_layers(ops, source):
     return layers, stages
 
 
+def _float_act(act, h):
+    """Activation `act` of the float64 array h (linear: h itself)."""
+    import numpy as np
+    if act == "relu":
+        return np.maximum(h, 0.0)
+    if act == "tanh":
+        return np.tanh(h)
+    if act == "sigmoid":
+        return 1.0 / (1.0 + np.exp(-h))
+    if act == "hard_tanh":
+        return np.clip(h, -1.0, 1.0)
+    return h
+
+
 def _float_forward(layers, x):
     """The Net's float network in float64 on inputs x [n][in]; every stage's value."""
     import numpy as np
@@ -318,14 +332,7 @@ def _float_forward(layers, x):
         if L.bias is not None:
             h = h + np.array([float(v) for v in L.bias])
         out.append(h)
-        if L.act == "relu":
-            h = np.maximum(h, 0.0)
-        elif L.act == "tanh":
-            h = np.tanh(h)
-        elif L.act == "sigmoid":
-            h = 1.0 / (1.0 + np.exp(-h))
-        elif L.act == "hard_tanh":
-            h = np.clip(h, -1.0, 1.0)
+        h = _float_act(L.act, h)
         if L.act != "linear":
             out.append(h)
     return out, h
@@ -441,14 +448,7 @@ def quantized_forward(net, x):
             h = h + np.array([float(v) for v in L.bias])
         if L.result_fmt:
             h = _cast(h, L.result_fmt)
-        if L.act == "relu":
-            h = np.maximum(h, 0.0)
-        elif L.act == "tanh":
-            h = np.tanh(h)
-        elif L.act == "sigmoid":
-            h = 1.0 / (1.0 + np.exp(-h))
-        elif L.act == "hard_tanh":
-            h = np.clip(h, -1.0, 1.0)
+        h = _float_act(L.act, h)
         if L.act_fmt:
             h = _cast(h, L.act_fmt)
     return h
