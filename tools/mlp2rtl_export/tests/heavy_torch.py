@@ -81,6 +81,24 @@ def float_eval(text, x):
 
 
 @unittest.skipIf(torch is None, "needs torch")
+
+def brevitas_against_forward(m):
+    """Calibrates Brevitas model m on random batches, exports it and compares `mlp2rtl sim`
+    with its forward on 2000 inputs: (differing outputs, outputs, largest difference)."""
+    from test_fixtures import differing, sim
+    from fractions import Fraction
+    m.train()
+    for _ in range(10):
+        m(torch.randn(64, 4))
+    m.eval()
+    text = from_torch(m, name="b")
+    x = torch.randn(2000, 4) * 2.0
+    with torch.no_grad():
+        y = m(x).double().tolist()
+    got = sim(text, [[Fraction(float(v)) for v in row] for row in x.tolist()],
+              quantize_inputs=True)
+    return differing(got, [[Fraction(v) for v in row] for row in y])
+
 class TorchGraphTests(unittest.TestCase):
     def setUp(self):
         torch.manual_seed(1)
@@ -213,22 +231,10 @@ def _brevitas():
 @unittest.skipIf(torch is None or not _brevitas(), "needs brevitas, onnx, onnxoptimizer")
 class BrevitasModuleTests(unittest.TestCase):
     def test_brevitas_module_is_bit_exact_with_its_forward(self):
-        from test_fixtures import BIN, differing, sim
-        from fractions import Fraction
+        from test_fixtures import BIN
         from torch_modules import brevitas_po2
         torch.manual_seed(3)
-        m = brevitas_po2()
-        m.train()
-        for _ in range(10):
-            m(torch.randn(64, 4))
-        m.eval()
-        text = from_torch(m, name="b")
-        x = torch.randn(2000, 4) * 2.0
-        with torch.no_grad():
-            y = m(x).double().tolist()
-        got = sim(text, [[Fraction(float(v)) for v in row] for row in x.tolist()],
-                  quantize_inputs=True)
-        n, total, worst = differing(got, [[Fraction(v) for v in row] for row in y])
+        n, total, worst = brevitas_against_forward(brevitas_po2())
         print("\nBrevitas module: %d/%d outputs differ from its forward (max %g) [%s]"
               % (n, total, worst, BIN), file=sys.stderr)
         self.assertEqual(n, 0)
@@ -237,8 +243,6 @@ class BrevitasModuleTests(unittest.TestCase):
         # Brevitas' default bias_quant=None: the model keeps the float32 bias exactly and
         # adds exactly; Brevitas adds in float32, so the last layer's outputs may differ
         # in their last float32 bits
-        from test_fixtures import differing, sim
-        from fractions import Fraction
         import brevitas.nn as qnn
         from brevitas.quant.fixed_point import (Int8ActPerTensorFixedPoint,
                                                 Int8WeightPerChannelFixedPoint,
@@ -250,17 +254,7 @@ class BrevitasModuleTests(unittest.TestCase):
                             return_quant_tensor=True),
             qnn.QuantReLU(act_quant=Uint8ActPerTensorFixedPoint, return_quant_tensor=True),
             qnn.QuantLinear(8, 2, bias=True, weight_quant=Int8WeightPerChannelFixedPoint))
-        m.train()
-        for _ in range(10):
-            m(torch.randn(64, 4))
-        m.eval()
-        text = from_torch(m, name="b")
-        x = torch.randn(2000, 4) * 2.0
-        with torch.no_grad():
-            y = m(x).double().tolist()
-        got = sim(text, [[Fraction(float(v)) for v in row] for row in x.tolist()],
-                  quantize_inputs=True)
-        n, total, worst = differing(got, [[Fraction(v) for v in row] for row in y])
+        n, total, worst = brevitas_against_forward(m)
         print("\nBrevitas, float biases: %d/%d outputs differ from its forward (max %g)"
               % (n, total, worst), file=sys.stderr)
         self.assertLess(worst, 1e-6)
