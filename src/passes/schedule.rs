@@ -821,21 +821,7 @@ pub fn candidates(net: &Network, dev: &Device, opts: &Options) -> Result<Candida
             .set_total(left);
     }
     for (k, js) in chains.iter().enumerate() {
-        if js.is_empty() {
-            continue;
-        }
-        let priced = price_all(
-            net,
-            dev,
-            opts.clock_mhz,
-            &c.base,
-            js,
-            c.entries[k].as_ref(),
-            &progress,
-        );
-        for r in priced {
-            c.cands[k].push(r?);
-        }
+        c.add_priced(net, dev, opts.clock_mhz, k, js, &progress)?;
     }
     Ok(c)
 }
@@ -887,6 +873,27 @@ impl Candidates {
         Ok(())
     }
 
+    /// Prices `jobs` (more options of layer k, e.g. DSP chains) from what the layer's options
+    /// were priced from, and adds them to the layer's.
+    fn add_priced(
+        &mut self,
+        net: &Network,
+        dev: &Device,
+        clock_mhz: f64,
+        k: usize,
+        jobs: &[Job],
+        progress: &Mutex<crate::progress::Progress>,
+    ) -> Result<()> {
+        if jobs.is_empty() {
+            return Ok(());
+        }
+        let entry = self.entries[k].as_ref();
+        for r in price_all(net, dev, clock_mhz, &self.base, jobs, entry, progress) {
+            self.cands[k].push(r?);
+        }
+        Ok(())
+    }
+
     /// Prices the DSP counts around each DSP chain of `plan` that the first pricing skipped
     /// (`coarse_counts`), from the input the chain was priced from. Returns whether any option
     /// was added.
@@ -920,19 +927,7 @@ impl Candidates {
                 continue;
             }
             let progress = Mutex::new(crate::progress::Progress::new("pricing", jobs.len() as u64));
-            let entry = self.entries[k].clone();
-            let priced = price_all(
-                net,
-                dev,
-                opts.clock_mhz,
-                &self.base,
-                &jobs,
-                entry.as_ref(),
-                &progress,
-            );
-            for r in priced {
-                self.cands[k].push(r?);
-            }
+            self.add_priced(net, dev, opts.clock_mhz, k, &jobs, &progress)?;
             added = true;
         }
         Ok(added)
