@@ -7,7 +7,7 @@
 //! Keras model, saves it as `.keras` and `.h5`, converts it with hls4ml and, on request, runs
 //! hls4ml's C simulation on raw input codes.
 
-use crate::model::{ActFunc, Layer, LayerKind, Network};
+use crate::model::{ActFunc, Layer, LayerKind, Network, Softmax};
 use crate::quant::{ActKind, Format, Rounding};
 use serde_json::{Map, Number, Value, json};
 use std::collections::HashSet;
@@ -80,6 +80,14 @@ pub fn limits(net: &Network) -> Vec<String> {
                     lab(l)
                 ));
                 continue;
+            }
+            LayerKind::Softmax(sm) => {
+                out.extend(
+                    softmax_limits(l, sm)
+                        .into_iter()
+                        .map(|m| format!("{}: {m}", lab(l))),
+                );
+                (sm.acc, l.out_fmt)
             }
             LayerKind::Dense(d) => {
                 if d.w_fmt.bits > 53 || (d.bias.is_some() && d.b_fmt.bits > 53) {
@@ -162,6 +170,46 @@ pub fn limits(net: &Network) -> Vec<String> {
     out
 }
 
+/// Where a softmax differs from what hls4ml 1.3.0 derives from its config (one `TableSize`, the
+/// distance format from the input's, no exp_scale): each a sentence.
+fn softmax_limits(l: &Layer, sm: &Softmax) -> Vec<String> {
+    let mut out = Vec::new();
+    let size = sm.exp_a.len().max(sm.inv.len());
+    // hls4ml lowers TableSize to 2^min(input width, inverse table width), and for `stable` the
+    // exp table's further to 2^(distance width)
+    let t = size.min(1 << l.in_fmt.bits.min(sm.inv_fmt.bits).min(20));
+    let exp_t = if sm.stable {
+        t.min(1 << (l.in_fmt.bits - u32::from(l.in_fmt.signed)).min(20))
+    } else {
+        t
+    };
+    if (exp_t, t) != (sm.exp_a.len(), sm.inv.len()) {
+        out.push(format!(
+            "softmax tables of {} and {} entries: from one table_size hls4ml makes {exp_t} and {t}",
+            sm.exp_a.len(),
+            sm.inv.len()
+        ));
+    }
+    if sm.stable {
+        let s = u32::from(l.in_fmt.signed);
+        let d = Format::uq(l.in_fmt.bits - s, l.in_fmt.int - s as i32);
+        if sm.norm != d {
+            out.push(format!(
+                "softmax distance format {}: hls4ml's is {} (from the input format)",
+                sm.norm,
+                ap(&d)
+            ));
+        }
+    }
+    if sm.exp_scale.parse::<f64>().map(|v| v as f32) != Ok(1.0) {
+        out.push(format!(
+            "softmax exp_scale {}: hls4ml's config sets only 1.0",
+            sm.exp_scale
+        ));
+    }
+    out
+}
+
 /// The files of the export folder: (name, text).
 pub fn files(net: &Network, model_text: &str) -> Vec<(String, String)> {
     let layer_names: Vec<String> = net.layers.iter().map(|l| l.name.clone()).collect();
@@ -229,6 +277,28 @@ pub fn files(net: &Network, model_text: &str) -> Vec<(String, String)> {
                     json!({"Precision": prec, "ReuseFactor": 1, "Strategy": "Latency", "Trace": true}),
                 );
                 expect.insert(hname.clone(), Value::Object(exp));
+            }
+            LayerKind::Softmax(sm) => {
+                klayers.push(json!({
+                    "module": "keras.layers", "class_name": "Activation", "registered_name": null,
+                    "config": {"name": l.name, "dtype": "float64", "activation": "softmax"}
+                }));
+                let prec = json!({
+                    "result": ap(&l.out_fmt), "exp_table": ap(&sm.exp_fmt),
+                    "inv_table": ap(&sm.inv_fmt), "accum": ap(&sm.acc), "inv_inp": ap(&sm.inv_inp)
+                });
+                let size = sm.exp_a.len().max(sm.inv.len());
+                names_cfg.insert(
+                    hname.clone(),
+                    json!({"Precision": prec, "Trace": true, "TableSize": size,
+                           "Implementation": if sm.stable { "stable" } else { "latency" }}),
+                );
+                expect.insert(
+                    hname.clone(),
+                    json!({"result_t": ap(&l.out_fmt), "exp_table_t": ap(&sm.exp_fmt),
+                           "inv_table_t": ap(&sm.inv_fmt), "accum_t": ap(&sm.acc),
+                           "inv_inp_t": ap(&sm.inv_inp), "table_size": size}),
+                );
             }
             LayerKind::Act(a) => {
                 let act = match &a.func {

@@ -1,7 +1,7 @@
 //! The reference evaluator: the network computed with `quant` exactly as the spec's formulas say,
 //! with no notion of time. It is the executable form of the model format's arithmetic.
 
-use crate::model::{ActFunc, Dense, Layer, LayerKind, Network};
+use crate::model::{ActFunc, Dense, Layer, LayerKind, Network, Softmax, reduce};
 use crate::quant::{Format, Overflow, Rounding, cast, elem_to_common, exact_act_cast, wrap_bits};
 
 /// A network prepared for fast evaluation (sparse weights, precomputed shifts).
@@ -187,6 +187,12 @@ fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
             }
             vec![best as i128]
         }
+        Prepared::Act if matches!(l.kind, LayerKind::Softmax(_)) => {
+            let LayerKind::Softmax(sm) = &l.kind else {
+                unreachable!()
+            };
+            softmax(sm, x, &l.in_fmt, &l.out_fmt)
+        }
         Prepared::Act => {
             let LayerKind::Act(a) = &l.kind else {
                 unreachable!()
@@ -212,6 +218,22 @@ fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
             }
         }
     }
+}
+
+/// The softmax of the model format: the exp table read at each element's index, the sum in the
+/// pairing of `nnet::reduce` (each partial sum cast to A), the inverse table read at the sum's
+/// index, and each product cast to the output format `out`.
+pub fn softmax(sm: &Softmax, x: &[i128], xf: &Format, out: &Format) -> Vec<i128> {
+    let m = x.iter().copied().max().unwrap_or(0);
+    let e: Vec<i128> = x
+        .iter()
+        .map(|&v| sm.exp_a[sm.exp_index(v, m, xf)])
+        .collect();
+    let sum = reduce(&e, &mut |a, b| sm.add(a, b));
+    let r = sm.inv[sm.inv_index(sum)];
+    e.iter()
+        .map(|&v| cast(v * r, sm.product_frac(), out))
+        .collect()
 }
 
 /// One element of an activation layer: input raw code `v` at `frac` fractional bits.

@@ -1263,6 +1263,7 @@ fn small_net(net: &Network) -> bool {
                         ActFunc::Table(t) => t.size <= 4096,
                         _ => true,
                     },
+                    LayerKind::Softmax(sm) => sm.exp_a.len().max(sm.inv.len()) <= 4096,
                     LayerKind::Dense(_) | LayerKind::ArgMax => true,
                 }
         })

@@ -370,6 +370,12 @@ fn rand_modes(rng: &mut Rng, f: Fmt) -> (&'static str, &'static str) {
 /// relu or linear between them, random formats with every rounding/overflow mode, auto or
 /// explicit (narrow, wrapping) accumulators, sparse kernels, weights as raw codes.
 fn random_model(seed: u64) -> (String, usize, Fmt) {
+    random_model_with(seed, false)
+}
+
+/// A random model, ending in a softmax when `softmax` (its implementation by the seed's
+/// parity: stable when odd).
+fn random_model_with(seed: u64, softmax: bool) -> (String, usize, Fmt) {
     let mut rng = Rng(seed);
     let n_in = rng.range(1, 16) as usize;
     let in_f = rand_fmt(&mut rng, (3, 12), (1, 6), true);
@@ -377,6 +383,7 @@ fn random_model(seed: u64) -> (String, usize, Fmt) {
     let dense_count = rng.range(1, 3);
     let mut width = n_in as i64;
     let mut frac = in_f.frac(); // fractional bits of the current layer's output
+    let mut bits = Some(in_f.bits); // and its width, when known
     for k in 0..dense_count {
         let last = k + 1 == dense_count;
         let units = if last {
@@ -424,11 +431,14 @@ fn random_model(seed: u64) -> (String, usize, Fmt) {
             acc_frac = a.frac();
         }
         frac = acc_frac;
-        if rng.below(6) != 0 {
+        bits = None;
+        // (a softmax's table size depends on its input's width: give the last result's)
+        if rng.below(6) != 0 || (softmax && last) {
             let r = rand_fmt(&mut rng, (3, 16), (1, 8), true);
             let m = rand_modes(&mut rng, r);
             l.push_str(&format!(",\"result_quant\":\"{}\"", r.ap(Some(m))));
             frac = r.frac();
+            bits = Some(r.bits);
         }
         l.push('}');
         layers.push(l);
@@ -482,7 +492,15 @@ fn random_model(seed: u64) -> (String, usize, Fmt) {
             a.push('}');
             layers.push(a);
             frac = q.frac();
+            bits = Some(q.bits);
         }
+    }
+    if softmax {
+        layers.push(random_softmax(
+            &mut rng,
+            seed % 2 == 1,
+            bits.expect("known width"),
+        ));
     }
     let text = format!(
         "{{\"format\":\"mlp2rtl.model/1\",\"name\":\"rnd{seed}\",\"input\":{{\"size\":{n_in},\"quant\":\"{}\"}},\"layers\":[{}]}}",
@@ -490,6 +508,41 @@ fn random_model(seed: u64) -> (String, usize, Fmt) {
         layers.join(",")
     );
     (text, n_in, in_f)
+}
+
+/// A softmax of hls4ml's config (implementation, TableSize, its four types, the result type)
+/// over an input of `in_bits` bits: a table size hls4ml keeps (at most 2^min(input width,
+/// inverse table width), and the inverse-input width), types drawn with every mode.
+fn random_softmax(rng: &mut Rng, stable: bool, in_bits: i64) -> String {
+    let mut t = |rng: &mut Rng| {
+        let f = rand_fmt(rng, (5, 20), (1, 9), false);
+        let m = if rng.below(2) == 0 {
+            ("RND", "SAT")
+        } else {
+            rand_modes(rng, f)
+        };
+        (f, m)
+    };
+    let (ef, em) = t(rng);
+    let (inf, im) = t(rng);
+    let (af, am) = t(rng);
+    let (vf, vm) = t(rng);
+    let q = rand_fmt(rng, (4, 18), (0, 6), true);
+    let qm = rand_modes(rng, q);
+    let top = (in_bits - i64::from(stable))
+        .min(inf.bits)
+        .min(vf.bits)
+        .min(11);
+    let size = 1u64 << rng.range(1, top.max(1));
+    format!(
+        "{{\"type\":\"softmax\",\"name\":\"prob\",\"implementation\":\"{}\",\"quant\":\"{}\",\"table_size\":{size},\"exp_table_quant\":\"{}\",\"inv_table_quant\":\"{}\",\"accum_quant\":\"{}\",\"inv_inp_quant\":\"{}\"}}",
+        if stable { "stable" } else { "latency" },
+        q.ap(Some(qm)),
+        ef.ap(Some(em)),
+        inf.ap(Some(im)),
+        af.ap(Some(am)),
+        vf.ap(Some(vm))
+    )
 }
 
 /// Two seeded random models in the everyday suite.
@@ -509,7 +562,29 @@ fn random_model_family_matches_hls4ml() {
     random_models(&seeds);
 }
 
+/// Two random classifiers ending in a softmax (one `stable`, one `latency`) in the everyday
+/// suite: random table sizes, table, sum and result types with every rounding and overflow mode.
+#[test]
+fn random_softmax_classifiers_match_hls4ml() {
+    random_models_with(&[21, 22], true);
+}
+
+/// The larger softmax family (tools/test-heavy); MLP2RTL_PEER_SOFTMAX_SEEDS=a,b,... picks others.
+#[test]
+#[ignore = "about 20 s per model; run by tools/test-heavy"]
+fn random_softmax_family_matches_hls4ml() {
+    let seeds: Vec<u64> = match std::env::var("MLP2RTL_PEER_SOFTMAX_SEEDS") {
+        Ok(s) => s.split(',').map(|v| v.trim().parse().unwrap()).collect(),
+        Err(_) => (300..=315).collect(),
+    };
+    random_models_with(&seeds, true);
+}
+
 fn random_models(seeds: &[u64]) {
+    random_models_with(seeds, false)
+}
+
+fn random_models_with(seeds: &[u64], softmax: bool) {
     let Some(py) = peer_python() else { return };
     let dir = tempfile::tempdir().unwrap();
     let seeds = seeds.to_vec();
@@ -522,7 +597,13 @@ fn random_models(seeds: &[u64]) {
         let mut drawn = None;
         for attempt in 0..20u64 {
             let key = seed + attempt * 1_000_003;
-            let (text, n_in, in_f) = random_model(key);
+            // (an even attempt keeps the seed's parity: the softmax's implementation)
+            let key = if softmax {
+                seed + attempt * 2_000_006
+            } else {
+                key
+            };
+            let (text, n_in, in_f) = random_model_with(key, softmax);
             let model = dir.path().join(format!("rnd{key}.json"));
             std::fs::write(&model, &text).unwrap();
             let o = Command::new(&py)

@@ -399,6 +399,10 @@ impl Coverage {
                 LayerKind::ArgMax => {
                     self.acts.insert("argmax");
                 }
+                LayerKind::Softmax(_) => {
+                    fm(&l.out_fmt);
+                    self.acts.insert("softmax");
+                }
                 LayerKind::Act(a) => {
                     fm(&a.out);
                     self.acts.insert(match &a.func {
@@ -503,6 +507,7 @@ fn per_element_models_csim_equal_sim() {
     let g = common::Gen {
         per_element: true,
         argmax: true,
+        softmax: true,
         ..common::Gen::all(8, 8)
     };
     let (mut done, mut lines, mut elems, mut heads) = (0, Vec::new(), 0, 0);
@@ -538,6 +543,52 @@ fn per_element_models_csim_equal_sim() {
     ));
     assert_eq!(done, want, "too few per-element models compiled");
     assert!(heads >= 1, "no argmax head among the models");
+}
+
+/// Random models ending in a softmax (both implementations, drawn tables and formats): the
+/// generated HLS C++ under csim equals `mlp2rtl sim`.
+#[test]
+fn softmax_models_csim_equal_sim() {
+    let Some(t) = toolchain() else { return };
+    let work = tempfile::tempdir().unwrap();
+    let g = common::Gen {
+        softmax: true,
+        ..common::Gen::classic(10, 10)
+    };
+    let (mut lines, mut stable, mut latency) = (Vec::new(), 0, 0);
+    for seed in 1u64..200 {
+        if stable >= 2 && latency >= 2 {
+            break;
+        }
+        let text = common::random_model_with(seed, &g);
+        if !text.contains("\"softmax\"") {
+            continue;
+        }
+        let net = load_str(&text, "random", &LoadOptions::default()).unwrap();
+        let st = net
+            .layers
+            .iter()
+            .any(|l| matches!(&l.kind, LayerKind::Softmax(sm) if sm.stable));
+        if (st && stable >= 2) || (!st && latency >= 2) {
+            continue;
+        }
+        let model = work.path().join(format!("rnd{seed}.json"));
+        std::fs::write(&model, &text).unwrap();
+        if !hls_estimates(&model, &[], work.path()) {
+            continue;
+        }
+        lines.push(check_model(t, &model, 1000, seed, &[]));
+        if st { stable += 1 } else { latency += 1 }
+    }
+    report(&format!(
+        "hls csim: {} random softmax models ({stable} stable, {latency} latency):\n  {}\n",
+        lines.len(),
+        lines.join("\n  ")
+    ));
+    assert!(
+        stable >= 2 && latency >= 2,
+        "{stable} stable, {latency} latency"
+    );
 }
 
 fn rand_format(r: &mut Rng, bits: (i64, i64), modes: bool) -> Format {

@@ -37,7 +37,7 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
                         ternary: l.index % 2 == 0,
                     },
                 },
-                LayerKind::Act(_) | LayerKind::ArgMax => LayerChoice::Act {
+                LayerKind::Act(_) | LayerKind::ArgMax | LayerKind::Softmax(_) => LayerChoice::Act {
                     lanes: lanes.unwrap_or(l.n_in),
                     block: false,
                 },
@@ -424,6 +424,7 @@ fn random_per_element_models_all_bindings() {
     let g = common::Gen {
         per_element: true,
         argmax: true,
+        softmax: true,
         ..common::Gen::all(10, 8)
     };
     let (mut models, mut chains, mut zero_elems, mut linted, mut heads) = (0, 0, 0, 0, 0);
@@ -610,5 +611,64 @@ fn random_models_on_long_dsp_chains() {
     assert!(
         tables >= 10 && logic >= 10,
         "{tables} table, {logic} logic activations"
+    );
+}
+
+/// Random models ending in a softmax (either implementation, drawn table sizes, formats and
+/// modes; hls4ml's defaults for the fields left out; some followed by an argmax), classic and
+/// edge formats: every one loads, and the interpreter equals the reference with the tables in
+/// LUTs and in block RAM, under LUT and DSP plans, back to back and with gaps.
+#[test]
+fn random_softmax_models_all_bindings() {
+    let families = [
+        common::Gen {
+            softmax: true,
+            argmax: true,
+            ..common::Gen::classic(12, 10)
+        },
+        common::Gen {
+            softmax: true,
+            ..common::Gen::all(10, 8)
+        },
+    ];
+    let (mut models, mut stable, mut heads) = (0, 0, 0);
+    for g in &families {
+        for seed in 1..=60u64 {
+            let text = common::random_model_with(seed, g);
+            if !text.contains("\"softmax\"") {
+                continue;
+            }
+            let net = match mlp2rtl::model::load_str(&text, "random", &LoadOptions::default()) {
+                Ok(n) => n,
+                // the other layers' edge formats may be refused; a softmax never
+                Err(e) => {
+                    let m = e.to_string();
+                    assert!(!m.contains("prob"), "seed {seed}: {m}\n{text}");
+                    continue;
+                }
+            };
+            models += 1;
+            for l in &net.layers {
+                match &l.kind {
+                    LayerKind::Softmax(sm) => stable += usize::from(sm.stable),
+                    LayerKind::ArgMax => heads += 1,
+                    _ => {}
+                }
+            }
+            let mut block = plan(&net, Some(2), None);
+            for (c, l) in block.layers.iter_mut().zip(&net.layers) {
+                if let (LayerChoice::Act { block, .. }, LayerKind::Softmax(_)) = (c, &l.kind) {
+                    *block = true;
+                }
+            }
+            for p in [plan(&net, None, None), block] {
+                check(&net, &p, 60, seed);
+            }
+        }
+    }
+    println!("{models} softmax models ({stable} stable, {heads} then an argmax)");
+    assert!(
+        models >= 25 && stable >= 8 && models - stable >= 8 && heads >= 3,
+        "{models} models, {stable} stable, {heads} argmax heads"
     );
 }

@@ -636,9 +636,27 @@ fn per_element_models_pass_every_tool_under_every_binding() {
     let g = common::Gen {
         per_element: true,
         argmax: true,
+        softmax: true,
         ..common::Gen::all(10, 8)
     };
     every_tool_under_every_binding("per-element models", &g, seeds);
+}
+
+/// The same with softmax heads (half of the seeds end in one: either implementation, drawn
+/// tables, formats and modes, some followed by an argmax). `MLP2RTL_SOFTMAX_SEEDS` sets the
+/// number of seeds (tools/test-heavy runs more).
+#[test]
+fn softmax_models_pass_every_tool_under_every_binding() {
+    let seeds: u64 = std::env::var("MLP2RTL_SOFTMAX_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(6);
+    let g = common::Gen {
+        softmax: true,
+        argmax: true,
+        ..common::Gen::classic(10, 10)
+    };
+    every_tool_under_every_binding("softmax models", &g, seeds);
 }
 
 fn every_tool_under_every_binding(family: &str, g: &common::Gen, seeds: u64) {

@@ -46,7 +46,7 @@ fn plan(net: &Network, dsp: Option<usize>, lanes: Option<usize>) -> Plan {
                         ternary: l.index % 2 == 0,
                     },
                 },
-                LayerKind::Act(_) | LayerKind::ArgMax => LayerChoice::Act {
+                LayerKind::Act(_) | LayerKind::ArgMax | LayerKind::Softmax(_) => LayerChoice::Act {
                     lanes: lanes.unwrap_or(l.n_in),
                     block: false,
                 },
@@ -186,6 +186,7 @@ fn per_element_models_verilator() {
     let g = common::Gen {
         per_element: true,
         argmax: true,
+        softmax: true,
         ..common::Gen::all(10, 8)
     };
     let icarus = have(Simulator::Icarus);
@@ -236,6 +237,67 @@ fn per_element_models_verilator() {
     }
     assert_eq!(done, 4, "too few per-element models");
     eprintln!("{heads} argmax heads among the random models");
+}
+
+/// Random models ending in a softmax (both implementations, drawn tables, formats and modes):
+/// Verilator on the RTL equals the interpreter and the reference with the tables in LUTs and in
+/// block RAM, and Icarus too on two of them.
+#[test]
+fn softmax_models_verilator_and_icarus() {
+    if !have(Simulator::Verilator) {
+        return;
+    }
+    let g = common::Gen {
+        softmax: true,
+        argmax: true,
+        ..common::Gen::classic(10, 10)
+    };
+    let icarus = have(Simulator::Icarus);
+    let (mut done, mut on_icarus, mut stable) = (0, 0, 0);
+    for seed in 1..=60u64 {
+        if done >= 4 {
+            break;
+        }
+        let text = common::random_model_with(seed, &g);
+        if !text.contains("\"softmax\"") {
+            continue;
+        }
+        let net = mlp2rtl::model::load_str(&text, "random", &LoadOptions::default()).unwrap();
+        stable += net
+            .layers
+            .iter()
+            .filter(|l| matches!(&l.kind, LayerKind::Softmax(sm) if sm.stable))
+            .count();
+        let mut block = plan(&net, Some(2), Some(2));
+        for (c, l) in block.layers.iter_mut().zip(&net.layers) {
+            if let (LayerChoice::Act { block, .. }, LayerKind::Softmax(_)) = (c, &l.kind) {
+                *block = true;
+            }
+        }
+        let plans = [("lut", plan(&net, None, None)), ("dsp2 block", block)];
+        for (tag, p) in &plans {
+            let dp = datapath(&net, p);
+            run_ok(
+                &net,
+                &dp,
+                &opts(300, Simulator::Verilator),
+                &format!("seed {seed} {tag}"),
+            );
+        }
+        if icarus && on_icarus < 2 {
+            let dp = datapath(&net, &plans[1].1);
+            run_ok(
+                &net,
+                &dp,
+                &opts(200, Simulator::Icarus),
+                &format!("seed {seed} icarus"),
+            );
+            on_icarus += 1;
+        }
+        done += 1;
+    }
+    assert_eq!(done, 4, "too few softmax models");
+    assert!(stable >= 1 && stable < 4, "{stable} of 4 stable");
 }
 
 /// The two plans of the small models: fully parallel LUT, and time-shared DSPs / ROM lanes.

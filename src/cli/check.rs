@@ -78,6 +78,24 @@ pub fn run(net: &Network) -> Result<()> {
                 format!("→ {} (index, ties: lowest)", l.out_fmt),
                 "-"
             ),
+            LayerKind::Softmax(sm) => println!(
+                "{:>3}  {:<16} {:<10} {:>9}  {:<36} {:>8}  {}",
+                l.index,
+                l.name,
+                "softmax",
+                shape,
+                format!("→ {}", l.out_fmt),
+                "-",
+                format_args!(
+                    "{}, exp {}×{}, inv {}×{}, sum {}",
+                    if sm.stable { "stable" } else { "latency" },
+                    sm.exp_a.len(),
+                    sm.exp_fmt,
+                    sm.inv.len(),
+                    sm.inv_fmt,
+                    sm.acc
+                )
+            ),
             LayerKind::Act(a) => {
                 let f = match &a.func {
                     ActFunc::Table(t) => format!(

@@ -7,7 +7,7 @@
 
 use crate::hw::build::{LayerChoice, Plan};
 use crate::hw::{Datapath, Op};
-use crate::model::{ActFunc, Dense, Layer, LayerKind, Network, Table};
+use crate::model::{ActFunc, Dense, Layer, LayerKind, Network, Softmax, Table};
 use crate::quant::{self, Format, Overflow, Rounding};
 use crate::reference::Reference;
 use crate::verif::stimulus::VectorSet;
@@ -527,6 +527,119 @@ impl Gen<'_> {
         });
     }
 
+    /// A softmax (model format: softmax): the two tables as ROMs of raw codes (the exp table
+    /// stored cast to A), the sum written out in `nnet::reduce`'s pairing, one product a value.
+    fn softmax(&mut self, k: usize, l: &Layer, sm: &Softmax) {
+        let in_t = self.in_ty(k);
+        let f = format!("n_{k}_{}", l.name);
+        let n = l.n_in;
+        let block = matches!(self.plan.layers[k], LayerChoice::Act { block: true, .. });
+        let imp = if block { "bram" } else { "lutram" };
+        let xf = &l.in_fmt;
+        let c = &mut self.cpp;
+        let _ = writeln!(
+            c,
+            "// layer {k} ({}): softmax ({}) of {n} values -> {}; exp table of {} entries in {} (stored cast to A = {}), inverse table of {} entries in {}, sums in A, indexed by the top bits of {}",
+            l.name,
+            if sm.stable { "stable" } else { "latency" },
+            l.out_fmt,
+            sm.exp_a.len(),
+            sm.exp_fmt,
+            sm.acc,
+            sm.inv.len(),
+            sm.inv_fmt,
+            sm.inv_inp
+        );
+        let _ = writeln!(
+            c,
+            "typedef {} n_{k}_acc_t;\ntypedef {} n_{k}_inv_inp_t;\ntypedef {} n_{k}_norm_t;",
+            ty(&sm.acc),
+            ty(&sm.inv_inp),
+            ty(&sm.norm)
+        );
+        let _ = writeln!(
+            c,
+            "\nstatic void {f}(const {in_t} x[{n}], n_{k}_out_t y[{n}]) {{\n#pragma HLS INLINE off\n#pragma HLS PIPELINE II=1"
+        );
+        c.push_str(&indent(&code_array(
+            &format!("n_{k}_exp"),
+            &sm.acc,
+            &sm.exp_a,
+        )));
+        c.push_str(&indent(&code_array(
+            &format!("n_{k}_inv"),
+            &sm.inv_fmt,
+            &sm.inv,
+        )));
+        for t in ["exp", "inv"] {
+            let _ = writeln!(
+                c,
+                "#pragma HLS BIND_STORAGE variable=n_{k}_{t} type=rom_2p impl={imp}"
+            );
+        }
+        let _ = writeln!(
+            c,
+            "    n_{k}_acc_t e[{n}];\n#pragma HLS ARRAY_PARTITION variable=e complete"
+        );
+        let (iw, nb) = (sm.norm.bits, sm.exp_bits);
+        if sm.stable {
+            let _ = writeln!(
+                c,
+                "    {in_t} m = x[0];\n    for (int i = 1; i < {n}; i++) {{\n#pragma HLS UNROLL\n        if (x[i] > m) m = x[i];\n    }}\n    for (int i = 0; i < {n}; i++) {{\n#pragma HLS UNROLL\n        n_{k}_norm_t d = m - x[i];\n        e[i] = n_from_raw<n_{k}_acc_t>(n_{k}_exp[d.range({}, {}).to_uint()]);\n    }}",
+                iw - 1,
+                iw - nb
+            );
+        } else {
+            let _ = writeln!(
+                c,
+                "    for (int i = 0; i < {n}; i++) {{\n#pragma HLS UNROLL\n        e[i] = n_from_raw<n_{k}_acc_t>(n_{k}_exp[x[i].range({}, {}).to_uint()]);\n    }}",
+                xf.bits - 1,
+                xf.bits - nb
+            );
+        }
+        // the sum: one statement per partial sum, in nnet::reduce's pairing
+        fn tree(c: &mut String, k: usize, lo: usize, n: usize, next: &mut usize) -> String {
+            let pair = |c: &mut String, a: String, b: String, next: &mut usize| {
+                let t = format!("s{}", *next);
+                *next += 1;
+                let _ = writeln!(c, "    n_{k}_acc_t {t} = {a} + {b};");
+                t
+            };
+            match n {
+                1 => format!("e[{lo}]"),
+                2 => pair(c, format!("e[{lo}]"), format!("e[{}]", lo + 1), next),
+                _ => {
+                    let h = crate::model::reduce_split(n);
+                    let a = tree(c, k, lo, h, next);
+                    let b = tree(c, k, lo + h, n - h, next);
+                    pair(c, a, b, next)
+                }
+            }
+        }
+        let mut next = 0;
+        let root = tree(c, k, 0, n, &mut next);
+        let (vw, vb) = (sm.inv_inp.bits, sm.inv_bits);
+        let _ = writeln!(
+            c,
+            "    n_{k}_inv_inp_t v = {root};\n    {} r = n_from_raw<{}>(n_{k}_inv[v.range({}, {}).to_uint()]);\n    for (int i = 0; i < {n}; i++) {{\n#pragma HLS UNROLL\n        y[i] = e[i] * r;\n    }}\n}}\n",
+            ty(&sm.inv_fmt),
+            ty(&sm.inv_fmt),
+            vw - 1,
+            vw - vb
+        );
+        self.dirs.push(LayerDirective {
+            index: k,
+            name: l.name.clone(),
+            function: f,
+            ii: 1,
+            products: n,
+            mul_limit: None,
+            mul_impl: None,
+            rom_impl: Some(imp),
+            rom_entries: Some(sm.exp_a.len().max(sm.inv.len())),
+        });
+    }
+
     fn act(&mut self, k: usize, l: &Layer) {
         let LayerKind::Act(a) = &l.kind else {
             unreachable!()
@@ -738,6 +851,7 @@ pub fn emit(
             LayerKind::Dense(d) => g.dense(k, l, d),
             LayerKind::Act(_) => g.act(k, l),
             LayerKind::ArgMax => g.argmax(k, l),
+            LayerKind::Softmax(sm) => g.softmax(k, l, sm),
         }
     }
     let period = 1000.0 / clock_mhz;

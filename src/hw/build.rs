@@ -17,6 +17,7 @@ use crate::target::Device;
 
 mod chain;
 mod share;
+mod softmax;
 pub use chain::{chainable, chainable_over};
 use share::{FxMap, share_pairs};
 
@@ -640,6 +641,9 @@ fn build_layers(
             }
             // (an argmax has the one choice `Act { lanes: 1, .. }`: its comparison tree)
             (LayerKind::ArgMax, LayerChoice::Act { .. }) => argmax(b, l, &cur, start, need),
+            (LayerKind::Softmax(sm), LayerChoice::Act { block, .. }) => {
+                softmax::softmax(b, l, sm, &cur, start, *block, need)?
+            }
             _ => {
                 return Err(Error::new(
                     ErrorKind::Hardware,
@@ -673,6 +677,8 @@ pub fn needed_values(net: &Network) -> Vec<Vec<bool>> {
             LayerKind::Act(_) => needed[k + 1].clone(),
             // every input takes part in the comparison
             LayerKind::ArgMax => vec![needed[k + 1].first() == Some(&true); l.n_in],
+            // every input takes part in the sum (and the maximum)
+            LayerKind::Softmax(_) => vec![needed[k + 1].iter().any(|&n| n); l.n_in],
         };
     }
     needed

@@ -64,6 +64,24 @@ pub struct LayerDoc {
     pub quant: Option<Value>,
     #[serde(default)]
     pub table: Option<Value>,
+    #[serde(default)]
+    pub implementation: Option<Value>,
+    #[serde(default)]
+    pub table_size: Option<Value>,
+    #[serde(default)]
+    pub exp_table_size: Option<Value>,
+    #[serde(default)]
+    pub inv_table_size: Option<Value>,
+    #[serde(default)]
+    pub exp_table_quant: Option<Value>,
+    #[serde(default)]
+    pub inv_table_quant: Option<Value>,
+    #[serde(default)]
+    pub inv_inp_quant: Option<Value>,
+    #[serde(default)]
+    pub inp_norm_quant: Option<Value>,
+    #[serde(default)]
+    pub exp_scale: Option<Value>,
 }
 
 impl LayerDoc {
@@ -85,7 +103,16 @@ impl LayerDoc {
             bias_raw,
             use_bias,
             quant,
-            table
+            table,
+            implementation,
+            table_size,
+            exp_table_size,
+            inv_table_size,
+            exp_table_quant,
+            inv_table_quant,
+            inv_inp_quant,
+            inp_norm_quant,
+            exp_scale
         );
         v
     }

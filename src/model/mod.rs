@@ -68,6 +68,91 @@ pub enum LayerKind {
     Act(Activation),
     /// The index of the largest input (ties: the lowest index), as an unsigned integer.
     ArgMax,
+    /// hls4ml's table softmax (model format: softmax).
+    Softmax(Softmax),
+}
+
+/// A softmax in hls4ml's arithmetic (`latency` or `stable`): the exp table read by the top
+/// bits of each input (or of its distance to the maximum), the sum, the inverse table read by
+/// the top bits of the sum, and one product per element.
+#[derive(Debug, Clone)]
+pub struct Softmax {
+    /// `stable` (the distance to the maximum indexes the exp table) or `latency` (the input).
+    pub stable: bool,
+    /// E, the exp table's format (its entries are cast to A when read).
+    pub exp_fmt: Format,
+    /// I, the inverse table's format.
+    pub inv_fmt: Format,
+    /// A, the format of the exp values and of every partial sum.
+    pub acc: Format,
+    /// V, the format of the sum that indexes the inverse table.
+    pub inv_inp: Format,
+    /// D, the format of the distances to the maximum (`stable`); for `latency` the input's.
+    pub norm: Format,
+    /// exp_scale as written (a decimal).
+    pub exp_scale: String,
+    /// log2 of the exp table's size (n_e) and of the inverse table's (n_v).
+    pub exp_bits: u32,
+    pub inv_bits: u32,
+    /// exp_table[j], codes of E.
+    pub exp_entries: Vec<i128>,
+    /// cast_A(exp_table[j]), codes of A: what a read of the exp table gives.
+    pub exp_a: Vec<i128>,
+    /// inv_table[j], codes of I.
+    pub inv: Vec<i128>,
+}
+
+impl Softmax {
+    /// `top_k(code, fmt)` of the contract: the unsigned number of the `k` most significant bits
+    /// of `code` in `fmt`'s width.
+    pub fn top(code: i128, fmt: &Format, k: u32) -> usize {
+        let u = (code as u128) & crate::quant::mask(fmt.bits);
+        (u >> (fmt.bits - k)) as usize
+    }
+    /// The exp table's index of element `x` (a code of the input format `xf`) given the
+    /// maximum `m` of the vector (`stable`; ignored otherwise).
+    pub fn exp_index(&self, x: i128, m: i128, xf: &Format) -> usize {
+        if self.stable {
+            let d = crate::quant::cast(m - x, xf.frac(), &self.norm);
+            Self::top(d, &self.norm, self.exp_bits)
+        } else {
+            Self::top(x, xf, self.exp_bits)
+        }
+    }
+    /// The inverse table's index of the sum `s` (a code of A).
+    pub fn inv_index(&self, s: i128) -> usize {
+        let v = crate::quant::cast(s, self.acc.frac(), &self.inv_inp);
+        Self::top(v, &self.inv_inp, self.inv_bits)
+    }
+    /// One partial sum of the adder tree: cast_A(a + b).
+    pub fn add(&self, a: i128, b: i128) -> i128 {
+        crate::quant::cast(a + b, self.acc.frac(), &self.acc)
+    }
+    /// Fractional bits of a product e_i · r.
+    pub fn product_frac(&self) -> i32 {
+        self.acc.frac() + self.inv_fmt.frac()
+    }
+}
+
+/// How `nnet::reduce` pairs n > 2 values: the first `L` with the rest, L the largest power of
+/// two below n. (n ≤ 2 is one pair or one value.)
+pub fn reduce_split(n: usize) -> usize {
+    debug_assert!(n > 2);
+    1 << (usize::BITS - 1 - (n - 1).leading_zeros())
+}
+
+/// `nnet::reduce` of `v` with `op` (the pairing of the contract's softmax sum).
+pub fn reduce<T: Copy>(v: &[T], op: &mut impl FnMut(T, T) -> T) -> T {
+    match v.len() {
+        1 => v[0],
+        2 => op(v[0], v[1]),
+        n => {
+            let l = reduce_split(n);
+            let a = reduce(&v[..l], op);
+            let b = reduce(&v[l..], op);
+            op(a, b)
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -195,6 +280,7 @@ impl Layer {
         match &self.kind {
             LayerKind::Dense(_) => "dense",
             LayerKind::ArgMax => "argmax",
+            LayerKind::Softmax(_) => "softmax",
             LayerKind::Act(a) => match &a.func {
                 ActFunc::Table(t) => t.kind.name(),
                 ActFunc::Exact(k) => k.name(),

@@ -24,6 +24,9 @@ pub struct LoadOptions {
 
 pub const FORMAT_TAG: &str = "mlp2rtl.model/1";
 
+/// The fields of a softmax layer (for the message on an unknown one).
+const SOFTMAX_FIELDS: &str = "type, name, quant, implementation, table_size, exp_table_size, inv_table_size, exp_table_quant, inv_table_quant, accum_quant, inv_inp_quant, inp_norm_quant, exp_scale";
+
 /// Ports of the generated module (the RTL contract); the module itself carries the model's name.
 const PORTS: &[&str] = &[
     "clk",
@@ -115,6 +118,8 @@ fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
                     "type, name, units, weight_quant, bias_quant, accum_quant, result_quant, kernel, kernel_raw, bias, bias_raw, use_bias"
                 }
                 "tanh" | "sigmoid" => "type, name, quant, table",
+                "softmax" => SOFTMAX_FIELDS,
+                "argmax" => "type, name",
                 _ => "type, name, quant",
             };
             let at = e
@@ -615,9 +620,10 @@ impl Validator {
             "tanh" | "sigmoid" => &["quant", "table"],
             "relu" | "hard_tanh" | "linear" | "quantize" => &["quant"],
             "argmax" => &[],
+            "softmax" => &["quant", "implementation", "table_size", "exp_table_size", "inv_table_size", "exp_table_quant", "inv_table_quant", "accum_quant", "inv_inp_quant", "inp_norm_quant", "exp_scale"],
             other => {
                 return Err(self.err(&base, format!(
-                    "unknown layer type \"{}\" (expected dense, tanh, sigmoid, relu, hard_tanh, linear, quantize or argmax)",
+                    "unknown layer type \"{}\" (expected dense, tanh, sigmoid, relu, hard_tanh, linear, quantize, argmax or softmax)",
                     other.escape_debug()
                 )))
             }
@@ -643,6 +649,9 @@ impl Validator {
         }
         if ld.kind == "dense" {
             return self.dense(ld, index, name, in_fmt, in_elems, n_in);
+        }
+        if ld.kind == "softmax" {
+            return self.softmax(ld, index, name, in_fmt, in_elems, n_in);
         }
         if ld.kind == "argmax" {
             // the index as an unsigned integer of ⌈log2 n⌉ bits (at least 1)
@@ -738,6 +747,212 @@ impl Validator {
             }
         };
         Ok(act_layer(func, out, elems.clone()))
+    }
+
+    /// A softmax layer (model format: softmax): hls4ml's `latency` or `stable` arithmetic, its
+    /// two tables computed here as hls4ml's C simulation computes them (binary32).
+    fn softmax(
+        &mut self,
+        ld: LayerDoc,
+        index: usize,
+        name: String,
+        in_fmt: Format,
+        in_elems: Option<Vec<Format>>,
+        n_in: usize,
+    ) -> Result<Layer> {
+        let base = At {
+            layer: Some((index, name.clone())),
+            field: "type".into(),
+        };
+        if in_elems.is_some() {
+            return Err(self.err(
+                &base,
+                "a softmax needs one input format; its input has per-element formats (add a `quantize` layer with one format before it)",
+            ));
+        }
+        let q_at = base.sub("quant");
+        let out = match &ld.quant {
+            Some(Value::Array(_)) => {
+                return Err(self.err(
+                    &q_at,
+                    "a softmax has one output format (per-element formats are not supported here)",
+                ));
+            }
+            Some(q) => self.format(q, &q_at)?,
+            None => {
+                return Err(self.err(
+                    &q_at,
+                    "a softmax layer needs `quant` (its output format; hls4ml's default is ap_fixed<16,6>)",
+                ));
+            }
+        };
+        let stable = match &ld.implementation {
+            None => true,
+            Some(Value::String(s)) if s == "stable" => true,
+            Some(Value::String(s)) if s == "latency" => false,
+            Some(Value::String(s)) if s == "legacy" || s == "argmax" => {
+                return Err(self.err(
+                    &base.sub("implementation"),
+                    format!(
+                        "hls4ml's `{s}` softmax is not supported (see the model format's softmax section): use \"stable\" or \"latency\"{}",
+                        if s == "argmax" { ", or an `argmax` layer for the index of the largest input" } else { "" }
+                    ),
+                ));
+            }
+            Some(o) => {
+                return Err(self.err(
+                    &base.sub("implementation"),
+                    format!("expected \"stable\" or \"latency\", got {}", short(o)),
+                ));
+            }
+        };
+        let hls_default = Format::q(18, 8).with_modes(Rounding::Rnd, Overflow::Sat);
+        let fmt_or = |v: &Option<Value>, field: &str| -> Result<Format> {
+            match v {
+                None => Ok(hls_default),
+                Some(Value::Array(_)) => Err(self.err(
+                    &base.sub(field),
+                    "expected one format (softmax formats are one per layer)",
+                )),
+                Some(q) => self.format(q, &base.sub(field)),
+            }
+        };
+        let exp_fmt = fmt_or(&ld.exp_table_quant, "exp_table_quant")?;
+        let inv_fmt = fmt_or(&ld.inv_table_quant, "inv_table_quant")?;
+        let acc = match &ld.accum_quant {
+            Some(Value::String(s)) if s == "auto" => {
+                return Err(self.err(
+                    &base.sub("accum_quant"),
+                    "a softmax's accumulator has no `auto` format: give one (hls4ml's default is ap_fixed<18,8,AP_RND,AP_SAT>)",
+                ));
+            }
+            v => fmt_or(v, "accum_quant")?,
+        };
+        let inv_inp = fmt_or(&ld.inv_inp_quant, "inv_inp_quant")?;
+        let s = u32::from(in_fmt.signed);
+        let norm = match (&ld.inp_norm_quant, stable) {
+            (Some(_), false) => {
+                return Err(self.err(
+                    &base.sub("inp_norm_quant"),
+                    "`inp_norm_quant` is the format of the distances to the maximum of the `stable` implementation; this softmax is `latency`",
+                ));
+            }
+            (Some(Value::Array(_)), true) => {
+                return Err(self.err(&base.sub("inp_norm_quant"), "expected one format"));
+            }
+            (Some(q), true) => self.format(q, &base.sub("inp_norm_quant"))?,
+            (None, true) if in_fmt.bits > s => Format::uq(in_fmt.bits - s, in_fmt.int - s as i32),
+            (None, true) => {
+                return Err(self.err(
+                    &base.sub("inp_norm_quant"),
+                    format!("the input format {in_fmt} leaves no bits for hls4ml's default distance format ap_ufixed<W-1,I-1>; give `inp_norm_quant`"),
+                ));
+            }
+            (None, false) => in_fmt,
+        };
+        let size_of = |v: &Option<Value>, field: &str| -> Result<Option<usize>> {
+            let Some(v) = v else { return Ok(None) };
+            let n = self.positive_int(v, &base.sub(field))?;
+            if !n.is_power_of_two() || !(2..=65536).contains(&n) {
+                return Err(self.err(
+                    &base.sub(field),
+                    format!("is {n}; it must be a power of two from 2 to 65536"),
+                ));
+            }
+            Ok(Some(n))
+        };
+        let table_size = size_of(&ld.table_size, "table_size")?;
+        // each table's index is the top bits of its index format: at most its width
+        let size = |own: Option<usize>, field: &str, idx: &Format, what: &str| -> Result<usize> {
+            let cap = 1usize << idx.bits.min(16);
+            match own.or(table_size) {
+                Some(n) if n > cap => Err(self.err(
+                    &base.sub(if own.is_some() { field } else { "table_size" }),
+                    format!(
+                        "is {n}, but {what} {idx} has {} bits, which index at most {cap} entries",
+                        idx.bits
+                    ),
+                )),
+                Some(n) => Ok(n),
+                None => Ok(1024.min(cap).max(2)),
+            }
+        };
+        let exp_size = size_of(&ld.exp_table_size, "exp_table_size")?;
+        let inv_size = size_of(&ld.inv_table_size, "inv_table_size")?;
+        let what = if stable {
+            "the distance format"
+        } else {
+            "the input format"
+        };
+        let n_e = size(exp_size, "exp_table_size", &norm, what)?;
+        let n_v = size(inv_size, "inv_table_size", &inv_inp, "inv_inp_quant")?;
+        if acc.bits + inv_fmt.bits > 126 {
+            return Err(self.err(
+                &base.sub("accum_quant"),
+                format!(
+                    "{acc} times {inv_fmt} (the inverse table) is wider than the supported 126 bits"
+                ),
+            ));
+        }
+        let scale_text = match &ld.exp_scale {
+            None => "1.0".to_string(),
+            Some(Value::Number(n)) => n.to_string(),
+            Some(o) => {
+                return Err(self.err(
+                    &base.sub("exp_scale"),
+                    format!("expected a number, got {}", short(o)),
+                ));
+            }
+        };
+        // a C++ `float` constant: the decimal read as a binary64, then rounded to binary32
+        let scale = scale_text
+            .parse::<f64>()
+            .map(|v| v as f32)
+            .unwrap_or(f32::NAN);
+        if !scale.is_finite() || scale == 0.0 {
+            return Err(self.err(
+                &base.sub("exp_scale"),
+                format!("{scale_text} is not a finite, non-zero binary32 number"),
+            ));
+        }
+        let (exp_bits, inv_bits) = (n_e.trailing_zeros(), n_v.trailing_zeros());
+        let exp_entries: Vec<i128> = (0..n_e)
+            .map(|j| {
+                let x = val_of_top(j, &norm, exp_bits) * scale;
+                quant::cast_f32(if stable { -x } else { x }.exp(), &exp_fmt)
+            })
+            .collect();
+        let exp_a = exp_entries
+            .iter()
+            .map(|&e| quant::cast(e, exp_fmt.frac(), &acc))
+            .collect();
+        let inv = (0..n_v)
+            .map(|j| quant::cast_f32(1.0 / val_of_top(j, &inv_inp, inv_bits), &inv_fmt))
+            .collect();
+        Ok(Layer {
+            name,
+            index,
+            n_in,
+            n_out: n_in,
+            in_fmt,
+            out_fmt: out,
+            in_elems: None,
+            out_elems: None,
+            kind: LayerKind::Softmax(Softmax {
+                stable,
+                exp_fmt,
+                inv_fmt,
+                acc,
+                inv_inp,
+                norm,
+                exp_scale: scale_text,
+                exp_bits,
+                inv_bits,
+                exp_entries,
+                exp_a,
+                inv,
+            }),
+        })
     }
 
     fn table(&mut self, v: &Value, kind: ActKind, out: &Format, at: &At) -> Result<Table> {
@@ -1245,4 +1460,12 @@ fn short(v: &Value) -> String {
     } else {
         s
     }
+}
+
+/// `val_k(j, F)` of the softmax contract as a binary32 (exact: j has at most 16 bits): the value
+/// of `fmt` whose code has `j` in its top `k` bits and zeros below.
+fn val_of_top(j: usize, fmt: &Format, k: u32) -> f32 {
+    let code = (j as i128) << (fmt.bits - k);
+    let code = quant::wrap_bits(code, fmt.bits, fmt.signed);
+    (code as f64 * (-(fmt.frac() as f64)).exp2()) as f32
 }

@@ -309,6 +309,22 @@ fn choices(
             lanes: 1,
             block: false,
         }),
+        // its two tables in LUTs or, when they are worth it and a block RAM read fits a
+        // cycle, in block RAM
+        LayerKind::Softmax(sm) => {
+            v.push(LayerChoice::Act {
+                lanes: 1,
+                block: false,
+            });
+            let bits = (sm.exp_a.len() as u64 * sm.acc.bits as u64)
+                .max(sm.inv.len() as u64 * sm.inv_fmt.bits as u64);
+            if bits >= 2048 && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period) {
+                v.push(LayerChoice::Act {
+                    lanes: 1,
+                    block: true,
+                });
+            }
+        }
     }
     v
 }
@@ -549,7 +565,7 @@ fn base_plan(net: &Network) -> Plan {
                     lanes: l.n_in,
                     block: false,
                 },
-                LayerKind::ArgMax => LayerChoice::Act {
+                LayerKind::ArgMax | LayerKind::Softmax(_) => LayerChoice::Act {
                     lanes: 1,
                     block: false,
                 },
@@ -852,7 +868,7 @@ fn chain_cycles_at_least(net: &Network, needed: &[Vec<bool>], j: &Job) -> u32 {
                 .filter(|&u| needed[k + 1].get(u).copied().unwrap_or(true))
                 .map(|u| d.w.iter().filter(|r| r[u] != 0).count())
                 .sum(),
-            LayerKind::Act(_) | LayerKind::ArgMax => 0,
+            LayerKind::Act(_) | LayerKind::ArgMax | LayerKind::Softmax(_) => 0,
         })
         .sum();
     products.div_ceil(dsps.max(1)) as u32
@@ -1065,7 +1081,7 @@ fn price(
     }
     let mut end = k + job.span;
     let reads_part = |l: &crate::model::Layer| match &l.kind {
-        LayerKind::Act(_) | LayerKind::ArgMax => true,
+        LayerKind::Act(_) | LayerKind::ArgMax | LayerKind::Softmax(_) => true,
         LayerKind::Dense(d) => !d.acc_auto,
     };
     if net.layers.get(end).is_some_and(reads_part) {

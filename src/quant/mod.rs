@@ -491,6 +491,30 @@ pub fn cast(raw: i128, from_frac: i32, to: &Format) -> i128 {
     }
 }
 
+/// `cast_F` of a binary32 value: its exact value cast (ap_fixed's assignment from a float);
+/// +∞ casts as 2^128 does and −∞ as −2^128 (saturating modes give the extremes, `wrap` and
+/// `sat_zero` give 0), as ap_fixed treats them. NaN is not a value and casts to 0.
+pub fn cast_f32(v: f32, to: &Format) -> i128 {
+    if v.is_nan() {
+        return 0;
+    }
+    if v.is_infinite() {
+        return cast(if v > 0.0 { 1 } else { -1 }, -128, to);
+    }
+    if v == 0.0 {
+        return cast(0, 0, to);
+    }
+    let bits = v.to_bits();
+    let exp = ((bits >> 23) & 0xff) as i32;
+    let man = (bits & 0x7f_ffff) as i128;
+    let (m, e) = if exp == 0 {
+        (man, -149)
+    } else {
+        (man | (1 << 23), exp - 150)
+    };
+    cast(if bits >> 31 == 1 { -m } else { m }, -e, to)
+}
+
 /// Rounds `raw · 2^-from_frac` onto `to`'s grid with its rounding mode, without any overflow
 /// handling (the result may lie outside `to`'s range).
 pub fn round_to_grid(raw: i128, from_frac: i32, to: &Format) -> i128 {

@@ -78,6 +78,10 @@ pub struct Gen {
     pub per_element: bool,
     /// One time in two, an `argmax` layer at the end (a classifier head).
     pub argmax: bool,
+    /// One time in two, a `softmax` after the last dense layer or activation (before any
+    /// argmax): either implementation, drawn table sizes and formats, hls4ml's defaults for
+    /// the fields left out.
+    pub softmax: bool,
 }
 
 impl Gen {
@@ -91,6 +95,7 @@ impl Gen {
             max_dense: 3,
             per_element: false,
             argmax: false,
+            softmax: false,
         }
     }
     /// Everything this generator can draw.
@@ -103,6 +108,7 @@ impl Gen {
             max_dense: 3,
             per_element: false,
             argmax: false,
+            softmax: false,
         }
     }
 }
@@ -326,6 +332,16 @@ pub fn random_model_with(seed: u64, g: &Gen) -> String {
             layers.push(l);
         }
     }
+    if g.softmax && rng.below(2) == 0 {
+        if g.per_element {
+            // a softmax reads one format
+            let (q, ..) = fmt(&mut rng, (3, 16), (1, 8), true, false);
+            layers.push(format!(
+                "{{\"type\":\"quantize\",\"name\":\"smq\",\"quant\":\"{q}\"}}"
+            ));
+        }
+        layers.push(random_softmax(&mut rng, g));
+    }
     if g.argmax && rng.below(2) == 0 {
         layers.push("{\"type\":\"argmax\",\"name\":\"cls\"}".to_string());
     }
@@ -333,6 +349,39 @@ pub fn random_model_with(seed: u64, g: &Gen) -> String {
         "{{\"format\":\"mlp2rtl.model/1\",\"name\":\"rnd{seed}\",\"input\":{{\"size\":{n_in},\"quant\":{in_q}}},\"layers\":[{}]}}",
         layers.join(",")
     )
+}
+
+/// A softmax layer of random implementation, formats and table sizes (each field given one time
+/// in two, hls4ml's default otherwise; the index formats given whenever a size is).
+fn random_softmax(rng: &mut Rng, g: &Gen) -> String {
+    let stable = rng.below(2) == 0;
+    let (q, ..) = fmt(rng, (3, 18), (0, 7), true, true);
+    let mut f = format!(
+        "\"type\":\"softmax\",\"name\":\"prob\",\"quant\":\"{q}\",\"implementation\":\"{}\"",
+        if stable { "stable" } else { "latency" }
+    );
+    for key in ["exp_table_quant", "inv_table_quant", "accum_quant"] {
+        if rng.below(2) == 0 {
+            let (t, ..) = fmt(rng, (4, 20), (1, 9), true, false);
+            f.push_str(&format!(",\"{key}\":\"{t}\""));
+        }
+    }
+    if rng.below(2) == 0 {
+        let (v, vb, ..) = fmt(rng, (3, 20), (1, 9), true, true);
+        let size = 1i64 << rng.range(1, vb.min(10));
+        f.push_str(&format!(
+            ",\"inv_inp_quant\":\"{v}\",\"inv_table_size\":{size}"
+        ));
+    }
+    // a 1-bit signed input leaves no bits for the default distance format: edges give one
+    if stable && (g.edges || rng.below(2) == 0) {
+        let (d, db, ..) = fmt(rng, (2, 16), (0, 7), false, true);
+        let size = 1i64 << rng.range(1, db.min(10));
+        f.push_str(&format!(
+            ",\"inp_norm_quant\":\"{d}\",\"exp_table_size\":{size}"
+        ));
+    }
+    format!("{{{f}}}")
 }
 
 /// `n` input vectors of a model with per-element input formats (codes of the layer-wide

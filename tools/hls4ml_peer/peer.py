@@ -65,6 +65,8 @@ OVERFLOW = {"wrap": "AP_WRAP", "sat": "AP_SAT", "sat_zero": "AP_SAT_ZERO", "sat_
 
 # The ranges hls4ml 1.3.0's nnet::tanh / nnet::sigmoid tables are built for.
 HLS4ML_TABLE_RANGE = {"tanh": Fraction(4), "sigmoid": Fraction(8)}
+# hls4ml 1.3.0's default for the softmax table, sum and inverse-input types
+HLS4ML_SOFTMAX_TYPE = "ap_fixed<18,8,AP_RND,AP_SAT>"
 HLS4ML_DEFAULT_TABLE = {"size": 1024, "quant": "Q18.8"}
 
 
@@ -298,6 +300,27 @@ def load_model(path):
                          "code %d, hls4ml code %d"
                          % (where, size, L.type, tq.ap(), len(diff), k, x, a, b))
                 L.table = (size, rng, tq)
+        elif L.type == "softmax":
+            # hls4ml's softmax config: its defaults, the types the model file gives
+            q = d.get("quant")
+            if q is None:
+                raise PeerError("%s: quant is required" % where)
+            L.out_fmt = parse_fmt(q, where + " quant")
+            L.softmax = {}
+            for key, hkey in (("exp_table_quant", "exp_table_t"), ("inv_table_quant", "inv_table_t"),
+                              ("accum_quant", "accum_t"), ("inv_inp_quant", "inv_inp_t")):
+                L.softmax[hkey] = parse_fmt(d.get(key, HLS4ML_SOFTMAX_TYPE), where + " " + key)
+            impl = d.get("implementation", "stable")
+            if impl not in ("stable", "latency"):
+                raise PeerError("%s: softmax implementation %r" % (where, impl))
+            L.softmax_impl = impl
+            # the one table_size hls4ml has, lowered to 2^min(input width, inverse table width)
+            size = int(d.get("table_size", 1024))
+            size = min(size, 2 ** min(L.in_fmt.bits, L.softmax["inv_table_t"].bits))
+            for key in ("exp_table_size", "inv_table_size", "inp_norm_quant", "exp_scale"):
+                if key in d:
+                    raise PeerError("%s: softmax field %s has no hls4ml config counterpart" % (where, key))
+            L.softmax_size = size
         else:
             raise PeerError("%s: layer type %r is not supported by the peer" % (where, L.type))
         if L.type == "hard_tanh":
@@ -452,6 +475,9 @@ def check_types(hmodel, in_fmt, layers):
         if L.table is not None:
             want["table_t"] = L.table[2].ap()
             want["table_size"] = L.table[0]
+        if L.type == "softmax":
+            want.update({k: f.ap() for k, f in L.softmax.items()})
+            want["table_size"] = L.softmax_size
         expect[L.hls_name] = want
     check_expected(hmodel, expect, who="peer.py")
 
