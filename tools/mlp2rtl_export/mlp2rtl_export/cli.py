@@ -13,27 +13,35 @@ Quantize a trained network into an mlp2rtl model.json v1.
 
 SOURCE is one of:
   *.keras        a Keras 3 (or 2.13+) archive: Dense, Activation, ReLU, Dropout,
-                 QKeras QDense / QActivation; or an HGQ2 model (QDense, dense
-                 QEinsumDense, QUnaryFunctionLUT relu, Quantizer), written with
-                 one format per element (input, results, activations) and its
-                 per-weight values exactly
+                 QKeras QDense / QActivation, and a softmax ending a classifier
+                 (Activation('softmax'), Dense(activation='softmax'), Softmax);
+                 or an HGQ2 model (QDense, dense QEinsumDense, QUnaryFunctionLUT
+                 relu, Quantizer, a final Keras softmax), written with one format
+                 per element (input, results, activations) and its per-weight
+                 values exactly
   *.h5           a whole Keras model saved as HDF5 (same layers)
   *.json         the plain-JSON weight dump (layers[k].kernel/bias/activation,
                  inputs/outputs names, normalization.a/.b)
   *.onnx         QONNX (Quant nodes with power-of-two scales, Gemm/MatMul, Add,
-                 Relu/Tanh/Sigmoid), as Brevitas' export_qonnx writes it; read
-                 without onnx installed
+                 Relu/Tanh/Sigmoid, a final Softmax or ArgMax on the last axis),
+                 as Brevitas' export_qonnx writes it; read without onnx installed
   *.pt, *.pth    PyTorch (needs torch): a TorchScript module (torch.jit.save), a
                  whole module (torch.save(m); its class must be importable), or a
                  state_dict with --module package.module:Class; the forward must
-                 be a chain of Linear and ReLU/Tanh/Sigmoid/Hardtanh, and is
-                 checked against the exported float network before writing
+                 be a chain of Linear and ReLU/Tanh/Sigmoid/Hardtanh, optionally
+                 ended by a softmax (nn.Softmax, torch.softmax, F.softmax) or
+                 torch.argmax on the last axis, and is checked against the
+                 exported float network before writing
 (From Python: mlp2rtl_export.from_torch(module, ...).)
 
 Weights and biases are rounded to their formats exactly (default: to nearest,
 ties to even, saturating); the formats come from the QKeras or HGQ2 quantizers
 where the source has them, else from the options below, and --layer overrides both.
 Dense layers are named fc1, fc2, ...; the activation after fcN is fcN_<type>.
+A softmax that ends the network becomes the layer fcN_softmax of the last dense
+layer fcN (hls4ml's fixed-point softmax: --softmax-quant, --softmax-implementation,
+--softmax-table-size), or with --softmax-as-argmax the layer fcN_argmax, whose
+output is the class index; a softmax anywhere else, or on another axis, is refused.
 Anything the model format cannot represent is refused with the layer and the
 reason; nothing is written then.
 
@@ -94,6 +102,20 @@ def parser():
     p.add_argument("--norm-b", help="comma-separated b_i of x_net = a*x_raw + b")
     p.add_argument("--input-names", help="comma-separated input names (default: the source's)")
     p.add_argument("--output-names", help="comma-separated output names (default: the source's)")
+    p.add_argument("--softmax-quant", metavar="FMT", default="ap_fixed<16,6>",
+                   help="output format of a softmax that ends the network (default "
+                        "ap_fixed<16,6>, hls4ml's default precision)")
+    p.add_argument("--softmax-implementation", choices=("stable", "latency"),
+                   default="stable",
+                   help="hls4ml's softmax implementation: 'stable' (default; subtracts the "
+                        "maximum first) or 'latency' (tables indexed by the inputs themselves)")
+    p.add_argument("--softmax-table-size", metavar="N", type=int, default=None,
+                   help="size of the softmax's exp and inverse tables, a power of two from 2 "
+                        "to 65536 (default 1024, written only when another size is given)")
+    p.add_argument("--softmax-as-argmax", action="store_true",
+                   help="write an argmax layer in place of a softmax that ends the network: "
+                        "the output is the class index (the same class order), reported on "
+                        "stderr")
     p.add_argument("--module", metavar="PKG.MOD:CLASS",
                    help="for a PyTorch state_dict: the nn.Module class its weights belong to")
     p.add_argument("--module-args", metavar="JSON",
@@ -137,7 +159,9 @@ def options_from(args):
         norm_b=_numbers(args.norm_b, "b"), input_names=args.input_names,
         output_names=args.output_names, layers=parse_layer_overrides(args.layer),
         activation_semantics="source" if args.activation_semantics == "qkeras"
-        else args.activation_semantics)
+        else args.activation_semantics,
+        softmax_quant=args.softmax_quant, softmax_implementation=args.softmax_implementation,
+        softmax_table_size=args.softmax_table_size, softmax_as_argmax=args.softmax_as_argmax)
 
 
 def write_atomic(path, text):
@@ -186,5 +210,6 @@ def main(argv=None):
     except OSError as e:
         print("mlp2rtl-export: error: %s: %s" % (args.output, e.strerror or e), file=sys.stderr)
         return 1
-    report(stats, warnings, args.source, args.output, args.rounding, sys.stderr)
+    report(stats, warnings, args.source, args.output, args.rounding, sys.stderr,
+           getattr(net, "notes", ()))
     return 0

@@ -14,6 +14,7 @@ weights and every quantizer's k/b/i/f variables from the weights.
 | the activation of a QDense (`relu`, `linear`) | relu, or nothing |
 | the input quantizer of the next layer, an output quantizer (oq), a `Quantizer` layer | a cast with one format per element: the dense layer's `result_quant`, a relu's `quant`, or a `quantize` layer |
 | `QUnaryFunctionLUT` with `relu` or `linear` | its iq, the relu, its oq |
+| a Keras `Activation('softmax')` / `Softmax` ending the model | softmax (hls4ml's, formats from the options) |
 
 HGQ2 computes in float32: its sums equal the exact ones while they need at most 24
 significant bits (a warning names the layers where they can need more).  Everything else
@@ -25,8 +26,8 @@ import re
 from fractions import Fraction
 
 from .core import ExportError
-from .keras_io import name_groups
-from .model import Dense, Net
+from .keras_io import is_softmax, name_groups, softmax_tail
+from .model import Dense, Net, after_tail
 
 HGQ_DENSE = ("QDense", "QEinsumDense")
 SKIPPED = ("InputLayer", "Dropout", "GaussianNoise", "GaussianDropout", "AlphaDropout")
@@ -351,19 +352,26 @@ def read_hgq2(path, layers, h5root, kind):
     for li, L in enumerate(layers):  # the classes first: their variables are read by class
         cls = L.get("class_name")
         if cls not in HGQ_DENSE + SKIPPED + ("QUnaryFunctionLUT", "Quantizer") and \
-                not (cls in ("Activation", "ReLU") and not is_hgq(L)):
+                not (cls in ("Activation", "ReLU", "Softmax") and not is_hgq(L)):
             _refuse("%s: layer %d %r (%s)" % (path, li, L.get("config", {}).get("name", "?"),
                                               cls), cls)
     allvars = _v3_vars(h5root, layers, path) if kind == "keras" else \
         _h5_vars(h5root, layers, path)
     ops = []  # ("cast", formats, where) | ("relu", None, where) | ("dense", Dense, where)
     width = None
+    tail = None  # a Keras softmax ending the model
     for li, L in enumerate(layers):
         cls = L.get("class_name")
         cfg = L.get("config", {})
         name = cfg.get("name", "?")
         where = "%s: layer %d %r (%s)" % (path, li, name, cls)
         V = allvars.get(li, {"vars": {}})
+        if cls not in SKIPPED:
+            after_tail(tail, where)
+        if not is_hgq(L) and (cls == "Softmax" or (cls == "Activation" and
+                                                   is_softmax(cfg.get("activation")))):
+            tail = softmax_tail(L, [op for op in ops if op[0] == "dense"], where)
+            continue
         if cls in SKIPPED:
             if cls == "InputLayer":
                 shape = cfg.get("batch_shape") or cfg.get("batch_input_shape")
@@ -454,14 +462,18 @@ def read_hgq2(path, layers, h5root, kind):
                 ops.append((act, None, where))
             continue
         _refuse(where, cls)
-    return _chain(path, ops)
+    net = _chain(path, ops)
+    net.tail = tail
+    return net
 
 
 def _refuse(where, cls):
     why = {"QBatchNormDense": "its batch-norm fusion rescales the kernel in float32",
            "QEinsumDenseBatchnorm": "its batch-norm fusion rescales the kernel in float32",
            "QAffinedUnaryFunctionLUT": "it scales and shifts its input in float32",
-           "QSoftmax": "softmax is not a layer of the model format",
+           "QSoftmax": "its tables and quantizers are HGQ2's own, not hls4ml's "
+                       "nnet::softmax of the model format (end the model with Keras' "
+                       "Activation('softmax') for that one)",
            "Dense": "a float layer in a quantized model has no formats"}.get(cls)
     raise ExportError("%s: layer class %s is not exported%s (HGQ2: QDense, QEinsumDense "
                       "as a dense layer, QUnaryFunctionLUT with relu/linear, Quantizer, "

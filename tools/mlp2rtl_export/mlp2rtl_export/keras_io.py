@@ -14,7 +14,11 @@ the way hls4ml 1.3.0 maps them:
 | `quantized_tanh(b)` | `ap_fixed<b, 1, AP_RND_CONV, AP_SAT>` (`AP_SAT_SYM` if symmetric) | hard_tanh; tanh if `use_real_tanh` (hls4ml's table, or exact with --activation-semantics source) |
 | `quantized_sigmoid(b)` with `use_real_sigmoid` | `ap_ufixed<b, 0, AP_RND_CONV, AP_SAT>` | sigmoid (the same choice of table) |
 
-Everything else is refused with the layer's name and what is wrong.  Models with HGQ2
+A softmax that ends the network (`Activation('softmax')`, `QActivation('softmax')`, a Dense
+or QDense with `activation='softmax'`, `Softmax(axis=-1)`) becomes the model's softmax layer
+(hls4ml's fixed-point one; its format comes from the options).  Everything else, a softmax
+on another axis or followed by more layers included, is refused with the layer's name and
+what is wrong.  Models with HGQ2
 layers are read by hgq2_io (per-element formats).
 """
 
@@ -26,7 +30,7 @@ import zipfile
 from fractions import Fraction
 
 from .core import ExportError
-from .model import Dense, Net
+from .model import Dense, Net, Tail, after_tail, last_axis
 
 PLAIN_ACTS = {"linear": "linear", "tanh": "tanh", "sigmoid": "sigmoid", "relu": "relu",
               "hard_tanh": "hard_tanh", None: "linear"}
@@ -462,15 +466,40 @@ def activation_of(q, where):
 # layers to a Net
 # --------------------------------------------------------------------------
 
+def is_softmax(act):
+    """True for the activation 'softmax' as Keras and QKeras write it (a name, or a
+    serialized Keras activation function)."""
+    if isinstance(act, dict):
+        act = act.get("config", act.get("class_name")) if act.get("class_name") in (
+            "function", "softmax") else act.get("class_name")
+    return act == "softmax"
+
+
+def softmax_tail(L, dense, where):
+    """The Tail of a softmax layer (Activation/QActivation('softmax'), Softmax(axis=-1))."""
+    if not dense:
+        raise ExportError("%s: a softmax before the first dense layer is not supported"
+                          % where)
+    if L.get("class_name") == "Softmax":
+        last_axis(L.get("config", {}).get("axis", -1), where, "Softmax")
+    return Tail("softmax", where)
+
+
 def _to_net(path, layers, weights):
     dense = []
     leading = None  # a QActivation before the first dense: the input's format
+    tail = None  # the softmax that ends the network
     for li, L in enumerate(layers):
         cls = L.get("class_name")
         cfg = L.get("config", {})
         name = cfg.get("name", "?")
         where = "%s: layer %d %r (%s)" % (path, li, name, cls)
         if cls in SKIPPED:
+            continue
+        after_tail(tail, where)
+        if cls == "Softmax" or (cls in ("Activation", "QActivation") and
+                                is_softmax(cfg.get("activation"))):
+            tail = softmax_tail(L, dense, where)
             continue
         if cls in ("Dense", "QDense"):
             arrays = weights.get(name, [])
@@ -512,6 +541,9 @@ def _to_net(path, layers, weights):
                     # QKeras adds the float bias as it is
                     D.bias_fmt = exact_format(bias, where, "biases")
                     D.bias_unquantized = True
+            if is_softmax(act):
+                tail = Tail("softmax", where)
+                act = "linear"
             _set_act(D, act, where)
             dense.append(D)
             continue
@@ -540,8 +572,9 @@ def _to_net(path, layers, weights):
             _set_act(D, act, where)
             continue
         raise ExportError("%s: layer class %s is not supported (Dense, Activation, ReLU, "
-                          "Dropout, QDense, QActivation)" % (where, cls))
+                          "Dropout, QDense, QActivation; Softmax at the end)" % (where, cls))
     net = Net(path, dense)
+    net.tail = tail
     if leading is not None:
         # hls4ml casts the input with the QActivation's format (rnd_conv, sat); the raw
         # input words of the model are that format, so the cast is the identity

@@ -45,6 +45,38 @@ class Dense:
         self.post = None
 
 
+class Tail:
+    """The layer that ends a classifier, after the last dense layer and its activation:
+    kind 'softmax' (over the last axis) or 'argmax' (the index of the largest logit);
+    `where` names the source layer for messages."""
+
+    def __init__(self, kind, where):
+        self.kind, self.where = kind, where
+
+
+SOFTMAX_DEFAULT_QUANT = "ap_fixed<16,6>"  # hls4ml's default precision
+SOFTMAX_IMPLEMENTATIONS = ("stable", "latency")
+SOFTMAX_DEFAULT_TABLE_SIZE = 1024
+
+
+def last_axis(axis, where, what, rank=2):
+    """Refuse a softmax/argmax that is not over the feature axis of a [batch, features]
+    tensor (axis -1, or rank - 1; a list of that one axis)."""
+    a = axis
+    if isinstance(a, (list, tuple)) and len(a) == 1:
+        a = a[0]
+    if isinstance(a, bool) or not isinstance(a, int) or a not in (-1, rank - 1):
+        raise ExportError("%s: %s over axis %r: only the last axis (-1, the features of a "
+                          "[batch, features] tensor) is supported" % (where, what, axis))
+
+
+def after_tail(tail, where):
+    """Refuse a layer that follows the softmax/argmax ending the network."""
+    if tail is not None:
+        raise ExportError("%s: comes after the %s of %s: a %s must end the network (it is "
+                          "the model's last layer)" % (where, tail.kind, tail.where, tail.kind))
+
+
 class Net:
     def __init__(self, source, layers, inputs=None, outputs=None, normalization=None,
                  input_fmt=None):
@@ -58,6 +90,8 @@ class Net:
         # element-wise layers before the first dense one [(type, format spelling or list)]
         self.pre = []
         self.warnings = []
+        self.notes = []  # what the export did on request (printed, not warnings)
+        self.tail = None  # a Tail: the softmax or argmax ending the network, or None
 
 
 def check_chain(layers, source):
@@ -174,7 +208,9 @@ class Options:
                  accum_quant="auto", result_quant=None, last_result_quant=None, act_quant=None,
                  table=None, rounding="rnd_conv", no_saturate=False, fold_normalization=False,
                  norm_a=None, norm_b=None, input_names=None, output_names=None, layers=None,
-                 activation_semantics="hls4ml"):
+                 activation_semantics="hls4ml", softmax_quant=SOFTMAX_DEFAULT_QUANT,
+                 softmax_implementation="stable", softmax_table_size=None,
+                 softmax_as_argmax=False):
         self.name = name
         self.input_quant, self.weight_quant, self.bias_quant = input_quant, weight_quant, bias_quant
         self.accum_quant, self.result_quant = accum_quant, result_quant
@@ -186,6 +222,12 @@ class Options:
         # whose tanh/sigmoid arithmetic a quantized source's activations follow when
         # --table is not given: 'hls4ml' (its table) or 'source' (the quantizer's own)
         self.activation_semantics = activation_semantics
+        # the softmax ending a classifier: its output format, hls4ml implementation and
+        # table size (None: the model format's default, 1024); or an argmax in its place
+        self.softmax_quant = softmax_quant
+        self.softmax_implementation = softmax_implementation
+        self.softmax_table_size = softmax_table_size
+        self.softmax_as_argmax = softmax_as_argmax
 
 
 def build_model(net, opts):
@@ -258,7 +300,18 @@ def build_model(net, opts):
 
     input_names = names_from(net.inputs, opts.input_names, n_inputs,
                              ("%s: inputs" % net.source, "--input-names"))
-    output_names = names_from(net.outputs, opts.output_names, width,
+    tail = _tail_of(net, opts)
+    out_width = width
+    raw_outputs = net.outputs
+    if tail is not None and tail[0] == "argmax":
+        out_width = 1  # the class index
+        if raw_outputs is not None and opts.output_names is None:
+            net.notes.append("%s: the output is the class index: the source's %d output "
+                             "names (%s) are not written (--output-names gives the index "
+                             "one)" % (net.source, len(raw_outputs),
+                                       ", ".join(str(n) for n in raw_outputs)))
+            raw_outputs = None
+    output_names = names_from(raw_outputs, opts.output_names, out_width,
                               ("%s: outputs" % net.source, "--output-names"))
 
     layers_out, stats, layer_names = [], [], []
@@ -416,6 +469,25 @@ def build_model(net, opts):
         if last and isinstance(last_fmt, list) and all(f.bits == 0 for f in last_fmt):
             raise ExportError("%s: every element of the network output has 0 bits" % where)
 
+    if tail is not None:
+        kind, where = tail
+        tname = "%s_%s" % (dense_names[-1], kind)
+        k = 2
+        while tname in layer_names:
+            tname = "%s_%s%d" % (dense_names[-1], kind, k)
+            k += 1
+        if isinstance(last_fmt, list) and len({_text(f) for f in last_fmt}) > 1 and \
+                kind == "softmax":
+            raise ExportError("%s: the softmax %s reads %s's output, which has one format per "
+                              "element; a softmax takes one format: give --layer %s:result="
+                              "FORMAT (or act=FORMAT for the activation before it)"
+                              % (where, tname, layers_out[-1]["name"], dense_names[-1]))
+        tlayer = {"type": kind, "name": tname}
+        if kind == "softmax":
+            tlayer.update(_softmax_fields(opts))
+        layers_out.append(tlayer)
+        layer_names.append(tname)
+
     for n in layer_names:
         check_name(n, "layer")
     check_unique(layer_names, "layers")
@@ -427,6 +499,56 @@ def build_model(net, opts):
     if output_names is not None:
         doc["output"] = {"names": output_names}
     return dump_json(doc) + "\n", stats, warnings
+
+
+def _tail_of(net, opts):
+    """(kind, where) of the layer that ends the network, or None; --softmax-as-argmax
+    replaces a softmax by an argmax (the same class order: its index is the class)."""
+    tail = net.tail
+    if tail is None:
+        if opts.softmax_as_argmax:
+            net.warnings.append("%s: --softmax-as-argmax: the network does not end in a "
+                                "softmax; nothing replaced" % net.source)
+        return None
+    if tail.kind == "softmax" and opts.softmax_as_argmax:
+        name = "fc%d" % len(net.layers)
+        net.notes.append("%s: the softmax is replaced by the argmax layer %s_argmax "
+                         "(--softmax-as-argmax): the output is the class index 0..%d "
+                         "(format UQ%d.%d), in the order of the softmax's inputs"
+                         % (tail.where, name, len(net.layers[-1].kernel[0]) - 1,
+                            *(2 * [_index_bits(len(net.layers[-1].kernel[0]))])))
+        return "argmax", tail.where
+    return tail.kind, tail.where
+
+
+def _index_bits(n):
+    """Bits of an argmax over n inputs: ceil(log2 n), at least 1."""
+    return max((n - 1).bit_length(), 1)
+
+
+def _softmax_fields(opts):
+    """The softmax layer's fields: quant always, the others only where not the default."""
+    q = parse_fmt(opts.softmax_quant or SOFTMAX_DEFAULT_QUANT, "--softmax-quant")
+    out = {"quant": q.text}
+    impl = opts.softmax_implementation or "stable"
+    if impl not in SOFTMAX_IMPLEMENTATIONS:
+        raise ExportError("--softmax-implementation: expected %s, got %r"
+                          % (" or ".join(SOFTMAX_IMPLEMENTATIONS), impl))
+    if impl != "stable":
+        out["implementation"] = impl
+    n = opts.softmax_table_size
+    if n is not None:
+        if isinstance(n, str):
+            try:
+                n = int(n.strip())
+            except ValueError:
+                raise ExportError("--softmax-table-size: %r is not an integer" % n)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n > 65536 or n & (n - 1):
+            raise ExportError("--softmax-table-size: %r is not a power of two from 2 to 65536"
+                              % (n,))
+        if n != SOFTMAX_DEFAULT_TABLE_SIZE:
+            out["table_size"] = n
+    return out
 
 
 def _elements(q, n):
@@ -500,9 +622,11 @@ def _accum(text, where):
     return acc.text
 
 
-def report(stats, warnings, source, out, rounding, err):
+def report(stats, warnings, source, out, rounding, err, notes=()):
     for w in warnings:
         print("warning: " + w, file=err)
+    for n in notes:
+        print("note: " + n, file=err)
     print("%s -> %s (%s)" % (source, out, rounding), file=err)
     print("  %-5s %-8s %-10s %14s %8s %14s %8s %5s %9s %9s %7s"
           % ("layer", "shape", "weights", "max|dw|", "LSB", "max|db|", "LSB", "sat", "zeros_in",

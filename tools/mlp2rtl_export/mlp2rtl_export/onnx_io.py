@@ -8,6 +8,7 @@ installed).  The graph must be one chain from its input to its output of
                               bias: the parameter's exact quantized values
   Gemm (alpha = beta = 1, transA = 0), MatMul, Add (a bias)
   Relu, Tanh, Sigmoid         the activation after a dense layer
+  Softmax, ArgMax             on the last axis, ending the graph: softmax / argmax
   Identity, Dropout, Flatten  skipped
 
 Quant(x, scale, zero_point, bit_width; signed, narrow, rounding_mode) computes, as
@@ -25,7 +26,7 @@ import struct
 from fractions import Fraction
 
 from .core import ExportError
-from .model import Dense, Net
+from .model import Dense, Net, Tail, after_tail, last_axis
 
 # --------------------------------------------------------------------------
 # protobuf
@@ -333,6 +334,7 @@ def read_qonnx(path):
     input_fmt = input_cast = None
     pending = None  # "dense": a dense layer's output flows; "act": an activation's
     warnings = []
+    tail = None  # a Softmax or ArgMax ending the graph
     for k, nd in enumerate(nodes):
         where = "%s: node %d %s (%s)" % (path, k, nd.name or "-", nd.op)
         if nd.op == "Constant":
@@ -359,7 +361,24 @@ def read_qonnx(path):
             raise ExportError("%s: the value %r is used %d times (a branch or skip "
                               "connection): only a single chain is supported"
                               % (where, cur, users.get(cur, 0)))
-        if nd.op in ("Quant", "BipolarQuant", "Trunc"):
+        if nd.op not in ("Identity", "Dropout"):
+            after_tail(tail, where)
+        if nd.op in ("Softmax", "ArgMax"):
+            if not dense:
+                raise ExportError("%s: a %s before the first Gemm/MatMul is not supported"
+                                  % (where, nd.op))
+            if nd.op == "Softmax":
+                # opset 13 and later: the default axis is -1; before: 1 (the same axis of a
+                # [batch, features] tensor)
+                last_axis(nd.attrs.get("axis", -1), where, "Softmax")
+                tail = Tail("softmax", where)
+            else:
+                last_axis(nd.attrs.get("axis", 0), where, "ArgMax")
+                if int(nd.attrs.get("select_last_index", 0)) != 0:
+                    raise ExportError("%s: ArgMax with select_last_index=1: the model's "
+                                      "argmax gives the first of equal maxima" % where)
+                tail = Tail("argmax", where)
+        elif nd.op in ("Quant", "BipolarQuant", "Trunc"):
             q = Quant(nd, consts, where, path)
             fmt = q.act_format()
             if not dense:
@@ -433,7 +452,8 @@ def read_qonnx(path):
             pass
         else:
             raise ExportError("%s: operation %s is not supported (Quant, Gemm, MatMul, Add, "
-                              "Relu, Tanh, Sigmoid, Identity, Dropout)" % (where, nd.op))
+                              "Relu, Tanh, Sigmoid, Identity, Dropout; Softmax or ArgMax at "
+                              "the end)" % (where, nd.op))
         cur = nd.outputs[0]
     if cur != outputs[0]:
         raise ExportError("%s: the graph's output %r is not the end of the chain (%r)"
@@ -441,6 +461,7 @@ def read_qonnx(path):
     if not dense:
         raise ExportError("%s: no Gemm/MatMul in the graph" % path)
     net = Net(path, dense, input_fmt=input_fmt)
+    net.tail = tail
     net.input_cast = input_cast  # the source's quantizer of float inputs (rnd_conv, sat)
     net.warnings.extend(warnings)
     return net

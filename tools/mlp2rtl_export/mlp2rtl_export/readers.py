@@ -3,7 +3,7 @@
 import json
 
 from .core import ACTIVATIONS, ExportError, to_fraction
-from .model import Dense, Net
+from .model import Dense, Net, Tail, after_tail, last_axis
 
 
 def read_float_json(path):
@@ -12,6 +12,8 @@ def read_float_json(path):
         {"inputs": [...], "outputs": [...], "normalization": {"a": [...], "b": [...]},
          "layers": [{"kernel": [[...units...] x inputs], "bias": [...],
                      "activation": "tanh" | "linear" | ...}, ...]}
+
+    The last layer's activation may be "softmax" (the network then ends in a softmax).
     """
     try:
         with open(path, "r", encoding="utf-8") as fh:
@@ -23,6 +25,7 @@ def read_float_json(path):
     if not isinstance(src, dict) or not isinstance(src.get("layers"), list) or not src["layers"]:
         raise ExportError("%s: expected an object with a non-empty \"layers\" list" % path)
     layers = []
+    tail = None
     for li, layer in enumerate(src["layers"]):
         where = "%s: layers[%d]" % (path, li)
         if not isinstance(layer, dict):
@@ -49,13 +52,21 @@ def read_float_json(path):
                 raise ExportError("%s: bias: expected a list of %d numbers" % (where, units))
             b = [to_fraction(v, "%s: bias[%d]" % (where, j)) for j, v in enumerate(bias)]
         act = layer.get("activation", "linear")
+        if act == "softmax":
+            if li != len(src["layers"]) - 1:
+                raise ExportError("%s: activation 'softmax' on a layer that is not the last: a "
+                                  "softmax must end the network" % where)
+            tail = Tail("softmax", where)
+            act = "linear"
         if act not in ACTIVATIONS:
             raise ExportError("%s: activation %r is not supported (supported: %s)"
                               % (where, act, ", ".join(ACTIVATIONS)))
         layers.append(Dense(k, b, act, where))
     norm = src.get("normalization")
-    return Net(path, layers, src.get("inputs"), src.get("outputs"),
-               norm if isinstance(norm, dict) else None)
+    net = Net(path, layers, src.get("inputs"), src.get("outputs"),
+              norm if isinstance(norm, dict) else None)
+    net.tail = tail
+    return net
 
 
 # --------------------------------------------------------------------------
@@ -64,6 +75,7 @@ def read_float_json(path):
 
 TORCH_ACTS = {"Tanh": "tanh", "Sigmoid": "sigmoid", "ReLU": "relu", "Hardtanh": "hard_tanh",
               "Identity": "linear"}
+# a Softmax child (dim -1, or the default) ends the network
 TORCH_SKIPPED = ("Dropout", "Flatten")
 
 
@@ -83,9 +95,22 @@ def torch_net(module, source="torch module"):
         raise ExportError("%s: no layers (expected an nn.Sequential of Linear and "
                           "activations)" % source)
     layers = []
+    tail = None
     for idx, child in enumerate(children):
         cls = type(child).__name__
         where = "%s: [%d] %s" % (source, idx, cls)
+        if cls in TORCH_SKIPPED:
+            continue
+        after_tail(tail, where)
+        if cls == "Softmax":
+            if not layers:
+                raise ExportError("%s: a softmax before the first Linear is not supported"
+                                  % where)
+            dim = getattr(child, "dim", None)
+            if dim is not None:  # None: torch's implicit choice, the last axis of a matrix
+                last_axis(dim, where, "Softmax(dim=%r)" % (dim,))
+            tail = Tail("softmax", where)
+            continue
         if cls == "Sequential":
             raise ExportError("%s: nested Sequential modules are not supported; flatten them"
                               % where)
@@ -101,8 +126,6 @@ def torch_net(module, source="torch module"):
                 bias = [to_fraction(float(v), "%s bias[%d]" % (where, j))
                         for j, v in enumerate(_tolist(b, where + ".bias"))]
             layers.append(Dense(kernel, bias, "linear", where))
-            continue
-        if cls in TORCH_SKIPPED:
             continue
         if cls in TORCH_ACTS:
             if cls == "Hardtanh" and (float(getattr(child, "min_val", -1.0)) != -1.0
@@ -121,8 +144,11 @@ def torch_net(module, source="torch module"):
                               "nn.Sequential (Linear + activations) with the formats given "
                               "explicitly" % where)
         raise ExportError("%s: module %s is not supported (Linear, Tanh, Sigmoid, ReLU, "
-                          "Hardtanh, Identity, Dropout, Flatten)" % (where, cls))
-    return Net(source, layers)
+                          "Hardtanh, Identity, Dropout, Flatten; Softmax(dim=-1) at the end)"
+                          % (where, cls))
+    net = Net(source, layers)
+    net.tail = tail
+    return net
 
 
 def _tolist(t, where):

@@ -6,7 +6,9 @@ module used several times, a Sequential inside a module.  A TorchScript module
 (`torch.jit.script` / `torch.jit.trace`, or a file saved with `torch.jit.save`)
 is read from its inlined graph.  The graph must be one chain: Linear layers,
 each followed by at most one supported activation (dropout, identity and
-flatten of a [batch, features] tensor are skipped).
+flatten of a [batch, features] tensor are skipped), and at the end optionally a
+softmax (`nn.Softmax`, `torch.softmax`, `F.softmax`, `x.softmax()`) or an argmax
+(`torch.argmax`, `x.argmax()`) over the last axis.
 
 Before a Net is returned, the module and the float network read from it are
 evaluated on the same random inputs; when they disagree beyond float32
@@ -16,11 +18,12 @@ rounding, the export is refused with the first layer whose values differ.
 import operator
 
 from .core import ExportError, to_fraction
-from .model import Dense, Net
+from .model import Dense, Net, Tail, last_axis
 
 ACT_MODULES = {"Tanh": "tanh", "Sigmoid": "sigmoid", "ReLU": "relu", "Hardtanh": "hard_tanh"}
 SKIP_MODULES = ("Dropout", "Identity", "Flatten", "AlphaDropout")
-SUPPORTED = "Linear, ReLU, Tanh, Sigmoid, Hardtanh(-1, 1), Identity, Dropout, Flatten"
+SUPPORTED = ("Linear, ReLU, Tanh, Sigmoid, Hardtanh(-1, 1), Identity, Dropout, Flatten; "
+             "Softmax(dim=-1) at the end")
 
 
 def _torch():
@@ -47,9 +50,9 @@ def is_torch_module(obj):
 # --------------------------------------------------------------------------
 
 class Op:
-    """One step of the chain: ('linear', weight [out][in] tensor, bias or None) or
-    ('act', activation name); `where` names it for messages; `key` finds its
-    value in a traced run (fx node name), or None."""
+    """One step of the chain: ('linear', weight [out][in] tensor, bias or None),
+    ('act', activation name), or ('softmax' | 'argmax') ending the chain; `where` names
+    it for messages; `key` finds its value in a traced run (fx node name), or None."""
 
     def __init__(self, kind, where, key=None, weight=None, bias=None, act=None):
         self.kind, self.where, self.key = kind, where, key
@@ -121,6 +124,10 @@ def _fx_ops(module, source):
                 if cls == "Hardtanh":
                     _hardtanh_ok(sub.min_val, sub.max_val, where)
                 ops.append(Op("act", where, node.name, act=ACT_MODULES[cls]))
+            elif cls == "Softmax" and type(sub).__module__.startswith("torch.nn"):
+                if sub.dim is not None:  # None: torch's implicit dim, the last of a matrix
+                    last_axis(sub.dim, where, "Softmax(dim=%r)" % (sub.dim,))
+                ops.append(Op("softmax", where, node.name))
             elif cls in SKIP_MODULES and type(sub).__module__.startswith("torch.nn"):
                 if cls == "Flatten" and (sub.start_dim, sub.end_dim) != (1, -1):
                     raise ExportError("%s: only Flatten(1, -1) is supported" % where)
@@ -153,6 +160,12 @@ def _fx_ops(module, source):
                 hi = node.kwargs.get("max_val", args[1])
                 _hardtanh_ok(lo, hi, where)
                 ops.append(Op("act", where, node.name, act="hard_tanh"))
+            elif fn in (torch.softmax, F.softmax):
+                _softmax_args(node.args[1:], node.kwargs, where)
+                ops.append(Op("softmax", where, node.name))
+            elif fn is torch.argmax:
+                _argmax_args(node.args[1:], node.kwargs, where)
+                ops.append(Op("argmax", where, node.name))
             elif fn in fn_skip:
                 if fn in (F.dropout, torch.dropout):
                     training = node.kwargs.get("training", node.kwargs.get(
@@ -166,18 +179,52 @@ def _fx_ops(module, source):
                 raise ExportError("%s: indexing is not supported" % where)
             else:
                 raise ExportError("%s: function %s is not supported (F.linear, relu, tanh, "
-                                  "sigmoid, hardtanh(-1, 1), dropout, flatten)" % (where, name))
+                                  "sigmoid, hardtanh(-1, 1), dropout, flatten; softmax and "
+                                  "argmax over dim -1 at the end)" % (where, name))
         elif node.op == "call_method":
             where = "%s: node %s (.%s())" % (source, node.name, node.target)
             if node.target in method_acts and len(node.args) == 1 and not node.kwargs:
                 ops.append(Op("act", where, node.name, act=method_acts[node.target]))
+            elif node.target == "softmax":
+                _softmax_args(node.args[1:], node.kwargs, where)
+                ops.append(Op("softmax", where, node.name))
+            elif node.target == "argmax":
+                _argmax_args(node.args[1:], node.kwargs, where)
+                ops.append(Op("argmax", where, node.name))
             else:
                 raise ExportError("%s: method .%s() is not supported (.relu(), .tanh(), "
-                                  ".sigmoid())" % (where, node.target))
+                                  ".sigmoid(); .softmax(-1), .argmax(-1) at the end)"
+                                  % (where, node.target))
         else:
             raise ExportError("%s: graph node kind %s is not supported" % (where, node.op))
         cur = node
     return ops, gm
+
+
+def _softmax_args(args, kwargs, where):
+    """softmax(x, dim, dtype=None) over the last axis (F.softmax's _stacklevel ignored)."""
+    extra = {k: v for k, v in kwargs.items() if k not in ("dim", "_stacklevel", "dtype")}
+    if extra or len(args) > 2:
+        raise ExportError("%s: softmax called with arguments other than dim and dtype" % where)
+    dim = kwargs.get("dim", args[0] if args else None)
+    dtype = kwargs.get("dtype", args[1] if len(args) > 1 else None)
+    if dtype is not None:
+        raise ExportError("%s: softmax with dtype=%r: only the input's dtype is supported"
+                          % (where, dtype))
+    if dim is None:
+        raise ExportError("%s: softmax without dim: give dim=-1 (the last axis)" % where)
+    last_axis(dim, where, "softmax(dim=%r)" % (dim,))
+
+
+def _argmax_args(args, kwargs, where):
+    """argmax(x, dim, keepdim=False) over the last axis."""
+    if set(kwargs) - {"dim", "keepdim"} or len(args) > 2:
+        raise ExportError("%s: argmax called with arguments other than dim and keepdim" % where)
+    dim = kwargs.get("dim", args[0] if args else None)
+    if dim is None:
+        raise ExportError("%s: argmax without dim is the index into the flattened batch: "
+                          "give dim=-1 (the class of each vector)" % where)
+    last_axis(dim, where, "argmax(dim=%r)" % (dim,))
 
 
 def _attr(mod, target):
@@ -249,6 +296,21 @@ def _script_ops(module, source):
             hi = values.get(ins[2], (None, 1.0))[1]
             _hardtanh_ok(lo, hi, where)
             ops.append(Op("act", where, None, act="hard_tanh"))
+        elif kind == "aten::softmax":
+            dim = values.get(ins[1], (None, None))[1]
+            dtype = values.get(ins[2], (None, None))[1] if len(ins) > 2 else None
+            if dtype is not None:
+                raise ExportError("%s: softmax with dtype=%r: only the input's dtype is "
+                                  "supported" % (where, dtype))
+            last_axis(dim, where, "softmax(dim=%r)" % (dim,))
+            ops.append(Op("softmax", where, None))
+        elif kind == "aten::argmax":
+            dim = values.get(ins[1], (None, None))[1] if len(ins) > 1 else None
+            if dim is None:
+                raise ExportError("%s: argmax without dim is the index into the flattened "
+                                  "batch: give dim=-1" % where)
+            last_axis(dim, where, "argmax(dim=%r)" % (dim,))
+            ops.append(Op("argmax", where, None))
         elif kind in ("aten::dropout", "aten::dropout_"):
             if values.get(ins[2], (None, True))[1] is not False:
                 raise ExportError("%s: dropout in training mode: call .eval() on the module "
@@ -259,7 +321,8 @@ def _script_ops(module, source):
                 raise ExportError("%s: only flatten(x, 1) is supported" % where)
         else:
             raise ExportError("%s: operation %s is not supported (aten::linear, relu, tanh, "
-                              "sigmoid, hardtanh(-1, 1), dropout, flatten%s)"
+                              "sigmoid, hardtanh(-1, 1), dropout, flatten; softmax, argmax "
+                              "at the end%s)"
                               % (where, kind, "; control flow that depends on the input is "
                                  "not" if kind in ("prim::If", "prim::Loop") else ""))
         cur = outs[0]
@@ -283,8 +346,21 @@ def _fractions(t, where):
 
 
 def _ops_to_layers(ops, source):
-    layers, stages = [], []  # stages: (op, layer index, 'dense'|'act')
+    """The Dense layers, the stages (op, layer index, 'dense'|'act'|'softmax'|'argmax') and
+    the Tail (softmax or argmax ending the chain, or None) of a chain of ops."""
+    layers, stages = [], []
+    tail = None
     for op in ops:
+        if tail is not None:
+            raise ExportError("%s: comes after the %s of %s: a %s must end the network"
+                              % (op.where, tail.kind, tail.where, tail.kind))
+        if op.kind in ("softmax", "argmax"):
+            if not layers:
+                raise ExportError("%s: a %s before the first Linear is not supported"
+                                  % (op.where, op.kind))
+            tail = Tail(op.kind, op.where)
+            stages.append((op, len(layers) - 1, op.kind))
+            continue
         if op.kind == "linear":
             w = _fractions(op.weight, op.where + " weight")
             if not w or not isinstance(w[0], list):
@@ -304,7 +380,7 @@ def _ops_to_layers(ops, source):
             stages.append((op, len(layers) - 1, "act"))
     if not layers:
         raise ExportError("%s: no Linear layer in the module's forward" % source)
-    return layers, stages
+    return layers, stages, tail
 
 
 def _float_act(act, h):
@@ -321,7 +397,19 @@ def _float_act(act, h):
     return h
 
 
-def _float_forward(layers, x):
+def float_tail(kind, h):
+    """The softmax over the last axis (float64), or the argmax (the first largest; as
+    float64, one per row, in a column), of h; h itself for None."""
+    import numpy as np
+    if kind == "softmax":
+        e = np.exp(h - np.max(h, axis=-1, keepdims=True))
+        return e / np.sum(e, axis=-1, keepdims=True)
+    if kind == "argmax":
+        return np.argmax(h, axis=-1).astype(np.float64)[..., None]
+    return h
+
+
+def _float_forward(layers, x, tail=None):
     """The Net's float network in float64 on inputs x [n][in]; every stage's value."""
     import numpy as np
     out = []
@@ -335,12 +423,17 @@ def _float_forward(layers, x):
         h = _float_act(L.act, h)
         if L.act != "linear":
             out.append(h)
+    if tail is not None:
+        h = float_tail(tail.kind, h)
+        out.append(h)
     return out, h
 
 
-def self_check(module, layers, stages, gm, source, n=512, seed=0):
+def self_check(module, layers, stages, gm, source, n=512, seed=0, tail=None):
     """Evaluate the module and the float network read from it on random inputs;
-    refuse, naming the first layer whose values differ, when they disagree."""
+    refuse, naming the first layer whose values differ, when they disagree.  An argmax
+    (an index) is compared by the logits it picks: the module's choice must be a largest
+    logit of the float network, up to the tolerance (float32 ties)."""
     torch = _torch()
     import numpy as np
     n_in = len(layers[0].kernel)
@@ -377,7 +470,9 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0):
     if not isinstance(y, torch.Tensor):
         raise ExportError("%s: forward returns %s, not one tensor" % (source, type(y).__name__))
     y = y.detach().double().cpu().numpy()
-    vals, h = _float_forward(layers, x.double().numpy())
+    vals, h = _float_forward(layers, x.double().numpy(), tail)
+    if tail is not None and tail.kind == "argmax" and y.ndim == h.ndim - 1:
+        y = y[..., None]  # keepdim=False: one index per row
     if y.shape != h.shape:
         raise ExportError("%s: the module's output has shape %s, the network read from it %s"
                           % (source, tuple(y.shape), tuple(h.shape)))
@@ -388,8 +483,20 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0):
         d = float(np.max(np.abs(a - b)))
         return d > tol, d, tol
 
+    if tail is not None and tail.kind == "argmax":
+        logits = vals[-2]
+        picked = np.take_along_axis(logits, y.astype(np.int64).clip(0, logits.shape[-1] - 1),
+                                    axis=-1)[..., 0]
+        d = float(np.max(np.max(logits, axis=-1) - picked))
+        tol = eps * (1.0 + float(np.max(np.abs(logits))))
+        if d > tol or np.any((y < 0) | (y >= logits.shape[-1])):
+            raise ExportError("%s: self-check failed at the argmax (%s): the module picks "
+                              "classes whose logits are up to %.3g below the largest of the "
+                              "network read from it (tolerance %.3g); nothing written"
+                              % (source, tail.where, d, tol))
+        vals, h, y = vals[:-1], logits, None
     if gm is not None:
-        for (op, li, kind), v in zip(stages, vals):
+        for (op, li, kind), v in zip([s for s in stages if s[2] != "argmax"], vals):
             if op.key in recorded:
                 bad, d, tol = differs(recorded[op.key], v)
                 if bad:
@@ -397,7 +504,11 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0):
                         "%s: self-check failed at layer fc%d%s (%s): the module computes "
                         "values up to %.3g away from the network read from it (tolerance "
                         "%.3g); nothing written" % (source, li + 1, "" if kind == "dense"
-                                                    else "_" + layers[li].act, op.where, d, tol))
+                                                    else "_" + (kind if kind == "softmax"
+                                                                else layers[li].act),
+                                                    op.where, d, tol))
+    if y is None:
+        return d
     bad, d, tol = differs(y, h)
     if bad:
         raise ExportError("%s: self-check failed: the module's outputs differ from the network "
@@ -461,7 +572,9 @@ def quantized_forward(net, x):
     """The Net with its source formats (input, dense results, activation outputs; one per
     element where the source gives lists) in float64: equal to the fixed-point arithmetic
     for the small formats of quantized sources (values within float64's 53 bits), up to
-    float rounding of tanh/sigmoid.  forward.evaluate computes a written model exactly."""
+    float rounding of tanh/sigmoid.  A softmax ending the network is the float one (as the
+    source libraries compute it; the model's fixed-point softmax is forward.evaluate's), an
+    argmax the index.  forward.evaluate computes a written model exactly."""
     import numpy as np
     cast = getattr(net, "input_cast", None) or net.input_fmt
     h = _cast(x, cast) if cast else x
@@ -480,7 +593,8 @@ def quantized_forward(net, x):
             h = _float_act(act, h)
             if fmt:
                 h = _cast(h, fmt)
-    return h
+    tail = getattr(net, "tail", None)
+    return float_tail(tail.kind, h) if tail is not None else h
 
 
 def _brevitas_fixed_point(module, source):
@@ -557,7 +671,9 @@ def brevitas_net(module, source):
             y = module(x)
         y = getattr(y, "value", y).detach().double().numpy()
         h = quantized_forward(net, x.double().numpy())
-        d = float(np.max(np.abs(y - h)))
+        if y.ndim == h.ndim - 1:
+            y = y[..., None]  # an argmax without keepdim
+        d = float(np.max(np.abs(y - h))) if y.shape == h.shape else float("inf")
         tol = 1e-3 * (1.0 + float(np.max(np.abs(y))))
         if y.shape != h.shape or d > tol:
             raise ExportError("%s: self-check failed: the Brevitas forward differs from the "
@@ -584,9 +700,10 @@ def torch_module_net(module, source="torch module"):
     finally:
         if was_training:
             module.train()
-    layers, stages = _ops_to_layers(ops, source)
+    layers, stages, tail = _ops_to_layers(ops, source)
     net = Net(source, layers)
-    self_check(module, layers, stages, gm, source)
+    net.tail = tail
+    self_check(module, layers, stages, gm, source, tail=tail)
     return net
 
 
