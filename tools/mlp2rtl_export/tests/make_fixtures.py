@@ -5,6 +5,7 @@
     python make_fixtures.py keras-tf                 (classic qkeras 0.9.0: QKERAS_TF_PINS)
     python make_fixtures.py hgq2                     (HGQ2_PINS; a venv of its own)
     python make_fixtures.py torch                    (in a venv with the TORCH pins below)
+    python make_fixtures.py hls4ml-softmax           (hls4ml 1.3.0's templates and g++)
 
 Each fixture is a small model saved by the library itself and a JSON file with fixed
 inputs and the library's own outputs on them (model.predict, the torch/Brevitas
@@ -427,6 +428,136 @@ def make_torch():
         print("wrote", name)
 
 
+# --------------------------------------------------------------------------
+# hls4ml's softmax (nnet::softmax_stable / softmax_latency), compiled with g++
+# --------------------------------------------------------------------------
+
+HLS4ML_PINS = {"hls4ml": "1.3.0", "numpy": "2.4.6"}
+
+# (name, input format, n, the model layer's softmax fields)
+SOFTMAX_CASES = (
+    ("stable_default", "ap_fixed<16,6>", 5, {"quant": "ap_fixed<16,6>"}),
+    ("latency_default", "ap_fixed<16,6>", 5, {"quant": "ap_fixed<16,6>",
+                                              "implementation": "latency"}),
+    ("stable_small", "ap_fixed<12,5>", 3, {"quant": "ap_ufixed<8,0,AP_RND,AP_SAT>",
+                                           "table_size": 256}),
+    ("latency_unsigned", "ap_ufixed<8,3>", 7, {"quant": "ap_fixed<10,2,AP_RND_CONV,AP_SAT>",
+                                               "implementation": "latency"}),
+    ("stable_scaled", "ap_fixed<10,4>", 6, {
+        "quant": "ap_fixed<16,6>", "exp_scale": 0.5, "exp_table_size": 512,
+        "inv_table_size": 128, "exp_table_quant": "ap_fixed<16,6,AP_RND,AP_SAT>",
+        "inv_table_quant": "ap_fixed<14,4,AP_RND_CONV,AP_SAT>",
+        "accum_quant": "ap_fixed<14,5,AP_TRN,AP_SAT>",
+        "inv_inp_quant": "ap_ufixed<12,5,AP_RND,AP_SAT>",
+        "inp_norm_quant": "ap_ufixed<9,4,AP_RND,AP_SAT>"}),
+    ("stable_wide", "ap_fixed<20,8>", 10, {"quant": "ap_fixed<18,2,AP_RND,AP_SAT>"}),
+)
+
+
+
+def _fmt_parts(text):
+    import re
+    m = re.match(r"^(ap_u?fixed)<(\d+),(-?\d+)", text)
+    return m.group(1) == "ap_fixed", int(m.group(2)), int(m.group(3))
+
+
+def make_hls4ml_softmax():
+    """Each case's softmax on random input codes (and the extremes) through hls4ml's own
+    nnet_activation.h, compiled with g++ (C simulation): fixtures/softmax/hls4ml.json."""
+    import random
+    import subprocess
+    import tempfile
+    import hls4ml
+    check_pins(HLS4ML_PINS)
+    tdir = os.path.join(os.path.dirname(hls4ml.__file__), "templates", "vivado")
+    default = "ap_fixed<18,8,AP_RND,AP_SAT>"
+    rng = random.Random(7)
+    cases = []
+    for name, xfmt, n, layer in SOFTMAX_CASES:
+        signed, W, I = _fmt_parts(xfmt)
+        s = 1 if signed else 0
+        impl = layer.get("implementation", "stable")
+        norm = layer.get("inp_norm_quant", "ap_ufixed<%d,%d>" % (W - s, I - s))
+        inv_inp = layer.get("inv_inp_quant", default)
+        size = layer.get("table_size", 1024)
+        p_bits = _fmt_parts(norm)[1] if impl == "stable" else W
+        n_e = layer.get("exp_table_size", min(size, 1 << p_bits))
+        n_v = layer.get("inv_table_size", min(size, 1 << _fmt_parts(inv_inp)[1]))
+        lo, hi = (-(1 << (W - 1)), (1 << (W - 1)) - 1) if signed else (0, (1 << W) - 1)
+        rows = [[lo] * n, [hi] * n, [0] * n, [lo] + [hi] * (n - 1), [hi] + [lo] * (n - 1)]
+        rows += [[rng.randint(lo, hi) for _ in range(n)] for _ in range(59)]
+        # values near each other, where the tables' steps matter
+        rows += [[c + rng.randint(-40, 40) for _ in range(n)]
+                 for c in (rng.randint(lo + 40, hi - 40) for _ in range(64))]
+        src = """#include <cstdio>
+#include "nnet_utils/nnet_activation.h"
+typedef %(x)s data_t;
+typedef %(r)s res_t;
+struct cfg : nnet::activ_config {
+    static const unsigned n_in = %(n)d;
+    static const unsigned n_slice = %(n)d;
+    static const unsigned n_outer = 1;
+    static const unsigned n_inner = 1;
+    static const unsigned parallelization_factor = -1;
+    static const unsigned exp_table_size = %(ne)d;
+    static const unsigned inv_table_size = %(nv)d;
+    static const unsigned io_type = nnet::io_parallel;
+    static const unsigned reuse_factor = 1;
+    static const unsigned axis = -1;
+    static const nnet::softmax_implementation implementation =
+        nnet::softmax_implementation::%(impl)s;
+    static constexpr float exp_scale = %(scale)r;
+    typedef %(e)s exp_table_t;
+    typedef %(i)s inv_table_t;
+    typedef %(a)s accum_t;
+    typedef %(v)s inv_inp_t;
+    typedef %(d)s inp_norm_t;
+};
+int main() {
+    long long code;
+    data_t x[%(n)d];
+    res_t y[%(n)d];
+    while (true) {
+        for (int k = 0; k < %(n)d; k++) {
+            if (scanf("%%lld", &code) != 1) return 0;
+            x[k].range(%(w1)d, 0) = code;
+        }
+        nnet::softmax<data_t, res_t, cfg>(x, y);
+        for (int k = 0; k < %(n)d; k++) printf("%%a%%c", y[k].to_double(), k + 1 < %(n)d ? ' ' : '\\n');
+    }
+}
+""" % {"x": xfmt, "r": layer["quant"], "n": n, "ne": n_e, "nv": n_v, "impl": impl,
+           "scale": float(layer.get("exp_scale", 1.0)),
+           "e": layer.get("exp_table_quant", default), "i": layer.get("inv_table_quant", default),
+           "a": layer.get("accum_quant", default), "v": inv_inp, "d": norm, "w1": W - 1}
+        with tempfile.TemporaryDirectory() as d:
+            cpp = os.path.join(d, "sm.cpp")
+            with open(cpp, "w") as fh:
+                fh.write(src)
+            exe = os.path.join(d, "sm")
+            subprocess.run(["g++", "-O1", "-std=c++14", "-I", tdir, "-I",
+                            os.path.join(tdir, "ap_types"), cpp, "-o", exe], check=True)
+            out = subprocess.run([exe], input="\n".join(" ".join(str(c) for c in r)
+                                                         for r in rows) + "\n",
+                                 capture_output=True, text=True, check=True).stdout
+        ys = [[float.fromhex(v).hex() for v in line.split()] for line in out.splitlines()]
+        frac = W - I
+        xs = [[(float(c) / (1 << frac) if frac >= 0 else float(c) * (1 << -frac)).hex()
+               for c in r] for r in rows]
+        cases.append({"name": name, "input": xfmt, "layer": dict(layer, type="softmax",
+                                                                 name="prob"),
+                      "inputs": xs, "outputs": ys})
+    os.makedirs(os.path.join(FIX, "softmax"), exist_ok=True)
+    write_json(os.path.join(FIX, "softmax", "hls4ml.json"), {
+        "library": {"hls4ml": hls4ml.__version__, "compiler": subprocess.run(
+            ["g++", "--version"], capture_output=True, text=True).stdout.splitlines()[0]},
+        "how": "nnet::softmax of hls4ml's templates/vivado/nnet_utils/nnet_activation.h, "
+               "io_parallel, compiled with g++ and run on the input codes (C simulation); "
+               "exp/inv table sizes and inp_norm_t as the model format's defaults give them",
+        "cases": cases})
+    print("wrote softmax/hls4ml.json")
+
+
 def main(argv):
     what = argv[1:] or ["keras", "torch"]
     for w in what:
@@ -438,8 +569,11 @@ def main(argv):
             make_hgq2()
         elif w == "torch":
             make_torch()
+        elif w == "hls4ml-softmax":
+            make_hls4ml_softmax()
         else:
-            sys.exit("usage: make_fixtures.py [keras] [keras-tf] [hgq2] [torch]")
+            sys.exit("usage: make_fixtures.py [keras] [keras-tf] [hgq2] [torch] "
+                     "[hls4ml-softmax]")
 
 
 if __name__ == "__main__":

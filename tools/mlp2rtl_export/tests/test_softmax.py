@@ -521,6 +521,36 @@ class EvaluateTests(unittest.TestCase):
                          [[Fraction(619, 1024), Fraction(228, 1024), Fraction(228, 1024)]])
 
 
+def hls4ml_cases():
+    """fixtures/softmax/hls4ml.json (make_fixtures.py hls4ml-softmax): per case a model of
+    one softmax layer on an input format, input vectors, and hls4ml 1.3.0's C-simulated
+    outputs of nnet::softmax on them."""
+    with open(os.path.join(FIX, "softmax", "hls4ml.json"), encoding="utf-8") as fh:
+        d = json.load(fh)
+    out = []
+    for c in d["cases"]:
+        n = len(c["inputs"][0])
+        doc = {"format": "mlp2rtl.model/1", "name": "s",
+               "input": {"size": n, "quant": c["input"]}, "layers": [c["layer"]]}
+        x = [[Fraction(float.fromhex(v)) for v in r] for r in c["inputs"]]
+        y = [[Fraction(float.fromhex(v)) for v in r] for r in c["outputs"]]
+        out.append((c["name"], doc, x, y))
+    return out
+
+
+@unittest.skipIf(np is None, "needs numpy")
+class Hls4mlSoftmaxFixtureTests(unittest.TestCase):
+    def test_evaluation_is_bit_exact_with_hls4ml(self):
+        # stable and latency, default and explicit tables, sizes, formats, exp_scale,
+        # unsigned inputs, 3 to 10 classes: 128 vectors each
+        for name, doc, x, y in hls4ml_cases():
+            got = evaluate(doc, x)
+            bad = [(r, g, w) for r, (g, w) in enumerate(zip(got, y)) if g != w]
+            self.assertEqual(len(got), len(y))
+            self.assertEqual(bad, [], "%s: %d/%d vectors differ from hls4ml" % (
+                name, len(bad), len(y)))
+
+
 class CompilerTests(unittest.TestCase):
     """`mlp2rtl check` (and `sim`) on exported files.  The argmax ones pass with the
     current compiler; the softmax ones need a compiler that has the softmax layer."""
@@ -551,6 +581,12 @@ class CompilerTests(unittest.TestCase):
                     "name": "prob", "activation": "softmax"}}))
             out.append(("qkeras", from_file(p, name="q", activation_semantics="source",
                                             **extra)))
+        if np is not None:
+            src = os.path.join(FIX, "hgq2", "jet.keras")
+            p = edited_keras(src, os.path.join(self.tmp.name, "h.keras"), lambda cfg: cfg[
+                "config"]["layers"].append({"class_name": "Softmax", "config": {
+                    "name": "prob", "axis": -1}}))
+            out.append(("hgq2", from_file(p, name="h", **extra)))
         if keras is not None and np is not None:
             k = KerasSoftmaxTests()
             k.tmp, k.w = self.tmp, classifier_weights()
@@ -586,6 +622,15 @@ class CompilerTests(unittest.TestCase):
         x = classifier_weights()[4][:, :2]
         for what, text in self.models(argmax=True)[:2]:
             self.sim_equals_evaluate(text, x)
+
+    def test_sim_of_softmax_is_bit_exact_with_hls4ml(self):
+        # needs mlp2rtl with the softmax layer
+        from test_fixtures import sim
+        for name, doc, x, y in hls4ml_cases():
+            got = sim(json.dumps(doc), x)
+            bad = sum(1 for g, w in zip(got, y) if g != w)
+            self.assertEqual(bad, 0, "%s: %d/%d vectors differ from hls4ml" % (
+                name, bad, len(y)))
 
     @unittest.skipIf(np is None, "needs numpy")
     def test_sim_of_softmax_equals_the_exporters_evaluation(self):
