@@ -483,20 +483,10 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0, tail=None):
         d = float(np.max(np.abs(a - b)))
         return d > tol, d, tol
 
-    if tail is not None and tail.kind == "argmax":
-        logits = vals[-2]
-        picked = np.take_along_axis(logits, y.astype(np.int64).clip(0, logits.shape[-1] - 1),
-                                    axis=-1)[..., 0]
-        d = float(np.max(np.max(logits, axis=-1) - picked))
-        tol = eps * (1.0 + float(np.max(np.abs(logits))))
-        if d > tol or np.any((y < 0) | (y >= logits.shape[-1])):
-            raise ExportError("%s: self-check failed at the argmax (%s): the module picks "
-                              "classes whose logits are up to %.3g below the largest of the "
-                              "network read from it (tolerance %.3g); nothing written"
-                              % (source, tail.where, d, tol))
-        vals, h, y = vals[:-1], logits, None
+    argmax = tail is not None and tail.kind == "argmax"
     if gm is not None:
-        for (op, li, kind), v in zip([s for s in stages if s[2] != "argmax"], vals):
+        for (op, li, kind), v in zip([s for s in stages if s[2] != "argmax"],
+                                     vals[:-1] if argmax else vals):
             if op.key in recorded:
                 bad, d, tol = differs(recorded[op.key], v)
                 if bad:
@@ -507,7 +497,17 @@ def self_check(module, layers, stages, gm, source, n=512, seed=0, tail=None):
                                                     else "_" + (kind if kind == "softmax"
                                                                 else layers[li].act),
                                                     op.where, d, tol))
-    if y is None:
+    if argmax:
+        logits = vals[-2]
+        picked = np.take_along_axis(logits, y.astype(np.int64).clip(0, logits.shape[-1] - 1),
+                                    axis=-1)[..., 0]
+        d = float(np.max(np.max(logits, axis=-1) - picked))
+        tol = eps * (1.0 + float(np.max(np.abs(logits))))
+        if d > tol or np.any((y < 0) | (y >= logits.shape[-1])):
+            raise ExportError("%s: self-check failed at the argmax (%s): the module picks "
+                              "classes whose logits are up to %.3g below the largest of the "
+                              "network read from it (tolerance %.3g); nothing written"
+                              % (source, tail.where, d, tol))
         return d
     bad, d, tol = differs(y, h)
     if bad:

@@ -56,7 +56,7 @@ def _trace(m, x):
 
 
 if torch is not None:
-    from torch_modules import FunctionalRelu, ReusedTanh, Skip, WrappedSequential
+    from torch_modules import Classifier, FunctionalRelu, ReusedTanh, Skip, WrappedSequential
 
 
 def kinds(text):
@@ -151,13 +151,13 @@ class TorchGraphTests(unittest.TestCase):
         from mlp2rtl_export.torch_io import _fx_ops, _ops_to_layers, self_check
         m = FunctionalRelu()
         ops, gm = _fx_ops(m, "m")
-        layers, stages = _ops_to_layers(ops, "m")
+        layers, stages, _ = _ops_to_layers(ops, "m")
         layers[1].act = "linear"  # as a reader that missed the second F.relu would
         stages = [s for s in stages if not (s[2] == "act" and s[1] == 1)]
         with self.assertRaises(ExportError) as cm:
             self_check(m, layers, stages, gm, "m")
         self.assertIn("self-check failed at layer fc3", str(cm.exception))
-        layers, stages = _ops_to_layers(ops, "m")
+        layers, stages, _ = _ops_to_layers(ops, "m")
         layers[0].kernel[0][0] += 1  # a wrong weight
         with self.assertRaises(ExportError) as cm:
             self_check(m, layers, stages, gm, "m")
@@ -165,6 +165,50 @@ class TorchGraphTests(unittest.TestCase):
         with self.assertRaises(ExportError) as cm:
             self_check(m, layers, stages, None, "m")  # no intermediate values
         self.assertIn("self-check failed: the module's outputs differ", str(cm.exception))
+
+    def test_softmax_and_argmax_end_a_classifier(self):
+        want = [("dense", "fc1"), ("relu", "fc1_relu"), ("dense", "fc2")]
+        texts = {}
+        for how in ("module", "functional", "torch", "method", "argmax"):
+            torch.manual_seed(3)  # the same weights for every spelling
+            m = Classifier(how)
+            text = from_torch(m, **KW)
+            tail = ("argmax", "fc2_argmax") if how == "argmax" else ("softmax", "fc2_softmax")
+            self.assertEqual(kinds(text), want + [tail], how)
+            last = json.loads(text)["layers"][-1]
+            self.assertEqual(last, {"type": tail[0], "name": tail[1]} if how == "argmax" else
+                             {"type": "softmax", "name": "fc2_softmax",
+                              "quant": "ap_fixed<16,6>"})
+            # TorchScript (script and trace) reads the same chain
+            self.assertEqual(from_torch(_script(m), **KW), text, how)
+            self.assertEqual(from_torch(_trace(m.eval(), torch.randn(2, 8)), **KW), text, how)
+            texts[how] = text
+        self.assertTrue(all(texts[h] == texts["module"]
+                            for h in ("functional", "torch", "method")))
+        torch.manual_seed(3)
+        self.assertEqual(from_torch(Classifier("module"), softmax_as_argmax=True, **KW),
+                         texts["argmax"])
+
+    def test_softmax_refusals_name_the_node(self):
+        with self.assertRaises(ExportError) as cm:
+            from_torch(Classifier("dim0"), **KW)
+        self.assertIn("node softmax (softmax): softmax(dim=0) over axis 0", str(cm.exception))
+        with self.assertRaises(ExportError) as cm:
+            from_torch(Classifier("after"), **KW)
+        self.assertIn("node fc3 (module fc3, Linear): comes after the softmax of",
+                      str(cm.exception))
+
+    def test_self_check_of_the_softmax_and_argmax(self):
+        from mlp2rtl_export.torch_io import _fx_ops, _ops_to_layers, self_check
+        for how in ("functional", "argmax"):
+            m = Classifier(how)
+            ops, gm = _fx_ops(m, "m")
+            layers, stages, tail = _ops_to_layers(ops, "m")
+            self_check(m, layers, stages, gm, "m", tail=tail)  # passes
+            layers[1].kernel[0][0] += 4  # a wrong weight of the logits
+            with self.assertRaises(ExportError) as cm:
+                self_check(m, layers, stages, gm, "m", tail=tail)
+            self.assertIn("self-check failed at layer fc2 ", str(cm.exception))
 
     def test_files(self):
         m = ReusedTanh()

@@ -452,6 +452,62 @@ def write_onnx(tail):
     return p
 
 
+class Tensor:
+    """What torch_io reads of a parameter tensor: detach().cpu().double().tolist()."""
+
+    def __init__(self, v):
+        self.v = v
+
+    def detach(self):
+        return self
+
+    cpu = double = detach
+
+    def tolist(self):
+        return self.v
+
+
+@unittest.skipIf(np is None, "needs numpy")
+class TorchChainTests(unittest.TestCase):
+    """The torch.fx / TorchScript reader's chain of steps and its float forward, without
+    torch (the graphs themselves: heavy_torch.py)."""
+
+    def ops(self, *tail):
+        from mlp2rtl_export.torch_io import Op
+        return [Op("linear", "node fc1", "fc1", Tensor([[1.0, 0.5], [-1.0, 2.0]]),
+                   Tensor([0.0, 0.5])),
+                Op("act", "node relu", "relu", act="relu"),
+                Op("linear", "node fc2", "fc2", Tensor([[1.0, 0.0], [0.5, -0.5], [0.0, 1.0]]),
+                   None)] + [Op(k, "node " + k, k) for k in tail]
+
+    def test_tail_and_float_forward(self):
+        from mlp2rtl_export.torch_io import _float_forward, _ops_to_layers
+        x = np.array([[1.0, 2.0], [-1.0, 0.5]])
+        for kind in ("softmax", "argmax"):
+            layers, stages, tail = _ops_to_layers(self.ops(kind), "m")
+            self.assertEqual((tail.kind, tail.where), (kind, "node " + kind))
+            self.assertEqual([s[2] for s in stages], ["dense", "act", "dense", kind])
+            vals, h = _float_forward(layers, x, tail)
+            z = vals[-2]  # the logits
+            if kind == "softmax":
+                e = np.exp(z)
+                self.assertTrue(np.allclose(h, e / e.sum(axis=1, keepdims=True)))
+            else:
+                self.assertEqual(h.tolist(), [[float(np.argmax(r))] for r in z])
+
+    def test_steps_after_the_tail_are_refused(self):
+        from mlp2rtl_export.torch_io import _ops_to_layers
+        from mlp2rtl_export.torch_io import Op
+        ops = self.ops("softmax") + [Op("act", "node relu2", "relu2", act="relu")]
+        with self.assertRaises(ExportError) as cm:
+            _ops_to_layers(ops, "m")
+        self.assertIn("node relu2: comes after the softmax of node softmax: a softmax must "
+                      "end the network", str(cm.exception))
+        with self.assertRaises(ExportError) as cm:
+            _ops_to_layers([Op("softmax", "node s", "s")], "m")
+        self.assertIn("node s: a softmax before the first Linear", str(cm.exception))
+
+
 class QonnxSoftmaxTests(unittest.TestCase):
     """Softmax and ArgMax nodes ending a QONNX graph (written by test_qonnx's encoder)."""
 
@@ -600,18 +656,28 @@ class CompilerTests(unittest.TestCase):
             fh.write(text)
         return subprocess.run([BIN, "check", m], capture_output=True, text=True)
 
-    def test_argmax_models_pass_check(self):
-        for what, text in self.models(argmax=True):
+    def checked(self, argmax):
+        """The source kinds whose exported model `mlp2rtl check` refuses, with its message;
+        and the kinds checked."""
+        bad, kinds = [], []
+        for what, text in self.models(argmax=argmax):
+            kinds.append(what)
             r = self.check(text)
-            self.assertEqual(r.returncode, 0, "%s: %s" % (what, r.stderr))
-            self.assertIn("argmax", r.stdout)
+            word = "argmax" if argmax else "softmax"
+            if r.returncode != 0 or word not in r.stdout:
+                bad.append("%s: exit %d: %s" % (what, r.returncode, r.stderr.strip()))
+        return bad, kinds
+
+    def test_argmax_models_pass_check(self):
+        bad, kinds = self.checked(argmax=True)
+        self.assertEqual(bad, [])
+        self.assertEqual(kinds, ["float json", "torch", "qonnx", "qkeras", "hgq2", "keras"][
+            :len(kinds)])
 
     def test_softmax_models_pass_check(self):
         # needs mlp2rtl with the softmax layer
-        for what, text in self.models(argmax=False):
-            r = self.check(text)
-            self.assertEqual(r.returncode, 0, "%s: %s" % (what, r.stderr))
-            self.assertIn("softmax", r.stdout)
+        bad, _ = self.checked(argmax=False)
+        self.assertEqual(bad, [], "\n".join(bad))
 
     def sim_equals_evaluate(self, text, x):
         from test_fixtures import sim

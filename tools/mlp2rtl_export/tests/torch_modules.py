@@ -52,6 +52,39 @@ class Skip(nn.Module):
         return self.fc2(self.fc1(x) + x)
 
 
+class Classifier(nn.Module):
+    """8-16-5 relu, then the class probabilities in one of the ways torch writes them:
+    'module' (nn.Softmax(dim=-1)), 'functional' (F.softmax), 'torch' (torch.softmax),
+    'method' (x.softmax(dim=1)), 'argmax' (torch.argmax(x, dim=-1)), or refused ones:
+    'dim0' (softmax over the batch), 'after' (a Linear after the softmax)."""
+
+    __constants__ = ["how"]  # TorchScript folds the choice below
+
+    def __init__(self, how="module"):
+        super().__init__()
+        self.how = how
+        self.fc1 = nn.Linear(8, 16)
+        self.fc2 = nn.Linear(16, 5)
+        self.sm = nn.Softmax(dim=-1)
+        self.fc3 = nn.Linear(5, 2)
+
+    def forward(self, x):
+        z = self.fc2(F.relu(self.fc1(x)))
+        if self.how == "module":
+            return self.sm(z)
+        if self.how == "functional":
+            return F.softmax(z, dim=-1)
+        if self.how == "torch":
+            return torch.softmax(z, -1)
+        if self.how == "method":
+            return z.softmax(dim=1)
+        if self.how == "argmax":
+            return torch.argmax(z, dim=-1)
+        if self.how == "dim0":
+            return F.softmax(z, dim=0)
+        return self.fc3(self.sm(z))
+
+
 def brevitas_po2():
     """A Brevitas MLP with power-of-two (fixed-point) quantizers throughout."""
     import brevitas.nn as qnn
