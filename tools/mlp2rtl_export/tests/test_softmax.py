@@ -196,6 +196,13 @@ class KerasSoftmaxTests(unittest.TestCase, SoftmaxLayerChecks):
         self.assertEqual(rc, 1)
         self.assertIn("--softmax-quant", err)
 
+    def test_help_names_the_options(self):
+        from mlp2rtl_export.cli import parser
+        text = parser().format_help()
+        for opt in ("--softmax-quant", "--softmax-implementation", "--softmax-table-size",
+                    "--softmax-as-argmax", "ap_fixed<16,6>"):
+            self.assertIn(opt, text)
+
     def test_softmax_as_argmax(self):
         p, _ = self.save("layer")
         rc, out, err = run_cli([p, "--name", "k", "-o", "-", "--softmax-as-argmax"]
@@ -309,6 +316,10 @@ class QKerasSoftmaxTests(unittest.TestCase):
                               ("softmax", "fc2_softmax")])
             self.assertEqual(L[-1], {"type": "softmax", "name": "fc2_softmax",
                                      "quant": "ap_fixed<16,6>"})
+            A = json.loads(from_file(self.h5(head + tail), name="q", softmax_as_argmax=True,
+                                     softmax_quant="UQ8.0"))["layers"]
+            self.assertEqual(A[:-1], L[:-1])
+            self.assertEqual(A[-1], {"type": "argmax", "name": "fc2_argmax"})
         with self.assertRaises(ExportError) as cm:
             from_file(self.h5(head + [qdense("d2", 3, qbits(8, 2), qbits(8, 2),
                                              activation="softmax"),
@@ -523,8 +534,16 @@ class QonnxSoftmaxTests(unittest.TestCase):
             self.assertEqual(L[-1], {"type": "softmax", "name": "fc1_softmax",
                                      "quant": "ap_fixed<16,6>"})
         p = self.write([node("ArgMax", ["a"], ["y"], axis=1, keepdims=1)])
-        L = json.loads(from_file(p, name="o"))["layers"]
+        text = from_file(p, name="o")
+        L = json.loads(text)["layers"]
         self.assertEqual(L[-1], {"type": "argmax", "name": "fc1_argmax"})
+        # --softmax-as-argmax on the Softmax graph gives the ArgMax graph's model
+        p = self.write([node("Softmax", ["a"], ["y"])])
+        rc, out, err = run_cli([p, "--name", "o", "-o", "-", "--softmax-as-argmax"])
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(out, text)
+        self.assertIn("node 4 softmax (Softmax): the softmax is replaced by the argmax layer "
+                      "fc1_argmax", err)
 
     def test_refusals_name_the_node(self):
         for tail, words in (
