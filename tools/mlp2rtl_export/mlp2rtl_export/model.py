@@ -478,10 +478,13 @@ def build_model(net, opts):
             k += 1
         if isinstance(last_fmt, list) and len({_text(f) for f in last_fmt}) > 1 and \
                 kind == "softmax":
+            prev = layers_out[-1]["name"]
+            how = ("give --layer %s:result=FORMAT, or " % prev) \
+                if layers_out[-1]["type"] == "dense" else ""
             raise ExportError("%s: the softmax %s reads %s's output, which has one format per "
-                              "element; a softmax takes one format: give --layer %s:result="
-                              "FORMAT (or act=FORMAT for the activation before it)"
-                              % (where, tname, layers_out[-1]["name"], dense_names[-1]))
+                              "element; a softmax takes one format: %suse --softmax-as-argmax "
+                              "(an argmax compares the values whatever their formats)"
+                              % (where, tname, prev, how))
         tlayer = {"type": kind, "name": tname}
         if kind == "softmax":
             tlayer.update(_softmax_fields(opts))

@@ -559,6 +559,31 @@ class QonnxSoftmaxTests(unittest.TestCase):
             self.assertIn(words, str(cm.exception))
 
 
+class PerElementInputTests(unittest.TestCase):
+    def net(self, result):
+        from mlp2rtl_export.model import Dense, Net, Tail
+        D = Dense([[Fraction(1), Fraction(1, 2)]], None, "linear", "m.keras: layer 1 'd'")
+        D.weight_fmt, D.result_fmt, D.post = "ap_fixed<4,2>", result, []
+        net = Net("m.keras", [D], input_fmt=["ap_fixed<6,3>"])
+        net.tail = Tail("softmax", "m.keras: layer 2 'prob' (Softmax)")
+        return net
+
+    def test_a_softmax_needs_one_input_format(self):
+        from mlp2rtl_export.model import Options, build_model
+        with self.assertRaises(ExportError) as cm:
+            build_model(self.net(["ap_fixed<8,4>", "ap_fixed<8,3>"]), Options(name="m"))
+        self.assertIn("m.keras: layer 2 'prob' (Softmax): the softmax fc1_softmax reads fc1's "
+                      "output, which has one format per element; a softmax takes one format: "
+                      "give --layer fc1:result=FORMAT, or use --softmax-as-argmax",
+                      str(cm.exception))
+        # equal formats are one format; the argmax takes any
+        text, _, _ = build_model(self.net(["ap_fixed<8,4>"] * 2), Options(name="m"))
+        self.assertEqual(json.loads(text)["layers"][-1]["type"], "softmax")
+        text, _, _ = build_model(self.net(["ap_fixed<8,4>", "ap_fixed<8,3>"]),
+                                 Options(name="m", softmax_as_argmax=True))
+        self.assertEqual(json.loads(text)["layers"][-1], {"type": "argmax", "name": "fc1_argmax"})
+
+
 @unittest.skipIf(np is None, "needs numpy")
 class EvaluateTests(unittest.TestCase):
     """The exporter's evaluation of argmax and softmax layers (mlp2rtl_export.forward)."""
