@@ -258,6 +258,7 @@ def build_model(net, opts):
     g_act = parse_fmt(opts.act_quant, "--act-quant") if opts.act_quant else None
     g_accum = _accum(opts.accum_quant, "--accum-quant")
     table = parse_table(opts.table)
+    softmax_fields = _softmax_fields(opts)  # checked whether or not there is a softmax
     if opts.activation_semantics not in ("hls4ml", "source", "qkeras"):
         raise ExportError("--activation-semantics: expected hls4ml or source, got %r"
                           % (opts.activation_semantics,))
@@ -487,7 +488,7 @@ def build_model(net, opts):
                               % (where, tname, prev, how))
         tlayer = {"type": kind, "name": tname}
         if kind == "softmax":
-            tlayer.update(_softmax_fields(opts))
+            tlayer.update(softmax_fields)
         layers_out.append(tlayer)
         layer_names.append(tname)
 
