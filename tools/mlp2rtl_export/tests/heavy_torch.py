@@ -80,8 +80,6 @@ def float_eval(text, x):
     return h
 
 
-@unittest.skipIf(torch is None, "needs torch")
-
 def brevitas_against_forward(m):
     """Calibrates Brevitas model m on random batches, exports it and compares `mlp2rtl sim`
     with its forward on 2000 inputs: (differing outputs, outputs, largest difference)."""
@@ -99,6 +97,8 @@ def brevitas_against_forward(m):
               quantize_inputs=True)
     return differing(got, [[Fraction(v) for v in row] for row in y])
 
+
+@unittest.skipIf(torch is None, "needs torch")
 class TorchGraphTests(unittest.TestCase):
     def setUp(self):
         torch.manual_seed(1)
