@@ -82,6 +82,23 @@ fn rom_comb_addr(entries: usize) -> f64 {
     if entries > 512 { 3.3 } else { 1.8 }
 }
 
+/// Whether a ROM's address comes from a register, the phase, the input or a constant, or from
+/// the bits of one (a truncating, wrapping cast: wiring, as a softmax's top-bits index).
+fn rom_addr_direct(e: &Est, mut a: usize) -> bool {
+    loop {
+        match e.op(a) {
+            Op::Reg { .. } | Op::Phase { .. } | Op::Input { .. } | Op::Const { .. } => return true,
+            Op::Cast { src, fmt, .. }
+                if fmt.rounding == quant::Rounding::Trn
+                    && fmt.overflow == quant::Overflow::Wrap =>
+            {
+                a = src.index()
+            }
+            _ => return false,
+        }
+    }
+}
+
 /// ABC's LUT count for a wide AND-OR (a one-hot multiplexer bit) relative to the LUT6 lower
 /// bound (measured 1.1–2.0 for 2 to 64 sources, 1.6 on average).
 const MUX_ABC: f64 = 1.6;
@@ -554,10 +571,7 @@ pub fn estimate_with_facts(
                         let mut luts = cols.luts as f64;
                         // ABC maps a ROM of more than 64 entries together with the logic that
                         // computes its address (a table index) into a much larger cone
-                        let direct = matches!(
-                            e.op(addr.index()),
-                            Op::Reg { .. } | Op::Phase { .. } | Op::Input { .. } | Op::Const { .. }
-                        );
+                        let direct = rom_addr_direct(&e, addr.index());
                         if data.len() > 64 && !direct {
                             luts *= rom_comb_addr(data.len());
                         }

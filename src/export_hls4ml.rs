@@ -283,14 +283,15 @@ pub fn files(net: &Network, model_text: &str) -> Vec<(String, String)> {
                     "module": "keras.layers", "class_name": "Activation", "registered_name": null,
                     "config": {"name": l.name, "dtype": "float64", "activation": "softmax"}
                 }));
-                let prec = json!({
-                    "result": ap(&l.out_fmt), "exp_table": ap(&sm.exp_fmt),
-                    "inv_table": ap(&sm.inv_fmt), "accum": ap(&sm.acc), "inv_inp": ap(&sm.inv_inp)
-                });
+                // hls4ml 1.3.0 takes the accumulator from Precision, but the three table types
+                // only from the layer keys exp_table_t, inv_table_t and inv_inp_t
+                let prec = json!({"result": ap(&l.out_fmt), "accum": ap(&sm.acc)});
                 let size = sm.exp_a.len().max(sm.inv.len());
                 names_cfg.insert(
                     hname.clone(),
                     json!({"Precision": prec, "Trace": true, "TableSize": size,
+                           "exp_table_t": ap(&sm.exp_fmt), "inv_table_t": ap(&sm.inv_fmt),
+                           "inv_inp_t": ap(&sm.inv_inp),
                            "Implementation": if sm.stable { "stable" } else { "latency" }}),
                 );
                 expect.insert(

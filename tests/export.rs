@@ -248,6 +248,127 @@ fn hgq2_models_export_compile_and_verify() {
     }
 }
 
+/// The jet-tagging-shaped QKeras classifier (16-64-32-32-5, 6-bit weights and relus, ending in
+/// `Activation('softmax')`; tools/mlp2rtl_export/tests/fixtures/qkeras_v3/jet_softmax.keras,
+/// saved by qkeras-v3) goes export → compile → verify with 0 mismatches (10 000 vectors), and its
+/// softmax outputs equal hls4ml 1.3.0's C simulation bit for bit on 10 000 vectors; exported
+/// with `--softmax-as-argmax` it verifies as well.
+#[test]
+fn qkeras_classifier_with_softmax_verifies_and_matches_hls4ml() {
+    let Some(py) = peer_python() else { return };
+    let fix = root().join("tools/mlp2rtl_export/tests/fixtures/qkeras_v3/jet_softmax.keras");
+    let out = tempfile::tempdir().unwrap();
+    let export = |name: &str, extra: &[&str]| -> PathBuf {
+        let model = out.path().join(format!("{name}.json"));
+        let o = Command::new(&py)
+            .arg("-m")
+            .arg("mlp2rtl_export")
+            .arg(&fix)
+            .args(["--name", name, "--last-result-quant", "ap_fixed<16,6>"])
+            .args(extra)
+            .arg("-o")
+            .arg(&model)
+            .env("PYTHONPATH", root().join("tools/mlp2rtl_export"))
+            .env("KERAS_BACKEND", "jax")
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: mlp2rtl-export failed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        model
+    };
+    let verify = |model: &Path| -> String {
+        let o = Command::new(BIN)
+            .arg("verify")
+            .arg(model)
+            .args(["--target", "zynq7020", "--vectors", "10000"])
+            .current_dir(out.path())
+            .output()
+            .unwrap();
+        let msg =
+            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+        assert!(
+            o.status.success() && msg.contains(" 0 mismatches"),
+            "{}: verify: {msg}",
+            model.display()
+        );
+        msg.lines().last().unwrap_or("").to_string()
+    };
+    let cls = export("jet_cls", &[]);
+    let text = std::fs::read_to_string(&cls).unwrap();
+    assert!(
+        text.contains("\"type\": \"softmax\""),
+        "no softmax in {text}"
+    );
+    let line = verify(&cls);
+    // 10 000 input codes of ap_fixed<12,6>: one in five anywhere in the range, the rest near 0
+    let mut rng = common::Rng(0x1E7);
+    let rows: Vec<String> = (0..10_000)
+        .map(|_| {
+            (0..16)
+                .map(|_| {
+                    let wide = rng.below(5) == 0;
+                    let v = if wide {
+                        rng.range(-2048, 2047)
+                    } else {
+                        rng.range(-200, 200)
+                    };
+                    v.to_string()
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    let x = out.path().join("x.csv");
+    std::fs::write(&x, rows.join("\n") + "\n").unwrap();
+    let reference = out.path().join("ref.csv");
+    let o = Command::new(BIN)
+        .arg("sim")
+        .arg(&cls)
+        .args(["--raw", "--input"])
+        .arg(&x)
+        .arg("-o")
+        .arg(&reference)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "sim: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new(&py)
+        .arg(root().join("tools/hls4ml_peer/peer.py"))
+        .arg(&cls)
+        .arg(&x)
+        .arg(out.path().join("hls4ml.csv"))
+        .arg("--reference")
+        .arg(&reference)
+        .arg("--mlp2rtl")
+        .arg(BIN)
+        .arg("--workdir")
+        .arg(out.path().join("prj"))
+        .env("KERAS_BACKEND", "jax")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(
+        o.status.success() && log.contains("0 of 10000 vectors differ"),
+        "hls4ml peer:\n{log}"
+    );
+    let arg = export("jet_arg", &["--softmax-as-argmax"]);
+    let text = std::fs::read_to_string(&arg).unwrap();
+    assert!(
+        text.contains("\"type\": \"argmax\"") && !text.contains("softmax\","),
+        "no argmax in {text}"
+    );
+    let line_arg = verify(&arg);
+    report(&format!(
+        "qkeras jet classifier: softmax: {line}; hls4ml csim: 0 of 10000 vectors differ\n  argmax: {line_arg}\n"
+    ));
+}
+
 fn copy_tree(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {

@@ -56,6 +56,11 @@ const CASES: &[Case] = &[
         how: How::Options(&[]),
     },
     Case {
+        name: "softmax_3_4_3-default",
+        model: "models/small/softmax_3_4_3.json",
+        how: How::Options(&[]),
+    },
+    Case {
         name: "sparse_4_8_2-area",
         model: "models/small/sparse_4_8_2.json",
         how: How::Options(&["--objective", "area"]),

@@ -368,13 +368,8 @@ fn rand_modes(rng: &mut Rng, f: Fmt) -> (&'static str, &'static str) {
 /// A random model: 1–3 dense layers up to 16 wide, tanh (hls4ml table: range 4, 2..4096
 /// entries, a table format inside the agreement domain above, any modes), sigmoid (range 8),
 /// relu or linear between them, random formats with every rounding/overflow mode, auto or
-/// explicit (narrow, wrapping) accumulators, sparse kernels, weights as raw codes.
-fn random_model(seed: u64) -> (String, usize, Fmt) {
-    random_model_with(seed, false)
-}
-
-/// A random model, ending in a softmax when `softmax` (its implementation by the seed's
-/// parity: stable when odd).
+/// explicit (narrow, wrapping) accumulators, sparse kernels, weights as raw codes; ending in a
+/// softmax when `softmax` (its implementation by the seed's parity: stable when odd).
 fn random_model_with(seed: u64, softmax: bool) -> (String, usize, Fmt) {
     let mut rng = Rng(seed);
     let n_in = rng.range(1, 16) as usize;
@@ -514,7 +509,7 @@ fn random_model_with(seed: u64, softmax: bool) -> (String, usize, Fmt) {
 /// over an input of `in_bits` bits: a table size hls4ml keeps (at most 2^min(input width,
 /// inverse table width), and the inverse-input width), types drawn with every mode.
 fn random_softmax(rng: &mut Rng, stable: bool, in_bits: i64) -> String {
-    let mut t = |rng: &mut Rng| {
+    let t = |rng: &mut Rng| {
         let f = rand_fmt(rng, (5, 20), (1, 9), false);
         let m = if rng.below(2) == 0 {
             ("RND", "SAT")

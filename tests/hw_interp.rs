@@ -9,12 +9,13 @@ use mlp2rtl::target;
 mod common;
 
 /// The small models (models/small).
-const SMALL: [&str; 5] = [
+const SMALL: [&str; 6] = [
     "tiny_2_2_1",
     "tiny_tanh",
     "tiny_sigmoid_exact",
     "tiny_wrap",
     "sparse_4_8_2",
+    "softmax_3_4_3",
 ];
 
 fn load(p: &str) -> Network {

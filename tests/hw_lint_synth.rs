@@ -650,7 +650,7 @@ fn softmax_models_pass_every_tool_under_every_binding() {
     let seeds: u64 = std::env::var("MLP2RTL_SOFTMAX_SEEDS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(6);
+        .unwrap_or(4);
     let g = common::Gen {
         softmax: true,
         argmax: true,

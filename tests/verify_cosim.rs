@@ -18,12 +18,13 @@ use mlp2rtl::verif::{
 use std::path::PathBuf;
 use std::time::Instant;
 
-const SMALL: [&str; 5] = [
+const SMALL: [&str; 6] = [
     "tiny_2_2_1",
     "tiny_tanh",
     "tiny_sigmoid_exact",
     "tiny_wrap",
     "sparse_4_8_2",
+    "softmax_3_4_3",
 ];
 
 fn load(p: &str) -> Network {
@@ -297,7 +298,7 @@ fn softmax_models_verilator_and_icarus() {
         done += 1;
     }
     assert_eq!(done, 4, "too few softmax models");
-    assert!(stable >= 1 && stable < 4, "{stable} of 4 stable");
+    assert!((1..4).contains(&stable), "{stable} of 4 stable");
 }
 
 /// The two plans of the small models: fully parallel LUT, and time-shared DSPs / ROM lanes.

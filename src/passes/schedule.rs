@@ -160,6 +160,12 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             "comparison tree, {} comparison(s) in {} level(s)",
             lp.parallel, lp.latency
         ),
+        LayerChoice::Act { block, .. } if lp.kind == "softmax" => format!(
+            "exp and inverse tables in {} ROM, {} product(s), a pipeline of {} cycles",
+            if *block { "block" } else { "distributed" },
+            lp.multipliers,
+            lp.latency
+        ),
         LayerChoice::Act { block, .. } => format!(
             "{} lane(s), {} ROM, R={reuse}",
             lp.parallel,

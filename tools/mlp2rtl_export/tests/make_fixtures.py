@@ -3,6 +3,7 @@
     tools/mlp2rtl_export/tests/make_fixtures.sh      (makes the venvs, runs this in each)
     python make_fixtures.py keras                    (in a venv with the KERAS pins below)
     python make_fixtures.py keras-tf                 (classic qkeras 0.9.0: QKERAS_TF_PINS)
+    python make_fixtures.py qkeras-jet-softmax       (qkeras-v3: the jet classifier with a softmax)
     python make_fixtures.py hgq2                     (HGQ2_PINS; a venv of its own)
     python make_fixtures.py torch                    (in a venv with the TORCH pins below)
     python make_fixtures.py hls4ml-softmax           (hls4ml 1.3.0's templates and g++)
@@ -160,6 +161,39 @@ def make_keras(classic=False):
             "how": "model.predict(inputs)",
             "inputs": hexes(x), "outputs": hexes(y)})
         print("wrote", name)
+
+
+def make_qkeras_jet_softmax():
+    """fixtures/qkeras_v3/jet_softmax.{keras,h5}: the jet-tagging-shaped 16-64-32-32-5 QKeras
+    classifier (6-bit weights and relus) ending in Activation('softmax'), trained briefly as a
+    classifier; jet_softmax.io.json holds inputs on the input grid and the model's logits (the
+    output of d4, what the fixed-point softmax reads) from model.predict of the part before it."""
+    os.environ.setdefault("KERAS_BACKEND", "jax")
+    check_pins(KERAS_PINS)
+    import numpy as np
+    import keras
+    from importlib.metadata import version
+    out = os.path.join(FIX, "qkeras_v3")
+    rng = np.random.default_rng(5)
+    keras.utils.set_random_seed(5)
+    base, (ibits, iint) = qkeras_models(jet=True)["jet"]
+    m = keras.Sequential(base.layers + [keras.layers.Activation("softmax", name="prob")])
+    m.compile(optimizer=keras.optimizers.Adam(0.01), loss="categorical_crossentropy")
+    x = rng.normal(size=(512, 16)).astype("float32")
+    # a class by a random linear rule, so that training moves the logits apart
+    y = keras.utils.to_categorical(np.argmax(x @ rng.normal(size=(16, 5)), axis=1), 5)
+    m.fit(x, y, epochs=4, batch_size=32, verbose=0)
+    c = keras.models.clone_model(m)
+    c.set_weights(m.get_weights())
+    c.save(os.path.join(out, "jet_softmax.keras"))
+    c.save(os.path.join(out, "jet_softmax.h5"))
+    logits = keras.Model(c.inputs, c.get_layer("d4").output)
+    xg = grid_inputs(rng, 64, 16, ibits, iint)
+    write_json(os.path.join(out, "jet_softmax.io.json"), {
+        "library": "qkeras-v3 %s, keras %s (jax)" % (version("qkeras-v3"), keras.__version__),
+        "how": "the logits: model.predict of the layers before the softmax (d4's output)",
+        "inputs": hexes(xg), "outputs": hexes(logits.predict(xg, verbose=0))})
+    print("wrote jet_softmax")
 
 
 def hgq2_models():
@@ -571,9 +605,11 @@ def main(argv):
             make_torch()
         elif w == "hls4ml-softmax":
             make_hls4ml_softmax()
+        elif w == "qkeras-jet-softmax":
+            make_qkeras_jet_softmax()
         else:
             sys.exit("usage: make_fixtures.py [keras] [keras-tf] [hgq2] [torch] "
-                     "[hls4ml-softmax]")
+                     "[hls4ml-softmax] [qkeras-jet-softmax]")
 
 
 if __name__ == "__main__":
