@@ -1270,3 +1270,63 @@ fn argmax_takes_no_format() {
         &["cls", "argmax", "`quant`", "none besides type and name"],
     );
 }
+
+/// A softmax's fields are checked: each bad one named with the layer and what is allowed.
+#[test]
+fn softmax_fields_are_checked() {
+    let at = r#"{"type": "dense", "name": "fc2", "units": 1,"#;
+    let cases: &[(&str, &[&str])] = &[
+        (r#""name": "sm""#, &["sm", "`quant`", "needs `quant`"]),
+        (
+            r#""name": "sm", "quant": "Q16.6", "implementation": "legacy""#,
+            &["sm", "implementation", "legacy", "not supported"],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "implementation": "fast""#,
+            &["implementation", "\"stable\" or \"latency\""],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "table_size": 1000"#,
+            &["table_size", "power of two"],
+        ),
+        // the input ap_fixed<8,1> gives distances of ap_ufixed<7,0>: at most 128 entries
+        (
+            r#""name": "sm", "quant": "Q16.6", "exp_table_size": 512"#,
+            &["exp_table_size", "512", "128"],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "exp_scale": 0"#,
+            &["exp_scale", "non-zero"],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "accum_quant": "auto""#,
+            &["accum_quant", "auto"],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "implementation": "latency", "inp_norm_quant": "UQ8.2""#,
+            &["inp_norm_quant", "latency"],
+        ),
+        (
+            r#""name": "sm", "quant": "Q16.6", "table": "hls4ml""#,
+            &["sm", "`table`", "exp_table_size"],
+        ),
+        (
+            r#""name": "sm", "quant": ["Q16.6", "Q16.6", "Q16.6"]"#,
+            &["sm", "`quant`", "one output format"],
+        ),
+    ];
+    for (i, (fields, needles)) in cases.iter().enumerate() {
+        let t = mutate(at, &format!(r#"{{"type": "softmax", {fields}}}, {at}"#));
+        refused(&format!("sm{i}.json"), &t, needles);
+    }
+    // and the same layer with valid fields loads
+    let ok = mutate(
+        at,
+        &format!(r#"{{"type": "softmax", "name": "sm", "quant": "Q16.6", "table_size": 64}}, {at}"#),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("ok.json");
+    std::fs::write(&p, ok).unwrap();
+    let o = run(&["check", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
