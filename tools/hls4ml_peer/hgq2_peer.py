@@ -63,15 +63,19 @@ def first_quantizer(m):
     return first.iq
 
 
-def make_inputs(m, n, seed):
+def raw_inputs(m, n, seed):
     import numpy as np
     rng = np.random.default_rng(seed)
     n_in = m.input_shape[-1]
     half = n // 2
-    x = np.concatenate([rng.normal(scale=2.0, size=(half, n_in)),
-                        rng.normal(scale=8.0, size=(n - half, n_in))]).astype("float32")
-    xq = np.asarray(first_quantizer(m)(x, training=False), dtype=np.float32)
-    return xq
+    return np.concatenate([rng.normal(scale=2.0, size=(half, n_in)),
+                           rng.normal(scale=8.0, size=(n - half, n_in))]).astype("float32")
+
+
+def make_inputs(m, n, seed):
+    import numpy as np
+    x = raw_inputs(m, n, seed)
+    return np.asarray(first_quantizer(m)(x, training=False), dtype=np.float32)
 
 
 HETEROGENEOUS_TABLE = "Heterogeneous table is not supported"
@@ -276,6 +280,7 @@ def run_model(m, keras_path, name, args, work):
         print("  hls4ml UnaryLUT %s: %d-entry table built for its quantizer's input format "
               "(k, i, f) = (%d, %d, %d), indexed by the %d bits of its input type %s"
               % (L.name, n, k, i, f, t.width, t))
+    h2 = None
     if narrowed and hs:
         # the same conversion with the tables re-indexed for the narrowed input types
         h2 = hls4ml_convert(m, name + "_reindexed", args.backend, work)
@@ -285,6 +290,18 @@ def run_model(m, keras_path, name, args, work):
         print("  with the table%s re-indexed for the narrowed input: hls4ml vs mlp2rtl sim: "
               "%d mismatches" % ("s" if len(narrowed) > 1 else "", rs), flush=True)
         explained = rs == 0
+    if args.raw_inputs:
+        # the samples before the first quantizer: hls4ml's input type does that cast
+        xr = raw_inputs(m, args.vectors, args.seed)
+        yr_hgq = exact_rows(m.predict(xr, verbose=0), n_out)
+        yr = exact_rows((h2 or h).predict(xr.astype("float64")), n_out)
+        rr, rr_i = count(yr, yr_hgq)
+        print("  unquantized inputs%s: hls4ml vs HGQ2 model.predict: %d mismatches"
+              % (" (re-indexed table)" if h2 else "", rr), flush=True)
+        if rr_i is not None:
+            print("    first: input %s" % show([Fraction(float(v)) for v in xr[rr_i].tolist()]))
+            print("      hls4ml       %s" % show(yr[rr_i]))
+            print("      HGQ2 predict %s" % show(yr_hgq[rr_i]))
     return 1 if sq or (hs and not explained) else 0
 
 
@@ -300,6 +317,9 @@ def main(argv=None):
     ap.add_argument("--train", action="store_true",
                     help="also the fixture models trained longer (heavy_hgq2.py's recipe)")
     ap.add_argument("--types", action="store_true", help="print hls4ml's types for every model")
+    ap.add_argument("--raw-inputs", action="store_true",
+                    help="also the samples before the first quantizer, hls4ml against HGQ2 "
+                    "(mlp2rtl takes only exact inputs); reported, not counted")
     ap.add_argument("--keep", help="keep the work files (JSON, CSVs, hls4ml projects) here")
     args = ap.parse_args(argv)
 
