@@ -72,6 +72,23 @@ def raw_inputs(m, n, seed):
                            rng.normal(scale=8.0, size=(n - half, n_in))]).astype("float32")
 
 
+def out_of_range(m, x):
+    """For each vector, whether some element, put on its grid by the first quantizer's
+    rounding, lies outside that element's range [-k 2^i, 2^i - 2^-f] (where the overflow
+    mode, saturation or wrap-around, decides the value)."""
+    import numpy as np
+    from keras import ops
+    q = first_quantizer(m).quantizer
+    k, i, f = (np.broadcast_to(np.asarray(ops.convert_to_numpy(a), dtype=np.float64), x.shape)
+               for a in q.kif)
+    v = x.astype(np.float64) * 2.0 ** f
+    code = np.floor(v) if q.round_mode.endswith("TRN") else np.floor(v + 0.5)
+    val = code * 2.0 ** -f
+    live = k + i + f > 0
+    out = live & ((val < -k * 2.0 ** i) | (val > 2.0 ** i - 2.0 ** -f))
+    return np.any(out, axis=1).tolist()
+
+
 def make_inputs(m, n, seed):
     import numpy as np
     x = raw_inputs(m, n, seed)
@@ -296,8 +313,14 @@ def run_model(m, keras_path, name, args, work):
         yr_hgq = exact_rows(m.predict(xr, verbose=0), n_out)
         yr = exact_rows((h2 or h).predict(xr.astype("float64")), n_out)
         rr, rr_i = count(yr, yr_hgq)
-        print("  unquantized inputs%s: hls4ml vs HGQ2 model.predict: %d mismatches"
-              % (" (re-indexed table)" if h2 else "", rr), flush=True)
+        out = out_of_range(m, xr)
+        bad = [u != v for u, v in zip(yr, yr_hgq)]
+        print("  unquantized inputs%s: hls4ml vs HGQ2 model.predict: %d mismatches (%d vectors "
+              "have an element outside the first quantizer's range; mismatches among them %d, "
+              "among the others %d)"
+              % (" (re-indexed table)" if h2 else "", rr, sum(out),
+                 sum(o and e for o, e in zip(out, bad)),
+                 sum(e and not o for o, e in zip(out, bad))), flush=True)
         if rr_i is not None:
             print("    first: input %s" % show([Fraction(float(v)) for v in xr[rr_i].tolist()]))
             print("      hls4ml       %s" % show(yr[rr_i]))
