@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """hls4ml 1.3.0 on HGQ2 models, against `mlp2rtl sim` and HGQ2's own model.predict.
 
-    python hgq2_peer.py --mlp2rtl BIN [--vectors 4000] [--backend Vitis|Vivado]
-                        [--train] [--keep DIR] [MODEL.keras ...]
+    python hgq2_peer.py --mlp2rtl BIN [--vectors 4000] [--seed 1] [--backend Vitis|Vivado]
+                        [--train] [--raw-inputs] [--no-variants] [--types] [--keep DIR]
+                        [MODEL.keras ...]
 
 Runs in the hgq2-hls4ml venv (tools/mlp2rtl_export/tests/libs-venv.sh hgq2-hls4ml).
-For each HGQ2 model (default: the .keras files of tools/mlp2rtl_export/tests/fixtures/hgq2;
-then the fixtures with a QUnaryFunctionLUT rebuilt with a homogeneous table, which
+For each HGQ2 model (default: the .keras files of tools/mlp2rtl_export/tests/fixtures/hgq2,
+then the fixtures that have a QUnaryFunctionLUT rebuilt with a homogeneous table, which
 hls4ml can convert; with --train also the fixture models trained longer with a stronger
 ebops term, as heavy_hgq2.py does):
 
