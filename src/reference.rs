@@ -185,7 +185,14 @@ fn eval_layer(l: &Layer, p: &Prepared, x: &[i128]) -> Vec<i128> {
                     best = i;
                 }
             }
-            vec![best as i128]
+            match &l.out_elems {
+                // with the maximum: both in the layer-wide format
+                Some(es) => vec![
+                    elem_to_common(best as i128, &es[0], &l.out_fmt),
+                    elem_to_common(x[best], &es[1], &l.out_fmt),
+                ],
+                None => vec![best as i128],
+            }
         }
         Prepared::Act if matches!(l.kind, LayerKind::Softmax(_)) => {
             let LayerKind::Softmax(sm) = &l.kind else {

@@ -553,11 +553,12 @@ fn softmax_models_csim_equal_sim() {
     let work = tempfile::tempdir().unwrap();
     let g = common::Gen {
         softmax: true,
+        argmax: true,
         ..common::Gen::classic(10, 10)
     };
-    let (mut lines, mut stable, mut latency) = (Vec::new(), 0, 0);
-    for seed in 1u64..200 {
-        if stable >= 2 && latency >= 2 {
+    let (mut lines, mut stable, mut latency, mut with_max) = (Vec::new(), 0, 0, 0);
+    for seed in 1u64..400 {
+        if stable >= 2 && latency >= 2 && with_max >= 1 {
             break;
         }
         let text = common::random_model_with(seed, &g);
@@ -569,9 +570,15 @@ fn softmax_models_csim_equal_sim() {
             .layers
             .iter()
             .any(|l| matches!(&l.kind, LayerKind::Softmax(sm) if sm.stable));
-        if (st && stable >= 2) || (!st && latency >= 2) {
+        // an argmax with the maximum as a second output
+        let wm = net
+            .layers
+            .iter()
+            .any(|l| matches!(l.kind, LayerKind::ArgMax) && l.n_out == 2);
+        if !(wm && with_max == 0) && ((st && stable >= 2) || (!st && latency >= 2)) {
             continue;
         }
+        with_max += usize::from(wm);
         let model = work.path().join(format!("rnd{seed}.json"));
         std::fs::write(&model, &text).unwrap();
         if !hls_estimates(&model, &[], work.path()) {
@@ -581,7 +588,7 @@ fn softmax_models_csim_equal_sim() {
         if st { stable += 1 } else { latency += 1 }
     }
     report(&format!(
-        "hls csim: {} random softmax models ({stable} stable, {latency} latency):\n  {}\n",
+        "hls csim: {} random softmax models ({stable} stable, {latency} latency, {with_max} then an argmax with the maximum):\n  {}\n",
         lines.len(),
         lines.join("\n  ")
     ));

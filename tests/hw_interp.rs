@@ -632,7 +632,7 @@ fn random_softmax_models_all_bindings() {
             ..common::Gen::all(10, 8)
         },
     ];
-    let (mut models, mut stable, mut heads) = (0, 0, 0);
+    let (mut models, mut stable, mut heads, mut with_max) = (0, 0, 0, 0);
     for g in &families {
         for seed in 1..=60u64 {
             let text = common::random_model_with(seed, g);
@@ -652,7 +652,10 @@ fn random_softmax_models_all_bindings() {
             for l in &net.layers {
                 match &l.kind {
                     LayerKind::Softmax(sm) => stable += usize::from(sm.stable),
-                    LayerKind::ArgMax => heads += 1,
+                    LayerKind::ArgMax => {
+                        heads += 1;
+                        with_max += usize::from(l.n_out == 2);
+                    }
                     _ => {}
                 }
             }
@@ -667,9 +670,11 @@ fn random_softmax_models_all_bindings() {
             }
         }
     }
-    println!("{models} softmax models ({stable} stable, {heads} then an argmax)");
+    println!(
+        "{models} softmax models ({stable} stable, {heads} then an argmax, {with_max} of them with the maximum)"
+    );
     assert!(
-        models >= 25 && stable >= 8 && models - stable >= 8 && heads >= 3,
-        "{models} models, {stable} stable, {heads} argmax heads"
+        models >= 25 && stable >= 8 && models - stable >= 8 && heads >= 3 && with_max >= 1,
+        "{models} models, {stable} stable, {heads} argmax heads ({with_max} with the maximum)"
     );
 }

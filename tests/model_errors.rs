@@ -1267,8 +1267,13 @@ fn argmax_takes_no_format() {
     refused(
         "am.json",
         &t,
-        &["cls", "argmax", "`quant`", "none besides type and name"],
+        &["cls", "argmax", "`quant`", "its fields: with_max"],
     );
+    let t = mutate(
+        r#"{"type": "dense", "name": "fc2", "units": 1,"#,
+        r#"{"type": "argmax", "name": "cls", "with_max": 1}, {"type": "dense", "name": "fc2", "units": 1,"#,
+    );
+    refused("am2.json", &t, &["cls", "with_max", "true or false"]);
 }
 
 /// A softmax's fields are checked: each bad one named with the layer and what is allowed.
@@ -1322,7 +1327,9 @@ fn softmax_fields_are_checked() {
     // and the same layer with valid fields loads
     let ok = mutate(
         at,
-        &format!(r#"{{"type": "softmax", "name": "sm", "quant": "Q16.6", "table_size": 64}}, {at}"#),
+        &format!(
+            r#"{{"type": "softmax", "name": "sm", "quant": "Q16.6", "table_size": 64}}, {at}"#
+        ),
     );
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("ok.json");

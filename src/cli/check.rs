@@ -75,7 +75,11 @@ pub fn run(net: &Network) -> Result<()> {
                 l.name,
                 "argmax",
                 shape,
-                format!("→ {} (index, ties: lowest)", l.out_fmt),
+                if l.n_out == 2 {
+                    format!("→ index and maximum, held as {}", l.out_fmt)
+                } else {
+                    format!("→ {} (index, ties: lowest)", l.out_fmt)
+                },
                 "-"
             ),
             LayerKind::Softmax(sm) => println!(

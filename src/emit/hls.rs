@@ -511,8 +511,20 @@ impl Gen<'_> {
         let c = &mut self.cpp;
         let _ = writeln!(
             c,
-            "// layer {k} ({}): argmax of {n} values -> {} (ties: the lowest index)\nstatic void {f}(const {in_t} x[{n}], n_{k}_out_t y[1]) {{\n#pragma HLS INLINE off\n#pragma HLS PIPELINE II=1\n    int best = 0;\n    for (int e = 1; e < {n}; e++) {{\n#pragma HLS UNROLL\n        if (x[e] > x[best]) best = e;\n    }}\n    y[0] = best;\n}}\n",
-            l.name, l.out_fmt
+            "// layer {k} ({}): argmax of {n} values -> {} (ties: the lowest index){}\nstatic void {f}(const {in_t} x[{n}], n_{k}_out_t y[{}]) {{\n#pragma HLS INLINE off\n#pragma HLS PIPELINE II=1\n    int best = 0;\n    for (int e = 1; e < {n}; e++) {{\n#pragma HLS UNROLL\n        if (x[e] > x[best]) best = e;\n    }}\n    y[0] = best;{}\n}}\n",
+            l.name,
+            l.out_fmt,
+            if l.n_out == 2 {
+                "; then the maximum"
+            } else {
+                ""
+            },
+            l.n_out,
+            if l.n_out == 2 {
+                "\n    y[1] = x[best];"
+            } else {
+                ""
+            }
         );
         self.dirs.push(LayerDirective {
             index: k,

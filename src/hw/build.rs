@@ -676,7 +676,7 @@ pub fn needed_values(net: &Network) -> Vec<Vec<bool>> {
             }
             LayerKind::Act(_) => needed[k + 1].clone(),
             // every input takes part in the comparison
-            LayerKind::ArgMax => vec![needed[k + 1].first() == Some(&true); l.n_in],
+            LayerKind::ArgMax => vec![needed[k + 1].iter().any(|&n| n); l.n_in],
             // every input takes part in the sum (and the maximum)
             LayerKind::Softmax(_) => vec![needed[k + 1].iter().any(|&n| n); l.n_in],
         };
@@ -714,7 +714,7 @@ fn argmax(
         })
         .collect();
     let (mut c, mut depth, mut cmps) = (o, 0u32, 0u32);
-    if !need.first().copied().unwrap_or(false) {
+    if !need.iter().any(|&n| n) {
         let y = unused(b, li, format!("{}_y", l.name));
         level = vec![(y, y)];
     }
@@ -766,8 +766,8 @@ fn argmax(
                 [(v, i)] => (*v, *i),
                 _ => unreachable!("chunks of two"),
             };
-            let last = level.len() <= 2;
-            // the root keeps only its index
+            let last = level.len() <= 2 && l.out_elems.is_none();
+            // the root keeps only its index (and its value, when that is an output)
             let vr = if last {
                 v
             } else {
@@ -793,8 +793,17 @@ fn argmax(
             break;
         }
     }
-    let y = level[0].1;
-    (vec![y], logic_plan(l, cmps, cmps, o, depth, depth, bits))
+    let (v, y) = level[0];
+    let outs = match &l.out_elems {
+        // with the maximum: the index and the value, each placed in the layer-wide format
+        Some(es) => {
+            let iq = b.cast(y, es[0].frac(), l.out_fmt, li, format!("{}_yi", l.name));
+            let vq = b.cast(v, es[1].frac(), l.out_fmt, li, format!("{}_yv", l.name));
+            vec![iq, vq]
+        }
+        None => vec![y],
+    };
+    (outs, logic_plan(l, cmps, cmps, o, depth, depth, bits))
 }
 
 /// The plan of a layer of logic (II 1) started at cycle `o`.

@@ -82,6 +82,8 @@ pub struct LayerDoc {
     pub inp_norm_quant: Option<Value>,
     #[serde(default)]
     pub exp_scale: Option<Value>,
+    #[serde(default)]
+    pub with_max: Option<Value>,
 }
 
 impl LayerDoc {
@@ -112,7 +114,8 @@ impl LayerDoc {
             inv_table_quant,
             inv_inp_quant,
             inp_norm_quant,
-            exp_scale
+            exp_scale,
+            with_max
         );
         v
     }

@@ -119,7 +119,7 @@ fn describe_parse_error(text: &str, e: &json::ParseError) -> String {
                 }
                 "tanh" | "sigmoid" => "type, name, quant, table",
                 "softmax" => SOFTMAX_FIELDS,
-                "argmax" => "type, name",
+                "argmax" => "type, name, with_max",
                 _ => "type, name, quant",
             };
             let at = e
@@ -619,7 +619,7 @@ impl Validator {
             "dense" => &["units", "weight_quant", "bias_quant", "accum_quant", "result_quant", "kernel", "kernel_raw", "bias", "bias_raw", "use_bias"],
             "tanh" | "sigmoid" => &["quant", "table"],
             "relu" | "hard_tanh" | "linear" | "quantize" => &["quant"],
-            "argmax" => &[],
+            "argmax" => &["with_max"],
             "softmax" => &["quant", "implementation", "table_size", "exp_table_size", "inv_table_size", "exp_table_quant", "inv_table_quant", "accum_quant", "inv_inp_quant", "inp_norm_quant", "exp_scale"],
             other => {
                 return Err(self.err(&base, format!(
@@ -654,17 +654,47 @@ impl Validator {
             return self.softmax(ld, index, name, in_fmt, in_elems, n_in);
         }
         if ld.kind == "argmax" {
-            // the index as an unsigned integer of ⌈log2 n⌉ bits (at least 1)
+            // the index as an unsigned integer of ⌈log2 n⌉ bits (at least 1); with `with_max`,
+            // the maximum as a second element in the input's format (per-element formats)
             let bits = (usize::BITS - (n_in - 1).leading_zeros()).max(1);
+            let idx_fmt = Format::uq(bits, bits as i32);
+            let with_max = match &ld.with_max {
+                None | Some(Value::Bool(false)) => false,
+                Some(Value::Bool(true)) => true,
+                Some(o) => {
+                    return Err(self.err(
+                        &base.sub("with_max"),
+                        format!("expected true or false, got {}", short(o)),
+                    ));
+                }
+            };
+            if with_max && in_elems.is_some() {
+                return Err(self.err(
+                    &base.sub("with_max"),
+                    "the maximum of an input with per-element formats has no one format; add a `quantize` layer with one format before the argmax",
+                ));
+            }
+            let (out_fmt, out_elems) = if with_max {
+                let elems = vec![idx_fmt, in_fmt.plain()];
+                let common = quant::common_format(&elems).map_err(|m| {
+                    self.err(
+                        &base.sub("with_max"),
+                        format!("the index and the maximum: {m}"),
+                    )
+                })?;
+                (common, Some(elems))
+            } else {
+                (idx_fmt, None)
+            };
             return Ok(Layer {
                 name,
                 index,
                 n_in,
-                n_out: 1,
+                n_out: 1 + usize::from(with_max),
                 in_fmt,
-                out_fmt: Format::uq(bits, bits as i32),
+                out_fmt,
                 in_elems,
-                out_elems: None,
+                out_elems,
                 kind: LayerKind::ArgMax,
             });
         }

@@ -76,7 +76,8 @@ pub struct Gen {
     /// activations' formats are, one time in two, an array of formats drawn alike, with 0-bit
     /// (constant-zero) elements among them.
     pub per_element: bool,
-    /// One time in two, an `argmax` layer at the end (a classifier head).
+    /// One time in two, an `argmax` layer at the end (a classifier head); without per-element
+    /// formats one time in three of those with the maximum as a second output.
     pub argmax: bool,
     /// One time in two, a `softmax` after the last dense layer or activation (before any
     /// argmax): either implementation, drawn table sizes and formats, hls4ml's defaults for
@@ -343,7 +344,12 @@ pub fn random_model_with(seed: u64, g: &Gen) -> String {
         layers.push(random_softmax(&mut rng, g));
     }
     if g.argmax && rng.below(2) == 0 {
-        layers.push("{\"type\":\"argmax\",\"name\":\"cls\"}".to_string());
+        // (one time in three with the maximum as a second output, where the input has one format)
+        if !g.per_element && rng.below(3) == 0 {
+            layers.push("{\"type\":\"argmax\",\"name\":\"cls\",\"with_max\":true}".to_string());
+        } else {
+            layers.push("{\"type\":\"argmax\",\"name\":\"cls\"}".to_string());
+        }
     }
     format!(
         "{{\"format\":\"mlp2rtl.model/1\",\"name\":\"rnd{seed}\",\"input\":{{\"size\":{n_in},\"quant\":{in_q}}},\"layers\":[{}]}}",
