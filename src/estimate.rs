@@ -82,15 +82,16 @@ fn rom_comb_addr(entries: usize) -> f64 {
     if entries > 512 { 3.3 } else { 1.8 }
 }
 
-/// Whether a ROM's address comes from a register, the phase, the input or a constant, or from
-/// the bits of one (a truncating, wrapping cast: wiring, as a softmax's top-bits index).
-fn rom_addr_direct(e: &Est, mut a: usize) -> bool {
+/// Whether a ROM's address is a table index (`Op::TableIndex`, `Op::RangeIndex`, through
+/// truncating, wrapping casts, which are wiring), the logic ABC maps together with the ROM's
+/// multiplexer tree (`rom_comb_addr`). A register, the phase, an input, a constant or their bits
+/// are a direct address; so is a subtraction (a softmax's distance), measured at the direct cost.
+fn rom_addr_indexed(e: &Est, mut a: usize) -> bool {
     loop {
         match e.op(a) {
-            Op::Reg { .. } | Op::Phase { .. } | Op::Input { .. } | Op::Const { .. } => return true,
+            Op::TableIndex { .. } | Op::RangeIndex { .. } => return true,
             Op::Cast { src, fmt, .. }
-                if fmt.rounding == quant::Rounding::Trn
-                    && fmt.overflow == quant::Overflow::Wrap =>
+                if fmt.rounding == quant::Rounding::Trn && fmt.overflow == quant::Overflow::Wrap =>
             {
                 a = src.index()
             }
@@ -571,8 +572,7 @@ pub fn estimate_with_facts(
                         let mut luts = cols.luts as f64;
                         // ABC maps a ROM of more than 64 entries together with the logic that
                         // computes its address (a table index) into a much larger cone
-                        let direct = rom_addr_direct(&e, addr.index());
-                        if data.len() > 64 && !direct {
+                        if data.len() > 64 && rom_addr_indexed(&e, addr.index()) {
                             luts *= rom_comb_addr(data.len());
                         }
                         r.lut += luts.round() as u64;

@@ -160,7 +160,9 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             "comparison tree, {} comparison(s) in {} level(s)",
             lp.parallel, lp.latency
         ),
-        LayerChoice::Act { .. } if lp.binding == crate::hw::Binding::Logic && lp.kind != "softmax" => {
+        LayerChoice::Act { .. }
+            if lp.binding == crate::hw::Binding::Logic && lp.kind != "softmax" =>
+        {
             format!("element-wise logic, {} lane(s)", lp.parallel)
         }
         LayerChoice::Act { block, .. } if lp.kind == "softmax" => format!(

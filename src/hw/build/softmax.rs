@@ -254,7 +254,14 @@ pub(super) fn softmax(
                     li,
                     format!("{name}_d{e}_ix"),
                 );
-                b.reg(ix, Some(vec![c]), c + 1, format!("{name}_d{e}_ixq"))
+                // the subtraction and the ROM's address decoding in one cycle when they fit
+                let t =
+                    b.t_add(b.g[d].width) + b.dev.fanout(n) + b.t_rom_addr(sm.exp_a.len(), block);
+                if t <= b.avail {
+                    ix
+                } else {
+                    b.reg(ix, Some(vec![c]), c + 1, format!("{name}_d{e}_ixq"))
+                }
             })
             .collect()
     } else {
@@ -288,7 +295,14 @@ pub(super) fn softmax(
         li,
         format!("{name}_v_ix"),
     );
-    let vq = b.reg(vi, Some(vec![cs]), cs + 1, format!("{name}_v_ixq"));
+    // the cast to V and the inverse table's address decoding in one cycle when they fit (when
+    // A and V have the same grid the cast saturates at most)
+    let t = b.t_cast(b.g[s].width, sm.acc.frac(), &sm.inv_inp) + b.t_rom_addr(sm.inv.len(), block);
+    let vq = if t <= b.avail {
+        vi
+    } else {
+        b.reg(vi, Some(vec![cs]), cs + 1, format!("{name}_v_ixq"))
+    };
     let group = block.then(|| {
         b.rom_groups += 1;
         b.rom_groups - 1

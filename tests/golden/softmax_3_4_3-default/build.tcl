@@ -29,4 +29,4 @@ route_design
 report_utilization -file [file join $mlp2rtl_out_dir utilization.rpt]
 report_timing_summary -file [file join $mlp2rtl_out_dir timing_summary.rpt]
 write_checkpoint -force [file join $mlp2rtl_out_dir ${mlp2rtl_top}_routed.dcp]
-puts "mlp2rtl: softmax_3_4_3 built; expected LATENCY=17 cycles, II=1; reports in $mlp2rtl_out_dir"
+puts "mlp2rtl: softmax_3_4_3 built; expected LATENCY=15 cycles, II=1; reports in $mlp2rtl_out_dir"
