@@ -91,7 +91,8 @@ fn rom_addr_indexed(e: &Est, mut a: usize) -> bool {
         match e.op(a) {
             Op::TableIndex { .. } | Op::RangeIndex { .. } => return true,
             Op::Cast { src, fmt, .. }
-                if fmt.rounding == quant::Rounding::Trn && fmt.overflow == quant::Overflow::Wrap =>
+                if fmt.rounding == quant::Rounding::Trn
+                    && fmt.overflow == quant::Overflow::Wrap =>
             {
                 a = src.index()
             }

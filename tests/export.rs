@@ -227,24 +227,12 @@ fn hgq2_models_export_compile_and_verify() {
             parse(&want),
             "{name}: sim against model.predict"
         );
-        let o = Command::new(BIN)
-            .arg("verify")
-            .arg(&model)
-            .args(["--target", "zynq7020", "--vectors", "2000", "--input"])
-            .arg(&inputs)
-            .current_dir(out.path())
-            .output()
-            .unwrap();
-        let msg =
-            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
-        assert!(
-            o.status.success() && msg.contains(" 0 mismatches"),
-            "{name}: verify: {msg}"
+        let line = verify_ok(
+            &model,
+            &["--vectors", "2000", "--input", inputs.to_str().unwrap()],
+            out.path(),
         );
-        report(&format!(
-            "hgq2 {name}: sim = model.predict; {}",
-            msg.lines().last().unwrap_or("")
-        ));
+        report(&format!("hgq2 {name}: sim = model.predict; {line}"));
     }
 }
 
@@ -279,23 +267,7 @@ fn qkeras_classifier_with_softmax_verifies_and_matches_hls4ml() {
         );
         model
     };
-    let verify = |model: &Path| -> String {
-        let o = Command::new(BIN)
-            .arg("verify")
-            .arg(model)
-            .args(["--target", "zynq7020", "--vectors", "10000"])
-            .current_dir(out.path())
-            .output()
-            .unwrap();
-        let msg =
-            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
-        assert!(
-            o.status.success() && msg.contains(" 0 mismatches"),
-            "{}: verify: {msg}",
-            model.display()
-        );
-        msg.lines().last().unwrap_or("").to_string()
-    };
+    let verify = |model: &Path| verify_ok(model, &["--vectors", "10000"], out.path());
     let cls = export("jet_cls", &[]);
     let text = std::fs::read_to_string(&cls).unwrap();
     assert!(
@@ -367,6 +339,25 @@ fn qkeras_classifier_with_softmax_verifies_and_matches_hls4ml() {
     report(&format!(
         "qkeras jet classifier: softmax: {line}; hls4ml csim: 0 of 10000 vectors differ\n  argmax: {line_arg}\n"
     ));
+}
+
+/// `mlp2rtl verify MODEL --target zynq7020 ARGS` in `dir`: exit 0 with 0 mismatches; its last line.
+fn verify_ok(model: &Path, args: &[&str], dir: &Path) -> String {
+    let o = Command::new(BIN)
+        .arg("verify")
+        .arg(model)
+        .args(["--target", "zynq7020"])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && msg.contains(" 0 mismatches"),
+        "{}: verify: {msg}",
+        model.display()
+    );
+    msg.lines().last().unwrap_or("").to_string()
 }
 
 fn copy_tree(from: &Path, to: &Path) {

@@ -581,10 +581,16 @@ fn softmax_models_csim_equal_sim() {
         with_max += usize::from(wm);
         let model = work.path().join(format!("rnd{seed}.json"));
         std::fs::write(&model, &text).unwrap();
-        if !hls_estimates(&model, &[], work.path()) {
+        // every other model without DSPs: the softmax's products in logic
+        let extra: &[&str] = if lines.len() % 2 == 1 {
+            &["--budget", "dsp=0"]
+        } else {
+            &[]
+        };
+        if !hls_estimates(&model, extra, work.path()) {
             continue;
         }
-        lines.push(check_model(t, &model, 1000, seed, &[]));
+        lines.push(check_model(t, &model, 1000, seed, extra));
         if st { stable += 1 } else { latency += 1 }
     }
     report(&format!(

@@ -618,7 +618,7 @@ fn random_models_on_long_dsp_chains() {
 /// Random models ending in a softmax (either implementation, drawn table sizes, formats and
 /// modes; hls4ml's defaults for the fields left out; some followed by an argmax), classic and
 /// edge formats: every one loads, and the interpreter equals the reference with the tables in
-/// LUTs and in block RAM, under LUT and DSP plans, back to back and with gaps.
+/// LUTs and in block RAM, the products on DSPs and in logic, under LUT and DSP plans, back to back and with gaps.
 #[test]
 fn random_softmax_models_all_bindings() {
     let families = [
@@ -661,8 +661,9 @@ fn random_softmax_models_all_bindings() {
             }
             let mut block = plan(&net, Some(2), None);
             for (c, l) in block.layers.iter_mut().zip(&net.layers) {
-                if let (LayerChoice::Act { block, .. }, LayerKind::Softmax(_)) = (c, &l.kind) {
-                    *block = true;
+                if let (LayerChoice::Act { block, lanes }, LayerKind::Softmax(_)) = (c, &l.kind) {
+                    // the tables in block RAM, the products in logic
+                    (*block, *lanes) = (true, 0);
                 }
             }
             for p in [plan(&net, None, None), block] {

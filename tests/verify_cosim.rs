@@ -215,25 +215,8 @@ fn per_element_models_verilator() {
         if (0..net.layers.len()).any(|k| mlp2rtl::hw::build::chainable(&net, k)) {
             plans.push(("chain", chain_plan(&net, 3, 2, true)));
         }
-        for (tag, p) in &plans {
-            let dp = datapath(&net, p);
-            run_ok(
-                &net,
-                &dp,
-                &opts(300, Simulator::Verilator),
-                &format!("seed {seed} {tag}"),
-            );
-        }
-        if icarus && on_icarus < 2 {
-            let dp = datapath(&net, &plans[1].1);
-            run_ok(
-                &net,
-                &dp,
-                &opts(200, Simulator::Icarus),
-                &format!("seed {seed} icarus"),
-            );
-            on_icarus += 1;
-        }
+        run_plans(&net, &plans, seed, icarus && on_icarus < 2);
+        on_icarus += usize::from(icarus && on_icarus < 2);
         done += 1;
     }
     assert_eq!(done, 4, "too few per-element models");
@@ -271,34 +254,40 @@ fn softmax_models_verilator_and_icarus() {
             .count();
         let mut block = plan(&net, Some(2), Some(2));
         for (c, l) in block.layers.iter_mut().zip(&net.layers) {
-            if let (LayerChoice::Act { block, .. }, LayerKind::Softmax(_)) = (c, &l.kind) {
-                *block = true;
+            if let (LayerChoice::Act { block, lanes }, LayerKind::Softmax(_)) = (c, &l.kind) {
+                // the tables in block RAM, the products in logic
+                (*block, *lanes) = (true, 0);
             }
         }
         let plans = [("lut", plan(&net, None, None)), ("dsp2 block", block)];
-        for (tag, p) in &plans {
-            let dp = datapath(&net, p);
-            run_ok(
-                &net,
-                &dp,
-                &opts(300, Simulator::Verilator),
-                &format!("seed {seed} {tag}"),
-            );
-        }
-        if icarus && on_icarus < 2 {
-            let dp = datapath(&net, &plans[1].1);
-            run_ok(
-                &net,
-                &dp,
-                &opts(200, Simulator::Icarus),
-                &format!("seed {seed} icarus"),
-            );
-            on_icarus += 1;
-        }
+        run_plans(&net, &plans, seed, icarus && on_icarus < 2);
+        on_icarus += usize::from(icarus && on_icarus < 2);
         done += 1;
     }
     assert_eq!(done, 4, "too few softmax models");
     assert!((1..4).contains(&stable), "{stable} of 4 stable");
+}
+
+/// Every plan of `plans` on Verilator (300 vectors), and the second on Icarus (200) when `icarus`.
+fn run_plans(net: &Network, plans: &[(&str, Plan)], seed: u64, icarus: bool) {
+    for (tag, p) in plans {
+        let dp = datapath(net, p);
+        run_ok(
+            net,
+            &dp,
+            &opts(300, Simulator::Verilator),
+            &format!("seed {seed} {tag}"),
+        );
+    }
+    if icarus {
+        let dp = datapath(net, &plans[1].1);
+        run_ok(
+            net,
+            &dp,
+            &opts(200, Simulator::Icarus),
+            &format!("seed {seed} icarus"),
+        );
+    }
 }
 
 /// The two plans of the small models: fully parallel LUT, and time-shared DSPs / ROM lanes.

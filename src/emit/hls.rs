@@ -545,8 +545,17 @@ impl Gen<'_> {
         let in_t = self.in_ty(k);
         let f = format!("n_{k}_{}", l.name);
         let n = l.n_in;
-        let block = matches!(self.plan.layers[k], LayerChoice::Act { block: true, .. });
+        let (block, dsp) = match self.plan.layers[k] {
+            LayerChoice::Act { block, lanes } => (block, lanes > 0),
+            _ => (false, true),
+        };
         let imp = if block { "bram" } else { "lutram" };
+        let mul = if dsp { "dsp" } else { "fabric" };
+        // the exact product (a bit wider than needed, signed)
+        let pf = Format::q(
+            sm.acc.bits + sm.inv_fmt.bits + 1,
+            sm.acc.int + sm.inv_fmt.int + 1,
+        );
         let xf = &l.in_fmt;
         let c = &mut self.cpp;
         let _ = writeln!(
@@ -633,11 +642,12 @@ impl Gen<'_> {
         let (vw, vb) = (sm.inv_inp.bits, sm.inv_bits);
         let _ = writeln!(
             c,
-            "    n_{k}_inv_inp_t v = {root};\n    {} r = n_from_raw<{}>(n_{k}_inv[v.range({}, {}).to_uint()]);\n    for (int i = 0; i < {n}; i++) {{\n#pragma HLS UNROLL\n        y[i] = e[i] * r;\n    }}\n}}\n",
+            "    n_{k}_inv_inp_t v = {root};\n    {} r = n_from_raw<{}>(n_{k}_inv[v.range({}, {}).to_uint()]);\n    for (int i = 0; i < {n}; i++) {{\n#pragma HLS UNROLL\n        {} p = e[i] * r;\n#pragma HLS BIND_OP variable=p op=mul impl={mul}\n        y[i] = p;\n    }}\n}}\n",
             ty(&sm.inv_fmt),
             ty(&sm.inv_fmt),
             vw - 1,
-            vw - vb
+            vw - vb,
+            ty(&pf)
         );
         self.dirs.push(LayerDirective {
             index: k,
@@ -645,8 +655,8 @@ impl Gen<'_> {
             function: f,
             ii: 1,
             products: n,
-            mul_limit: None,
-            mul_impl: None,
+            mul_limit: dsp.then_some(n as u32),
+            mul_impl: Some(mul),
             rom_impl: Some(imp),
             rom_entries: Some(sm.exp_a.len().max(sm.inv.len())),
         });

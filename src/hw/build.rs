@@ -33,6 +33,8 @@ pub enum LayerChoice {
     /// instead of a multiplexer per DSP picking its inputs).
     Dsp { dsps: usize, ring: bool },
     /// Element-wise layer through `lanes` parallel lanes (ROMs for tables), `block` = BRAM.
+    /// A softmax: its tables in block RAM when `block`, its products on DSP slices when `lanes`
+    /// is not 0, else as logic.
     Act { lanes: usize, block: bool },
     /// This dense layer and the next `dense` − 1 dense layers with the activations between
     /// (dense, activation, dense, ...: 2·`dense` − 1 layers) on one pool of `dsps` DSP MAC
@@ -641,8 +643,9 @@ fn build_layers(
             }
             // (an argmax has the one choice `Act { lanes: 1, .. }`: its comparison tree)
             (LayerKind::ArgMax, LayerChoice::Act { .. }) => argmax(b, l, &cur, start, need),
-            (LayerKind::Softmax(sm), LayerChoice::Act { block, .. }) => {
-                softmax::softmax(b, l, sm, &cur, start, *block, need)?
+            // (`lanes`: 0 for the products in logic, else on DSP slices)
+            (LayerKind::Softmax(sm), LayerChoice::Act { lanes, block }) => {
+                softmax::softmax(b, l, sm, &cur, start, *block, *lanes > 0, need)?
             }
             _ => {
                 return Err(Error::new(

@@ -163,12 +163,17 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
         LayerChoice::Act { .. }
             if lp.binding == crate::hw::Binding::Logic && lp.kind != "softmax" =>
         {
-            format!("element-wise logic, {} lane(s)", lp.parallel)
+            format!("{} lane(s) of element-wise logic", lp.parallel)
         }
-        LayerChoice::Act { block, .. } if lp.kind == "softmax" => format!(
-            "exp and inverse tables in {} ROM, {} product(s), a pipeline of {} cycles",
+        LayerChoice::Act { block, lanes } if lp.kind == "softmax" => format!(
+            "exp and inverse tables in {} ROM, {} products {}, a pipeline of {} cycles",
             if *block { "block" } else { "distributed" },
-            lp.multipliers,
+            lp.parallel,
+            if *lanes > 0 {
+                "on DSP slices"
+            } else {
+                "in logic"
+            },
             lp.latency
         ),
         LayerChoice::Act { block, .. } => format!(
@@ -322,18 +327,20 @@ fn choices(
         }),
         // its two tables in LUTs or, when they are worth it and a block RAM read fits a
         // cycle, in block RAM
+        // and its products on DSP slices (`lanes` 1) or in logic (`lanes` 0)
         LayerKind::Softmax(sm) => {
-            v.push(LayerChoice::Act {
-                lanes: 1,
-                block: false,
-            });
             let bits = (sm.exp_a.len() as u64 * sm.acc.bits as u64)
                 .max(sm.inv.len() as u64 * sm.inv_fmt.bits as u64);
-            if bits >= 2048 && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period) {
+            let bram =
+                bits >= 2048 && dev.t_bram + dev.t_reg + 2.0 * dev.t_lut <= dev.usable(period);
+            for lanes in [1, 0] {
                 v.push(LayerChoice::Act {
-                    lanes: 1,
-                    block: true,
+                    lanes,
+                    block: false,
                 });
+                if bram {
+                    v.push(LayerChoice::Act { lanes, block: true });
+                }
             }
         }
     }

@@ -153,6 +153,66 @@ fn table_read(
     }
 }
 
+/// The product `a · r` as logic: for each bit k of r the partial product `a` or 0 (a 2:1
+/// multiplexer a bit), weighted 2^k (−2^k for a signed r's top bit), summed by `adder_tree`,
+/// registered where the delay model says and at the end. `sinks`: the operand nets' readers.
+fn lut_product(
+    b: &mut Builder,
+    a: NodeId,
+    r: NodeId,
+    sinks: usize,
+    li: usize,
+    label: &str,
+    adders: &mut u32,
+) -> NodeId {
+    let c = b.cycle(a).max(b.cycle(r));
+    let (wr, signed) = (b.g[r].width, b.g[r].signed);
+    let aiv = b.ivl(a);
+    let zero = b.konst(0, Some(li), format!("{label}_zero"));
+    let arr = b.dev.t_lut + b.dev.fanout(sinks.max(wr as usize));
+    let leaves: Vec<(Term, f64)> = (0..wr)
+        .map(|k| {
+            let bit = b.add_w(
+                Op::Cast {
+                    src: r,
+                    from_frac: k as i32,
+                    fmt: Format::uq(1, 1),
+                },
+                (0, 1),
+                1,
+                false,
+                Some(li),
+                c,
+                format!("{label}_r{k}"),
+            );
+            let pp = b.add(
+                Op::Sel {
+                    c: bit,
+                    t: a,
+                    f: zero,
+                },
+                (aiv.0.min(0), aiv.1.max(0)),
+                true,
+                Some(li),
+                c,
+                format!("{label}_pp{k}"),
+            );
+            let t = Term {
+                src: pp,
+                shift: k,
+                neg: signed && k + 1 == wr,
+            };
+            (t, arr)
+        })
+        .collect();
+    let (p, _, _) = adder_tree(b, leaves, li, label, None, adders);
+    let cp = b.cycle(p);
+    b.reg(p, None, cp + 1, format!("{label}_q"))
+}
+
+/// `dsp_products`: the products e_i · r on DSP slices (a `Mul` each), or else as shift-add
+/// logic (one partial product a bit of r, summed by an adder tree pipelined by the delay model).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn softmax(
     b: &mut Builder,
     l: &Layer,
@@ -160,6 +220,7 @@ pub(super) fn softmax(
     x: &[NodeId],
     o: u32,
     block: bool,
+    dsp_products: bool,
     need: &[bool],
 ) -> Result<(Vec<NodeId>, LayerPlan)> {
     let (li, n, name) = (l.index, l.n_in, l.name.as_str());
@@ -310,21 +371,37 @@ pub(super) fn softmax(
     let r = table_read(b, vq, &sm.inv, &sm.inv_fmt, group, li, format!("{name}_r"));
     let cr = b.cycle(r);
     let riv = b.ivl(r);
-    let outs = (0..n)
+    let mut prods: Vec<NodeId> = (0..n)
         .map(|i| {
             let ei = delay(b, e[i], ce, cr, &format!("{name}_e{i}"));
-            let eiv = b.ivl(ei);
-            let c4 = [eiv.0 * riv.0, eiv.0 * riv.1, eiv.1 * riv.0, eiv.1 * riv.1];
-            let piv = (*c4.iter().min().unwrap(), *c4.iter().max().unwrap());
-            let p = b.add(
-                Op::Mul { a: ei, b: r },
-                piv,
-                true,
-                Some(li),
-                cr,
-                format!("{name}_p{i}"),
-            );
-            let pq = b.reg(p, Some(vec![cr]), cr + 1, format!("{name}_p{i}_q"));
+            if dsp_products {
+                let eiv = b.ivl(ei);
+                let c4 = [eiv.0 * riv.0, eiv.0 * riv.1, eiv.1 * riv.0, eiv.1 * riv.1];
+                let piv = (*c4.iter().min().unwrap(), *c4.iter().max().unwrap());
+                let p = b.add(
+                    Op::Mul { a: ei, b: r },
+                    piv,
+                    true,
+                    Some(li),
+                    cr,
+                    format!("{name}_p{i}"),
+                );
+                b.reg(p, Some(vec![cr]), cr + 1, format!("{name}_p{i}_q"))
+            } else {
+                lut_product(b, ei, r, n, li, &format!("{name}_p{i}"), &mut adders)
+            }
+        })
+        .collect();
+    // every product registered at one cycle, then cast and registered
+    let cp = prods.iter().map(|&p| b.cycle(p)).max().unwrap_or(cr);
+    for (i, p) in prods.iter_mut().enumerate() {
+        let c = b.cycle(*p);
+        *p = delay(b, *p, c, cp, &format!("{name}_p{i}"));
+    }
+    let outs = prods
+        .iter()
+        .enumerate()
+        .map(|(i, &pq)| {
             let y = b.cast(
                 pq,
                 sm.product_frac(),
@@ -332,12 +409,12 @@ pub(super) fn softmax(
                 li,
                 format!("{name}_y{i}_c"),
             );
-            b.reg(y, Some(vec![cr + 1]), cr + 2, format!("{name}_y{i}"))
+            b.reg(y, Some(vec![cp]), cp + 1, format!("{name}_y{i}"))
         })
         .collect();
-    plan.multipliers = n as u32;
+    plan.multipliers = if dsp_products { n as u32 } else { 0 };
     plan.adders = adders;
-    plan.latency = cr + 2 - o;
+    plan.latency = cp + 1 - o;
     plan.stages = plan.latency;
     Ok((outs, plan))
 }
