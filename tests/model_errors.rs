@@ -1322,7 +1322,9 @@ fn softmax_fields_are_checked() {
     // and the same layer with valid fields loads
     let ok = mutate(
         at,
-        &format!(r#"{{"type": "softmax", "name": "sm", "quant": "Q16.6", "table_size": 64}}, {at}"#),
+        &format!(
+            r#"{{"type": "softmax", "name": "sm", "quant": "Q16.6", "table_size": 64}}, {at}"#
+        ),
     );
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("ok.json");

@@ -1241,6 +1241,11 @@ fn dsp_product(
 /// A DSP's accumulator: `acc ← addend + fb` every cycle, where the feedback `fb` is the case
 /// constant (a bias, or zero) at the taps of `bcases` (a run's first product) and the
 /// accumulator itself otherwise. Returns the accumulator register (valid from cycle o + 2).
+///
+/// The selection is made one cycle early and registered, so that one LUT level (a 2:1 mux a
+/// bit) is left in front of the DSP48E1's C port: a start flag, the OR of the cases' taps less
+/// one, and the bias, the one-hot mux of the constants at those taps (the constant itself when
+/// there is one case). DSPs whose runs start at the same taps share the flag.
 #[allow(clippy::too_many_arguments)]
 fn dsp_accumulator(
     b: &mut Builder,
@@ -1252,10 +1257,56 @@ fn dsp_accumulator(
     o: u32,
     label: &str,
 ) -> NodeId {
-    let fb = b.add_unique(
+    let early = |ts: &Taps| -> Taps { ts.iter().map(|t| t - 1).collect() };
+    let mut starts: Taps = bcases.iter().flat_map(|c| early(&c.0)).collect();
+    starts.sort_unstable();
+    let one = b.add(
+        Op::Const { value: 1 },
+        (1, 1),
+        false,
+        Some(li),
+        0,
+        format!("{label}_one"),
+    );
+    let sm = b.add(
         Op::Mux {
-            cases: bcases,
+            cases: vec![(starts, one)],
             default: None,
+        },
+        (0, 1),
+        false,
+        Some(li),
+        o,
+        format!("{label}_startm"),
+    );
+    let start = b.reg(sm, None, o + 1, format!("{label}_start"));
+    let bias = if bcases.len() == 1 {
+        bcases[0].1
+    } else {
+        let biv = bcases.iter().fold((0i128, 0i128), |a, c| {
+            let v = b.ivl(c.1);
+            (a.0.min(v.0), a.1.max(v.1))
+        });
+        let cases = bcases.iter().map(|(ts, c)| (early(ts), *c)).collect();
+        let bm = b.add(
+            Op::Mux {
+                cases,
+                default: None,
+            },
+            biv,
+            true,
+            Some(li),
+            o,
+            format!("{label}_biasm"),
+        );
+        b.reg(bm, None, o + 1, format!("{label}_bias"))
+    };
+    // the accumulator is patched in below (it reads this node's sum)
+    let fb = b.add_unique(
+        Op::Sel {
+            c: start,
+            t: bias,
+            f: start,
         },
         acc_iv,
         acc_w,
@@ -1291,10 +1342,12 @@ fn dsp_accumulator(
         o + 2,
         format!("{label}_acc"),
     );
-    // close the loop: the mux default reads the accumulator register
-    if let Op::Mux { default, .. } = &mut b.g[fb].op {
-        *default = Some(acc);
+    // close the loop: the select's other side is the accumulator register
+    if let Op::Sel { f, .. } = &mut b.g[fb].op {
+        *f = acc;
     }
+    let e = b.g.find_edge(start, fb).expect("the select reads its flag");
+    b.g.remove_edge(e);
     b.g.add_edge(acc, fb, ());
     acc
 }

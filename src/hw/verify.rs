@@ -174,6 +174,23 @@ pub fn verify(dp: &Datapath) -> Result<(), VerifyError> {
                     );
                 }
             }
+            // a select whose false side is a register built after it closes a feedback loop
+            // (a DSP's accumulator): it reads the register's value of the cycle before, as a
+            // mux's default does
+            Op::Sel { c, t, f } if *f > id && g[*f].op.is_sequential() => {
+                for s in [*c, *t] {
+                    if let Some(c) = at(s).filter(|&c| c > node.cycle) {
+                        return err(
+                            i,
+                            format!(
+                                "valid at cycle {}, before its source {} (cycle {c})",
+                                node.cycle,
+                                s.index()
+                            ),
+                        );
+                    }
+                }
+            }
             Op::Add { .. }
             | Op::Mul { .. }
             | Op::Gt { .. }

@@ -930,7 +930,8 @@ impl Candidates {
     }
 
     /// Prices the DSP counts around each DSP chain of `plan` that the first pricing skipped
-    /// (`coarse_counts`), from the input the chain was priced from. Returns whether any option
+    /// (`coarse_counts`), for chains of every length from its first layer, from the input the
+    /// chain was priced from. Returns whether any option
     /// was added.
     pub fn refine(
         &mut self,
@@ -945,19 +946,28 @@ impl Candidates {
             return Ok(false);
         }
         for (k, c) in plan.layers.iter().enumerate() {
-            let LayerChoice::Chain { dsps, dense, .. } = *c else {
+            let LayerChoice::Chain { dsps, .. } = *c else {
                 continue;
             };
-            let jobs: Vec<Job> =
-                chain_choices(net, k, dense, dev, period, &opts.budget, Grid::Around(dsps))
-                    .into_iter()
-                    .filter(|ch| !self.cands[k].iter().any(|o| o.choice == *ch))
-                    .map(|choice| Job {
-                        k,
-                        choice,
-                        span: 2 * dense - 1,
-                    })
-                    .collect();
+            // around this count, the chains of every length from this layer (a longer or
+            // shorter chain may be the faster one at a count the grid skipped)
+            let mut jobs: Vec<Job> = Vec::new();
+            let mut dense = 2;
+            while crate::hw::build::chainable_over(net, k, dense)
+                && (0..dense).all(|i| dsp_ok(net, k + 2 * i, dev, period))
+            {
+                jobs.extend(
+                    chain_choices(net, k, dense, dev, period, &opts.budget, Grid::Around(dsps))
+                        .into_iter()
+                        .filter(|ch| !self.cands[k].iter().any(|o| o.choice == *ch))
+                        .map(|choice| Job {
+                            k,
+                            choice,
+                            span: 2 * dense - 1,
+                        }),
+                );
+                dense += 1;
+            }
             if jobs.is_empty() {
                 continue;
             }
@@ -1150,6 +1160,9 @@ fn choose_picks(
     // chosen design always fits the budget in the estimate.
     let mut search_budget = opts.budget;
     let mut attempt = 0;
+    // picks whose build exceeded the budget: the first `REJECT_ROUNDS` retries search the same
+    // budget without them (the next best pick often fits), later ones a reduced budget
+    let mut rejected: Vec<Vec<Pick>> = Vec::new();
     let live = Live::of(cands);
     let r = loop {
         attempt += 1;
@@ -1168,6 +1181,7 @@ fn choose_picks(
             lat_bound,
             &mut best,
             &mut smallest,
+            &rejected,
         );
         // the smallest design in the figures of its build, as a compile of it reports them:
         // the priced sum can be off either way, so the few smallest priced picks are built, and
@@ -1207,6 +1221,10 @@ fn choose_picks(
         }
         if attempt == MAX_BUDGET_ROUNDS {
             break fallback(smallest)?;
+        }
+        rejected.push(sel);
+        if attempt <= REJECT_ROUNDS {
+            continue;
         }
         let b = &mut search_budget;
         let o = &opts.budget;
@@ -1305,6 +1323,8 @@ const SMALLEST_BUILT: usize = 6;
 
 /// How many times `choose` reduces the budget by what a built design exceeds it.
 const MAX_BUDGET_ROUNDS: usize = 8;
+/// Of those, the first rounds search the same budget without the picks that did not fit.
+const REJECT_ROUNDS: usize = 1;
 
 /// The error when no design fits: the budget, and the smallest design found (`smallest`).
 fn no_fit(
@@ -1439,6 +1459,7 @@ fn search(
     lat_bound: Option<u32>,
     best: &mut Option<(f64, Vec<Pick>)>,
     smallest: &mut Vec<(f64, Resources, Vec<Pick>)>,
+    rejected: &[Vec<Pick>],
 ) {
     if k == c.len() {
         // the valid pipe: about a flip-flop per cycle of latency
@@ -1453,7 +1474,7 @@ fn search(
             smallest.insert(at, (a, acc, pick.clone()));
             smallest.truncate(SMALLEST_BUILT);
         }
-        if !budget.fits(&acc) || !in_time {
+        if !budget.fits(&acc) || !in_time || rejected.contains(pick) {
             return;
         }
         let ii = pick
@@ -1517,6 +1538,7 @@ fn search(
             lat_bound,
             best,
             smallest,
+            rejected,
         );
     }
 }

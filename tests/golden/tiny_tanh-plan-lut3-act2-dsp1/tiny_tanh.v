@@ -108,17 +108,21 @@ module tiny_tanh (
     tiny_tanh_rom1 u_n32_fc2_d0_wr (.clk(clk), .en(1'b1), .addr(n31_fc2_phase), .q(n32_fc2_d0_wr));
     wire signed [12:0] n33_fc2_d0_m = $signed({{5{n30_fc2_d0_xr[7]}}, n30_fc2_d0_xr}) * $signed({{6{n32_fc2_d0_wr[6]}}, n32_fc2_d0_wr});
     wire signed [10:0] n34_fc2_d0_b0 = $signed(11'h200);
-    wire signed [13:0] n35_fc2_d0_fb = ({14{n_vp[6]}} & {{3{n34_fc2_d0_b0[10]}}, n34_fc2_d0_b0}) | ({14{~n_vp[6]}} & n37_fc2_d0_acc);
-    wire signed [13:0] n36_fc2_d0_s = $signed({{1{n33_fc2_d0_m[12]}}, n33_fc2_d0_m}) + n35_fc2_d0_fb;
-    reg signed [13:0] n37_fc2_d0_acc;
-    always @(posedge clk) if (rst) n37_fc2_d0_acc <= 14'd0; else n37_fc2_d0_acc <= n36_fc2_d0_s;
-    wire signed [13:0] n38_fc2_d0_r_x = n37_fc2_d0_acc;
-    wire signed [6:0] n38_fc2_d0_r_q = $signed(n38_fc2_d0_r_x[13:7]);
-    wire n38_fc2_d0_r_x_unused = &{1'b0, n38_fc2_d0_r_x[6:0]};
-    wire signed [9:0] n38_fc2_d0_r = $signed({{3{n38_fc2_d0_r_q[6]}}, n38_fc2_d0_r_q});
-    reg signed [9:0] n39_fc2_y0;
-    always @(posedge clk) if (n_vp[9]) n39_fc2_y0 <= n38_fc2_d0_r;
+    wire [0:0] n35_fc2_d0_one = 1'h1;
+    wire [0:0] n36_fc2_d0_startm = ({1{n_vp[5]}} & n35_fc2_d0_one);
+    reg [0:0] n37_fc2_d0_start;
+    always @(posedge clk) if (rst) n37_fc2_d0_start <= 1'd0; else n37_fc2_d0_start <= $signed(n36_fc2_d0_startm);
+    wire signed [13:0] n38_fc2_d0_fb = n37_fc2_d0_start ? {{3{n34_fc2_d0_b0[10]}}, n34_fc2_d0_b0} : n40_fc2_d0_acc;
+    wire signed [13:0] n39_fc2_d0_s = $signed({{1{n33_fc2_d0_m[12]}}, n33_fc2_d0_m}) + n38_fc2_d0_fb;
+    reg signed [13:0] n40_fc2_d0_acc;
+    always @(posedge clk) if (rst) n40_fc2_d0_acc <= 14'd0; else n40_fc2_d0_acc <= n39_fc2_d0_s;
+    wire signed [13:0] n41_fc2_d0_r_x = n40_fc2_d0_acc;
+    wire signed [6:0] n41_fc2_d0_r_q = $signed(n41_fc2_d0_r_x[13:7]);
+    wire n41_fc2_d0_r_x_unused = &{1'b0, n41_fc2_d0_r_x[6:0]};
+    wire signed [9:0] n41_fc2_d0_r = $signed({{3{n41_fc2_d0_r_q[6]}}, n41_fc2_d0_r_q});
+    reg signed [9:0] n42_fc2_y0;
+    always @(posedge clk) if (n_vp[9]) n42_fc2_y0 <= n41_fc2_d0_r;
 
-    assign out_data = n39_fc2_y0;
+    assign out_data = n42_fc2_y0;
 endmodule
 `default_nettype wire
