@@ -619,26 +619,14 @@ impl Gen<'_> {
             );
         }
         // the sum: one statement per partial sum, in nnet::reduce's pairing
-        fn tree(c: &mut String, k: usize, lo: usize, n: usize, next: &mut usize) -> String {
-            let pair = |c: &mut String, a: String, b: String, next: &mut usize| {
-                let t = format!("s{}", *next);
-                *next += 1;
-                let _ = writeln!(c, "    n_{k}_acc_t {t} = {a} + {b};");
-                t
-            };
-            match n {
-                1 => format!("e[{lo}]"),
-                2 => pair(c, format!("e[{lo}]"), format!("e[{}]", lo + 1), next),
-                _ => {
-                    let h = crate::model::reduce_split(n);
-                    let a = tree(c, k, lo, h, next);
-                    let b = tree(c, k, lo + h, n - h, next);
-                    pair(c, a, b, next)
-                }
-            }
-        }
+        let leaves: Vec<String> = (0..n).map(|i| format!("e[{i}]")).collect();
         let mut next = 0;
-        let root = tree(c, k, 0, n, &mut next);
+        let root = crate::model::reduce(&leaves, &mut |a, b| {
+            let t = format!("s{next}");
+            next += 1;
+            let _ = writeln!(c, "    n_{k}_acc_t {t} = {a} + {b};");
+            t
+        });
         let (vw, vb) = (sm.inv_inp.bits, sm.inv_bits);
         let _ = writeln!(
             c,

@@ -136,16 +136,16 @@ impl Softmax {
 
 /// How `nnet::reduce` pairs n > 2 values: the first `L` with the rest, L the largest power of
 /// two below n. (n ≤ 2 is one pair or one value.)
-pub fn reduce_split(n: usize) -> usize {
+fn reduce_split(n: usize) -> usize {
     debug_assert!(n > 2);
     1 << (usize::BITS - 1 - (n - 1).leading_zeros())
 }
 
 /// `nnet::reduce` of `v` with `op` (the pairing of the contract's softmax sum).
-pub fn reduce<T: Copy>(v: &[T], op: &mut impl FnMut(T, T) -> T) -> T {
+pub fn reduce<T: Clone>(v: &[T], op: &mut impl FnMut(T, T) -> T) -> T {
     match v.len() {
-        1 => v[0],
-        2 => op(v[0], v[1]),
+        1 => v[0].clone(),
+        2 => op(v[0].clone(), v[1].clone()),
         n => {
             let l = reduce_split(n);
             let a = reduce(&v[..l], op);

@@ -5,7 +5,7 @@
 //! element cast to the output format.
 
 use super::*;
-use crate::model::{Softmax, reduce_split};
+use crate::model::Softmax;
 
 /// `v` (valid at cycle `from`) carried by registers to cycle `to`.
 fn delay(b: &mut Builder, mut v: NodeId, from: u32, to: u32, label: &str) -> NodeId {
@@ -99,16 +99,7 @@ fn sum_tree(
             format!("{label}_sum{}_q", *adders - 1),
         )
     };
-    match e.len() {
-        1 => e[0],
-        2 => pair(b, e[0], e[1], adders),
-        n => {
-            let l = reduce_split(n);
-            let x = sum_tree(b, sm, &e[..l], li, label, adders);
-            let y = sum_tree(b, sm, &e[l..], li, label, adders);
-            pair(b, x, y, adders)
-        }
-    }
+    crate::model::reduce(e, &mut |x, y| pair(b, x, y, adders))
 }
 
 /// A read of a softmax table at `addr` (valid at its cycle): registered, and in block RAM a
