@@ -371,6 +371,8 @@ pub fn estimate_with_facts(
     let mut tapsets: std::collections::HashSet<Vec<u32>> = std::collections::HashSet::new();
     let mut rom_cache: Vec<(&[i128], u32, RomCols)> = Vec::new();
     let mut lut_f = vec![0f64; nl + 1];
+    // 2:1 multiplexers priced as part of a 4:1 one (the Sel arm below)
+    let mut sel_merged = vec![false; absorbed.len()];
     // binary phase windows already counted
     let mut windows: std::collections::BTreeSet<(u32, u32)> = Default::default();
     for (i, &taken) in absorbed.iter().enumerate() {
@@ -400,10 +402,30 @@ pub fn estimate_with_facts(
                     lut_f[li] += cw as f64;
                 }
             }
-            // a 2:1 multiplexer: a LUT3 a bit that is read
-            Op::Sel { .. } => {
+            // a 2:1 multiplexer: a LUT3 a bit that is read; over two 2:1 multiplexers of one
+            // select that only it reads (a level of a binary multiplexer tree), the three are a
+            // 4:1 multiplexer, a LUT6 a bit
+            Op::Sel { c, t, f: fs } => {
                 if f.konst.is_none() {
-                    lut_f[li] += (128 - e.need[i].leading_zeros()).min(w) as f64;
+                    let bits = |n: usize| (128 - e.need[n].leading_zeros()).min(e.w(n)) as f64;
+                    let pair = |n: usize| match &dp.graph[petgraph::graph::NodeIndex::new(n)].op {
+                        Op::Sel { c: cc, .. }
+                            if e.users[n] == 1 && !sel_merged[n] && e.facts[n].konst.is_none() =>
+                        {
+                            Some(*cc)
+                        }
+                        _ => None,
+                    };
+                    let (pt, pf) = (pair(t.index()), pair(fs.index()));
+                    let mut v = bits(i);
+                    if let (Some(a), Some(b)) = (pt, pf)
+                        && a == b
+                        && a != *c
+                    {
+                        sel_merged[i] = true;
+                        v -= bits(t.index()) + bits(fs.index());
+                    }
+                    lut_f[li] += v;
                 }
             }
             Op::Mul { a, b } => {
@@ -521,7 +543,8 @@ pub fn estimate_with_facts(
                 lut_f[li] += window_mux_luts(&e, i, cases, base, np);
             }
             Op::Mux { cases, default } => {
-                if f.konst.is_some() {
+                // (no case: the default, wiring)
+                if f.konst.is_some() || cases.is_empty() {
                     continue;
                 }
                 // large case selects are computed once (smaller ones are part of each bit)

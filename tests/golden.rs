@@ -175,6 +175,9 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                     block,
                 }
             } else if let Some(n) = c.strip_prefix("chain") {
+                // chainD.P, then `b` for block RAM ports, `r` for inputs on rings
+                let ring = n.ends_with('r');
+                let n = n.trim_end_matches('r');
                 let block = n.ends_with('b');
                 let (d, p) = n.trim_end_matches('b').split_once('.').unwrap();
                 LayerChoice::Chain {
@@ -183,6 +186,7 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                     block,
                     // set below from the `chained` layers after it
                     dense: 0,
+                    ring,
                 }
             } else {
                 panic!("plan choice `{c}`")

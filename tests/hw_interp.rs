@@ -385,13 +385,20 @@ fn random_models_on_dsp_chains() {
             .filter(|&k| mlp2rtl::hw::build::chainable(&net, k))
             .collect();
         let Some(&k) = ks.first() else { continue };
-        for (dsps, ports, block) in [(1, 1, false), (3, 2, true), (7, 1, false)] {
+        for (dsps, ports, block, ring) in [
+            (1, 1, false, false),
+            (3, 2, true, false),
+            (7, 1, false, false),
+            (3, 2, true, true),
+            (7, 1, false, true),
+        ] {
             let mut p = plan(&net, Some(2), Some(2));
             p.layers[k] = LayerChoice::Chain {
                 dsps,
                 ports,
                 block,
                 dense: 2,
+                ring,
             };
             p.layers[k + 1] = LayerChoice::Chained;
             p.layers[k + 2] = LayerChoice::Chained;
@@ -458,7 +465,8 @@ fn random_per_element_models_all_bindings() {
             ring(plan(&net, Some(2), None)),
         ];
         if let Some(k) = (0..net.layers.len()).find(|&k| mlp2rtl::hw::build::chainable(&net, k)) {
-            plans.push(chain_at(&net, k, 2, 3, 2, true));
+            plans.push(chain_at(&net, k, 2, 3, 2, true, false));
+            plans.push(chain_at(&net, k, 2, 4, 1, false, true));
             chains += 1;
         }
         for (pi, p) in plans.iter().enumerate() {
@@ -488,18 +496,36 @@ fn random_per_element_models_all_bindings() {
 
 /// `plan(net, Some(2), Some(2))` with the `dense` dense layers from layer k (and the
 /// activations between) on one DSP chain.
-fn chain_at(net: &Network, k: usize, dense: usize, dsps: usize, ports: usize, block: bool) -> Plan {
+/// (`ring`: the layers' inputs on rotating rings)
+fn chain_at(
+    net: &Network,
+    k: usize,
+    dense: usize,
+    dsps: usize,
+    ports: usize,
+    block: bool,
+    ring: bool,
+) -> Plan {
     let mut p = plan(net, Some(2), Some(2));
-    put_chain(&mut p, k, dense, dsps, ports, block);
+    put_chain(&mut p, k, dense, dsps, ports, block, ring);
     p
 }
 
-fn put_chain(p: &mut Plan, k: usize, dense: usize, dsps: usize, ports: usize, block: bool) {
+fn put_chain(
+    p: &mut Plan,
+    k: usize,
+    dense: usize,
+    dsps: usize,
+    ports: usize,
+    block: bool,
+    ring: bool,
+) {
     p.layers[k] = LayerChoice::Chain {
         dsps,
         ports,
         block,
         dense,
+        ring,
     };
     for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
         *c = LayerChoice::Chained;
@@ -549,14 +575,16 @@ fn random_models_on_long_dsp_chains() {
                 continue;
             };
             for dense in 3..=longest {
-                for (dsps, ports, block) in [
-                    (1, 1, false),
-                    (2, 2, true),
-                    (5, 1, false),
-                    (9, 4, true),
-                    (64, 16, true),
+                for (dsps, ports, block, ring) in [
+                    (1, 1, false, false),
+                    (2, 2, true, false),
+                    (5, 1, false, false),
+                    (9, 4, true, false),
+                    (64, 16, true, false),
+                    (3, 2, true, true),
+                    (9, 4, false, true),
                 ] {
-                    let p = chain_at(&net, k, dense, dsps, ports, block);
+                    let p = chain_at(&net, k, dense, dsps, ports, block, ring);
                     check(&net, &p, 60, seed + 1000 * fi as u64);
                     if build(&net, &p, dev, 200.0).unwrap().layers[k].parallel >= 2 {
                         shared += 1;
@@ -596,8 +624,8 @@ fn random_models_on_long_dsp_chains() {
             if longest == 4 {
                 // two chains of two dense layers
                 for (dsps, ports, block) in [(1, 1, false), (3, 2, true)] {
-                    let mut p = chain_at(&net, k, 2, dsps, ports, block);
-                    put_chain(&mut p, k + 4, 2, dsps + 1, ports, !block);
+                    let mut p = chain_at(&net, k, 2, dsps, ports, block, block);
+                    put_chain(&mut p, k + 4, 2, dsps + 1, ports, !block, !block);
                     check(&net, &p, 60, seed + 7);
                 }
             }

@@ -701,12 +701,20 @@ fn layer_probes_match_the_reference() {
 /// `plan` with every dense–table–dense run of layers on one DSP chain of `dsps` DSPs and
 /// `ports` table read ports.
 fn chain_plan(net: &Network, dsps: usize, ports: usize, block: bool) -> Plan {
-    long_chain_plan(net, dsps, ports, block, 2)
+    long_chain_plan(net, dsps, ports, block, 2, false)
 }
 
 /// `plan` with the dense layers (and the activations between) on DSP chains of `dsps` DSPs and
-/// `ports` table read ports, each chain as long as the layers allow, up to `most` dense layers.
-fn long_chain_plan(net: &Network, dsps: usize, ports: usize, block: bool, most: usize) -> Plan {
+/// `ports` table read ports, each chain as long as the layers allow, up to `most` dense layers
+/// (`ring`: the layers' inputs on rotating rings).
+fn long_chain_plan(
+    net: &Network,
+    dsps: usize,
+    ports: usize,
+    block: bool,
+    most: usize,
+    ring: bool,
+) -> Plan {
     let mut p = plan(net, Some(dsps), Some(2));
     let mut k = 0;
     while k < net.layers.len() {
@@ -719,6 +727,7 @@ fn long_chain_plan(net: &Network, dsps: usize, ports: usize, block: bool, most: 
                 ports,
                 block,
                 dense,
+                ring,
             };
             for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
                 *c = LayerChoice::Chained;
@@ -793,13 +802,15 @@ fn long_dsp_chains_verilator_and_icarus() {
     if !have(Simulator::Verilator) {
         return;
     }
-    for (m, dsps, ports, block) in [
-        ("cartpole", 12, 2, true),
-        ("f1tenth", 26, 2, true),
-        ("f1tenth", 7, 1, false),
+    for (m, dsps, ports, block, ring) in [
+        ("cartpole", 12, 2, true, false),
+        ("f1tenth", 26, 2, true, false),
+        ("f1tenth", 7, 1, false, false),
+        ("cartpole", 9, 2, true, true),
+        ("f1tenth", 20, 1, false, true),
     ] {
         let net = load(&format!("models/{m}.json"));
-        let p = long_chain_plan(&net, dsps, ports, block, 3);
+        let p = long_chain_plan(&net, dsps, ports, block, 3, ring);
         assert!(
             matches!(p.layers[0], LayerChoice::Chain { dense: 3, .. }),
             "{m}: {p:?}"
@@ -842,7 +853,9 @@ fn long_dsp_chains_verilator_and_icarus() {
         // every configuration on chains of 3 and on chains of 4
         let n = if longest == 3 { of3 } else { of4 };
         let (dsps, ports, block) = configs[n % configs.len()];
-        let p = long_chain_plan(&net, dsps, ports, block, longest);
+        // each configuration also with the layers' inputs on rings
+        let ring = (n / configs.len()) % 2 == 1;
+        let p = long_chain_plan(&net, dsps, ports, block, longest, ring);
         let dp = datapath(&net, &p);
         // skip chains left without a product (constant outputs): nothing to share
         if !p.layers.iter().enumerate().any(|(k, c)| {

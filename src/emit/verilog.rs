@@ -557,6 +557,13 @@ impl<'a> E<'a> {
                     ));
                 }
             }
+            Op::Mux {
+                cases,
+                default: Some(dflt),
+            } if cases.is_empty() => {
+                let e = self.bits(*dflt, w);
+                self.lines.push(format!("wire {d} = {e};"));
+            }
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
                 // a bit-level selection: the cases' bits (docs/rtl.md)

@@ -39,12 +39,15 @@ pub enum LayerChoice {
     /// This dense layer and the next `dense` − 1 dense layers with the activations between
     /// (dense, activation, dense, ...: 2·`dense` − 1 layers) on one pool of `dsps` DSP MAC
     /// units, each table activation through `ports` table read ports (block RAM when `block`),
-    /// the layers overlapping (see `chain`).
+    /// the layers overlapping (see `chain`); `ring`: each DSP picks its operands from a small
+    /// window of a rotating ring of each layer's inputs instead of one multiplexer over all of
+    /// them (zero weights skipped all the same).
     Chain {
         dsps: usize,
         ports: usize,
         block: bool,
         dense: usize,
+        ring: bool,
     },
     /// Built with the `Chain` of an earlier layer.
     Chained,
@@ -596,6 +599,7 @@ fn build_layers(
             ports,
             block,
             dense,
+            ring,
         } = *choice
         {
             let span = (2 * dense).max(2) - 1;
@@ -609,8 +613,9 @@ fn build_layers(
                     "internal: a DSP chain must be followed by its layers",
                 ));
             }
-            let chain =
-                chain::dense_chain(b, net, k, dense, &cur, start, dsps, ports, block, needed)?;
+            let chain = chain::dense_chain(
+                b, net, k, dense, &cur, start, dsps, ports, block, ring, needed,
+            )?;
             for (out, lp) in chain {
                 start = lp.start_cycle + lp.latency;
                 built.plans.push(lp);

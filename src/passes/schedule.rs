@@ -181,7 +181,14 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             lp.parallel,
             if *block { "block" } else { "distributed" }
         ),
-        LayerChoice::Chain { dense, block, .. } => {
+        LayerChoice::Chain {
+            dense, block, ring, ..
+        } => {
+            let rings = if *ring {
+                ", inputs from rotating rings"
+            } else {
+                ""
+            };
             // the activations between: logic, or table ROMs with their read ports
             let acts: Vec<&crate::hw::LayerPlan> =
                 (0..dense - 1).map(|i| &dp.layers[k + 2 * i + 1]).collect();
@@ -190,12 +197,12 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             if *dense == 2 {
                 if logic(&acts[0]) {
                     format!(
-                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between as logic, overlapped; R={reuse}",
+                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between as logic, overlapped{rings}; R={reuse}",
                         lp.parallel
                     )
                 } else {
                     format!(
-                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {kind} ROM port(s), overlapped; R={reuse}",
+                        "{} DSP MAC(s) shared by this layer and the dense layer after the next, the activation between through {} {kind} ROM port(s), overlapped{rings}; R={reuse}",
                         lp.parallel, acts[0].parallel
                     )
                 }
@@ -216,7 +223,7 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
                     format!("through {kind} ROM port(s) ({})", ports.join(", "))
                 };
                 format!(
-                    "{} DSP MAC(s) shared by this layer and the next {} dense layers, the activations between {how}, overlapped; R={reuse}",
+                    "{} DSP MAC(s) shared by this layer and the next {} dense layers, the activations between {how}, overlapped{rings}; R={reuse}",
                     lp.parallel,
                     dense - 1
                 )
@@ -542,6 +549,7 @@ fn chain_choices(
                 ports: net.layers[k + 1].n_in.max(1),
                 block: false,
                 dense,
+                ring: false,
             });
             continue;
         }
@@ -557,6 +565,7 @@ fn chain_choices(
                     ports,
                     block: false,
                     dense,
+                    ring: false,
                 });
             }
             if bram_ok {
@@ -565,12 +574,41 @@ fn chain_choices(
                     ports,
                     block: true,
                     dense,
+                    ring: false,
                 });
             }
         }
     }
+    // each option again with the layers' inputs on rings, where a DSP's multiplexer over all
+    // of a layer's inputs would be wide
+    let wide = denses.iter().any(|&d| net.layers[d].n_in >= RING_INPUTS);
+    if wide {
+        let rings: Vec<LayerChoice> = v
+            .iter()
+            .filter_map(|c| match *c {
+                LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block,
+                    dense,
+                    ..
+                } if dsps >= 2 => Some(LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block,
+                    dense,
+                    ring: true,
+                }),
+                _ => None,
+            })
+            .collect();
+        v.extend(rings);
+    }
     v
 }
+
+/// Inputs of a dense layer from which a DSP chain is also priced with its inputs on rings.
+const RING_INPUTS: usize = 16;
 
 fn base_plan(net: &Network) -> Plan {
     Plan {

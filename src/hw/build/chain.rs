@@ -102,6 +102,165 @@ struct ChainPlan {
     /// Phases per vector (every program's length).
     nph: u32,
     spans: ChainSpans,
+    /// The input rings of the dense layers, when the DSPs read their operands from rings
+    /// (`ring_plan`) instead of one multiplexer over all inputs each.
+    rings: Option<Vec<Ring>>,
+}
+
+/// A dense layer's inputs on a rotating ring of `n` registers: element i enters the ring at
+/// the position where its virtual slot i is then, and the ring rotates by `step` positions at
+/// every edge (position p takes position p + step's value), so at phase ph element i is at
+/// position (i − step·ph) mod n. DSP d reads the `window` positions from `start[d]` through a
+/// small multiplexer: it sees each element for about window ÷ step cycles of every
+/// n ÷ step, and picks its products from what passes, zero weights skipped.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Ring {
+    n: usize,
+    step: usize,
+    window: usize,
+    start: Vec<usize>,
+}
+
+impl Ring {
+    fn new(n: usize, step: usize, dsps: usize) -> Ring {
+        let n = n.max(1);
+        let step = step.clamp(1, n);
+        Ring {
+            n,
+            step,
+            window: (4 * step).min(32).max(step).min(n),
+            start: (0..dsps).map(|d| d * n / dsps.max(1)).collect(),
+        }
+    }
+    /// The ring position of element i at phase ph.
+    fn pos(&self, i: usize, ph: u32) -> usize {
+        let sh = (self.step as u64 * ph as u64 % self.n as u64) as usize;
+        (i % self.n + self.n - sh) % self.n
+    }
+    /// How far into DSP d's window element i is at phase ph (visible when below `window`).
+    fn offset(&self, d: usize, i: usize, ph: u32) -> usize {
+        (self.pos(i, ph) + self.n - self.start[d]) % self.n
+    }
+}
+
+/// The phases at which DSP d takes the products `elems` (inputs of its ring, each in the ring
+/// from phase `from[input]`) from phase t0 on: at every phase, of the inputs in its window, the
+/// one that leaves the window first (earliest deadline first, which places unit jobs with
+/// release times and deadlines optimally within one pass; an input missed comes round again).
+fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32]) -> Vec<u32> {
+    let mut left: Vec<usize> = (0..elems.len()).collect();
+    let mut at = vec![0u32; elems.len()];
+    let mut ph = t0;
+    while !left.is_empty() {
+        let mut best: Option<(u32, usize, usize)> = None; // (deadline, input, index in left)
+        for (q, &e) in left.iter().enumerate() {
+            let i = elems[e].0;
+            if from[i] > ph {
+                continue;
+            }
+            let u = ring.offset(d, i, ph);
+            if u >= ring.window {
+                continue;
+            }
+            let key = (ph + (u / ring.step) as u32, i, q);
+            if best.is_none_or(|b| (key.0, key.1) < (b.0, b.1)) {
+                best = Some(key);
+            }
+        }
+        if let Some((_, _, q)) = best {
+            at[left[q]] = ph;
+            left.swap_remove(q);
+        }
+        ph += 1;
+    }
+    at
+}
+
+/// Layer `li`'s runs appended to the DSP programs `progs` when its inputs are on `ring`, each
+/// input in the ring from phase `from[input]`: every unit in chunks of at most an equal share
+/// of the layer's products (contiguous inputs; a split unit adds its partial sums at the end),
+/// longest first, each on the DSP that is free first. Returns the programs and every unit's
+/// runs.
+fn ring_layer(
+    mut progs: Vec<Vec<Option<Slot>>>,
+    li: usize,
+    ops: &[Vec<(usize, i128)>],
+    from: &[u32],
+    ring: &Ring,
+    p: usize,
+) -> (Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>) {
+    let nz: usize = ops.iter().map(Vec::len).sum();
+    let share = nz.div_ceil(p.max(1)).max(1);
+    let mut chunks: Vec<(usize, usize, usize)> = Vec::new();
+    for (j, v) in ops.iter().enumerate() {
+        if v.is_empty() {
+            continue;
+        }
+        let c = v.len().div_ceil(share);
+        let (base, extra) = (v.len() / c, v.len() % c);
+        let mut at = 0;
+        for q in 0..c {
+            let len = base + usize::from(q < extra);
+            chunks.push((j, at, len));
+            at += len;
+        }
+    }
+    chunks.sort_by_key(|&(j, at, len)| (std::cmp::Reverse(len), j, at));
+    let mut segs: Vec<Vec<Seg>> = vec![vec![]; ops.len()];
+    for (j, at, len) in chunks {
+        let d = (0..p).min_by_key(|&d| (progs[d].len(), d)).unwrap();
+        let t0 = progs[d].len() as u32;
+        let elems = &ops[j][at..at + len];
+        let phases = ring_edf(ring, d, t0, elems, from);
+        let (first, last) = (*phases.iter().min().unwrap(), *phases.iter().max().unwrap());
+        progs[d].resize(last as usize + 1, None);
+        for (&(i, w), &ph) in elems.iter().zip(&phases) {
+            progs[d][ph as usize] = Some((li, j, i, w));
+        }
+        segs[j].push(Seg {
+            dsp: d,
+            first,
+            last,
+            bias: at == 0,
+        });
+    }
+    (progs, segs)
+}
+
+/// DSP programs with a layer placed on a ring, the layer's runs, and the ring.
+type RingPlaced = (Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>, Ring);
+
+/// Layer `li` on a ring (`ring_layer`) at the best of a few rotations: about two inputs with
+/// a product passing a DSP per cycle, and half and one and a half times that. Returns the ring
+/// too.
+fn ring_best(
+    progs: &[Vec<Option<Slot>>],
+    li: usize,
+    ops: &[Vec<(usize, i128)>],
+    from: &[u32],
+    n: usize,
+    p: usize,
+) -> RingPlaced {
+    let nz: usize = ops.iter().map(Vec::len).sum();
+    let units = ops.iter().filter(|v| !v.is_empty()).count().max(1);
+    let per = nz as f64 / units as f64;
+    let s0 = ((2.0 * n as f64 / per.max(1.0)).round() as usize).clamp(1, n.max(1));
+    let mut steps = vec![s0, (s0 / 2).max(1), (s0 + s0 / 2).min(n.max(1))];
+    steps.sort_unstable();
+    steps.dedup();
+    let mut best: Option<RingPlaced> = None;
+    for s in steps {
+        let ring = Ring::new(n, s, p);
+        let (pr, sg) = ring_layer(progs.to_vec(), li, ops, from, &ring, p);
+        let len = pr.iter().map(Vec::len).max().unwrap_or(0);
+        if best
+            .as_ref()
+            .is_none_or(|b| len < b.0.iter().map(Vec::len).max().unwrap_or(0))
+        {
+            best = Some((pr, sg, ring));
+        }
+    }
+    best.unwrap()
 }
 
 /// The cycles the reports give the chain's layers.
@@ -123,7 +282,7 @@ struct ChainSpans {
 /// activations of `n_acts` elements read through at most `ports` read ports each whose reads
 /// come out `shifts` cycles later than the next (`Builder::port_shift`), each port's last read
 /// registered like the others where `stage_last` (a block RAM's late data), at most `dsps`
-/// DSPs, starting at cycle `o`.
+/// DSPs, starting at cycle `o`; with `ring`, every dense layer's inputs on a ring (`Ring`).
 #[allow(clippy::too_many_arguments)]
 fn chain_plan(
     ds: &[&Dense],
@@ -134,6 +293,7 @@ fn chain_plan(
     stage_last: &[bool],
     dsps: usize,
     o: u32,
+    ring: bool,
 ) -> ChainPlan {
     let m = ds.len();
     assert!(m >= 2 && needs.len() == 2 * m - 1 && n_acts.len() == m - 1 && ports.len() == m - 1);
@@ -164,7 +324,15 @@ fn chain_plan(
         .collect();
     order1.sort_by_key(|&j| (std::cmp::Reverse(ops1[j].len()), j));
     let share1 = nz[0].div_ceil(p).max(1);
-    {
+    let mut rings: Vec<Ring> = Vec::new();
+    if ring {
+        // the first layer's inputs are all in the ring from phase 1 (loaded at tap o)
+        let n = ds[0].w.len();
+        let (pr, sg, r) = ring_best(&progs, 0, ops1, &vec![1; n], n, p);
+        progs = pr;
+        segs[0] = sg;
+        rings.push(r);
+    } else {
         let mut dsp = 0usize;
         for &j in &order1 {
             let mut at = 0;
@@ -229,7 +397,14 @@ fn chain_plan(
         // program is kept.
         let placed: usize = progs.iter().map(|pr| pr.len()).sum();
         let share = placed.div_ceil(p).max(1);
-        let (next, segs_li) = {
+        let (next, segs_li) = if ring {
+            // each input in the ring from the phase after it is ready (loaded then)
+            let from: Vec<u32> = ready_a.iter().map(|&r| (r + 1).saturating_sub(o)).collect();
+            let n = ds[li].w.len();
+            let (pr, sg, r) = ring_best(&progs, li, &ops[li], &from, n, p);
+            rings.push(r);
+            (pr, sg)
+        } else {
             let mut padded = progs.clone();
             for pr in &mut padded {
                 if pr.len() < share {
@@ -268,6 +443,9 @@ fn chain_plan(
     }
     for s in segs.iter_mut().flatten().flatten() {
         s.dsp = new_index[s.dsp];
+    }
+    for r in &mut rings {
+        r.start = keep.iter().map(|&k| r.start[k]).collect();
     }
     let mut progs: Vec<Vec<Option<Slot>>> = keep.iter().map(|&k| progs[k].clone()).collect();
     let nph = progs.iter().map(|p| p.len()).max().unwrap_or(1).max(1) as u32;
@@ -340,6 +518,7 @@ fn chain_plan(
             first,
             used,
         },
+        rings: ring.then_some(rings),
     }
 }
 
@@ -357,6 +536,7 @@ pub(super) fn dense_chain(
     dsps: usize,
     ports: usize,
     block: bool,
+    ring: bool,
     needed: &[Vec<bool>],
 ) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
     if !chainable_over(net, k, dense) {
@@ -431,6 +611,7 @@ pub(super) fn dense_chain(
         &stage_last,
         dsps,
         o,
+        ring,
     );
     let (progs, segs) = (&plan.progs, &plan.segs);
     let (p, nph) = (progs.len(), plan.nph);
@@ -485,12 +666,22 @@ pub(super) fn dense_chain(
     let mut xms = Vec::with_capacity(p);
     let mut accs = Vec::with_capacity(p);
     let mut casts: Vec<Vec<NodeId>> = Vec::with_capacity(p);
+    // the first layer's ring, loaded at tap o with the inputs some DSP reads
+    let ring0 = plan.rings.as_ref().map(|rs| {
+        let read = reads_of(progs, 0, x.len());
+        let load: Vec<Option<u32>> = read.iter().map(|&r| r.then_some(o)).collect();
+        ring_regs(b, &rs[0], x, &load, o, li1, &format!("{}_ring", l1.name))
+    });
     for (dk, prog) in progs.iter().enumerate() {
         let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
         let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
         for (ph, s) in prog.iter().enumerate() {
             if let Some((0, _, i, _)) = s {
-                add_case(&mut xcases, o + ph as u32, x[*i]);
+                let src = match (&ring0, &plan.rings) {
+                    (Some(regs), Some(rs)) => regs[rs[0].pos(*i, ph as u32)],
+                    _ => x[*i],
+                };
+                add_case(&mut xcases, o + ph as u32, src);
             }
         }
         let xw = signed_width(xiv_all.0, xiv_all.1);
@@ -671,8 +862,17 @@ pub(super) fn dense_chain(
             .map(|(e, n)| n.unwrap_or_else(|| unused(b, lia, format!("{}_y{e}", la.name))))
             .collect();
 
-        // ---- the next layer's operands join each DSP's input multiplexer ----
+        // ---- the next layer's operands join each DSP's input multiplexer (from the layer's
+        // ring, each value loaded when it is ready) ----
         let li = ai + 1;
+        let ring_li = plan.rings.as_ref().map(|rs| {
+            let read = reads_of(progs, li, ya.len());
+            let load: Vec<Option<u32>> = (0..ya.len())
+                .map(|e| read[e].then_some(ap.ready[e]))
+                .collect();
+            let name = format!("{}_ring", ls[li].name);
+            ring_regs(b, &rs[li], &ya, &load, o, ls[li].index, &name)
+        });
         for (dk, prog) in progs.iter().enumerate() {
             let xm = xms[dk];
             let mut add: Vec<(Taps, NodeId)> = Vec::new();
@@ -680,7 +880,11 @@ pub(super) fn dense_chain(
                 if let Some((l, _, i, _)) = s
                     && *l == li
                 {
-                    add_case(&mut add, o + ph as u32, ya[*i]);
+                    let src = match (&ring_li, &plan.rings) {
+                        (Some(regs), Some(rs)) => regs[rs[li].pos(*i, ph as u32)],
+                        _ => ya[*i],
+                    };
+                    add_case(&mut add, o + ph as u32, src);
                 }
             }
             for (_, src) in &add {
@@ -692,6 +896,12 @@ pub(super) fn dense_chain(
         }
         yas.push(ya);
         ys.push(results(b, li));
+    }
+    if plan.rings.is_some() {
+        for (dk, &xm) in xms.iter().enumerate() {
+            let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
+            ring_select(b, xm, nph, o, li1, &label);
+        }
     }
 
     // ---- reports ----
@@ -760,6 +970,204 @@ pub(super) fn dense_chain(
         ));
     }
     Ok(out)
+}
+
+/// A ring DSP's operand multiplexer `xm` (a one-hot `Mux` over ring registers, by taps from
+/// o + 1 on) rebuilt as a tree of 2:1 selects under a binary code from a small ROM addressed
+/// by the chain's phase (`phase`, counting from tap o), read a cycle ahead: a multiplexer over
+/// the few window positions a DSP reads, where selects made of taps would decode every phase.
+/// Kept as it is with fewer than three sources, or when the chain starts at cycle 0.
+fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: &str) {
+    let Op::Mux {
+        cases,
+        default: None,
+    } = b.g[xm].op.clone()
+    else {
+        return;
+    };
+    if cases.len() < 3 || o == 0 {
+        return;
+    }
+    let srcs: Vec<NodeId> = cases.iter().map(|c| c.1).collect();
+    // the code of phase ph, read at tap o + ph − 1 (phase 0 reads nothing from a ring)
+    let mut code = vec![0i128; nph as usize + 1];
+    for (k, (ts, _)) in cases.iter().enumerate() {
+        for &t in ts {
+            let ph = (t - o) as usize;
+            debug_assert!(ph >= 1, "a ring read at phase 0");
+            code[ph] = k as i128;
+        }
+    }
+    let data: Vec<i128> = (0..nph as usize).map(|p| code[p + 1]).collect();
+    let bits = (usize::BITS - (srcs.len() - 1).leading_zeros()).max(1);
+    // the phase as the ROM sees it: the chain's counter, whose value at tap o + p the ROM
+    // registers for tap o + p + 1
+    let ph = b.add(
+        Op::Phase { base: o, n: nph },
+        (0, nph as i128 - 1),
+        false,
+        Some(li),
+        o - 1,
+        format!("{label}_selph"),
+    );
+    let rom = b.add(
+        Op::Rom {
+            addr: ph,
+            data,
+            en: None,
+            style: RomStyle::Distributed,
+            group: None,
+        },
+        (0, srcs.len() as i128 - 1),
+        false,
+        Some(li),
+        o,
+        format!("{label}_sel"),
+    );
+    let sel: Vec<NodeId> = (0..bits)
+        .map(|k| {
+            b.cast(
+                rom,
+                k as i32,
+                Format::uq(1, 1),
+                li,
+                format!("{label}_sel{k}"),
+            )
+        })
+        .collect();
+    let (iv, w) = (b.ivl(xm), b.g[xm].width);
+    // level k pairs the nodes of level k − 1 by code bit k − 1; an odd one passes up
+    let mut level = srcs;
+    let mut k = 0usize;
+    while level.len() > 2 {
+        level = level
+            .chunks(2)
+            .enumerate()
+            .map(|(q, c)| match *c {
+                [f, t] => b.add_w(
+                    Op::Sel { c: sel[k], t, f },
+                    iv,
+                    w,
+                    true,
+                    Some(li),
+                    o,
+                    format!("{label}_s{k}_{q}"),
+                ),
+                _ => c[0],
+            })
+            .collect();
+        k += 1;
+    }
+    // the root is the multiplexer node itself (its readers keep reading it)
+    let (f, t) = (level[0], level[1]);
+    while let Some(e) =
+        b.g.edges_directed(xm, petgraph::Direction::Incoming)
+            .next()
+            .map(|e| petgraph::visit::EdgeRef::id(&e))
+    {
+        b.g.remove_edge(e);
+    }
+    b.g[xm].op = Op::Sel { c: sel[k], t, f };
+    for s in [sel[k], t, f] {
+        b.g.add_edge(s, xm, ());
+    }
+}
+
+/// Which of the `n` inputs of chain layer `li` some DSP reads.
+fn reads_of(progs: &[Vec<Option<Slot>>], li: usize, n: usize) -> Vec<bool> {
+    let mut read = vec![false; n];
+    for s in progs.iter().flatten().flatten() {
+        if s.0 == li {
+            read[s.2] = true;
+        }
+    }
+    read
+}
+
+/// `ring`'s registers: input e of `src` (where `load[e]`) loaded at that tap into the position
+/// where its virtual slot is at the next edge, every position taking the value `step`
+/// positions on at every other edge.
+fn ring_regs(
+    b: &mut Builder,
+    ring: &Ring,
+    src: &[NodeId],
+    load: &[Option<u32>],
+    o: u32,
+    li: usize,
+    name: &str,
+) -> Vec<NodeId> {
+    let n = ring.n;
+    let mut loads: Vec<Vec<(Taps, NodeId)>> = vec![vec![]; n];
+    let (mut lo, mut hi) = (0i128, 0i128);
+    for (e, t) in load.iter().enumerate() {
+        let Some(t) = *t else { continue };
+        let v = src[e];
+        let iv = b.ivl(v);
+        (lo, hi) = (lo.min(iv.0), hi.max(iv.1));
+        // a constant (a stand-in for a value nobody reads, or a unit without weights) enters
+        // the ring as a constant of its own
+        let v = match b.g[v].op {
+            Op::Const { value } => b.add_unique(
+                Op::Const { value },
+                (value, value),
+                b.g[v].width,
+                b.g[v].signed,
+                Some(li),
+                0,
+                format!("{name}{e}_k"),
+            ),
+            _ => v,
+        };
+        add_case(&mut loads[ring.pos(e, t + 1 - o)], t, v);
+    }
+    let riv = (lo, hi);
+    let rw = signed_width(lo, hi);
+    // the registers hold one vector's values after another: they count as valid from cycle o
+    // (each case's source is checked at its own tap, and the DSPs read a value only once it is
+    // in), so that the operand select (`ring_select`) is of the DSP's first cycle
+    let first = o.saturating_sub(1);
+    let muxes: Vec<NodeId> = loads
+        .into_iter()
+        .enumerate()
+        .map(|(p, cases)| {
+            b.add_unique(
+                Op::Mux {
+                    cases,
+                    default: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                first,
+                format!("{name}{p}_m"),
+            )
+        })
+        .collect();
+    let regs: Vec<NodeId> = (0..n)
+        .map(|p| {
+            b.add_unique(
+                Op::Reg {
+                    src: muxes[p],
+                    en: None,
+                },
+                riv,
+                rw,
+                true,
+                Some(li),
+                first + 1,
+                format!("{name}{p}"),
+            )
+        })
+        .collect();
+    for p in 0..n {
+        let nx = regs[(p + ring.step) % n];
+        if let Op::Mux { default, .. } = &mut b.g[muxes[p]].op {
+            *default = Some(nx);
+        }
+        b.g.add_edge(nx, muxes[p], ());
+    }
+    regs
 }
 
 /// Layer `li`'s runs appended to the DSP programs `progs` (list scheduling: the DSP whose
@@ -1037,7 +1445,17 @@ mod tests {
             let n_acts = [needs[1].len()];
             let shift = r.next(3) as u32;
             let late = r.next(2) == 1;
-            let pl = chain_plan(&ds, &needs, &n_acts, &[ports], &[shift], &[late], dsps, o);
+            let pl = chain_plan(
+                &ds,
+                &needs,
+                &n_acts,
+                &[ports],
+                &[shift],
+                &[late],
+                dsps,
+                o,
+                false,
+            );
             check_chain_plan(&ds, &needs, &[ports], dsps, o, &pl);
         }
     }
@@ -1056,9 +1474,96 @@ mod tests {
             let n_acts: Vec<usize> = (0..m - 1).map(|ai| needs[2 * ai + 1].len()).collect();
             let shifts: Vec<u32> = ports.iter().map(|_| r.next(3) as u32).collect();
             let late: Vec<bool> = ports.iter().map(|_| r.next(2) == 1).collect();
-            let pl = chain_plan(&ds, &needs, &n_acts, &ports, &shifts, &late, dsps, o);
+            let pl = chain_plan(&ds, &needs, &n_acts, &ports, &shifts, &late, dsps, o, false);
             check_chain_plan(&ds, &needs, &ports, dsps, o, &pl);
         }
+    }
+
+    /// The ring properties of a ring plan: every product read where the ring has its input,
+    /// inside the DSP's window, once the input is in the ring.
+    fn check_rings(ds: &[&Dense], o: u32, pl: &ChainPlan) {
+        let rings = pl.rings.as_ref().expect("a ring plan has rings");
+        assert_eq!(rings.len(), ds.len());
+        for (li, r) in rings.iter().enumerate() {
+            assert_eq!(r.n, ds[li].w.len().max(1));
+            assert!(r.step >= 1 && r.window >= r.step && r.window <= r.n);
+            assert_eq!(r.start.len(), pl.progs.len());
+        }
+        for (dk, pr) in pl.progs.iter().enumerate() {
+            for (ph, s) in pr.iter().enumerate() {
+                let Some((li, _, i, _)) = *s else { continue };
+                let r = &rings[li];
+                let ph = ph as u32;
+                // the position of element i, from the rotation's definition
+                let pos = (i as i64 - (r.step as i64) * ph as i64).rem_euclid(r.n as i64) as usize;
+                assert_eq!(r.pos(i, ph), pos);
+                let off = (pos + r.n - r.start[dk]) % r.n;
+                assert!(
+                    off < r.window,
+                    "layer {li} input {i} outside DSP {dk}'s window"
+                );
+                // in the ring: the first layer's from phase 1, the others' after their value
+                let from = if li == 0 {
+                    o + 1
+                } else {
+                    pl.acts[li - 1].ready[i] + 1
+                };
+                assert!(o + ph >= from, "layer {li} input {i} read at phase {ph}");
+            }
+        }
+    }
+
+    #[test]
+    fn ring_plans_schedule_every_product_once_in_its_window() {
+        let mut r = Lcg(31);
+        for case in 0..80 {
+            let m = 2 + case % 3;
+            let (ds, needs) = random_chain(&mut r, m, case);
+            let dsps = 1 + r.next(8) as usize;
+            let ports: Vec<usize> = (0..m - 1).map(|_| 1 + r.next(4) as usize).collect();
+            let o = 1 + r.next(4) as u32;
+            let ds: Vec<&Dense> = ds.iter().collect();
+            let needs: Vec<&[bool]> = needs.iter().map(|v| &v[..]).collect();
+            let n_acts: Vec<usize> = (0..m - 1).map(|ai| needs[2 * ai + 1].len()).collect();
+            let shifts: Vec<u32> = ports.iter().map(|_| r.next(3) as u32).collect();
+            let late: Vec<bool> = ports.iter().map(|_| r.next(2) == 1).collect();
+            let pl = chain_plan(&ds, &needs, &n_acts, &ports, &shifts, &late, dsps, o, true);
+            check_chain_plan(&ds, &needs, &ports, dsps, o, &pl);
+            check_rings(&ds, o, &pl);
+        }
+    }
+
+    #[test]
+    fn ring_plan_skips_zero_weights() {
+        // 64 → 32 → 8 with half the weights zero on 8 DSPs: the products (1 024 + 128) come
+        // within a third of the equal share, where a ring that takes every input in turn
+        // (zero weights included) needs 2 304 ÷ 8 = 288 phases
+        let mut r = Lcg(5);
+        let d1 = dense(random_matrix(&mut r, 64, 32, 5));
+        let d2 = dense(random_matrix(&mut r, 32, 8, 5));
+        let n1 = [true; 32];
+        let n2 = [true; 8];
+        let needs: [&[bool]; 3] = [&n1, &n1, &n2];
+        let pl = chain_plan(
+            &[&d1, &d2],
+            &needs,
+            &[32],
+            &[32],
+            &[0],
+            &[false],
+            8,
+            1,
+            true,
+        );
+        check_chain_plan(&[&d1, &d2], &needs, &[32], 8, 1, &pl);
+        check_rings(&[&d1, &d2], 1, &pl);
+        let products: usize = pl.ops.iter().flatten().map(Vec::len).sum();
+        let share = products.div_ceil(8) as u32;
+        assert!(
+            pl.nph * 3 <= share * 4 + 3 * 24,
+            "{} phases for {products} products",
+            pl.nph
+        );
     }
 
     #[test]
@@ -1069,7 +1574,7 @@ mod tests {
         let d2 = dense(vec![vec![1]; 4]);
         let need = [true; 4];
         let needs: [&[bool]; 3] = [&need, &need, &[true]];
-        let pl = chain_plan(&[&d1, &d2], &needs, &[4], &[2], &[0], &[false], 2, 1);
+        let pl = chain_plan(&[&d1, &d2], &needs, &[4], &[2], &[0], &[false], 2, 1, false);
         check_chain_plan(&[&d1, &d2], &needs, &[2], 2, 1, &pl);
         assert_eq!(pl.progs.len(), 2);
         // 16 first-layer products on 2 DSPs: 8 phases each
@@ -1107,6 +1612,7 @@ mod tests {
             &[false, false],
             2,
             1,
+            false,
         );
         check_chain_plan(&[&d1, &d2, &d3], &needs, &[2, 2], 2, 1, &pl);
         assert_eq!(pl.progs.len(), 2);
