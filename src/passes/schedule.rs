@@ -586,13 +586,15 @@ fn chain_choices(
         let rings: Vec<LayerChoice> = v
             .iter()
             .filter_map(|c| match *c {
+                // (up to two table ports, or logic: more ports than two seldom pay with the
+                // few products a ring DSP finishes at a time, and each option is a build)
                 LayerChoice::Chain {
                     dsps,
                     ports,
                     block,
                     dense,
                     ..
-                } if dsps >= 2 => Some(LayerChoice::Chain {
+                } if dsps >= 2 && (logic || ports <= 2) => Some(LayerChoice::Chain {
                     dsps,
                     ports,
                     block,

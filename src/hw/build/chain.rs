@@ -148,28 +148,59 @@ impl Ring {
 /// one that leaves the window first (earliest deadline first, which places unit jobs with
 /// release times and deadlines optimally within one pass; an input missed comes round again).
 fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32]) -> Vec<u32> {
-    let mut left: Vec<usize> = (0..elems.len()).collect();
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    // the first phase from `ph` at which input i is in the window (it comes round every
+    // n ÷ gcd(n, step) phases, and the window is at least a step wide)
+    let next_in = |i: usize, mut ph: u32| -> u32 {
+        while ring.offset(d, i, ph) >= ring.window {
+            ph += 1;
+        }
+        ph
+    };
+    // the last phase of the pass through the window that input i is in at phase ph
+    let deadline = |i: usize, ph: u32| ph + (ring.offset(d, i, ph) / ring.step) as u32;
+    // (phase it enters the window, input, index) and (deadline, input, index)
+    let mut waiting: BinaryHeap<Reverse<(u32, usize, usize)>> = elems
+        .iter()
+        .enumerate()
+        .map(|(e, &(i, _))| Reverse((next_in(i, t0.max(from[i])), i, e)))
+        .collect();
+    let mut open: BinaryHeap<Reverse<(u32, usize, usize)>> = BinaryHeap::new();
     let mut at = vec![0u32; elems.len()];
-    let mut ph = t0;
-    while !left.is_empty() {
-        let mut best: Option<(u32, usize, usize)> = None; // (deadline, input, index in left)
-        for (q, &e) in left.iter().enumerate() {
-            let i = elems[e].0;
-            if from[i] > ph {
-                continue;
+    let (mut ph, mut left) = (t0, elems.len());
+    while left > 0 {
+        // inputs in the window now (one that waited past its pass waits for the next one)
+        while let Some(&Reverse((p, i, e))) = waiting.peek() {
+            if p > ph {
+                break;
             }
-            let u = ring.offset(d, i, ph);
-            if u >= ring.window {
-                continue;
-            }
-            let key = (ph + (u / ring.step) as u32, i, q);
-            if best.is_none_or(|b| (key.0, key.1) < (b.0, b.1)) {
-                best = Some(key);
+            waiting.pop();
+            match next_in(i, ph) {
+                q if q == ph => open.push(Reverse((deadline(i, ph), i, e))),
+                q => waiting.push(Reverse((q, i, e))),
             }
         }
-        if let Some((_, _, q)) = best {
-            at[left[q]] = ph;
-            left.swap_remove(q);
+        // inputs whose pass is over wait for the next one (which may be now: a small ring)
+        while let Some(&Reverse((dl, i, e))) = open.peek() {
+            if dl >= ph {
+                break;
+            }
+            open.pop();
+            match next_in(i, ph) {
+                q if q == ph => open.push(Reverse((deadline(i, ph), i, e))),
+                q => waiting.push(Reverse((q, i, e))),
+            }
+        }
+        if let Some(Reverse((_, _, e))) = open.pop() {
+            at[e] = ph;
+            left -= 1;
+        } else if let Some(&Reverse((p, ..))) = waiting.peek()
+            && p > ph
+        {
+            // nothing in the window: on to the next input that comes
+            ph = p;
+            continue;
         }
         ph += 1;
     }
