@@ -150,13 +150,16 @@ impl Ring {
 fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32]) -> Vec<u32> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
-    // the first phase from `ph` at which input i is in the window (it comes round every
-    // n ÷ gcd(n, step) phases, and the window is at least a step wide)
-    let next_in = |i: usize, mut ph: u32| -> u32 {
-        while ring.offset(d, i, ph) >= ring.window {
-            ph += 1;
+    // the first phase from `ph` at which input i is in the window: its offset falls by a
+    // step a phase (modulo n), and the window is at least a step wide, so it enters the window
+    // the first time the offset is below the window's end
+    let next_in = |i: usize, ph: u32| -> u32 {
+        let u = ring.offset(d, i, ph);
+        if u < ring.window {
+            ph
+        } else {
+            ph + (u + 1 - ring.window).div_ceil(ring.step) as u32
         }
-        ph
     };
     // the last phase of the pass through the window that input i is in at phase ph
     let deadline = |i: usize, ph: u32| ph + (ring.offset(d, i, ph) / ring.step) as u32;
