@@ -1519,6 +1519,22 @@ fn bias_output(b: &mut Builder, d: &Dense, j: usize, li: usize, cycle: u32, name
     )
 }
 
+/// `v`, or when it is a constant, a constant of its own in layer `li` (a ring reads it).
+fn own_const(b: &mut Builder, v: NodeId, li: usize, label: String) -> NodeId {
+    match b.g[v].op {
+        Op::Const { value } => b.add_unique(
+            Op::Const { value },
+            (value, value),
+            b.g[v].width,
+            b.g[v].signed,
+            Some(li),
+            0,
+            label,
+        ),
+        _ => v,
+    }
+}
+
 /// The inputs `x` of a DSP layer in a ring of registers: loaded at cycle o, rotated by one
 /// position at every other edge, so position e holds input (e + t) mod n at cycle o + 1 + t.
 fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> Vec<NodeId> {
@@ -1534,18 +1550,7 @@ fn input_ring(b: &mut Builder, x: &[NodeId], o: u32, li: usize, name: &str) -> V
     let x: Vec<NodeId> = x
         .iter()
         .enumerate()
-        .map(|(e, &v)| match b.g[v].op {
-            Op::Const { value } => b.add_unique(
-                Op::Const { value },
-                (value, value),
-                b.g[v].width,
-                b.g[v].signed,
-                Some(li),
-                0,
-                format!("{name}_ring{e}_k"),
-            ),
-            _ => v,
-        })
+        .map(|(e, &v)| own_const(b, v, li, format!("{name}_ring{e}_k")))
         .collect();
     let muxes: Vec<NodeId> = (0..n_in)
         .map(|e| {

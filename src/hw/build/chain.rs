@@ -1140,18 +1140,7 @@ fn ring_regs(
         (lo, hi) = (lo.min(iv.0), hi.max(iv.1));
         // a constant (a stand-in for a value nobody reads, or a unit without weights) enters
         // the ring as a constant of its own
-        let v = match b.g[v].op {
-            Op::Const { value } => b.add_unique(
-                Op::Const { value },
-                (value, value),
-                b.g[v].width,
-                b.g[v].signed,
-                Some(li),
-                0,
-                format!("{name}{e}_k"),
-            ),
-            _ => v,
-        };
+        let v = own_const(b, v, li, format!("{name}{e}_k"));
         add_case(&mut loads[ring.pos(e, t + 1 - o)], t, v);
     }
     let riv = (lo, hi);
