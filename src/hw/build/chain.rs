@@ -1007,7 +1007,7 @@ pub(super) fn dense_chain(
 }
 
 /// A ring DSP's operand multiplexer `xm` (a one-hot `Mux` over ring registers, by taps from
-/// o + 1 on) rebuilt as a tree of 2:1 selects under a binary code from a small ROM addressed
+/// o + 1 on) made to pass on a tree of 2:1 selects under a binary code from a small ROM addressed
 /// by the chain's phase (`phase`, counting from tap o), read a cycle ahead: a multiplexer over
 /// the few window positions a DSP reads, where selects made of taps would decode every phase.
 /// Kept as it is with fewer than three sources, or when the chain starts at cycle 0.
@@ -1070,10 +1070,12 @@ fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: 
         })
         .collect();
     let (iv, w) = (b.ivl(xm), b.g[xm].width);
-    // level k pairs the nodes of level k − 1 by code bit k − 1; an odd one passes up
+    // level k pairs the nodes of level k − 1 by code bit k − 1; an odd one passes up (every
+    // select is built after those it reads, the root too, so that the estimate sees the tree
+    // from its leaves up)
     let mut level = srcs;
     let mut k = 0usize;
-    while level.len() > 2 {
+    while level.len() > 1 {
         level = level
             .chunks(2)
             .enumerate()
@@ -1092,8 +1094,8 @@ fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: 
             .collect();
         k += 1;
     }
-    // the root is the multiplexer node itself (its readers keep reading it)
-    let (f, t) = (level[0], level[1]);
+    // the multiplexer node passes the root on (its readers keep reading it)
+    let root = level[0];
     while let Some(e) =
         b.g.edges_directed(xm, petgraph::Direction::Incoming)
             .next()
@@ -1101,10 +1103,11 @@ fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: 
     {
         b.g.remove_edge(e);
     }
-    b.g[xm].op = Op::Sel { c: sel[k], t, f };
-    for s in [sel[k], t, f] {
-        b.g.add_edge(s, xm, ());
-    }
+    b.g[xm].op = Op::Mux {
+        cases: vec![],
+        default: Some(root),
+    };
+    b.g.add_edge(root, xm, ());
 }
 
 /// Which of the `n` inputs of chain layer `li` some DSP reads.
