@@ -981,7 +981,8 @@ impl Candidates {
         Ok(())
     }
 
-    /// Prices the DSP counts around each DSP chain of `plan` that the first pricing skipped
+    /// Prices the DSP counts around each DSP chain of `plan` (and each DSP layer of `plan` where
+    /// a chain could start) that the first pricing skipped
     /// (`coarse_counts`), for chains of every length from its first layer, from the input the
     /// chain was priced from. Returns whether any option
     /// was added.
@@ -998,8 +999,14 @@ impl Candidates {
             return Ok(false);
         }
         for (k, c) in plan.layers.iter().enumerate() {
-            let LayerChoice::Chain { dsps, .. } = *c else {
-                continue;
+            // a chain of the plan, or a DSP layer of the plan where a chain could start (a
+            // chain there at about its DSP count may be the faster one)
+            let dsps = match *c {
+                LayerChoice::Chain { dsps, .. } => dsps,
+                LayerChoice::Dsp { dsps, .. } if crate::hw::build::chainable_over(net, k, 2) => {
+                    dsps
+                }
+                _ => continue,
             };
             // around this count, the chains of every length from this layer (a longer or
             // shorter chain may be the faster one at a count the grid skipped)

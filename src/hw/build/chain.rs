@@ -103,7 +103,7 @@ struct ChainPlan {
     nph: u32,
     spans: ChainSpans,
     /// The input rings of the dense layers, when the DSPs read their operands from rings
-    /// (`ring_plan`) instead of one multiplexer over all inputs each.
+    /// (`Ring`, `ring_best`) instead of one multiplexer over all inputs each.
     rings: Option<Vec<Ring>>,
 }
 
@@ -1123,7 +1123,7 @@ fn reads_of(progs: &[Vec<Option<Slot>>], li: usize, n: usize) -> Vec<bool> {
 
 /// `ring`'s registers: input e of `src` (where `load[e]`) loaded at that tap into the position
 /// where its virtual slot is at the next edge, every position taking the value `step`
-/// positions on at every other edge.
+/// positions on at every edge where it does not load.
 fn ring_regs(
     b: &mut Builder,
     ring: &Ring,
