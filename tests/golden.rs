@@ -175,7 +175,10 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                     block,
                 }
             } else if let Some(n) = c.strip_prefix("chain") {
-                // chainD.P, then `b` for block RAM ports, `r` for inputs on rings
+                // chainD.P, then `b` for block RAM ports, `r` for inputs on rings, `w` for
+                // weights in block ROMs
+                let wbram = n.ends_with('w');
+                let n = n.trim_end_matches('w');
                 let ring = n.ends_with('r');
                 let n = n.trim_end_matches('r');
                 let block = n.ends_with('b');
@@ -187,6 +190,7 @@ fn parse_plan(net: &Network, text: &str) -> Plan {
                     // set below from the `chained` layers after it
                     dense: 0,
                     ring,
+                    wbram,
                 }
             } else {
                 panic!("plan choice `{c}`")

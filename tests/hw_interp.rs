@@ -1,6 +1,7 @@
 //! Reference (Network) against the cycle-accurate interpreter (Datapath) under several bindings.
 
 use mlp2rtl::hw::build::{LayerChoice, Plan, build};
+use mlp2rtl::hw::{Op, RomStyle};
 use mlp2rtl::model::{LayerKind, LoadOptions, Network, load_file};
 use mlp2rtl::reference::Reference;
 use mlp2rtl::sim::{Event, run_stream};
@@ -385,12 +386,14 @@ fn random_models_on_dsp_chains() {
             .filter(|&k| mlp2rtl::hw::build::chainable(&net, k))
             .collect();
         let Some(&k) = ks.first() else { continue };
-        for (dsps, ports, block, ring) in [
-            (1, 1, false, false),
-            (3, 2, true, false),
-            (7, 1, false, false),
-            (3, 2, true, true),
-            (7, 1, false, true),
+        for (dsps, ports, block, ring, wbram) in [
+            (1, 1, false, false, false),
+            (3, 2, true, false, false),
+            (7, 1, false, false, false),
+            (3, 2, true, true, false),
+            (7, 1, false, true, false),
+            (3, 2, true, true, true),
+            (7, 1, false, true, true),
         ] {
             let mut p = plan(&net, Some(2), Some(2));
             p.layers[k] = LayerChoice::Chain {
@@ -399,6 +402,7 @@ fn random_models_on_dsp_chains() {
                 block,
                 dense: 2,
                 ring,
+                wbram,
             };
             p.layers[k + 1] = LayerChoice::Chained;
             p.layers[k + 2] = LayerChoice::Chained;
@@ -465,8 +469,9 @@ fn random_per_element_models_all_bindings() {
             ring(plan(&net, Some(2), None)),
         ];
         if let Some(k) = (0..net.layers.len()).find(|&k| mlp2rtl::hw::build::chainable(&net, k)) {
-            plans.push(chain_at(&net, k, 2, 3, 2, true, false));
-            plans.push(chain_at(&net, k, 2, 4, 1, false, true));
+            plans.push(chain_at(&net, k, 2, 3, 2, true, (false, false)));
+            plans.push(chain_at(&net, k, 2, 4, 1, false, (true, false)));
+            plans.push(chain_at(&net, k, 2, 4, 1, false, (true, true)));
             chains += 1;
         }
         for (pi, p) in plans.iter().enumerate() {
@@ -496,7 +501,7 @@ fn random_per_element_models_all_bindings() {
 
 /// `plan(net, Some(2), Some(2))` with the `dense` dense layers from layer k (and the
 /// activations between) on one DSP chain.
-/// (`ring`: the layers' inputs on rotating rings)
+/// (`ring`: the layers' inputs on rotating rings, and the weights in block ROMs)
 fn chain_at(
     net: &Network,
     k: usize,
@@ -504,7 +509,7 @@ fn chain_at(
     dsps: usize,
     ports: usize,
     block: bool,
-    ring: bool,
+    ring: (bool, bool),
 ) -> Plan {
     let mut p = plan(net, Some(2), Some(2));
     put_chain(&mut p, k, dense, dsps, ports, block, ring);
@@ -518,7 +523,7 @@ fn put_chain(
     dsps: usize,
     ports: usize,
     block: bool,
-    ring: bool,
+    (ring, wbram): (bool, bool),
 ) {
     p.layers[k] = LayerChoice::Chain {
         dsps,
@@ -526,6 +531,7 @@ fn put_chain(
         block,
         dense,
         ring,
+        wbram,
     };
     for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
         *c = LayerChoice::Chained;
@@ -554,8 +560,8 @@ fn random_models_on_long_dsp_chains() {
     ];
     // chains of 3 and 4 dense layers, the activations in them that are tables and logic
     let (mut of3, mut of4, mut tables, mut logic, mut linted) = (0, 0, 0, 0, 0);
-    // chains whose products ended up on two DSPs or more
-    let mut shared = 0;
+    // chains whose products ended up on two DSPs or more, and with weights in block ROMs
+    let (mut shared, mut in_bram) = (0, 0);
     for (fi, g) in families.iter().enumerate() {
         for seed in 1..=400u64 {
             let text = common::random_model_with(seed, g);
@@ -575,21 +581,46 @@ fn random_models_on_long_dsp_chains() {
                 continue;
             };
             for dense in 3..=longest {
-                for (dsps, ports, block, ring) in [
-                    (1, 1, false, false),
-                    (2, 2, true, false),
-                    (5, 1, false, false),
-                    (9, 4, true, false),
-                    (64, 16, true, false),
-                    (3, 2, true, true),
-                    (9, 4, false, true),
+                for (dsps, ports, block, ring, wbram) in [
+                    (1, 1, false, false, false),
+                    (2, 2, true, false, false),
+                    (5, 1, false, false, false),
+                    (9, 4, true, false, false),
+                    (64, 16, true, false, false),
+                    (3, 2, true, true, false),
+                    (9, 4, false, true, false),
+                    (5, 2, true, true, true),
+                    (9, 1, false, true, true),
                 ] {
-                    let p = chain_at(&net, k, dense, dsps, ports, block, ring);
+                    let p = chain_at(&net, k, dense, dsps, ports, block, (ring, wbram));
                     check(&net, &p, 60, seed + 1000 * fi as u64);
-                    if build(&net, &p, dev, 200.0).unwrap().layers[k].parallel >= 2 {
+                    let built = build(&net, &p, dev, 200.0).unwrap();
+                    if built.layers[k].parallel >= 2 {
                         shared += 1;
                     }
-                    if lint && linted < 10 && dsps == 5 {
+                    // the DSPs' weights (and select codes) in block ROMs
+                    let wroms = built
+                        .graph
+                        .node_weights()
+                        .filter(|n| {
+                            matches!(
+                                n.op,
+                                Op::Rom {
+                                    style: RomStyle::Block,
+                                    ..
+                                }
+                            ) && n.label.ends_with("_wsel")
+                        })
+                        .count();
+                    assert_eq!(
+                        wroms > 0,
+                        wbram && built.layers[k].parallel > 0,
+                        "seed {seed}: {wroms} weight block ROMs"
+                    );
+                    if wroms > 0 {
+                        in_bram += 1;
+                    }
+                    if lint && linted < 10 && (dsps == 5 || (wroms > 0 && linted < 5)) {
                         let dp = build(&net, &p, dev, 200.0).unwrap();
                         let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
                         let dir = tmp.path().join(format!("f{fi}-s{seed}-{dense}"));
@@ -624,17 +655,21 @@ fn random_models_on_long_dsp_chains() {
             if longest == 4 {
                 // two chains of two dense layers
                 for (dsps, ports, block) in [(1, 1, false), (3, 2, true)] {
-                    let mut p = chain_at(&net, k, 2, dsps, ports, block, block);
-                    put_chain(&mut p, k + 4, 2, dsps + 1, ports, !block, !block);
+                    let mut p = chain_at(&net, k, 2, dsps, ports, block, (block, block));
+                    put_chain(&mut p, k + 4, 2, dsps + 1, ports, !block, (!block, false));
                     check(&net, &p, 60, seed + 7);
                 }
             }
         }
     }
     println!(
-        "{of3} chains of 3 dense layers, {of4} of 4 ({shared} plans on 2 DSPs or more); {tables} table and {logic} logic activations in them"
+        "{of3} chains of 3 dense layers, {of4} of 4 ({shared} plans on 2 DSPs or more, {in_bram} with weights in block ROMs); {tables} table and {logic} logic activations in them"
     );
     assert!(shared >= 100, "only {shared} plans shared 2 DSPs or more");
+    assert!(
+        in_bram >= 40,
+        "only {in_bram} plans had weights in block ROMs"
+    );
     assert!(of3 >= 20, "only {of3} random models had a chain of 3");
     assert!(of4 >= 8, "only {of4} random models had a chain of 4");
     assert!(

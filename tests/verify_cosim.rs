@@ -701,19 +701,19 @@ fn layer_probes_match_the_reference() {
 /// `plan` with every dense–table–dense run of layers on one DSP chain of `dsps` DSPs and
 /// `ports` table read ports.
 fn chain_plan(net: &Network, dsps: usize, ports: usize, block: bool) -> Plan {
-    long_chain_plan(net, dsps, ports, block, 2, false)
+    long_chain_plan(net, dsps, ports, block, 2, (false, false))
 }
 
 /// `plan` with the dense layers (and the activations between) on DSP chains of `dsps` DSPs and
 /// `ports` table read ports, each chain as long as the layers allow, up to `most` dense layers
-/// (`ring`: the layers' inputs on rotating rings).
+/// (`ring`: the layers' inputs on rotating rings, and the weights in block ROMs).
 fn long_chain_plan(
     net: &Network,
     dsps: usize,
     ports: usize,
     block: bool,
     most: usize,
-    ring: bool,
+    (ring, wbram): (bool, bool),
 ) -> Plan {
     let mut p = plan(net, Some(dsps), Some(2));
     let mut k = 0;
@@ -728,6 +728,7 @@ fn long_chain_plan(
                 block,
                 dense,
                 ring,
+                wbram,
             };
             for c in &mut p.layers[k + 1..k + 2 * dense - 1] {
                 *c = LayerChoice::Chained;
@@ -803,11 +804,12 @@ fn long_dsp_chains_verilator_and_icarus() {
         return;
     }
     for (m, dsps, ports, block, ring) in [
-        ("cartpole", 12, 2, true, false),
-        ("f1tenth", 26, 2, true, false),
-        ("f1tenth", 7, 1, false, false),
-        ("cartpole", 9, 2, true, true),
-        ("f1tenth", 20, 1, false, true),
+        ("cartpole", 12, 2, true, (false, false)),
+        ("f1tenth", 26, 2, true, (false, false)),
+        ("f1tenth", 7, 1, false, (false, false)),
+        ("cartpole", 9, 2, true, (true, false)),
+        ("f1tenth", 20, 1, false, (true, false)),
+        ("f1tenth", 5, 2, true, (true, true)),
     ] {
         let net = load(&format!("models/{m}.json"));
         let p = long_chain_plan(&net, dsps, ports, block, 3, ring);
@@ -853,9 +855,17 @@ fn long_dsp_chains_verilator_and_icarus() {
         // every configuration on chains of 3 and on chains of 4
         let n = if longest == 3 { of3 } else { of4 };
         let (dsps, ports, block) = configs[n % configs.len()];
-        // each configuration also with the layers' inputs on rings
+        // each configuration also with the layers' inputs on rings (every other one with the
+        // weights in block ROMs)
         let ring = (n / configs.len()) % 2 == 1;
-        let p = long_chain_plan(&net, dsps, ports, block, longest, ring);
+        let p = long_chain_plan(
+            &net,
+            dsps,
+            ports,
+            block,
+            longest,
+            (ring, ring && n % 2 == 1),
+        );
         let dp = datapath(&net, &p);
         // skip chains left without a product (constant outputs): nothing to share
         if !p.layers.iter().enumerate().any(|(k, c)| {

@@ -41,13 +41,15 @@ pub enum LayerChoice {
     /// units, each table activation through `ports` table read ports (block RAM when `block`),
     /// the layers overlapping (see `chain`); `ring`: each DSP picks its operands from a small
     /// window of a rotating ring of each layer's inputs instead of one multiplexer over all of
-    /// them (zero weights skipped all the same).
+    /// them (zero weights skipped all the same); `wbram` (with `ring`): each DSP's weights and
+    /// operand select codes in a block ROM instead of LUT ROMs.
     Chain {
         dsps: usize,
         ports: usize,
         block: bool,
         dense: usize,
         ring: bool,
+        wbram: bool,
     },
     /// Built with the `Chain` of an earlier layer.
     Chained,
@@ -600,6 +602,7 @@ fn build_layers(
             block,
             dense,
             ring,
+            wbram,
         } = *choice
         {
             let span = (2 * dense).max(2) - 1;
@@ -614,7 +617,7 @@ fn build_layers(
                 ));
             }
             let chain = chain::dense_chain(
-                b, net, k, dense, &cur, start, dsps, ports, block, ring, needed,
+                b, net, k, dense, &cur, start, dsps, ports, block, ring, wbram, needed,
             )?;
             for (out, lp) in chain {
                 start = lp.start_cycle + lp.latency;

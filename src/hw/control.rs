@@ -98,32 +98,48 @@ impl Datapath {
     /// The taps the design reads as signals once phases are counters: enables, one-hot
     /// selects, the first tap of each window counter, the tap before the output valid and (when
     /// in_ready is their OR) the taps 1..II − 1.
-    pub fn read_taps(&self) -> BTreeSet<u32> {
-        let mut r = BTreeSet::new();
+    pub fn read_taps(&self) -> Vec<u32> {
+        // a bitmap of the taps (a set of thousands of taps per time-shared multiplexer)
+        let mut r: Vec<bool> = Vec::new();
+        let mut put = |t: u32| {
+            let t = t as usize;
+            if t >= r.len() {
+                r.resize((t + 1).max(2 * r.len()), false);
+            }
+            r[t] = true;
+        };
         for id in self.graph.node_indices() {
             match &self.graph[id].op {
                 Op::Phase { base, n } => {
                     if self.phase_counted(*n) {
-                        r.insert(*base);
+                        put(*base);
                     } else {
                         // phase 0 has no bits
-                        r.extend(*base + 1..*base + *n);
+                        (*base + 1..*base + *n).for_each(&mut put);
                     }
                 }
-                Op::Mux { .. } if self.mux_window(id).is_some() => {
-                    r.insert(self.mux_window(id).unwrap().0);
+                Op::Mux { cases, .. } => match self.mux_window(id) {
+                    Some(w) => put(w.0),
+                    None => cases.iter().flat_map(|c| c.0.iter()).for_each(|&t| put(t)),
+                },
+                Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => {
+                    t.iter().for_each(|&t| put(t))
                 }
-                op => r.extend(op.taps()),
+                _ => {}
             }
         }
         if self.latency >= 2 {
-            r.insert(self.latency - 1);
+            put(self.latency - 1);
         }
         if self.ii >= 2 && self.ii - 1 <= READY_OR_MAX {
-            r.extend(1..self.ii);
+            (1..self.ii).for_each(&mut put);
         }
-        r.remove(&0);
-        r
+        r.iter()
+            .enumerate()
+            .skip(1)
+            .filter(|(_, b)| **b)
+            .map(|(t, _)| t as u32)
+            .collect()
     }
 
     /// The control plan (see the module's documentation).

@@ -182,12 +182,16 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             if *block { "block" } else { "distributed" }
         ),
         LayerChoice::Chain {
-            dense, block, ring, ..
+            dense,
+            block,
+            ring,
+            wbram,
+            ..
         } => {
-            let rings = if *ring {
-                ", inputs from rotating rings"
-            } else {
-                ""
+            let rings = match (*ring, *wbram) {
+                (true, true) => ", inputs from rotating rings, weights in block ROMs",
+                (true, false) => ", inputs from rotating rings",
+                _ => "",
             };
             // the activations between: logic, or table ROMs with their read ports
             let acts: Vec<&crate::hw::LayerPlan> =
@@ -550,6 +554,7 @@ fn chain_choices(
                 block: false,
                 dense,
                 ring: false,
+                wbram: false,
             });
             continue;
         }
@@ -566,6 +571,7 @@ fn chain_choices(
                     block: false,
                     dense,
                     ring: false,
+                    wbram: false,
                 });
             }
             if bram_ok {
@@ -575,6 +581,7 @@ fn chain_choices(
                     block: true,
                     dense,
                     ring: false,
+                    wbram: false,
                 });
             }
         }
@@ -600,14 +607,51 @@ fn chain_choices(
                     block,
                     dense,
                     ring: true,
+                    wbram: false,
                 }),
                 _ => None,
             })
             .collect();
+        // and with each DSP's weights and select codes in a block ROM, where its programme is
+        // long enough for a LUT ROM to cost more than a block RAM (a block RAM a DSP in the
+        // budget, and time for the read and a register in a cycle)
+        let bram_fits = dev.t_bram + dev.t_reg <= dev.usable(period);
+        let wb: Vec<LayerChoice> = rings
+            .iter()
+            .filter_map(|&c| match c {
+                LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block,
+                    dense,
+                    ring,
+                    ..
+                } if bram_fits
+                    && total.div_ceil(dsps) >= WBRAM_PHASES
+                    && budget.bram18 >= dsps as u64 =>
+                {
+                    Some(LayerChoice::Chain {
+                        dsps,
+                        ports,
+                        block,
+                        dense,
+                        ring,
+                        wbram: true,
+                    })
+                }
+                _ => None,
+            })
+            .collect();
         v.extend(rings);
+        v.extend(wb);
     }
     v
 }
+
+/// Phases per DSP (products ÷ DSPs) from which a ring chain is also priced with its weights in
+/// block ROMs: a LUT ROM of that depth takes a LUT6 per 64 entries and bit, a block RAM holds
+/// 2 048 entries of 9 bits.
+const WBRAM_PHASES: usize = 256;
 
 /// Inputs of a dense layer from which a DSP chain is also priced with its inputs on rings.
 const RING_INPUTS: usize = 16;

@@ -148,8 +148,6 @@ impl Ring {
 /// one that leaves the window first (earliest deadline first, which places unit jobs with
 /// release times and deadlines optimally within one pass; an input missed comes round again).
 fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32]) -> Vec<u32> {
-    use std::cmp::Reverse;
-    use std::collections::BinaryHeap;
     // the first phase from `ph` at which input i is in the window: its offset falls by a
     // step a phase (modulo n), and the window is at least a step wide, so it enters the window
     // the first time the offset is below the window's end
@@ -161,68 +159,100 @@ fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32
             ph + (u + 1 - ring.window).div_ceil(ring.step) as u32
         }
     };
-    // the last phase of the pass through the window that input i is in at phase ph
+    // the last phase of the pass through the window that input i is in at phase ph (at most
+    // window − 1 phases on)
     let deadline = |i: usize, ph: u32| ph + (ring.offset(d, i, ph) / ring.step) as u32;
-    // (phase it enters the window, input, index) and (deadline, input, index)
-    let mut waiting: BinaryHeap<Reverse<(u32, usize, usize)>> = elems
-        .iter()
-        .enumerate()
-        .map(|(e, &(i, _))| Reverse((next_in(i, t0.max(from[i])), i, e)))
-        .collect();
-    let mut open: BinaryHeap<Reverse<(u32, usize, usize)>> = BinaryHeap::new();
+    // bucket queues: the inputs waiting for their window, by the phase they enter it (from t0
+    // on; every phase is visited once, in order), and those in it, by deadline (modulo OPEN,
+    // more than a window's span)
+    const OPEN: usize = 64;
+    debug_assert!(ring.window < OPEN);
+    let mut waiting: Vec<Vec<(usize, usize)>> = Vec::new();
+    let wait = |waiting: &mut Vec<Vec<(usize, usize)>>, q: u32, i: usize, e: usize| {
+        let k = (q - t0) as usize;
+        if k >= waiting.len() {
+            waiting.resize_with((k + 1).max(2 * waiting.len()), Vec::new);
+        }
+        waiting[k].push((i, e));
+    };
+    for (e, &(i, _)) in elems.iter().enumerate() {
+        wait(&mut waiting, next_in(i, t0.max(from[i])), i, e);
+    }
+    let mut open: Vec<Vec<(usize, usize)>> = vec![Vec::new(); OPEN];
+    let mut n_open = 0usize;
     let mut at = vec![0u32; elems.len()];
     let (mut ph, mut left) = (t0, elems.len());
+    // an input whose pass is over (or that waited up to now): into the window now, or it
+    // waits for its next pass (which may be now: a small ring)
+    let place = |waiting: &mut Vec<Vec<(usize, usize)>>,
+                 open: &mut Vec<Vec<(usize, usize)>>,
+                 n_open: &mut usize,
+                 ph: u32,
+                 i: usize,
+                 e: usize| {
+        match next_in(i, ph) {
+            q if q == ph => {
+                open[deadline(i, ph) as usize % OPEN].push((i, e));
+                *n_open += 1;
+            }
+            q => wait(waiting, q, i, e),
+        }
+    };
     while left > 0 {
-        // inputs in the window now (one that waited past its pass waits for the next one)
-        while let Some(&Reverse((p, i, e))) = waiting.peek() {
-            if p > ph {
-                break;
-            }
-            waiting.pop();
-            match next_in(i, ph) {
-                q if q == ph => open.push(Reverse((deadline(i, ph), i, e))),
-                q => waiting.push(Reverse((q, i, e))),
+        // inputs that come into the window now
+        let k = (ph - t0) as usize;
+        if k < waiting.len() {
+            for (i, e) in std::mem::take(&mut waiting[k]) {
+                place(&mut waiting, &mut open, &mut n_open, ph, i, e);
             }
         }
-        // inputs whose pass is over wait for the next one (which may be now: a small ring)
-        while let Some(&Reverse((dl, i, e))) = open.peek() {
-            if dl >= ph {
-                break;
-            }
-            open.pop();
-            match next_in(i, ph) {
-                q if q == ph => open.push(Reverse((deadline(i, ph), i, e))),
-                q => waiting.push(Reverse((q, i, e))),
+        // inputs whose pass ended at the phase before (every deadline in the window is at
+        // least that)
+        if ph > t0 {
+            let b = (ph - 1) as usize % OPEN;
+            let gone = std::mem::take(&mut open[b]);
+            n_open -= gone.len();
+            for (i, e) in gone {
+                place(&mut waiting, &mut open, &mut n_open, ph, i, e);
             }
         }
-        if let Some(Reverse((_, _, e))) = open.pop() {
+        if n_open > 0 {
+            // earliest deadline first (then the lowest input, then the first product)
+            let b = (0..OPEN)
+                .map(|s| (ph as usize + s) % OPEN)
+                .find(|&b| !open[b].is_empty())
+                .expect("an open input");
+            let q = (0..open[b].len()).min_by_key(|&q| open[b][q]).unwrap();
+            let (_, e) = open[b].swap_remove(q);
+            n_open -= 1;
             at[e] = ph;
             left -= 1;
-        } else if let Some(&Reverse((p, ..))) = waiting.peek()
-            && p > ph
-        {
+        } else {
             // nothing in the window: on to the next input that comes
-            ph = p;
-            continue;
+            let next = (k + 1..waiting.len()).find(|&k| !waiting[k].is_empty());
+            if let Some(n) = next {
+                ph = t0 + n as u32;
+                continue;
+            }
         }
         ph += 1;
     }
     at
 }
 
-/// Layer `li`'s runs appended to the DSP programs `progs` when its inputs are on `ring`, each
-/// input in the ring from phase `from[input]`: every unit in chunks of at most an equal share
-/// of the layer's products (contiguous inputs; a split unit adds its partial sums at the end),
-/// longest first, each on the DSP that is free first. Returns the programs and every unit's
-/// runs.
+/// Layer `li`'s runs on DSPs whose programs are `lens` phases long when its inputs are on
+/// `ring`, each input in the ring from phase `from[input]`: every unit in chunks of at most an
+/// equal share of the layer's products (contiguous inputs; a split unit adds its partial sums at
+/// the end), longest first, each on the DSP that is free first. Returns the programs' new
+/// lengths, the products placed (DSP, phase, slot) and every unit's runs.
 fn ring_layer(
-    mut progs: Vec<Vec<Option<Slot>>>,
+    mut lens: Vec<usize>,
     li: usize,
     ops: &[Vec<(usize, i128)>],
     from: &[u32],
     ring: &Ring,
     p: usize,
-) -> (Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>) {
+) -> RingPlaced {
     let nz: usize = ops.iter().map(Vec::len).sum();
     let share = nz.div_ceil(p.max(1)).max(1);
     let mut chunks: Vec<(usize, usize, usize)> = Vec::new();
@@ -241,15 +271,16 @@ fn ring_layer(
     }
     chunks.sort_by_key(|&(j, at, len)| (std::cmp::Reverse(len), j, at));
     let mut segs: Vec<Vec<Seg>> = vec![vec![]; ops.len()];
+    let mut placed: Vec<(usize, u32, Slot)> = Vec::with_capacity(nz);
     for (j, at, len) in chunks {
-        let d = (0..p).min_by_key(|&d| (progs[d].len(), d)).unwrap();
-        let t0 = progs[d].len() as u32;
+        let d = (0..p).min_by_key(|&d| (lens[d], d)).unwrap();
+        let t0 = lens[d] as u32;
         let elems = &ops[j][at..at + len];
         let phases = ring_edf(ring, d, t0, elems, from);
         let (first, last) = (*phases.iter().min().unwrap(), *phases.iter().max().unwrap());
-        progs[d].resize(last as usize + 1, None);
+        lens[d] = last as usize + 1;
         for (&(i, w), &ph) in elems.iter().zip(&phases) {
-            progs[d][ph as usize] = Some((li, j, i, w));
+            placed.push((d, ph, (li, j, i, w)));
         }
         segs[j].push(Seg {
             dsp: d,
@@ -258,23 +289,34 @@ fn ring_layer(
             bias: at == 0,
         });
     }
-    (progs, segs)
+    RingPlaced {
+        lens,
+        placed,
+        segs,
+        ring: ring.clone(),
+    }
 }
 
-/// DSP programs with a layer placed on a ring, the layer's runs, and the ring.
-type RingPlaced = (Vec<Vec<Option<Slot>>>, Vec<Vec<Seg>>, Ring);
+/// A layer placed on a ring: the programs' lengths after it, its products (DSP, phase, slot),
+/// its units' runs and the ring.
+struct RingPlaced {
+    lens: Vec<usize>,
+    placed: Vec<(usize, u32, Slot)>,
+    segs: Vec<Vec<Seg>>,
+    ring: Ring,
+}
 
 /// Layer `li` on a ring (`ring_layer`) at the best of a few rotations: about two inputs with
-/// a product passing a DSP per cycle, and half and one and a half times that. Returns the ring
-/// too.
+/// a product passing a DSP per cycle, and half and one and a half times that. Appends the
+/// layer's products to `progs` and returns its units' runs and the ring.
 fn ring_best(
-    progs: &[Vec<Option<Slot>>],
+    progs: &mut [Vec<Option<Slot>>],
     li: usize,
     ops: &[Vec<(usize, i128)>],
     from: &[u32],
     n: usize,
     p: usize,
-) -> RingPlaced {
+) -> (Vec<Vec<Seg>>, Ring) {
     let nz: usize = ops.iter().map(Vec::len).sum();
     let units = ops.iter().filter(|v| !v.is_empty()).count().max(1);
     let per = nz as f64 / units as f64;
@@ -282,19 +324,27 @@ fn ring_best(
     let mut steps = vec![s0, (s0 / 2).max(1), (s0 + s0 / 2).min(n.max(1))];
     steps.sort_unstable();
     steps.dedup();
+    let lens: Vec<usize> = progs.iter().map(Vec::len).collect();
     let mut best: Option<RingPlaced> = None;
     for s in steps {
         let ring = Ring::new(n, s, p);
-        let (pr, sg) = ring_layer(progs.to_vec(), li, ops, from, &ring, p);
-        let len = pr.iter().map(Vec::len).max().unwrap_or(0);
+        let r = ring_layer(lens.clone(), li, ops, from, &ring, p);
+        let len = r.lens.iter().copied().max().unwrap_or(0);
         if best
             .as_ref()
-            .is_none_or(|b| len < b.0.iter().map(Vec::len).max().unwrap_or(0))
+            .is_none_or(|b| len < b.lens.iter().copied().max().unwrap_or(0))
         {
-            best = Some((pr, sg, ring));
+            best = Some(r);
         }
     }
-    best.unwrap()
+    let best = best.unwrap();
+    for (pr, &l) in progs.iter_mut().zip(&best.lens) {
+        pr.resize(l.max(pr.len()), None);
+    }
+    for &(d, ph, slot) in &best.placed {
+        progs[d][ph as usize] = Some(slot);
+    }
+    (best.segs, best.ring)
 }
 
 /// The cycles the reports give the chain's layers.
@@ -362,8 +412,7 @@ fn chain_plan(
     if ring {
         // the first layer's inputs are all in the ring from phase 1 (loaded at tap o)
         let n = ds[0].w.len();
-        let (pr, sg, r) = ring_best(&progs, 0, ops1, &vec![1; n], n, p);
-        progs = pr;
+        let (sg, r) = ring_best(&mut progs, 0, ops1, &vec![1; n], n, p);
         segs[0] = sg;
         rings.push(r);
     } else {
@@ -435,9 +484,9 @@ fn chain_plan(
             // each input in the ring from the phase after it is ready (loaded then)
             let from: Vec<u32> = ready_a.iter().map(|&r| (r + 1).saturating_sub(o)).collect();
             let n = ds[li].w.len();
-            let (pr, sg, r) = ring_best(&progs, li, &ops[li], &from, n, p);
+            let (sg, r) = ring_best(&mut progs, li, &ops[li], &from, n, p);
             rings.push(r);
-            (pr, sg)
+            (std::mem::take(&mut progs), sg)
         } else {
             let mut padded = progs.clone();
             for pr in &mut padded {
@@ -571,6 +620,7 @@ pub(super) fn dense_chain(
     ports: usize,
     block: bool,
     ring: bool,
+    wbram: bool,
     needed: &[Vec<bool>],
 ) -> Result<Vec<(Vec<NodeId>, LayerPlan)>> {
     if !chainable_over(net, k, dense) {
@@ -582,6 +632,8 @@ pub(super) fn dense_chain(
             ),
         ));
     }
+    // the weights in block ROMs are addressed two cycles before the chain starts
+    let o = if ring && wbram { o.max(2) } else { o };
     let m = dense;
     // the dense layers (chain layer li is net layer k + 2·li) and the activations (between
     // dense layers ai and ai + 1: net layer k + 2·ai + 1)
@@ -698,6 +750,7 @@ pub(super) fn dense_chain(
         )
     });
     let mut xms = Vec::with_capacity(p);
+    let mut wrs: Vec<(NodeId, Vec<i128>)> = Vec::with_capacity(p);
     let mut accs = Vec::with_capacity(p);
     let mut casts: Vec<Vec<NodeId>> = Vec::with_capacity(p);
     // the first layer's ring, loaded at tap o with the inputs some DSP reads
@@ -734,7 +787,10 @@ pub(super) fn dense_chain(
         let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
         let wdata: Vec<i128> = prog.iter().map(|s| s.map(|s| s.3).unwrap_or(0)).collect();
         let phase = phase.expect("a DSP has a phase counter");
-        let prod = dsp_product(b, phase, wdata, xr, xiv_all, li1, o, &label);
+        let prod = dsp_product(b, phase, wdata.clone(), xr, xiv_all, li1, o, &label);
+        if let Op::Mul { b: wr, .. } = b.g[prod].op {
+            wrs.push((wr, wdata));
+        }
         // the accumulator holds every run's partial sum and every split unit's full sum
         let (mut lo, mut hi) = (0i128, 0i128);
         for li in 0..m {
@@ -932,9 +988,11 @@ pub(super) fn dense_chain(
         ys.push(results(b, li));
     }
     if plan.rings.is_some() {
+        let wb = wbram && wrs.len() == xms.len();
         for (dk, &xm) in xms.iter().enumerate() {
             let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
-            ring_select(b, xm, nph, o, li1, &label);
+            let wr = wb.then(|| (wrs[dk].0, &wrs[dk].1[..]));
+            ring_select(b, xm, wr, nph, o, li1, &label);
         }
     }
 
@@ -1010,8 +1068,22 @@ pub(super) fn dense_chain(
 /// o + 1 on) made to pass on a tree of 2:1 selects under a binary code from a small ROM addressed
 /// by the chain's phase (`phase`, counting from tap o), read a cycle ahead: a multiplexer over
 /// the few window positions a DSP reads, where selects made of taps would decode every phase.
-/// Kept as it is with fewer than three sources, or when the chain starts at cycle 0.
-fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: &str) {
+/// The tree is left out with fewer than three sources, or when the chain starts at cycle 0.
+///
+/// With `wr` (the DSP's weight ROM, read at tap o + ph for phase ph), the codes and the weights
+/// share one block ROM instead: addressed by a phase counter from tap o − 2, its word of phase
+/// ph (the weight in the low bits, the code above) comes out at tap o + ph − 1 and is
+/// registered (a block RAM's data come late in their cycle), the code selects at tap o + ph and
+/// the weight, registered once more, reaches the DSP at tap o + ph + 1 as the LUT ROM's did.
+fn ring_select(
+    b: &mut Builder,
+    xm: NodeId,
+    wr: Option<(NodeId, &[i128])>,
+    nph: u32,
+    o: u32,
+    li: usize,
+    label: &str,
+) {
     let Op::Mux {
         cases,
         default: None,
@@ -1019,56 +1091,132 @@ fn ring_select(b: &mut Builder, xm: NodeId, nph: u32, o: u32, li: usize, label: 
     else {
         return;
     };
-    if cases.len() < 3 || o == 0 {
+    let tree = cases.len() >= 3 && o != 0;
+    let wr = wr.filter(|_| o >= 2);
+    if !tree && wr.is_none() {
         return;
     }
     let srcs: Vec<NodeId> = cases.iter().map(|c| c.1).collect();
-    // the code of phase ph, read at tap o + ph − 1 (phase 0 reads nothing from a ring)
+    // the code of phase ph (phase 0 reads nothing from a ring)
     let mut code = vec![0i128; nph as usize + 1];
-    for (k, (ts, _)) in cases.iter().enumerate() {
-        for &t in ts {
-            let ph = (t - o) as usize;
-            debug_assert!(ph >= 1, "a ring read at phase 0");
-            code[ph] = k as i128;
+    if tree {
+        for (k, (ts, _)) in cases.iter().enumerate() {
+            for &t in ts {
+                let ph = (t - o) as usize;
+                debug_assert!(ph >= 1, "a ring read at phase 0");
+                code[ph] = k as i128;
+            }
         }
     }
-    let data: Vec<i128> = (0..nph as usize).map(|p| code[p + 1]).collect();
-    let bits = (usize::BITS - (srcs.len() - 1).leading_zeros()).max(1);
-    // the phase as the ROM sees it: the chain's counter, whose value at tap o + p the ROM
-    // registers for tap o + p + 1
-    let ph = b.add(
-        Op::Phase { base: o, n: nph },
-        (0, nph as i128 - 1),
-        false,
-        Some(li),
-        o - 1,
-        format!("{label}_selph"),
-    );
-    let rom = b.add(
-        Op::Rom {
-            addr: ph,
-            data,
-            en: None,
-            style: RomStyle::Distributed,
-            group: None,
-        },
-        (0, srcs.len() as i128 - 1),
-        false,
-        Some(li),
-        o,
-        format!("{label}_sel"),
-    );
-    let sel: Vec<NodeId> = (0..bits)
-        .map(|k| {
-            b.cast(
-                rom,
-                k as i32,
-                Format::uq(1, 1),
-                li,
-                format!("{label}_sel{k}"),
-            )
-        })
-        .collect();
+    let bits = if tree {
+        (usize::BITS - (srcs.len() - 1).leading_zeros()).max(1)
+    } else {
+        0
+    };
+    let sel: Vec<NodeId> = match wr {
+        None => {
+            // the code ROM, read at tap o + ph − 1: the chain's counter, whose value at tap
+            // o + p the ROM registers for tap o + p + 1
+            let data: Vec<i128> = (0..nph as usize).map(|p| code[p + 1]).collect();
+            let ph = b.add(
+                Op::Phase { base: o, n: nph },
+                (0, nph as i128 - 1),
+                false,
+                Some(li),
+                o - 1,
+                format!("{label}_selph"),
+            );
+            let rom = b.add(
+                Op::Rom {
+                    addr: ph,
+                    data,
+                    en: None,
+                    style: RomStyle::Distributed,
+                    group: None,
+                },
+                (0, srcs.len() as i128 - 1),
+                false,
+                Some(li),
+                o,
+                format!("{label}_sel"),
+            );
+            (0..bits)
+                .map(|k| {
+                    b.cast(
+                        rom,
+                        k as i32,
+                        Format::uq(1, 1),
+                        li,
+                        format!("{label}_sel{k}"),
+                    )
+                })
+                .collect()
+        }
+        Some((wr, wdata)) => {
+            let (wiv, ww) = (b.ivl(wr), b.g[wr].width);
+            let wmask = (1i128 << ww) - 1;
+            let data: Vec<i128> = (0..nph as usize)
+                .map(|p| (wdata[p] & wmask) | (code[p] << ww))
+                .collect();
+            let hi = data.iter().copied().max().unwrap_or(0);
+            let ph = b.add(
+                Op::Phase {
+                    base: o - 2,
+                    n: nph,
+                },
+                (0, nph as i128 - 1),
+                false,
+                Some(li),
+                o - 2,
+                format!("{label}_wph"),
+            );
+            let rom = b.add(
+                Op::Rom {
+                    addr: ph,
+                    data,
+                    en: None,
+                    style: RomStyle::Block,
+                    group: None,
+                },
+                (0, hi),
+                false,
+                Some(li),
+                o - 1,
+                format!("{label}_wsel"),
+            );
+            let word = b.reg(rom, None, o, format!("{label}_wsr"));
+            let w = b.cast(word, 0, Format::q(ww, ww as i32), li, format!("{label}_w"));
+            // the weight register reads the block ROM's word: its own ROM is gone (unless DSPs of
+            // the same weights share it, and an earlier one took it over)
+            b.iv[w.index()] = wiv;
+            while matches!(b.g[wr].op, Op::Rom { .. })
+                && let Some(e) =
+                    b.g.edges_directed(wr, petgraph::Direction::Incoming)
+                        .next()
+                        .map(|e| petgraph::visit::EdgeRef::id(&e))
+            {
+                b.g.remove_edge(e);
+            }
+            if matches!(b.g[wr].op, Op::Rom { .. }) {
+                b.g[wr].op = Op::Reg { src: w, en: None };
+                b.g.add_edge(w, wr, ());
+            }
+            (0..bits)
+                .map(|k| {
+                    b.cast(
+                        word,
+                        (ww + k) as i32,
+                        Format::uq(1, 1),
+                        li,
+                        format!("{label}_sel{k}"),
+                    )
+                })
+                .collect()
+        }
+    };
+    if !tree {
+        return;
+    }
     let (iv, w) = (b.ivl(xm), b.g[xm].width);
     // level k pairs the nodes of level k − 1 by code bit k − 1; an odd one passes up (every
     // select is built after those it reads, the root too, so that the estimate sees the tree

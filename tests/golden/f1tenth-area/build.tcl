@@ -7,7 +7,7 @@
 set mlp2rtl_dir [file dirname [file normalize [info script]]]
 set mlp2rtl_top f1tenth_nc
 set mlp2rtl_part xc7z020clg400-1
-set mlp2rtl_sources [list [file join $mlp2rtl_dir f1tenth_nc.v] [file join $mlp2rtl_dir f1tenth_nc_mux16.v] [file join $mlp2rtl_dir f1tenth_nc_rom0.v] [file join $mlp2rtl_dir f1tenth_nc_rom1.v] [file join $mlp2rtl_dir f1tenth_nc_rom2.v] [file join $mlp2rtl_dir f1tenth_nc_rom3.v] [file join $mlp2rtl_dir f1tenth_nc_rom4.v] [file join $mlp2rtl_dir f1tenth_nc_rom5.v] [file join $mlp2rtl_dir f1tenth_nc_rom6.v] [file join $mlp2rtl_dir f1tenth_nc_rom7.v] [file join $mlp2rtl_dir f1tenth_nc_rom8.v] [file join $mlp2rtl_dir f1tenth_nc_rom9.v] [file join $mlp2rtl_dir f1tenth_nc_rom10.v] [file join $mlp2rtl_dir f1tenth_nc_rom11.v] [file join $mlp2rtl_dir f1tenth_nc_rom12.v] [file join $mlp2rtl_dir f1tenth_nc_rom13.v] [file join $mlp2rtl_dir f1tenth_nc_rom14.v] [file join $mlp2rtl_dir f1tenth_nc_rom15_dp.v] [file join $mlp2rtl_dir f1tenth_nc_rom16.v]]
+set mlp2rtl_sources [list [file join $mlp2rtl_dir f1tenth_nc.v] [file join $mlp2rtl_dir f1tenth_nc_add.v] [file join $mlp2rtl_dir f1tenth_nc_mux16.v] [file join $mlp2rtl_dir f1tenth_nc_rom0.v] [file join $mlp2rtl_dir f1tenth_nc_rom1.v] [file join $mlp2rtl_dir f1tenth_nc_rom2.v] [file join $mlp2rtl_dir f1tenth_nc_rom3.v] [file join $mlp2rtl_dir f1tenth_nc_rom4.v] [file join $mlp2rtl_dir f1tenth_nc_rom5.v] [file join $mlp2rtl_dir f1tenth_nc_rom6_dp.v] [file join $mlp2rtl_dir f1tenth_nc_rom7.v] [file join $mlp2rtl_dir f1tenth_nc_rom8.v] [file join $mlp2rtl_dir f1tenth_nc_rom9.v]]
 set mlp2rtl_xdc [file join $mlp2rtl_dir f1tenth_nc.xdc]
 if {![info exists mlp2rtl_out_dir]} { set mlp2rtl_out_dir [file join $mlp2rtl_dir vivado] }
 set mlp2rtl_ooc 1
@@ -29,4 +29,4 @@ route_design
 report_utilization -file [file join $mlp2rtl_out_dir utilization.rpt]
 report_timing_summary -file [file join $mlp2rtl_out_dir timing_summary.rpt]
 write_checkpoint -force [file join $mlp2rtl_out_dir ${mlp2rtl_top}_routed.dcp]
-puts "mlp2rtl: f1tenth_nc built; expected LATENCY=317 cycles, II=251; reports in $mlp2rtl_out_dir"
+puts "mlp2rtl: f1tenth_nc built; expected LATENCY=395 cycles, II=358; reports in $mlp2rtl_out_dir"

@@ -2,7 +2,7 @@
 // 1024 x 16-bit ROM (activation table), two registered read ports (one block RAM).
 `timescale 1ns / 1ps
 `default_nettype none
-module f1tenth_nc_rom15_dp (
+module f1tenth_nc_rom6_dp (
     input  wire                  clk,
     input  wire                  en_a,
     input  wire [9:0] addr_a,
