@@ -1161,10 +1161,16 @@ impl RomCols {
 }
 
 /// `rom_cols`, remembered for the process: the scheduler estimates the same tables (an
-/// activation's, in every option of its layer) hundreds of times.
+/// activation's, in every option of its layer) hundreds of times. The memo holds at most
+/// `ROM_MEMO_ENTRIES` ROM entries (it starts again when full): the weight ROMs of DSP options
+/// are each their own, and would keep a large model's every option in memory.
 fn rom_cols_memo(data: &[i128], w: u32) -> RomCols {
     use std::hash::{Hash, Hasher};
-    type Memo = std::collections::HashMap<u64, Vec<(Vec<i128>, u32, RomCols)>>;
+    const ROM_MEMO_ENTRIES: usize = 1 << 20;
+    type Memo = (
+        std::collections::HashMap<u64, Vec<(Vec<i128>, u32, RomCols)>>,
+        usize,
+    );
     static MEMO: std::sync::LazyLock<std::sync::Mutex<Memo>> =
         std::sync::LazyLock::new(Default::default);
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -1173,6 +1179,7 @@ fn rom_cols_memo(data: &[i128], w: u32) -> RomCols {
     let found = MEMO
         .lock()
         .unwrap_or_else(|e| e.into_inner())
+        .0
         .get(&key)
         .and_then(|v| {
             v.iter()
@@ -1183,8 +1190,13 @@ fn rom_cols_memo(data: &[i128], w: u32) -> RomCols {
         return c;
     }
     let c = rom_cols(data, w);
-    MEMO.lock()
-        .unwrap_or_else(|e| e.into_inner())
+    let mut memo = MEMO.lock().unwrap_or_else(|e| e.into_inner());
+    if memo.1 + data.len() > ROM_MEMO_ENTRIES {
+        memo.0.clear();
+        memo.1 = 0;
+    }
+    memo.1 += data.len();
+    memo.0
         .entry(key)
         .or_default()
         .push((data.to_vec(), w, c.clone()));

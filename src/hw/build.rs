@@ -290,6 +290,23 @@ fn term_iv(iv: Iv, shift: u32, neg: bool) -> Iv {
     if neg { (-b, -a) } else { (a, b) }
 }
 
+/// A one-hot mux's cases from (tap, source) pairs: one case per source, in the order the
+/// sources first come (`add_case` for each pair, without its search through the cases).
+fn group_cases(pairs: impl Iterator<Item = (u32, NodeId)>) -> Vec<(Taps, NodeId)> {
+    let mut cases: Vec<(Taps, NodeId)> = Vec::new();
+    let mut at: std::collections::HashMap<NodeId, usize> = Default::default();
+    for (t, src) in pairs {
+        match at.entry(src) {
+            std::collections::hash_map::Entry::Occupied(e) => cases[*e.get()].0.push(t),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(cases.len());
+                cases.push((vec![t], src));
+            }
+        }
+    }
+    cases
+}
+
 /// Adds tap `t` to the case of `src` in a one-hot mux's cases (one case per source).
 fn add_case(cases: &mut Vec<(Taps, NodeId)>, t: u32, src: NodeId) {
     match cases.iter_mut().find(|c| c.1 == src) {
@@ -1784,10 +1801,7 @@ fn dsp_input_mux(
     li: usize,
     label: &str,
 ) -> (NodeId, Iv) {
-    let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
-    for (ph, i) in inputs.enumerate() {
-        add_case(&mut xcases, o + ph as u32, x[i]);
-    }
+    let xcases = group_cases(inputs.enumerate().map(|(ph, i)| (o + ph as u32, x[i])));
     let xiv = xcases.iter().fold((i128::MAX, i128::MIN), |a, c| {
         let v = b.ivl(c.1);
         (a.0.min(v.0), a.1.max(v.1))

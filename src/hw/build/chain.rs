@@ -151,8 +151,19 @@ fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32
     // the first phase from `ph` at which input i is in the window: its offset falls by a
     // step a phase (modulo n), and the window is at least a step wide, so it enters the window
     // the first time the offset is below the window's end
+    // (`Ring::offset` with one division: i and the window's start are below n)
+    let (n, start) = (ring.n, ring.start[d]);
+    let offset = |i: usize, ph: u32| -> usize {
+        let sh = (ring.step as u64 * ph as u64 % n as u64) as usize;
+        let a = i % n + n - start;
+        let a = if a >= n { a - n } else { a };
+        let u = a + n - sh;
+        let u = if u >= n { u - n } else { u };
+        debug_assert_eq!(u, ring.offset(d, i, ph));
+        u
+    };
     let next_in = |i: usize, ph: u32| -> u32 {
-        let u = ring.offset(d, i, ph);
+        let u = offset(i, ph);
         if u < ring.window {
             ph
         } else {
@@ -161,7 +172,7 @@ fn ring_edf(ring: &Ring, d: usize, t0: u32, elems: &[(usize, i128)], from: &[u32
     };
     // the last phase of the pass through the window that input i is in at phase ph (at most
     // window − 1 phases on)
-    let deadline = |i: usize, ph: u32| ph + (ring.offset(d, i, ph) / ring.step) as u32;
+    let deadline = |i: usize, ph: u32| ph + (offset(i, ph) / ring.step) as u32;
     // bucket queues: the inputs waiting for their window, by the phase they enter it (from t0
     // on; every phase is visited once, in order), and those in it, by deadline (modulo OPEN,
     // more than a window's span)
@@ -325,26 +336,80 @@ fn ring_best(
     steps.sort_unstable();
     steps.dedup();
     let lens: Vec<usize> = progs.iter().map(Vec::len).collect();
-    let mut best: Option<RingPlaced> = None;
-    for s in steps {
-        let ring = Ring::new(n, s, p);
-        let r = ring_layer(lens.clone(), li, ops, from, &ring, p);
-        let len = r.lens.iter().copied().max().unwrap_or(0);
-        if best
-            .as_ref()
-            .is_none_or(|b| len < b.lens.iter().copied().max().unwrap_or(0))
-        {
-            best = Some(r);
+    let key = RingKey {
+        li,
+        n,
+        p,
+        lens,
+        from: from.to_vec(),
+        ops: ops.to_vec(),
+    };
+    let best = ring_memo(&key, || {
+        let mut best: Option<RingPlaced> = None;
+        for s in steps {
+            let ring = Ring::new(n, s, p);
+            let r = ring_layer(key.lens.clone(), li, ops, from, &ring, p);
+            let len = r.lens.iter().copied().max().unwrap_or(0);
+            if best
+                .as_ref()
+                .is_none_or(|b| len < b.lens.iter().copied().max().unwrap_or(0))
+            {
+                best = Some(r);
+            }
         }
-    }
-    let best = best.unwrap();
+        best.unwrap()
+    });
     for (pr, &l) in progs.iter_mut().zip(&best.lens) {
         pr.resize(l.max(pr.len()), None);
     }
     for &(d, ph, slot) in &best.placed {
         progs[d][ph as usize] = Some(slot);
     }
-    (best.segs, best.ring)
+    (best.segs.clone(), best.ring.clone())
+}
+
+/// What places a layer on a ring (`ring_best`): the same for many options the scheduler
+/// prices (the first layer of a chain is placed alike whatever the table ports, ROMs and start).
+#[derive(PartialEq, Eq, Hash)]
+struct RingKey {
+    li: usize,
+    n: usize,
+    p: usize,
+    lens: Vec<usize>,
+    from: Vec<u32>,
+    ops: Vec<Vec<(usize, i128)>>,
+}
+
+/// `place(key)`, remembered for the process (up to `RING_MEMO_PRODUCTS` products placed; the
+/// memo starts again when full).
+fn ring_memo(key: &RingKey, place: impl FnOnce() -> RingPlaced) -> std::sync::Arc<RingPlaced> {
+    use std::sync::{Arc, LazyLock, Mutex};
+    const RING_MEMO_PRODUCTS: usize = 1 << 20;
+    type Memo = (std::collections::HashMap<RingKey, Arc<RingPlaced>>, usize);
+    static MEMO: LazyLock<Mutex<Memo>> = LazyLock::new(Default::default);
+    let memo = || MEMO.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(r) = memo().0.get(key) {
+        return r.clone();
+    }
+    let r = Arc::new(place());
+    let mut m = memo();
+    if m.1 + r.placed.len() > RING_MEMO_PRODUCTS {
+        m.0.clear();
+        m.1 = 0;
+    }
+    m.1 += r.placed.len();
+    m.0.insert(
+        RingKey {
+            li: key.li,
+            n: key.n,
+            p: key.p,
+            lens: key.lens.clone(),
+            from: key.from.clone(),
+            ops: key.ops.clone(),
+        },
+        r.clone(),
+    );
+    r
 }
 
 /// The cycles the reports give the chain's layers.
@@ -761,16 +826,16 @@ pub(super) fn dense_chain(
     });
     for (dk, prog) in progs.iter().enumerate() {
         let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
-        let mut xcases: Vec<(Taps, NodeId)> = Vec::new();
-        for (ph, s) in prog.iter().enumerate() {
-            if let Some((0, _, i, _)) = s {
+        let xcases = group_cases(prog.iter().enumerate().filter_map(|(ph, s)| match s {
+            Some((0, _, i, _)) => {
                 let src = match (&ring0, &plan.rings) {
                     (Some(regs), Some(rs)) => regs[rs[0].pos(*i, ph as u32)],
                     _ => x[*i],
                 };
-                add_case(&mut xcases, o + ph as u32, src);
+                Some((o + ph as u32, src))
             }
-        }
+            _ => None,
+        }));
         let xw = signed_width(xiv_all.0, xiv_all.1);
         let xm = b.add_unique(
             Op::Mux {
@@ -965,18 +1030,16 @@ pub(super) fn dense_chain(
         });
         for (dk, prog) in progs.iter().enumerate() {
             let xm = xms[dk];
-            let mut add: Vec<(Taps, NodeId)> = Vec::new();
-            for (ph, s) in prog.iter().enumerate() {
-                if let Some((l, _, i, _)) = s
-                    && *l == li
-                {
+            let add = group_cases(prog.iter().enumerate().filter_map(|(ph, s)| match s {
+                Some((l, _, i, _)) if *l == li => {
                     let src = match (&ring_li, &plan.rings) {
                         (Some(regs), Some(rs)) => regs[rs[li].pos(*i, ph as u32)],
                         _ => ya[*i],
                     };
-                    add_case(&mut add, o + ph as u32, src);
+                    Some((o + ph as u32, src))
                 }
-            }
+                _ => None,
+            }));
             for (_, src) in &add {
                 b.g.add_edge(*src, xm, ());
             }
@@ -1367,6 +1430,19 @@ fn schedule_next(
         })
         .collect();
     let mut started = vec![false; units];
+    // per unit, max over k ≤ m of (r_k − k), r_k the phase product k of what is left is ready
+    // at: placing its first n products from phase t0 leaves max(0, pm[n − 1] − t0) phases idle
+    let prefix_max = |v: &[(usize, i128)]| -> Vec<i64> {
+        let mut m = i64::MIN;
+        v.iter()
+            .enumerate()
+            .map(|(k, &(i, _))| {
+                m = m.max(ready2[i].saturating_sub(o) as i64 - k as i64);
+                m
+            })
+            .collect()
+    };
+    let mut pm: Vec<Vec<i64>> = rem.iter().map(|v| prefix_max(v)).collect();
     loop {
         let left: Vec<usize> = (0..units).filter(|&j| !rem[j].is_empty()).collect();
         if left.is_empty() {
@@ -1380,15 +1456,6 @@ fn schedule_next(
         let placed: usize = progs.iter().map(|pr| pr.len()).sum();
         let share = (placed + left_ops).div_ceil(p).max(1);
         let room = share.saturating_sub(progs[dsp].len());
-        // phases needed to place the first `n` products of unit j from phase t0
-        let place = |j: usize, n: usize| -> u32 {
-            let mut t = t0;
-            for &(i, _) in &rem[j][..n] {
-                t = t.max(ready2[i].saturating_sub(o));
-                t += 1;
-            }
-            t - t0
-        };
         let pick = left
             .iter()
             .copied()
@@ -1398,7 +1465,8 @@ fn schedule_next(
                 } else {
                     rem[j].len().min(room)
                 };
-                let idle = place(j, n) - n as u32;
+                // the phases left idle placing its first n products from phase t0
+                let idle = (pm[j][n - 1] - t0 as i64).max(0);
                 (idle, std::cmp::Reverse(rem[j].len()), j)
             })
             .unwrap();
@@ -1430,6 +1498,7 @@ fn schedule_next(
         });
         started[pick] = true;
         rem[pick].drain(..n);
+        pm[pick] = prefix_max(&rem[pick]);
     }
     (progs, segs)
 }
