@@ -394,6 +394,7 @@ fn random_models_on_dsp_chains() {
             (7, 1, false, true, false),
             (3, 2, true, true, true),
             (7, 1, false, true, true),
+            (1, 1, false, false, true),
         ] {
             let mut p = plan(&net, Some(2), Some(2));
             p.layers[k] = LayerChoice::Chain {
@@ -591,6 +592,7 @@ fn random_models_on_long_dsp_chains() {
                     (9, 4, false, true, false),
                     (5, 2, true, true, true),
                     (9, 1, false, true, true),
+                    (2, 2, true, false, true),
                 ] {
                     let p = chain_at(&net, k, dense, dsps, ports, block, (ring, wbram));
                     check(&net, &p, 60, seed + 1000 * fi as u64);
@@ -740,5 +742,50 @@ fn random_softmax_models_all_bindings() {
     assert!(
         models >= 25 && stable >= 8 && models - stable >= 8 && heads >= 3 && with_max >= 1,
         "{models} models, {stable} stable, {heads} argmax heads ({with_max} with the maximum)"
+    );
+}
+
+/// DSP chains with long programmes and their weights in block ROMs: where the select codes fit
+/// the weights' block RAMs they share the word, else (over 1 024 phases of 8-bit weights and
+/// 5-bit codes) they keep a LUT ROM of their own; with and without rings, two and three dense
+/// layers. The interpreter equals the reference, back to back and with gaps, and the RTL lints.
+#[test]
+fn long_programmes_with_weights_in_block_roms() {
+    let dev = target::find("zynq7020").unwrap();
+    let lint = common::tool("verilator");
+    let tmp = tempfile::tempdir().unwrap();
+    let (mut shared, mut own) = (0, 0);
+    for (seed, widths, dsps, ring) in [
+        (1u64, &[32usize, 64, 64, 4][..], 2usize, true),
+        (2, &[32, 64, 64, 4][..], 6, true),
+        (3, &[24, 48, 8][..], 1, false),
+        (4, &[40, 40, 40, 3][..], 3, true),
+    ] {
+        let text = common::uniform_model(seed, widths, true, 0.3, 8);
+        let net = mlp2rtl::model::load_str(&text, "long", &LoadOptions::default()).unwrap();
+        let dense = widths.len() - 1;
+        let p = chain_at(&net, 0, dense, dsps, 1, true, (ring, true));
+        check(&net, &p, 40, seed);
+        let dp = build(&net, &p, dev, 200.0).unwrap();
+        let rom = |n: &mlp2rtl::hw::Node, suffix: &str| n.label.ends_with(suffix);
+        let words = dp.graph.node_weights().filter(|n| rom(n, "_wsel")).count();
+        let codes = dp.graph.node_weights().filter(|n| rom(n, "_sel")).count();
+        assert!(words > 0, "seed {seed}: no weight block ROM");
+        if ring {
+            if codes > 0 { own += 1 } else { shared += 1 }
+        }
+        if lint {
+            let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
+            let dir = tmp.path().join(format!("l{seed}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            for f in &files {
+                std::fs::write(dir.join(&f.name), &f.text).unwrap();
+            }
+            common::verilator_lint(&common::verilog_files(&dir), &net.name);
+        }
+    }
+    assert!(
+        shared >= 1 && own >= 1,
+        "codes in the word {shared}, in their own ROM {own}"
     );
 }

@@ -810,6 +810,7 @@ fn long_dsp_chains_verilator_and_icarus() {
         ("cartpole", 9, 2, true, (true, false)),
         ("f1tenth", 20, 1, false, (true, false)),
         ("f1tenth", 5, 2, true, (true, true)),
+        ("cartpole", 1, 1, true, (false, true)),
     ] {
         let net = load(&format!("models/{m}.json"));
         let p = long_chain_plan(&net, dsps, ports, block, 3, ring);

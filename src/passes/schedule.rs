@@ -191,6 +191,7 @@ fn describe(c: &LayerChoice, dp: &Datapath, k: usize) -> String {
             let rings = match (*ring, *wbram) {
                 (true, true) => ", inputs from rotating rings, weights in block ROMs",
                 (true, false) => ", inputs from rotating rings",
+                (false, true) => ", weights in block ROMs",
                 _ => "",
             };
             // the activations between: logic, or table ROMs with their read ports
@@ -589,6 +590,7 @@ fn chain_choices(
     // each option again with the layers' inputs on rings, where a DSP's multiplexer over all
     // of a layer's inputs would be wide
     let wide = denses.iter().any(|&d| net.layers[d].n_in >= RING_INPUTS);
+    let bram_fits = dev.t_bram + dev.t_reg <= dev.usable(period);
     if wide {
         let rings: Vec<LayerChoice> = v
             .iter()
@@ -615,7 +617,6 @@ fn chain_choices(
         // and with each DSP's weights and select codes in a block ROM, where its programme is
         // long enough for a LUT ROM to cost more than a block RAM (a block RAM a DSP in the
         // budget, and time for the read and a register in a cycle)
-        let bram_fits = dev.t_bram + dev.t_reg <= dev.usable(period);
         let wb: Vec<LayerChoice> = rings
             .iter()
             .filter_map(|&c| match c {
@@ -628,7 +629,7 @@ fn chain_choices(
                     ..
                 } if bram_fits
                     && total.div_ceil(dsps) >= WBRAM_PHASES
-                    && budget.bram18 >= dsps as u64 =>
+                    && dev.bram18() >= dsps as u64 =>
                 {
                     Some(LayerChoice::Chain {
                         dsps,
@@ -645,6 +646,36 @@ fn chain_choices(
         v.extend(rings);
         v.extend(wb);
     }
+    // a chain without rings gets its weights in block ROMs where it has no ring options (one
+    // DSP, or narrow layers): the same conditions
+    let plain: Vec<LayerChoice> = v
+        .iter()
+        .filter_map(|&c| match c {
+            LayerChoice::Chain {
+                dsps,
+                ports,
+                block,
+                dense,
+                ring: false,
+                wbram: false,
+            } if (dsps < 2 || !wide)
+                && bram_fits
+                && total.div_ceil(dsps) >= WBRAM_PHASES
+                && dev.bram18() >= dsps as u64 =>
+            {
+                Some(LayerChoice::Chain {
+                    dsps,
+                    ports,
+                    block,
+                    dense,
+                    ring: false,
+                    wbram: true,
+                })
+            }
+            _ => None,
+        })
+        .collect();
+    v.extend(plain);
     v
 }
 

@@ -698,7 +698,7 @@ pub(super) fn dense_chain(
         ));
     }
     // the weights in block ROMs are addressed two cycles before the chain starts
-    let o = if ring && wbram { o.max(2) } else { o };
+    let o = if wbram { o.max(2) } else { o };
     let m = dense;
     // the dense layers (chain layer li is net layer k + 2·li) and the activations (between
     // dense layers ai and ai + 1: net layer k + 2·ai + 1)
@@ -1050,12 +1050,12 @@ pub(super) fn dense_chain(
         yas.push(ya);
         ys.push(results(b, li));
     }
-    if plan.rings.is_some() {
-        let wb = wbram && wrs.len() == xms.len();
+    let wb = wbram && wrs.len() == xms.len();
+    if plan.rings.is_some() || wb {
         for (dk, &xm) in xms.iter().enumerate() {
             let label = format!("{}_{}_d{dk}", l1.name, ls[m - 1].name);
             let wr = wb.then(|| (wrs[dk].0, &wrs[dk].1[..]));
-            ring_select(b, xm, wr, nph, o, li1, &label);
+            ring_select(b, xm, wr, plan.rings.is_some(), nph, o, li1, &label);
         }
     }
 
@@ -1131,17 +1131,20 @@ pub(super) fn dense_chain(
 /// o + 1 on) made to pass on a tree of 2:1 selects under a binary code from a small ROM addressed
 /// by the chain's phase (`phase`, counting from tap o), read a cycle ahead: a multiplexer over
 /// the few window positions a DSP reads, where selects made of taps would decode every phase.
-/// The tree is left out with fewer than three sources, or when the chain starts at cycle 0.
+/// The tree is left out without `tree` (a chain without rings: its multiplexer stays one-hot),
+/// with fewer than three sources, or when the chain starts at cycle 0.
 ///
 /// With `wr` (the DSP's weight ROM, read at tap o + ph for phase ph), the codes and the weights
 /// share one block ROM instead: addressed by a phase counter from tap o − 2, its word of phase
 /// ph (the weight in the low bits, the code above) comes out at tap o + ph − 1 and is
 /// registered (a block RAM's data come late in their cycle), the code selects at tap o + ph and
 /// the weight, registered once more, reaches the DSP at tap o + ph + 1 as the LUT ROM's did.
+#[allow(clippy::too_many_arguments)]
 fn ring_select(
     b: &mut Builder,
     xm: NodeId,
     wr: Option<(NodeId, &[i128])>,
+    tree: bool,
     nph: u32,
     o: u32,
     li: usize,
@@ -1154,7 +1157,7 @@ fn ring_select(
     else {
         return;
     };
-    let tree = cases.len() >= 3 && o != 0;
+    let tree = tree && cases.len() >= 3 && o != 0;
     let wr = wr.filter(|_| o >= 2);
     if !tree && wr.is_none() {
         return;
@@ -1176,8 +1179,79 @@ fn ring_select(
     } else {
         0
     };
-    let sel: Vec<NodeId> = match wr {
-        None => {
+    // the codes share the weights' block ROM where that takes no more block RAMs than the
+    // weights alone (else they get their LUT ROM)
+    let in_word = wr.is_some_and(|(wr, _)| {
+        let ww = b.g[wr].width;
+        bits == 0
+            || crate::estimate::bram18_for(nph as usize, ww + bits)
+                <= crate::estimate::bram18_for(nph as usize, ww)
+    });
+    let word = wr.map(|(wr, wdata)| {
+        let (wiv, ww) = (b.ivl(wr), b.g[wr].width);
+        let wmask = (1i128 << ww) - 1;
+        let data: Vec<i128> = (0..nph as usize)
+            .map(|p| (wdata[p] & wmask) | if in_word { code[p] << ww } else { 0 })
+            .collect();
+        let hi = data.iter().copied().max().unwrap_or(0);
+        let ph = b.add(
+            Op::Phase {
+                base: o - 2,
+                n: nph,
+            },
+            (0, nph as i128 - 1),
+            false,
+            Some(li),
+            o - 2,
+            format!("{label}_wph"),
+        );
+        let rom = b.add(
+            Op::Rom {
+                addr: ph,
+                data,
+                en: None,
+                style: RomStyle::Block,
+                group: None,
+            },
+            (0, hi),
+            false,
+            Some(li),
+            o - 1,
+            format!("{label}_wsel"),
+        );
+        let word = b.reg(rom, None, o, format!("{label}_wsr"));
+        let w = b.cast(word, 0, Format::q(ww, ww as i32), li, format!("{label}_w"));
+        // the weight register reads the block ROM's word: its own ROM is gone (unless DSPs of
+        // the same weights share it, and an earlier one took it over)
+        b.iv[w.index()] = wiv;
+        while matches!(b.g[wr].op, Op::Rom { .. })
+            && let Some(e) =
+                b.g.edges_directed(wr, petgraph::Direction::Incoming)
+                    .next()
+                    .map(|e| petgraph::visit::EdgeRef::id(&e))
+        {
+            b.g.remove_edge(e);
+        }
+        if matches!(b.g[wr].op, Op::Rom { .. }) {
+            b.g[wr].op = Op::Reg { src: w, en: None };
+            b.g.add_edge(w, wr, ());
+        }
+        (word, ww)
+    });
+    let sel: Vec<NodeId> = match word {
+        Some((word, ww)) if in_word => (0..bits)
+            .map(|k| {
+                b.cast(
+                    word,
+                    (ww + k) as i32,
+                    Format::uq(1, 1),
+                    li,
+                    format!("{label}_sel{k}"),
+                )
+            })
+            .collect(),
+        _ if !tree => vec![],
+        _ => {
             // the code ROM, read at tap o + ph − 1: the chain's counter, whose value at tap
             // o + p the ROM registers for tap o + p + 1
             let data: Vec<i128> = (0..nph as usize).map(|p| code[p + 1]).collect();
@@ -1208,67 +1282,6 @@ fn ring_select(
                     b.cast(
                         rom,
                         k as i32,
-                        Format::uq(1, 1),
-                        li,
-                        format!("{label}_sel{k}"),
-                    )
-                })
-                .collect()
-        }
-        Some((wr, wdata)) => {
-            let (wiv, ww) = (b.ivl(wr), b.g[wr].width);
-            let wmask = (1i128 << ww) - 1;
-            let data: Vec<i128> = (0..nph as usize)
-                .map(|p| (wdata[p] & wmask) | (code[p] << ww))
-                .collect();
-            let hi = data.iter().copied().max().unwrap_or(0);
-            let ph = b.add(
-                Op::Phase {
-                    base: o - 2,
-                    n: nph,
-                },
-                (0, nph as i128 - 1),
-                false,
-                Some(li),
-                o - 2,
-                format!("{label}_wph"),
-            );
-            let rom = b.add(
-                Op::Rom {
-                    addr: ph,
-                    data,
-                    en: None,
-                    style: RomStyle::Block,
-                    group: None,
-                },
-                (0, hi),
-                false,
-                Some(li),
-                o - 1,
-                format!("{label}_wsel"),
-            );
-            let word = b.reg(rom, None, o, format!("{label}_wsr"));
-            let w = b.cast(word, 0, Format::q(ww, ww as i32), li, format!("{label}_w"));
-            // the weight register reads the block ROM's word: its own ROM is gone (unless DSPs of
-            // the same weights share it, and an earlier one took it over)
-            b.iv[w.index()] = wiv;
-            while matches!(b.g[wr].op, Op::Rom { .. })
-                && let Some(e) =
-                    b.g.edges_directed(wr, petgraph::Direction::Incoming)
-                        .next()
-                        .map(|e| petgraph::visit::EdgeRef::id(&e))
-            {
-                b.g.remove_edge(e);
-            }
-            if matches!(b.g[wr].op, Op::Rom { .. }) {
-                b.g[wr].op = Op::Reg { src: w, en: None };
-                b.g.add_edge(w, wr, ());
-            }
-            (0..bits)
-                .map(|k| {
-                    b.cast(
-                        word,
-                        (ww + k) as i32,
                         Format::uq(1, 1),
                         li,
                         format!("{label}_sel{k}"),
