@@ -207,7 +207,8 @@ impl<'a> Builder<'a> {
     /// ROM's tree (a LUT6 per 64 entries, MUXF7/MUXF8 up to 256, a LUT level per further ×4).
     fn t_rom_addr(&self, size: usize, block: bool) -> f64 {
         if block {
-            return self.dev.t_bram_addr;
+            // (the setup, and the net that reaches it)
+            return self.dev.t_bram_addr + crate::timing::NET_PS as f64 / 1000.0;
         }
         let bits = size.max(2).next_power_of_two().trailing_zeros();
         let f78 = if bits > 6 { self.dev.t_muxf } else { 0.0 };

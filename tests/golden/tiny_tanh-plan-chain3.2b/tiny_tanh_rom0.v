@@ -1,11 +1,11 @@
 // golden case tiny_tanh-plan-chain3.2b
-// 8 x 6-bit ROM (constants), registered read.
+// 9 x 6-bit ROM (constants), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_tanh_rom0 (
     input  wire                  clk,
     input  wire                  en,
-    input  wire [2:0] addr,
+    input  wire [3:0] addr,
     output reg  [5:0] q
 );
     // Vivado reads rom_style "distributed"; Yosys (which defines YOSYS) spells a LUT ROM "logic".
@@ -14,7 +14,7 @@ module tiny_tanh_rom0 (
 `else
     (* rom_style = "distributed" *)
 `endif
-    reg [5:0] mem [0:7];
+    reg [5:0] mem [0:8];
     initial begin
         mem[0] = 6'h8;
         mem[1] = 6'h4;
@@ -22,8 +22,9 @@ module tiny_tanh_rom0 (
         mem[3] = 6'h0;
         mem[4] = 6'h0;
         mem[5] = 6'h0;
-        mem[6] = 6'h10;
-        mem[7] = 6'h0;
+        mem[6] = 6'h0;
+        mem[7] = 6'h10;
+        mem[8] = 6'h0;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

@@ -1,11 +1,11 @@
 // golden case tiny_tanh-plan-chain3.2b
-// 8 x 7-bit ROM (constants), registered read.
+// 9 x 7-bit ROM (constants), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_tanh_rom1 (
     input  wire                  clk,
     input  wire                  en,
-    input  wire [2:0] addr,
+    input  wire [3:0] addr,
     output reg  [6:0] q
 );
     // Vivado reads rom_style "distributed"; Yosys (which defines YOSYS) spells a LUT ROM "logic".
@@ -14,7 +14,7 @@ module tiny_tanh_rom1 (
 `else
     (* rom_style = "distributed" *)
 `endif
-    reg [6:0] mem [0:7];
+    reg [6:0] mem [0:8];
     initial begin
         mem[0] = 7'h70;
         mem[1] = 7'hc;
@@ -22,8 +22,9 @@ module tiny_tanh_rom1 (
         mem[3] = 7'h0;
         mem[4] = 7'h0;
         mem[5] = 7'h0;
-        mem[6] = 7'h78;
-        mem[7] = 7'h20;
+        mem[6] = 7'h0;
+        mem[7] = 7'h78;
+        mem[8] = 7'h20;
     end
     always @(posedge clk) begin
         if (en) q <= mem[addr];

@@ -1,6 +1,6 @@
 // golden case tiny_tanh-plan-dsp2-act1b-lut3
 // Model tiny_tanh (hash 33db28c2186c470f), target xc7z020clg400-1, scheduled for 200 MHz.
-// LATENCY = 11 cycles, II = 3 cycle(s): a vector taken at cycle t (in_valid && in_ready)
+// LATENCY = 12 cycles, II = 3 cycle(s): a vector taken at cycle t (in_valid && in_ready)
 // appears at t + LATENCY with out_valid high; a new vector can be taken every II cycles.
 // in_data: 2 x Q6.3 (6 bits each, element 0 in the least significant bits).
 // out_data: 1 x Q10.6 (10 bits each, element 0 in the least significant bits).
@@ -17,15 +17,15 @@ module tiny_tanh (
 );
     // ---- valid pipe: tap k is high k cycles after a vector was taken ----
     wire n_accept = in_valid & in_ready;
-    reg [10:1] n_vp;
+    reg [11:1] n_vp;
     always @(posedge clk) begin
-        if (rst) n_vp <= 10'd0;
-        else n_vp <= {n_vp[9:1], n_accept};
+        if (rst) n_vp <= 11'd0;
+        else n_vp <= {n_vp[10:1], n_accept};
     end
     assign in_ready = ~rst & ~(|n_vp[2:1]);
     always @(posedge clk) begin
         if (rst) out_valid <= 1'b0;
-        else out_valid <= n_vp[10];
+        else out_valid <= n_vp[11];
     end
 
     // ---- datapath ----
@@ -92,43 +92,45 @@ module tiny_tanh (
     reg signed [10:0] n39_fc1_y1;
     always @(posedge clk) if (rst) n39_fc1_y1 <= 11'd0; else if (n_vp[5]) n39_fc1_y1 <= n38_fc1_u1_r;
     wire signed [10:0] n40_fc1_tanh_l0_xm = ({11{n_vp[6]}} & n21_fc1_y0) | ({11{n_vp[7]}} & n39_fc1_y1) | ({11{n_vp[8]}} & n36_fc1_y2);
-    wire signed [10:0] n41_fc1_tanh_ix_x = n40_fc1_tanh_l0_xm;
-    wire signed [7:0] n41_fc1_tanh_ix_t = $signed({n41_fc1_tanh_ix_x[10], n41_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n41_fc1_tanh_ix_x[10] & (|n41_fc1_tanh_ix_x[3:0])});
-    wire signed [8:0] n41_fc1_tanh_ix_w = $signed({{1{n41_fc1_tanh_ix_t[7]}}, n41_fc1_tanh_ix_t});
-    wire signed [8:0] n41_fc1_tanh_ix_i = (n41_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n41_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n41_fc1_tanh_ix_w + $signed(9'h20);
-    wire [5:0] n41_fc1_tanh_ix = n41_fc1_tanh_ix_i[5:0];
-    wire n41_fc1_tanh_ix_i_unused = &{1'b0, n41_fc1_tanh_ix_i[8:6]};
-    wire signed [7:0] n42_fc1_tanh_l0_rom;
-    tiny_tanh_rom2 u_n42_fc1_tanh_l0_rom (.clk(clk), .en((n_vp[6] | n_vp[7] | n_vp[8])), .addr(n41_fc1_tanh_ix), .q(n42_fc1_tanh_l0_rom));
-    reg signed [7:0] n43_fc1_tanh_e0_st;
-    always @(posedge clk) if (n_vp[7]) n43_fc1_tanh_e0_st <= n42_fc1_tanh_l0_rom;
-    reg signed [7:0] n44_fc1_tanh_y0;
-    always @(posedge clk) if (rst) n44_fc1_tanh_y0 <= 8'd0; else if (n_vp[9]) n44_fc1_tanh_y0 <= n43_fc1_tanh_e0_st;
-    reg signed [7:0] n45_fc1_tanh_e1_st;
-    always @(posedge clk) if (n_vp[8]) n45_fc1_tanh_e1_st <= n42_fc1_tanh_l0_rom;
-    reg signed [7:0] n46_fc1_tanh_y1;
-    always @(posedge clk) if (rst) n46_fc1_tanh_y1 <= 8'd0; else if (n_vp[9]) n46_fc1_tanh_y1 <= n45_fc1_tanh_e1_st;
-    reg signed [7:0] n47_fc1_tanh_y2;
-    always @(posedge clk) if (rst) n47_fc1_tanh_y2 <= 8'd0; else if (n_vp[9]) n47_fc1_tanh_y2 <= n42_fc1_tanh_l0_rom;
-    wire signed [10:0] n48_fc2_u0_bias = $signed(11'h200);
-    wire signed [11:0] n49_fc2_u0_a0 = $signed({{1{n48_fc2_u0_bias[10]}}, n48_fc2_u0_bias}) - ($signed({{4{n46_fc1_tanh_y1[7]}}, n46_fc1_tanh_y1}) <<< 3);
-    wire [9:0] n50_fc2_u0_a0_sa = {{2{n44_fc1_tanh_y0[7]}}, n44_fc1_tanh_y0};
-    wire n50_fc2_u0_a0_sa_unused = &{1'b0, n50_fc2_u0_a0_sa[0:0]};
-    wire [8:0] n50_fc2_u0_a0_h;
-    tiny_tanh_add #(.W(9), .SUB(0)) u_n50_fc2_u0_a0 (.a(n50_fc2_u0_a0_sa[9:1]), .b({{1{n47_fc1_tanh_y2[7]}}, n47_fc1_tanh_y2}), .s(n50_fc2_u0_a0_h));
-    wire signed [9:0] n50_fc2_u0_a0 = {n50_fc2_u0_a0_h, n44_fc1_tanh_y0[0:0]};
-    wire [13:0] n51_fc2_u0_a1_sa = {{2{n49_fc2_u0_a0[11]}}, n49_fc2_u0_a0};
-    wire n51_fc2_u0_a1_sa_unused = &{1'b0, n51_fc2_u0_a1_sa[3:0]};
-    wire [9:0] n51_fc2_u0_a1_h;
-    tiny_tanh_add #(.W(10), .SUB(0)) u_n51_fc2_u0_a1 (.a(n51_fc2_u0_a1_sa[13:4]), .b(n50_fc2_u0_a0), .s(n51_fc2_u0_a1_h));
-    wire signed [13:0] n51_fc2_u0_a1 = {n51_fc2_u0_a1_h, n49_fc2_u0_a0[3:0]};
-    wire signed [13:0] n52_fc2_u0_r_x = n51_fc2_u0_a1;
-    wire signed [6:0] n52_fc2_u0_r_q = $signed(n52_fc2_u0_r_x[13:7]);
-    wire n52_fc2_u0_r_x_unused = &{1'b0, n52_fc2_u0_r_x[6:0]};
-    wire signed [9:0] n52_fc2_u0_r = $signed({{3{n52_fc2_u0_r_q[6]}}, n52_fc2_u0_r_q});
-    reg signed [9:0] n53_fc2_y0;
-    always @(posedge clk) if (n_vp[10]) n53_fc2_y0 <= n52_fc2_u0_r;
+    reg signed [10:0] n41_fc1_tanh_l0_xr;
+    always @(posedge clk) if (rst) n41_fc1_tanh_l0_xr <= 11'd0; else if ((n_vp[6] | n_vp[7] | n_vp[8])) n41_fc1_tanh_l0_xr <= n40_fc1_tanh_l0_xm;
+    wire signed [10:0] n42_fc1_tanh_ix_x = n41_fc1_tanh_l0_xr;
+    wire signed [7:0] n42_fc1_tanh_ix_t = $signed({n42_fc1_tanh_ix_x[10], n42_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n42_fc1_tanh_ix_x[10] & (|n42_fc1_tanh_ix_x[3:0])});
+    wire signed [8:0] n42_fc1_tanh_ix_w = $signed({{1{n42_fc1_tanh_ix_t[7]}}, n42_fc1_tanh_ix_t});
+    wire signed [8:0] n42_fc1_tanh_ix_i = (n42_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n42_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n42_fc1_tanh_ix_w + $signed(9'h20);
+    wire [5:0] n42_fc1_tanh_ix = n42_fc1_tanh_ix_i[5:0];
+    wire n42_fc1_tanh_ix_i_unused = &{1'b0, n42_fc1_tanh_ix_i[8:6]};
+    wire signed [7:0] n43_fc1_tanh_l0_rom;
+    tiny_tanh_rom2 u_n43_fc1_tanh_l0_rom (.clk(clk), .en((n_vp[7] | n_vp[8] | n_vp[9])), .addr(n42_fc1_tanh_ix), .q(n43_fc1_tanh_l0_rom));
+    reg signed [7:0] n44_fc1_tanh_e0_st;
+    always @(posedge clk) if (n_vp[8]) n44_fc1_tanh_e0_st <= n43_fc1_tanh_l0_rom;
+    reg signed [7:0] n45_fc1_tanh_y0;
+    always @(posedge clk) if (rst) n45_fc1_tanh_y0 <= 8'd0; else if (n_vp[10]) n45_fc1_tanh_y0 <= n44_fc1_tanh_e0_st;
+    reg signed [7:0] n46_fc1_tanh_e1_st;
+    always @(posedge clk) if (n_vp[9]) n46_fc1_tanh_e1_st <= n43_fc1_tanh_l0_rom;
+    reg signed [7:0] n47_fc1_tanh_y1;
+    always @(posedge clk) if (rst) n47_fc1_tanh_y1 <= 8'd0; else if (n_vp[10]) n47_fc1_tanh_y1 <= n46_fc1_tanh_e1_st;
+    reg signed [7:0] n48_fc1_tanh_y2;
+    always @(posedge clk) if (rst) n48_fc1_tanh_y2 <= 8'd0; else if (n_vp[10]) n48_fc1_tanh_y2 <= n43_fc1_tanh_l0_rom;
+    wire signed [10:0] n49_fc2_u0_bias = $signed(11'h200);
+    wire signed [11:0] n50_fc2_u0_a0 = $signed({{1{n49_fc2_u0_bias[10]}}, n49_fc2_u0_bias}) - ($signed({{4{n47_fc1_tanh_y1[7]}}, n47_fc1_tanh_y1}) <<< 3);
+    wire [9:0] n51_fc2_u0_a0_sa = {{2{n45_fc1_tanh_y0[7]}}, n45_fc1_tanh_y0};
+    wire n51_fc2_u0_a0_sa_unused = &{1'b0, n51_fc2_u0_a0_sa[0:0]};
+    wire [8:0] n51_fc2_u0_a0_h;
+    tiny_tanh_add #(.W(9), .SUB(0)) u_n51_fc2_u0_a0 (.a(n51_fc2_u0_a0_sa[9:1]), .b({{1{n48_fc1_tanh_y2[7]}}, n48_fc1_tanh_y2}), .s(n51_fc2_u0_a0_h));
+    wire signed [9:0] n51_fc2_u0_a0 = {n51_fc2_u0_a0_h, n45_fc1_tanh_y0[0:0]};
+    wire [13:0] n52_fc2_u0_a1_sa = {{2{n50_fc2_u0_a0[11]}}, n50_fc2_u0_a0};
+    wire n52_fc2_u0_a1_sa_unused = &{1'b0, n52_fc2_u0_a1_sa[3:0]};
+    wire [9:0] n52_fc2_u0_a1_h;
+    tiny_tanh_add #(.W(10), .SUB(0)) u_n52_fc2_u0_a1 (.a(n52_fc2_u0_a1_sa[13:4]), .b(n51_fc2_u0_a0), .s(n52_fc2_u0_a1_h));
+    wire signed [13:0] n52_fc2_u0_a1 = {n52_fc2_u0_a1_h, n50_fc2_u0_a0[3:0]};
+    wire signed [13:0] n53_fc2_u0_r_x = n52_fc2_u0_a1;
+    wire signed [6:0] n53_fc2_u0_r_q = $signed(n53_fc2_u0_r_x[13:7]);
+    wire n53_fc2_u0_r_x_unused = &{1'b0, n53_fc2_u0_r_x[6:0]};
+    wire signed [9:0] n53_fc2_u0_r = $signed({{3{n53_fc2_u0_r_q[6]}}, n53_fc2_u0_r_q});
+    reg signed [9:0] n54_fc2_y0;
+    always @(posedge clk) if (n_vp[11]) n54_fc2_y0 <= n53_fc2_u0_r;
 
-    assign out_data = n53_fc2_y0;
+    assign out_data = n54_fc2_y0;
 endmodule
 `default_nettype wire
