@@ -587,10 +587,34 @@ fn chain_choices(
             }
         }
     }
+    // an option again with each DSP's weights (and select codes) in a block ROM, where its
+    // programme is long enough for a LUT ROM to cost more than a block RAM (the device has a
+    // block RAM a DSP, and the read and a register fit a cycle); priced whatever the budget's
+    // block RAMs, so that the options do not depend on them
+    let bram_fits = dev.t_bram + dev.t_reg <= dev.usable(period);
+    let in_bram = |c: &LayerChoice| match *c {
+        LayerChoice::Chain {
+            dsps,
+            ports,
+            block,
+            dense,
+            ring,
+            wbram: false,
+        } if bram_fits && total.div_ceil(dsps) >= WBRAM_PHASES && dev.bram18() >= dsps as u64 => {
+            Some(LayerChoice::Chain {
+                dsps,
+                ports,
+                block,
+                dense,
+                ring,
+                wbram: true,
+            })
+        }
+        _ => None,
+    };
     // each option again with the layers' inputs on rings, where a DSP's multiplexer over all
     // of a layer's inputs would be wide
     let wide = denses.iter().any(|&d| net.layers[d].n_in >= RING_INPUTS);
-    let bram_fits = dev.t_bram + dev.t_reg <= dev.usable(period);
     if wide {
         let rings: Vec<LayerChoice> = v
             .iter()
@@ -614,66 +638,17 @@ fn chain_choices(
                 _ => None,
             })
             .collect();
-        // and with each DSP's weights and select codes in a block ROM, where its programme is
-        // long enough for a LUT ROM to cost more than a block RAM (a block RAM a DSP in the
-        // budget, and time for the read and a register in a cycle)
-        let wb: Vec<LayerChoice> = rings
-            .iter()
-            .filter_map(|&c| match c {
-                LayerChoice::Chain {
-                    dsps,
-                    ports,
-                    block,
-                    dense,
-                    ring,
-                    ..
-                } if bram_fits
-                    && total.div_ceil(dsps) >= WBRAM_PHASES
-                    && dev.bram18() >= dsps as u64 =>
-                {
-                    Some(LayerChoice::Chain {
-                        dsps,
-                        ports,
-                        block,
-                        dense,
-                        ring,
-                        wbram: true,
-                    })
-                }
-                _ => None,
-            })
-            .collect();
+        // and with each DSP's weights and select codes in block ROMs
+        let wb: Vec<LayerChoice> = rings.iter().filter_map(in_bram).collect();
         v.extend(rings);
         v.extend(wb);
     }
     // a chain without rings gets its weights in block ROMs where it has no ring options (one
-    // DSP, or narrow layers): the same conditions
+    // DSP, or narrow layers)
     let plain: Vec<LayerChoice> = v
         .iter()
-        .filter_map(|&c| match c {
-            LayerChoice::Chain {
-                dsps,
-                ports,
-                block,
-                dense,
-                ring: false,
-                wbram: false,
-            } if (dsps < 2 || !wide)
-                && bram_fits
-                && total.div_ceil(dsps) >= WBRAM_PHASES
-                && dev.bram18() >= dsps as u64 =>
-            {
-                Some(LayerChoice::Chain {
-                    dsps,
-                    ports,
-                    block,
-                    dense,
-                    ring: false,
-                    wbram: true,
-                })
-            }
-            _ => None,
-        })
+        .filter(|c| matches!(c, LayerChoice::Chain { dsps, ring: false, .. } if *dsps < 2 || !wide))
+        .filter_map(in_bram)
         .collect();
     v.extend(plain);
     v

@@ -1194,30 +1194,16 @@ fn ring_select(
             .map(|p| (wdata[p] & wmask) | if in_word { code[p] << ww } else { 0 })
             .collect();
         let hi = data.iter().copied().max().unwrap_or(0);
-        let ph = b.add(
-            Op::Phase {
-                base: o - 2,
-                n: nph,
-            },
-            (0, nph as i128 - 1),
-            false,
-            Some(li),
+        let rom = phase_rom(
+            b,
+            (o - 2, nph),
             o - 2,
-            format!("{label}_wph"),
-        );
-        let rom = b.add(
-            Op::Rom {
-                addr: ph,
-                data,
-                en: None,
-                style: RomStyle::Block,
-                group: None,
-            },
-            (0, hi),
-            false,
-            Some(li),
-            o - 1,
-            format!("{label}_wsel"),
+            data,
+            RomStyle::Block,
+            hi,
+            li,
+            label,
+            "w",
         );
         let word = b.reg(rom, None, o, format!("{label}_wsr"));
         let w = b.cast(word, 0, Format::q(ww, ww as i32), li, format!("{label}_w"));
@@ -1255,28 +1241,9 @@ fn ring_select(
             // the code ROM, read at tap o + ph − 1: the chain's counter, whose value at tap
             // o + p the ROM registers for tap o + p + 1
             let data: Vec<i128> = (0..nph as usize).map(|p| code[p + 1]).collect();
-            let ph = b.add(
-                Op::Phase { base: o, n: nph },
-                (0, nph as i128 - 1),
-                false,
-                Some(li),
-                o - 1,
-                format!("{label}_selph"),
-            );
-            let rom = b.add(
-                Op::Rom {
-                    addr: ph,
-                    data,
-                    en: None,
-                    style: RomStyle::Distributed,
-                    group: None,
-                },
-                (0, srcs.len() as i128 - 1),
-                false,
-                Some(li),
-                o,
-                format!("{label}_sel"),
-            );
+            let hi = srcs.len() as i128 - 1;
+            let style = RomStyle::Distributed;
+            let rom = phase_rom(b, (o, nph), o - 1, data, style, hi, li, label, "sel");
             (0..bits)
                 .map(|k| {
                     b.cast(
@@ -1332,6 +1299,47 @@ fn ring_select(
         default: Some(root),
     };
     b.g.add_edge(root, xm, ());
+}
+
+/// A ROM of `data` (codes 0..=hi) read at every edge at the address of the phase counter
+/// (base, n) (`Op::Phase`: p at tap base + p), the counter's node at cycle `at` and the ROM's at
+/// at + 1, so that the word read at tap t comes out at tap t + 1; nodes `{label}_{what}ph` and
+/// `{label}_{what}` (`{label}_wsel` for `w`).
+#[allow(clippy::too_many_arguments)]
+fn phase_rom(
+    b: &mut Builder,
+    (base, n): (u32, u32),
+    at: u32,
+    data: Vec<i128>,
+    style: RomStyle,
+    hi: i128,
+    li: usize,
+    label: &str,
+    what: &str,
+) -> NodeId {
+    let ph = b.add(
+        Op::Phase { base, n },
+        (0, n as i128 - 1),
+        false,
+        Some(li),
+        at,
+        format!("{label}_{what}ph"),
+    );
+    let name = if what == "w" { "wsel" } else { what };
+    b.add(
+        Op::Rom {
+            addr: ph,
+            data,
+            en: None,
+            style,
+            group: None,
+        },
+        (0, hi),
+        false,
+        Some(li),
+        at + 1,
+        format!("{label}_{name}"),
+    )
 }
 
 /// Which of the `n` inputs of chain layer `li` some DSP reads.
