@@ -691,7 +691,10 @@ impl<'a> E<'a> {
         let w = dp.graph[n].width;
         let nm = self.name(n);
         let d = self.decl(n);
-        let module = self.rom_module(data, w, style);
+        // (a ROM read at a phase's address holds a time-shared unit's constants: weights,
+        // select codes)
+        let by_phase = matches!(dp.graph[addr].op, Op::Phase { .. });
+        let module = self.rom_module(data, w, style, by_phase);
         let aw = dp.graph[addr].width;
         self.mark(addr, mask(aw));
         let en = en
@@ -905,15 +908,23 @@ impl<'a> E<'a> {
 
     /// A dual-port block ROM module (two read ports of one block RAM).
     fn rom_module_dp(&mut self, data: &[i128], w: u32) -> String {
-        self.rom_file(data, w, RomStyle::Block, true)
+        self.rom_file(data, w, RomStyle::Block, true, false)
     }
 
-    fn rom_module(&mut self, data: &[i128], w: u32, style: RomStyle) -> String {
-        self.rom_file(data, w, style, false)
+    fn rom_module(&mut self, data: &[i128], w: u32, style: RomStyle, by_phase: bool) -> String {
+        self.rom_file(data, w, style, false, by_phase)
     }
 
-    /// Writes (once per distinct content) the module of a ROM and returns its name.
-    fn rom_file(&mut self, data: &[i128], w: u32, style: RomStyle, dual: bool) -> String {
+    /// Writes (once per distinct content) the module of a ROM and returns its name (`by_phase`:
+    /// it is read at a phase's address).
+    fn rom_file(
+        &mut self,
+        data: &[i128],
+        w: u32,
+        style: RomStyle,
+        dual: bool,
+        by_phase: bool,
+    ) -> String {
         let key = (
             data.to_vec(),
             w + if dual { 1000 } else { 0 },
@@ -954,7 +965,9 @@ impl<'a> E<'a> {
         );
         ctx.insert(
             "purpose",
-            if data.len() <= 64 {
+            if by_phase {
+                "constants by phase"
+            } else if data.len() <= 64 {
                 "constants"
             } else {
                 "activation table"

@@ -1,5 +1,5 @@
 // golden case sparse_4_8_2-plan-chain3.8
-// 8 x 5-bit ROM (constants), registered read.
+// 8 x 5-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module sparse_4_8_2_rom2 (

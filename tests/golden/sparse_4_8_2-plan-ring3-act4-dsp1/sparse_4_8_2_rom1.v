@@ -1,5 +1,5 @@
 // golden case sparse_4_8_2-plan-ring3-act4-dsp1
-// 7 x 6-bit ROM (constants), registered read.
+// 7 x 6-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module sparse_4_8_2_rom1 (

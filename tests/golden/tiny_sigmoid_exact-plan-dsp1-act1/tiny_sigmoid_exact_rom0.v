@@ -1,5 +1,5 @@
 // golden case tiny_sigmoid_exact-plan-dsp1-act1
-// 4 x 6-bit ROM (constants), registered read.
+// 4 x 6-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_sigmoid_exact_rom0 (

@@ -1,5 +1,5 @@
 // golden case tiny_tanh-plan-chain2.1
-// 8 x 6-bit ROM (constants), registered read.
+// 8 x 6-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_tanh_rom0 (

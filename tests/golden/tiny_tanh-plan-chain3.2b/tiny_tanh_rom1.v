@@ -1,5 +1,5 @@
 // golden case tiny_tanh-plan-chain3.2b
-// 9 x 7-bit ROM (constants), registered read.
+// 9 x 7-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_tanh_rom1 (

@@ -1,5 +1,5 @@
 // golden case tiny_tanh-plan-dsp2-act1b-lut3
-// 3 x 5-bit ROM (constants), registered read.
+// 3 x 5-bit ROM (constants by phase), registered read.
 `timescale 1ns / 1ps
 `default_nettype none
 module tiny_tanh_rom0 (
