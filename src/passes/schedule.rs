@@ -654,7 +654,7 @@ fn chain_choices(
     v
 }
 
-/// Phases per DSP (products ÷ DSPs) from which a ring chain is also priced with its weights in
+/// Phases per DSP (products ÷ DSPs) from which a DSP chain is also priced with its weights in
 /// block ROMs: a LUT ROM of that depth takes a LUT6 per 64 entries and bit, a block RAM holds
 /// 2 048 entries of 9 bits.
 const WBRAM_PHASES: usize = 256;

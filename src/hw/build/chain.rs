@@ -1134,9 +1134,10 @@ pub(super) fn dense_chain(
 /// The tree is left out without `tree` (a chain without rings: its multiplexer stays one-hot),
 /// with fewer than three sources, or when the chain starts at cycle 0.
 ///
-/// With `wr` (the DSP's weight ROM, read at tap o + ph for phase ph), the codes and the weights
-/// share one block ROM instead: addressed by a phase counter from tap o − 2, its word of phase
-/// ph (the weight in the low bits, the code above) comes out at tap o + ph − 1 and is
+/// With `wr` (the DSP's weight ROM, read at tap o + ph for phase ph), the weights move to a
+/// block ROM, and the codes with them where that takes no more block RAMs than the weights
+/// alone (else they keep their LUT ROM): addressed by a phase counter from tap o − 2, its word
+/// of phase ph (the weight in the low bits, the code above) comes out at tap o + ph − 1 and is
 /// registered (a block RAM's data come late in their cycle), the code selects at tap o + ph and
 /// the weight, registered once more, reaches the DSP at tap o + ph + 1 as the LUT ROM's did.
 #[allow(clippy::too_many_arguments)]
