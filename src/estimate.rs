@@ -369,6 +369,7 @@ pub fn estimate_with_facts(
     // ---- everything else, node by node ----
     let mut seen_groups = std::collections::HashSet::new();
     let mut tapsets: std::collections::HashSet<Vec<u32>> = std::collections::HashSet::new();
+    let mut early_en: std::collections::HashSet<Vec<u32>> = std::collections::HashSet::new();
     let mut rom_cache: Vec<(&[i128], u32, RomCols)> = Vec::new();
     let mut lut_f = vec![0f64; nl + 1];
     // 2:1 multiplexers priced as part of a 4:1 one (the Sel arm below)
@@ -570,8 +571,19 @@ pub fn estimate_with_facts(
                 if f.konst.is_some() || e.late_const[i] {
                     continue;
                 }
-                if let Some(t) = en {
-                    add_taps(t, li, &mut lut_f);
+                match crate::hw::rules::early_enable(&node.op) {
+                    // (one flip-flop per distinct tap set, as the emitter writes it)
+                    Some(t) => {
+                        if early_en.insert(t.clone()) {
+                            per[li].ff += 1;
+                        }
+                        add_taps(&t, li, &mut lut_f);
+                    }
+                    None => {
+                        if let Some(t) = en {
+                            add_taps(t, li, &mut lut_f);
+                        }
+                    }
                 }
                 let key: &[i128] = data;
                 let cols = match rom_cache.iter().find(|c| c.0 == key && c.1 == w) {

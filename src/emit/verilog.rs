@@ -31,6 +31,8 @@ struct E<'a> {
     mux16_module: bool,
     /// how the taps and phases are made (`hw::control`)
     ctl: Control,
+    /// the enable registers of block ROMs (`rules::early_enable`), by the taps they load from
+    early_en: BTreeMap<Vec<u32>, String>,
 }
 
 /// Tap sets at least this long are written as runs and over several lines (see `E::taps`).
@@ -612,12 +614,7 @@ impl<'a> E<'a> {
                         let aw = dp.graph[ad].width;
                         self.mark(ad, mask(aw));
                     }
-                    let tp = |e: &E, t: &Option<Vec<u32>>| {
-                        t.as_ref()
-                            .map(|t| e.taps(t))
-                            .unwrap_or_else(|| "1'b1".into())
-                    };
-                    let (ena, enb) = (tp(self, ea), tp(self, eb));
+                    let (ena, enb) = (self.rom_en(a, ea), self.rom_en(b2, eb));
                     self.lines.push(format!(
                         "{module} u_{nm} (.clk(clk), .en_a({ena}), .addr_a({}), .q_a({nm}), .en_b({enb}), .addr_b({}), .q_b({}));",
                         self.name(*aa),
@@ -678,6 +675,27 @@ impl<'a> E<'a> {
         }
     }
 
+    /// The enable of ROM `n` (enable taps `en`): the OR of its taps, or the register of
+    /// `rules::early_enable` (one per distinct tap set) loaded with the taps a cycle earlier.
+    fn rom_en(&mut self, n: NodeId, en: &Option<Vec<u32>>) -> String {
+        if let Some(e) = rules::early_enable(&self.dp.graph[n].op) {
+            if let Some(r) = self.early_en.get(&e) {
+                return r.clone();
+            }
+            let r = format!("{}_en", self.name(n));
+            self.lines.push(format!("reg {r};"));
+            self.lines.push(format!(
+                "always @(posedge clk) if (rst) {r} <= 1'b0; else {r} <= {};",
+                self.taps(&e)
+            ));
+            self.early_en.insert(e, r.clone());
+            return r;
+        }
+        en.as_ref()
+            .map(|t| self.taps(t))
+            .unwrap_or_else(|| "1'b1".into())
+    }
+
     fn single_rom(
         &mut self,
         n: NodeId,
@@ -697,10 +715,7 @@ impl<'a> E<'a> {
         let module = self.rom_module(data, w, style, by_phase);
         let aw = dp.graph[addr].width;
         self.mark(addr, mask(aw));
-        let en = en
-            .as_ref()
-            .map(|t| self.taps(t))
-            .unwrap_or_else(|| "1'b1".into());
+        let en = self.rom_en(n, en);
         if declare {
             self.lines.push(format!("wire {d};"));
         }
@@ -1042,6 +1057,7 @@ pub fn emit(dp: &Datapath, banner: &str, hash: &str, part: &str) -> Vec<VerilogF
         add3_module: false,
         mux16_module: false,
         ctl: dp.control(),
+        early_en: BTreeMap::new(),
     };
     for n in dp.graph.node_indices() {
         if let Op::Rom { group: Some(g), .. } = &dp.graph[n].op {

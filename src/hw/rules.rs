@@ -1,7 +1,7 @@
 //! Lowering rules that more than one reader of the IR needs: the builder, the estimator, the
 //! Verilog emitter and the interpreter must agree on them, so each is written once, here.
 
-use super::Datapath;
+use super::{Datapath, Op, RomStyle};
 use crate::quant::signed_width;
 
 impl Datapath {
@@ -65,6 +65,22 @@ pub fn range_index_width(src_bits: u32, lo: i128, hi: i128) -> u32 {
         .max(signed_width(lo, hi))
         .max(signed_width(0, hi - lo))
         + 1
+}
+
+/// The taps a block ROM's enable register loads from, when its enable is one: an enable of
+/// more than one tap (all from tap 1 on) is a flip-flop loaded with the OR of the taps one
+/// cycle earlier. A block RAM's enable sets up late (566 ps, as its address), and an OR of
+/// tens of taps through LUT levels before it would not fit the cycle. None: the enable is the
+/// OR of its taps itself (a LUT ROM, one tap, or tap 0 among them).
+pub fn early_enable(op: &Op) -> Option<Vec<u32>> {
+    match op {
+        Op::Rom {
+            en: Some(t),
+            style: RomStyle::Block,
+            ..
+        } if t.len() > 1 && t.iter().all(|&x| x >= 1) => Some(t.iter().map(|&x| x - 1).collect()),
+        _ => None,
+    }
 }
 
 /// Read ports of one block RAM.

@@ -8708,7 +8708,9 @@ module cartpole_nc (
     wire [9:0] n3344_fc2_tanh_ix_i = (n3344_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3344_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3344_fc2_tanh_ix_t[9], n3344_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3344_fc2_tanh_ix = n3344_fc2_tanh_ix_i;
     wire signed [11:0] n3345_fc2_tanh_l0_rom;
-    cartpole_nc_rom38_dp u_n3345_fc2_tanh_l0_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3344_fc2_tanh_ix), .q_a(n3345_fc2_tanh_l0_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3351_fc2_tanh_ix), .q_b(n3352_fc2_tanh_l1_rom));
+    reg n3345_fc2_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n3345_fc2_tanh_l0_rom_en <= 1'b0; else n3345_fc2_tanh_l0_rom_en <= (n_vp[17] | n_vp[18]);
+    cartpole_nc_rom38_dp u_n3345_fc2_tanh_l0_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3344_fc2_tanh_ix), .q_a(n3345_fc2_tanh_l0_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3351_fc2_tanh_ix), .q_b(n3352_fc2_tanh_l1_rom));
     reg signed [11:0] n3346_fc2_tanh_e0_st;
     always @(posedge clk) if (n_vp[19]) n3346_fc2_tanh_e0_st <= n3345_fc2_tanh_l0_rom;
     reg signed [11:0] n3347_fc2_tanh_y0;
@@ -8737,7 +8739,7 @@ module cartpole_nc (
     wire [9:0] n3358_fc2_tanh_ix_i = (n3358_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3358_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3358_fc2_tanh_ix_t[9], n3358_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3358_fc2_tanh_ix = n3358_fc2_tanh_ix_i;
     wire signed [11:0] n3359_fc2_tanh_l2_rom;
-    cartpole_nc_rom38_dp u_n3359_fc2_tanh_l2_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3358_fc2_tanh_ix), .q_a(n3359_fc2_tanh_l2_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3365_fc2_tanh_ix), .q_b(n3366_fc2_tanh_l3_rom));
+    cartpole_nc_rom38_dp u_n3359_fc2_tanh_l2_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3358_fc2_tanh_ix), .q_a(n3359_fc2_tanh_l2_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3365_fc2_tanh_ix), .q_b(n3366_fc2_tanh_l3_rom));
     reg signed [11:0] n3360_fc2_tanh_e2_st;
     always @(posedge clk) if (n_vp[19]) n3360_fc2_tanh_e2_st <= n3359_fc2_tanh_l2_rom;
     reg signed [11:0] n3361_fc2_tanh_y2;
@@ -8766,7 +8768,7 @@ module cartpole_nc (
     wire [9:0] n3372_fc2_tanh_ix_i = (n3372_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3372_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3372_fc2_tanh_ix_t[9], n3372_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3372_fc2_tanh_ix = n3372_fc2_tanh_ix_i;
     wire signed [11:0] n3373_fc2_tanh_l4_rom;
-    cartpole_nc_rom38_dp u_n3373_fc2_tanh_l4_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3372_fc2_tanh_ix), .q_a(n3373_fc2_tanh_l4_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3379_fc2_tanh_ix), .q_b(n3380_fc2_tanh_l5_rom));
+    cartpole_nc_rom38_dp u_n3373_fc2_tanh_l4_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3372_fc2_tanh_ix), .q_a(n3373_fc2_tanh_l4_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3379_fc2_tanh_ix), .q_b(n3380_fc2_tanh_l5_rom));
     reg signed [11:0] n3374_fc2_tanh_e4_st;
     always @(posedge clk) if (n_vp[19]) n3374_fc2_tanh_e4_st <= n3373_fc2_tanh_l4_rom;
     reg signed [11:0] n3375_fc2_tanh_y4;
@@ -8795,7 +8797,7 @@ module cartpole_nc (
     wire [9:0] n3386_fc2_tanh_ix_i = (n3386_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3386_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3386_fc2_tanh_ix_t[9], n3386_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3386_fc2_tanh_ix = n3386_fc2_tanh_ix_i;
     wire signed [11:0] n3387_fc2_tanh_l6_rom;
-    cartpole_nc_rom38_dp u_n3387_fc2_tanh_l6_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3386_fc2_tanh_ix), .q_a(n3387_fc2_tanh_l6_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3393_fc2_tanh_ix), .q_b(n3394_fc2_tanh_l7_rom));
+    cartpole_nc_rom38_dp u_n3387_fc2_tanh_l6_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3386_fc2_tanh_ix), .q_a(n3387_fc2_tanh_l6_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3393_fc2_tanh_ix), .q_b(n3394_fc2_tanh_l7_rom));
     reg signed [11:0] n3388_fc2_tanh_e6_st;
     always @(posedge clk) if (n_vp[19]) n3388_fc2_tanh_e6_st <= n3387_fc2_tanh_l6_rom;
     reg signed [11:0] n3389_fc2_tanh_y6;
@@ -8824,7 +8826,7 @@ module cartpole_nc (
     wire [9:0] n3400_fc2_tanh_ix_i = (n3400_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3400_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3400_fc2_tanh_ix_t[9], n3400_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3400_fc2_tanh_ix = n3400_fc2_tanh_ix_i;
     wire signed [11:0] n3401_fc2_tanh_l8_rom;
-    cartpole_nc_rom38_dp u_n3401_fc2_tanh_l8_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3400_fc2_tanh_ix), .q_a(n3401_fc2_tanh_l8_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3407_fc2_tanh_ix), .q_b(n3408_fc2_tanh_l9_rom));
+    cartpole_nc_rom38_dp u_n3401_fc2_tanh_l8_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3400_fc2_tanh_ix), .q_a(n3401_fc2_tanh_l8_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3407_fc2_tanh_ix), .q_b(n3408_fc2_tanh_l9_rom));
     reg signed [11:0] n3402_fc2_tanh_e8_st;
     always @(posedge clk) if (n_vp[19]) n3402_fc2_tanh_e8_st <= n3401_fc2_tanh_l8_rom;
     reg signed [11:0] n3403_fc2_tanh_y8;
@@ -8853,7 +8855,7 @@ module cartpole_nc (
     wire [9:0] n3414_fc2_tanh_ix_i = (n3414_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3414_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3414_fc2_tanh_ix_t[9], n3414_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3414_fc2_tanh_ix = n3414_fc2_tanh_ix_i;
     wire signed [11:0] n3415_fc2_tanh_l10_rom;
-    cartpole_nc_rom38_dp u_n3415_fc2_tanh_l10_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3414_fc2_tanh_ix), .q_a(n3415_fc2_tanh_l10_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3421_fc2_tanh_ix), .q_b(n3422_fc2_tanh_l11_rom));
+    cartpole_nc_rom38_dp u_n3415_fc2_tanh_l10_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3414_fc2_tanh_ix), .q_a(n3415_fc2_tanh_l10_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3421_fc2_tanh_ix), .q_b(n3422_fc2_tanh_l11_rom));
     reg signed [11:0] n3416_fc2_tanh_e10_st;
     always @(posedge clk) if (n_vp[19]) n3416_fc2_tanh_e10_st <= n3415_fc2_tanh_l10_rom;
     reg signed [11:0] n3417_fc2_tanh_y10;
@@ -8882,7 +8884,7 @@ module cartpole_nc (
     wire [9:0] n3428_fc2_tanh_ix_i = (n3428_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3428_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3428_fc2_tanh_ix_t[9], n3428_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3428_fc2_tanh_ix = n3428_fc2_tanh_ix_i;
     wire signed [11:0] n3429_fc2_tanh_l12_rom;
-    cartpole_nc_rom38_dp u_n3429_fc2_tanh_l12_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3428_fc2_tanh_ix), .q_a(n3429_fc2_tanh_l12_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3435_fc2_tanh_ix), .q_b(n3436_fc2_tanh_l13_rom));
+    cartpole_nc_rom38_dp u_n3429_fc2_tanh_l12_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3428_fc2_tanh_ix), .q_a(n3429_fc2_tanh_l12_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3435_fc2_tanh_ix), .q_b(n3436_fc2_tanh_l13_rom));
     reg signed [11:0] n3430_fc2_tanh_e12_st;
     always @(posedge clk) if (n_vp[19]) n3430_fc2_tanh_e12_st <= n3429_fc2_tanh_l12_rom;
     reg signed [11:0] n3431_fc2_tanh_y12;
@@ -8911,7 +8913,7 @@ module cartpole_nc (
     wire [9:0] n3442_fc2_tanh_ix_i = (n3442_fc2_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n3442_fc2_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n3442_fc2_tanh_ix_t[9], n3442_fc2_tanh_ix_t[8:0]};
     wire [9:0] n3442_fc2_tanh_ix = n3442_fc2_tanh_ix_i;
     wire signed [11:0] n3443_fc2_tanh_l14_rom;
-    cartpole_nc_rom38_dp u_n3443_fc2_tanh_l14_rom (.clk(clk), .en_a((n_vp[18] | n_vp[19])), .addr_a(n3442_fc2_tanh_ix), .q_a(n3443_fc2_tanh_l14_rom), .en_b((n_vp[18] | n_vp[19])), .addr_b(n3449_fc2_tanh_ix), .q_b(n3450_fc2_tanh_l15_rom));
+    cartpole_nc_rom38_dp u_n3443_fc2_tanh_l14_rom (.clk(clk), .en_a(n3345_fc2_tanh_l0_rom_en), .addr_a(n3442_fc2_tanh_ix), .q_a(n3443_fc2_tanh_l14_rom), .en_b(n3345_fc2_tanh_l0_rom_en), .addr_b(n3449_fc2_tanh_ix), .q_b(n3450_fc2_tanh_l15_rom));
     reg signed [11:0] n3444_fc2_tanh_e14_st;
     always @(posedge clk) if (n_vp[19]) n3444_fc2_tanh_e14_st <= n3443_fc2_tanh_l14_rom;
     reg signed [11:0] n3445_fc2_tanh_y14;

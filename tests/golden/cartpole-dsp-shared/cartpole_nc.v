@@ -681,7 +681,9 @@ module cartpole_nc (
     wire [9:0] n241_fc1_tanh_ix_i = (n241_fc1_tanh_ix_x <= $signed(18'h3bfe0)) ? 10'd0 : (n241_fc1_tanh_ix_x >= $signed(18'h4000)) ? 10'd1023 : {~n241_fc1_tanh_ix_t[9], n241_fc1_tanh_ix_t[8:0]};
     wire [9:0] n241_fc1_tanh_ix = n241_fc1_tanh_ix_i;
     wire signed [11:0] n242_fc1_tanh_l0_rom;
-    cartpole_nc_rom11 u_n242_fc1_tanh_l0_rom (.clk(clk), .en(((|n_vp[42:11]))), .addr(n241_fc1_tanh_ix), .q(n242_fc1_tanh_l0_rom));
+    reg n242_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n242_fc1_tanh_l0_rom_en <= 1'b0; else n242_fc1_tanh_l0_rom_en <= ((|n_vp[41:10]));
+    cartpole_nc_rom11 u_n242_fc1_tanh_l0_rom (.clk(clk), .en(n242_fc1_tanh_l0_rom_en), .addr(n241_fc1_tanh_ix), .q(n242_fc1_tanh_l0_rom));
     reg signed [11:0] n243_fc1_tanh_y0;
     always @(posedge clk) if (rst) n243_fc1_tanh_y0 <= 12'd0; else if (n_vp[12]) n243_fc1_tanh_y0 <= n242_fc1_tanh_l0_rom;
     reg signed [11:0] n244_fc1_tanh_y3;

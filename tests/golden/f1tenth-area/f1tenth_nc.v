@@ -891,9 +891,11 @@ module f1tenth_nc (
     wire [9:0] n471_fc1_tanh_ix = n471_fc1_tanh_ix_i[9:0];
     wire n471_fc1_tanh_ix_i_unused = &{1'b0, n471_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n472_fc1_tanh_l0_rom;
-    f1tenth_nc_rom0 u_n472_fc1_tanh_l0_rom (.clk(clk), .en((n_vp28[30] | (|n_vp28[35:32]) | n_vp28[52] | (|n_vp28[57:54]) | (|n_vp28[73:71]) | n_vp28[75] | n_vp28[77] | n_vp28[86] | n_vp28[88] | n_vp28[89] | n_vp28[92] | n_vp28[94] | n_vp28[101] | n_vp28[103] | n_vp28[104] | n_vp28[108]
-        | n_vp28[109] | n_vp28[114] | n_vp28[117] | n_vp28[120] | n_vp28[121] | n_vp28[125] | n_vp28[126] | n_vp28[130] | n_vp28[133] | n_vp28[134] | n_vp28[137] | n_vp28[140] | n_vp28[144] | n_vp28[145] | n_vp28[147] | n_vp28[148]
-        | n_vp28[152] | (|n_vp28[159:156]) | n_vp28[161] | (|n_vp28[171:167]) | n_vp28[175] | (|n_vp28[180:177]) | n_vp28[182] | (|n_vp28[186:184]) | n_vp28[188] | n_vp28[189])), .addr(n471_fc1_tanh_ix), .q(n472_fc1_tanh_l0_rom));
+    reg n472_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n472_fc1_tanh_l0_rom_en <= 1'b0; else n472_fc1_tanh_l0_rom_en <= (n_vp28[29] | (|n_vp28[34:31]) | n_vp28[51] | (|n_vp28[56:53]) | (|n_vp28[72:70]) | n_vp28[74] | n_vp28[76] | n_vp28[85] | n_vp28[87] | n_vp28[88] | n_vp28[91] | n_vp28[93] | n_vp28[100] | n_vp28[102] | n_vp28[103] | n_vp28[107]
+        | n_vp28[108] | n_vp28[113] | n_vp28[116] | n_vp28[119] | n_vp28[120] | n_vp28[124] | n_vp28[125] | n_vp28[129] | n_vp28[132] | n_vp28[133] | n_vp28[136] | n_vp28[139] | n_vp28[143] | n_vp28[144] | n_vp28[146] | n_vp28[147]
+        | n_vp28[151] | (|n_vp28[158:155]) | n_vp28[160] | (|n_vp28[170:166]) | n_vp28[174] | (|n_vp28[179:176]) | n_vp28[181] | (|n_vp28[185:183]) | n_vp28[187] | n_vp28[188]);
+    f1tenth_nc_rom0 u_n472_fc1_tanh_l0_rom (.clk(clk), .en(n472_fc1_tanh_l0_rom_en), .addr(n471_fc1_tanh_ix), .q(n472_fc1_tanh_l0_rom));
     reg signed [15:0] n473_fc1_tanh_y39;
     always @(posedge clk) if (rst) n473_fc1_tanh_y39 <= 16'd0; else if (n_vp28[31]) n473_fc1_tanh_y39 <= n472_fc1_tanh_l0_rom;
     reg signed [15:0] n474_fc1_tanh_y33;
@@ -1717,7 +1719,9 @@ module f1tenth_nc (
     wire [9:0] n992_fc2_tanh_ix = n992_fc2_tanh_ix_i[9:0];
     wire n992_fc2_tanh_ix_i_unused = &{1'b0, n992_fc2_tanh_ix_i[12:10]};
     wire signed [15:0] n993_fc2_tanh_l0_rom;
-    f1tenth_nc_rom6_dp u_n993_fc2_tanh_l0_rom (.clk(clk), .en_a(((|n_vp336[376:363]))), .addr_a(n992_fc2_tanh_ix), .q_a(n993_fc2_tanh_l0_rom), .en_b(((|n_vp336[376:363]))), .addr_b(n1023_fc2_tanh_ix), .q_b(n1024_fc2_tanh_l1_rom));
+    reg n993_fc2_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n993_fc2_tanh_l0_rom_en <= 1'b0; else n993_fc2_tanh_l0_rom_en <= ((|n_vp336[375:362]));
+    f1tenth_nc_rom6_dp u_n993_fc2_tanh_l0_rom (.clk(clk), .en_a(n993_fc2_tanh_l0_rom_en), .addr_a(n992_fc2_tanh_ix), .q_a(n993_fc2_tanh_l0_rom), .en_b(n993_fc2_tanh_l0_rom_en), .addr_b(n1023_fc2_tanh_ix), .q_b(n1024_fc2_tanh_l1_rom));
     reg signed [15:0] n994_fc2_tanh_e4_st;
     always @(posedge clk) if (n_vp336[364]) n994_fc2_tanh_e4_st <= n993_fc2_tanh_l0_rom;
     reg signed [15:0] n995_fc2_tanh_y4;

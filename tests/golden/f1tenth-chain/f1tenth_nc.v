@@ -1551,7 +1551,11 @@ module f1tenth_nc (
     wire [9:0] n691_fc1_tanh_ix = n691_fc1_tanh_ix_i[9:0];
     wire n691_fc1_tanh_ix_i_unused = &{1'b0, n691_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n692_fc1_tanh_l0_rom;
-    f1tenth_nc_rom26_dp u_n692_fc1_tanh_l0_rom (.clk(clk), .en_a((n_vp[13] | n_vp[15] | n_vp[16] | n_vp[18] | n_vp[19] | (|n_vp[48:21]))), .addr_a(n691_fc1_tanh_ix), .q_a(n692_fc1_tanh_l0_rom), .en_b((n_vp[15] | n_vp[19] | (|n_vp[28:21]) | (|n_vp[48:30]))), .addr_b(n728_fc1_tanh_ix), .q_b(n729_fc1_tanh_l1_rom));
+    reg n692_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n692_fc1_tanh_l0_rom_en <= 1'b0; else n692_fc1_tanh_l0_rom_en <= (n_vp[12] | n_vp[14] | n_vp[15] | n_vp[17] | n_vp[18] | (|n_vp[47:20]));
+    reg n729_fc1_tanh_l1_rom_en;
+    always @(posedge clk) if (rst) n729_fc1_tanh_l1_rom_en <= 1'b0; else n729_fc1_tanh_l1_rom_en <= (n_vp[14] | n_vp[18] | (|n_vp[27:20]) | (|n_vp[47:29]));
+    f1tenth_nc_rom26_dp u_n692_fc1_tanh_l0_rom (.clk(clk), .en_a(n692_fc1_tanh_l0_rom_en), .addr_a(n691_fc1_tanh_ix), .q_a(n692_fc1_tanh_l0_rom), .en_b(n729_fc1_tanh_l1_rom_en), .addr_b(n728_fc1_tanh_ix), .q_b(n729_fc1_tanh_l1_rom));
     reg signed [15:0] n693_fc1_tanh_y20;
     always @(posedge clk) if (rst) n693_fc1_tanh_y20 <= 16'd0; else if (n_vp[14]) n693_fc1_tanh_y20 <= n692_fc1_tanh_l0_rom;
     reg signed [15:0] n694_fc1_tanh_y51;

@@ -2123,7 +2123,11 @@ module f1tenth_nc (
     wire [9:0] n922_fc1_tanh_ix = n922_fc1_tanh_ix_i[9:0];
     wire n922_fc1_tanh_ix_i_unused = &{1'b0, n922_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n923_fc1_tanh_l0_rom;
-    f1tenth_nc_rom43_dp u_n923_fc1_tanh_l0_rom (.clk(clk), .en_a((n_vp[9] | (|n_vp[28:11]))), .addr_a(n922_fc1_tanh_ix), .q_a(n923_fc1_tanh_l0_rom), .en_b((n_vp[14] | n_vp[15] | n_vp[18] | n_vp[20] | n_vp[21] | (|n_vp[28:23]))), .addr_b(n945_fc1_tanh_ix), .q_b(n946_fc1_tanh_l1_rom));
+    reg n923_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n923_fc1_tanh_l0_rom_en <= 1'b0; else n923_fc1_tanh_l0_rom_en <= (n_vp[8] | (|n_vp[27:10]));
+    reg n946_fc1_tanh_l1_rom_en;
+    always @(posedge clk) if (rst) n946_fc1_tanh_l1_rom_en <= 1'b0; else n946_fc1_tanh_l1_rom_en <= (n_vp[13] | n_vp[14] | n_vp[17] | n_vp[19] | n_vp[20] | (|n_vp[27:22]));
+    f1tenth_nc_rom43_dp u_n923_fc1_tanh_l0_rom (.clk(clk), .en_a(n923_fc1_tanh_l0_rom_en), .addr_a(n922_fc1_tanh_ix), .q_a(n923_fc1_tanh_l0_rom), .en_b(n946_fc1_tanh_l1_rom_en), .addr_b(n945_fc1_tanh_ix), .q_b(n946_fc1_tanh_l1_rom));
     reg signed [15:0] n924_fc1_tanh_y20;
     always @(posedge clk) if (rst) n924_fc1_tanh_y20 <= 16'd0; else if (n_vp[10]) n924_fc1_tanh_y20 <= n923_fc1_tanh_l0_rom;
     reg signed [15:0] n925_fc1_tanh_y45;
@@ -2208,7 +2212,11 @@ module f1tenth_nc (
     wire [9:0] n960_fc1_tanh_ix = n960_fc1_tanh_ix_i[9:0];
     wire n960_fc1_tanh_ix_i_unused = &{1'b0, n960_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n961_fc1_tanh_l2_rom;
-    f1tenth_nc_rom43_dp u_n961_fc1_tanh_l2_rom (.clk(clk), .en_a((n_vp[15] | n_vp[18] | (|n_vp[28:23]))), .addr_a(n960_fc1_tanh_ix), .q_a(n961_fc1_tanh_l2_rom), .en_b((n_vp[18] | n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26] | n_vp[27])), .addr_b(n972_fc1_tanh_ix), .q_b(n973_fc1_tanh_l3_rom));
+    reg n961_fc1_tanh_l2_rom_en;
+    always @(posedge clk) if (rst) n961_fc1_tanh_l2_rom_en <= 1'b0; else n961_fc1_tanh_l2_rom_en <= (n_vp[14] | n_vp[17] | (|n_vp[27:22]));
+    reg n973_fc1_tanh_l3_rom_en;
+    always @(posedge clk) if (rst) n973_fc1_tanh_l3_rom_en <= 1'b0; else n973_fc1_tanh_l3_rom_en <= (n_vp[17] | n_vp[22] | n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26]);
+    f1tenth_nc_rom43_dp u_n961_fc1_tanh_l2_rom (.clk(clk), .en_a(n961_fc1_tanh_l2_rom_en), .addr_a(n960_fc1_tanh_ix), .q_a(n961_fc1_tanh_l2_rom), .en_b(n973_fc1_tanh_l3_rom_en), .addr_b(n972_fc1_tanh_ix), .q_b(n973_fc1_tanh_l3_rom));
     reg signed [15:0] n962_fc1_tanh_y30;
     always @(posedge clk) if (rst) n962_fc1_tanh_y30 <= 16'd0; else if (n_vp[16]) n962_fc1_tanh_y30 <= n961_fc1_tanh_l2_rom;
     reg signed [15:0] n963_fc1_tanh_y21;
@@ -2257,7 +2265,9 @@ module f1tenth_nc (
     wire [9:0] n982_fc1_tanh_ix = n982_fc1_tanh_ix_i[9:0];
     wire n982_fc1_tanh_ix_i_unused = &{1'b0, n982_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n983_fc1_tanh_l4_rom;
-    f1tenth_nc_rom43_dp u_n983_fc1_tanh_l4_rom (.clk(clk), .en_a((n_vp[18] | n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26] | n_vp[27])), .addr_a(n982_fc1_tanh_ix), .q_a(n983_fc1_tanh_l4_rom), .en_b((n_vp[24] | n_vp[25] | n_vp[26] | n_vp[27])), .addr_b(n992_fc1_tanh_ix), .q_b(n993_fc1_tanh_l5_rom));
+    reg n993_fc1_tanh_l5_rom_en;
+    always @(posedge clk) if (rst) n993_fc1_tanh_l5_rom_en <= 1'b0; else n993_fc1_tanh_l5_rom_en <= (n_vp[23] | n_vp[24] | n_vp[25] | n_vp[26]);
+    f1tenth_nc_rom43_dp u_n983_fc1_tanh_l4_rom (.clk(clk), .en_a(n973_fc1_tanh_l3_rom_en), .addr_a(n982_fc1_tanh_ix), .q_a(n983_fc1_tanh_l4_rom), .en_b(n993_fc1_tanh_l5_rom_en), .addr_b(n992_fc1_tanh_ix), .q_b(n993_fc1_tanh_l5_rom));
     reg signed [15:0] n984_fc1_tanh_y58;
     always @(posedge clk) if (rst) n984_fc1_tanh_y58 <= 16'd0; else if (n_vp[19]) n984_fc1_tanh_y58 <= n983_fc1_tanh_l4_rom;
     reg signed [15:0] n985_fc1_tanh_y57;
@@ -2298,7 +2308,7 @@ module f1tenth_nc (
     wire [9:0] n1000_fc1_tanh_ix = n1000_fc1_tanh_ix_i[9:0];
     wire n1000_fc1_tanh_ix_i_unused = &{1'b0, n1000_fc1_tanh_ix_i[12:10]};
     wire signed [15:0] n1001_fc1_tanh_l6_rom;
-    f1tenth_nc_rom43_dp u_n1001_fc1_tanh_l6_rom (.clk(clk), .en_a((n_vp[24] | n_vp[25] | n_vp[26] | n_vp[27])), .addr_a(n1000_fc1_tanh_ix), .q_a(n1001_fc1_tanh_l6_rom), .en_b((n_vp[24] | n_vp[25] | n_vp[26] | n_vp[27])), .addr_b(n1008_fc1_tanh_ix), .q_b(n1009_fc1_tanh_l7_rom));
+    f1tenth_nc_rom43_dp u_n1001_fc1_tanh_l6_rom (.clk(clk), .en_a(n993_fc1_tanh_l5_rom_en), .addr_a(n1000_fc1_tanh_ix), .q_a(n1001_fc1_tanh_l6_rom), .en_b(n993_fc1_tanh_l5_rom_en), .addr_b(n1008_fc1_tanh_ix), .q_b(n1009_fc1_tanh_l7_rom));
     reg signed [15:0] n1002_fc1_tanh_y9;
     always @(posedge clk) if (rst) n1002_fc1_tanh_y9 <= 16'd0; else if (n_vp[25]) n1002_fc1_tanh_y9 <= n1001_fc1_tanh_l6_rom;
     reg signed [15:0] n1003_fc1_tanh_y25;

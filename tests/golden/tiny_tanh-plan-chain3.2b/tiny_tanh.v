@@ -125,7 +125,9 @@ module tiny_tanh (
     wire [5:0] n50_fc1_tanh_ix = n50_fc1_tanh_ix_i[5:0];
     wire n50_fc1_tanh_ix_i_unused = &{1'b0, n50_fc1_tanh_ix_i[8:6]};
     wire signed [7:0] n51_fc1_tanh_l0_rom;
-    tiny_tanh_rom3_dp u_n51_fc1_tanh_l0_rom (.clk(clk), .en_a((n_vp[6] | n_vp[7])), .addr_a(n50_fc1_tanh_ix), .q_a(n51_fc1_tanh_l0_rom), .en_b(n_vp[6]), .addr_b(n55_fc1_tanh_l1_ar), .q_b(n56_fc1_tanh_l1_rom));
+    reg n51_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n51_fc1_tanh_l0_rom_en <= 1'b0; else n51_fc1_tanh_l0_rom_en <= (n_vp[5] | n_vp[6]);
+    tiny_tanh_rom3_dp u_n51_fc1_tanh_l0_rom (.clk(clk), .en_a(n51_fc1_tanh_l0_rom_en), .addr_a(n50_fc1_tanh_ix), .q_a(n51_fc1_tanh_l0_rom), .en_b(n_vp[6]), .addr_b(n55_fc1_tanh_l1_ar), .q_b(n56_fc1_tanh_l1_rom));
     reg signed [7:0] n52_fc1_tanh_y0;
     always @(posedge clk) if (rst) n52_fc1_tanh_y0 <= 8'd0; else if (n_vp[7]) n52_fc1_tanh_y0 <= n51_fc1_tanh_l0_rom;
     reg signed [7:0] n53_fc1_tanh_y2;

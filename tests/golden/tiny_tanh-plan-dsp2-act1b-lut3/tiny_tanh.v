@@ -101,7 +101,9 @@ module tiny_tanh (
     wire [5:0] n42_fc1_tanh_ix = n42_fc1_tanh_ix_i[5:0];
     wire n42_fc1_tanh_ix_i_unused = &{1'b0, n42_fc1_tanh_ix_i[8:6]};
     wire signed [7:0] n43_fc1_tanh_l0_rom;
-    tiny_tanh_rom2 u_n43_fc1_tanh_l0_rom (.clk(clk), .en((n_vp[7] | n_vp[8] | n_vp[9])), .addr(n42_fc1_tanh_ix), .q(n43_fc1_tanh_l0_rom));
+    reg n43_fc1_tanh_l0_rom_en;
+    always @(posedge clk) if (rst) n43_fc1_tanh_l0_rom_en <= 1'b0; else n43_fc1_tanh_l0_rom_en <= (n_vp[6] | n_vp[7] | n_vp[8]);
+    tiny_tanh_rom2 u_n43_fc1_tanh_l0_rom (.clk(clk), .en(n43_fc1_tanh_l0_rom_en), .addr(n42_fc1_tanh_ix), .q(n43_fc1_tanh_l0_rom));
     reg signed [7:0] n44_fc1_tanh_e0_st;
     always @(posedge clk) if (n_vp[8]) n44_fc1_tanh_e0_st <= n43_fc1_tanh_l0_rom;
     reg signed [7:0] n45_fc1_tanh_y0;
