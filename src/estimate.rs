@@ -477,13 +477,10 @@ pub fn estimate_with_facts(
                     // the bits of the source that are not copies of its sign
                     let sw = e.port_bits(s);
                     let (_, cw) = rules::table_index_widths(sw, *shift, *size);
-                    // rounding toward zero: an OR of the bits shifted out
+                    // rounding toward zero: the sign added into the bits shifted out, a LUT a
+                    // bit on the carry chain
                     let d = shift.unsigned_abs();
-                    let round = if *shift < 0 && d < sw {
-                        or_luts(d as u64 + 1)
-                    } else {
-                        0
-                    };
+                    let round = if *shift < 0 && d < sw { d as u64 } else { 0 };
                     // no clamping logic when the source's structure keeps it inside the table
                     let (smin, smax) = e.struct_range(s);
                     let scale = |v: i128| {

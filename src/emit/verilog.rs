@@ -376,7 +376,6 @@ impl<'a> E<'a> {
                         self.lines
                             .push(format!("wire signed [{}:0] {nm}_x = {x};", sw - 1));
                         let k = size.trailing_zeros();
-                        let nz = format!("(|{nm}_x[{}:0])", dsh - 1);
                         let xlo = -(1i128 << (sw - 1));
                         let xhi = (1i128 << (sw - 1)) - 1;
                         let c_lo = (half + 1).checked_shl(dsh).map(|v| -v);
@@ -389,13 +388,26 @@ impl<'a> E<'a> {
                             Some(c) if c <= xhi => format!("({nm}_x >= {})", slit(c, sw)),
                             _ => "1'b0".into(),
                         };
-                        // the k low bits of t (x has more than k bits above d besides its sign)
-                        let q = format!("{nm}_x[{}:{dsh}]", dsh + k - 1);
+                        // the k low bits of t (x has more than k bits above d besides its
+                        // sign): toward zero is floor((x + 2^d − 1) / 2^d) when x is negative,
+                        // the sign copied into the d low bits of the addend (a LUT level and a
+                        // carry chain; an OR of the dropped bits as the increment would be one
+                        // more LUT level before the chain)
                         self.lines.push(format!(
-                            "wire [{}:0] {nm}_t = {q} + {{{}'d0, {nm}_x[{}] & {nz}}};",
-                            k - 1,
-                            k - 1,
+                            "wire [{}:0] {nm}_s = {nm}_x[{}:0] + {{{}'d0, {{{dsh}{{{nm}_x[{}]}}}}}};",
+                            dsh + k - 1,
+                            dsh + k - 1,
+                            k,
                             sw - 1
+                        ));
+                        self.lines.push(format!(
+                            "wire [{}:0] {nm}_t = {nm}_s[{}:{dsh}];",
+                            k - 1,
+                            dsh + k - 1
+                        ));
+                        self.lines.push(format!(
+                            "wire {nm}_s_unused = &{{1'b0, {nm}_s[{}:0]}};",
+                            dsh - 1
                         ));
                         let inv = if k >= 2 {
                             format!("{{~{nm}_t[{}], {nm}_t[{}:0]}}", k - 1, k - 2)
@@ -421,14 +433,20 @@ impl<'a> E<'a> {
                         let x = self.ext(*src, sw);
                         self.lines
                             .push(format!("wire signed [{}:0] {nm}_x = {x};", sw - 1));
-                        let nz = format!("(|{nm}_x[{}:0])", dsh - 1);
+                        // (toward zero as above: the sign in the d low bits of the addend)
                         self.lines.push(format!(
-                            "wire signed [{}:0] {nm}_t = $signed({{{nm}_x[{}], {nm}_x[{}:{dsh}]}}) + $signed({{{}'d0, {nm}_x[{}] & {nz}}});",
-                            tw - 1,
+                            "wire signed [{sw}:0] {nm}_s = $signed({{{nm}_x[{}], {nm}_x}}) + $signed({{{}'d0, {{{dsh}{{{nm}_x[{}]}}}}}});",
                             sw - 1,
-                            sw - 1,
-                            tw - 1,
+                            sw + 1 - dsh,
                             sw - 1
+                        ));
+                        self.lines.push(format!(
+                            "wire signed [{}:0] {nm}_t = {nm}_s[{sw}:{dsh}];",
+                            tw - 1
+                        ));
+                        self.lines.push(format!(
+                            "wire {nm}_s_unused = &{{1'b0, {nm}_s[{}:0]}};",
+                            dsh - 1
                         ));
                         format!("{nm}_t")
                     }

@@ -943,7 +943,8 @@ fn adder_tree(
         let fresh = level.iter().all(|t| t.1 == 0.0);
         let slow = !fresh
             && planned.iter().any(|(ts, arr, iv, _, _)| {
-                ts.len() > 1
+                // (a lone term left with a minus at the root is a negation: a carry chain too)
+                (ts.len() > 1 || (level.len() == 1 && ts[0].neg))
                     && arr + b.t_addn(ts.len(), wrap.unwrap_or_else(|| signed_width(iv.0, iv.1)))
                         > b.avail
             });

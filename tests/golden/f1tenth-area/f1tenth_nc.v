@@ -885,7 +885,9 @@ module f1tenth_nc (
         | n_vp28[108] | n_vp28[113] | n_vp28[116] | n_vp28[119] | n_vp28[120] | n_vp28[124] | n_vp28[125] | n_vp28[129] | n_vp28[132] | n_vp28[133] | n_vp28[136] | n_vp28[139] | n_vp28[143] | n_vp28[144] | n_vp28[146] | n_vp28[147]
         | n_vp28[151] | (|n_vp28[158:155]) | n_vp28[160] | (|n_vp28[170:166]) | n_vp28[174] | (|n_vp28[179:176]) | n_vp28[181] | (|n_vp28[185:183]) | n_vp28[187] | n_vp28[188])) n470_fc1_tanh_l0_xr <= n469_fc1_tanh_l0_xm;
     wire signed [15:0] n471_fc1_tanh_ix_x = n470_fc1_tanh_l0_xr;
-    wire signed [11:0] n471_fc1_tanh_ix_t = $signed({n471_fc1_tanh_ix_x[15], n471_fc1_tanh_ix_x[15:5]}) + $signed({11'd0, n471_fc1_tanh_ix_x[15] & (|n471_fc1_tanh_ix_x[4:0])});
+    wire signed [16:0] n471_fc1_tanh_ix_s = $signed({n471_fc1_tanh_ix_x[15], n471_fc1_tanh_ix_x}) + $signed({12'd0, {5{n471_fc1_tanh_ix_x[15]}}});
+    wire signed [11:0] n471_fc1_tanh_ix_t = n471_fc1_tanh_ix_s[16:5];
+    wire n471_fc1_tanh_ix_s_unused = &{1'b0, n471_fc1_tanh_ix_s[4:0]};
     wire signed [12:0] n471_fc1_tanh_ix_w = $signed({{1{n471_fc1_tanh_ix_t[11]}}, n471_fc1_tanh_ix_t});
     wire signed [12:0] n471_fc1_tanh_ix_i = (n471_fc1_tanh_ix_w < $signed(13'h1e00)) ? $signed(13'h0) : (n471_fc1_tanh_ix_w > $signed(13'h1ff)) ? $signed(13'h3ff) : n471_fc1_tanh_ix_w + $signed(13'h200);
     wire [9:0] n471_fc1_tanh_ix = n471_fc1_tanh_ix_i[9:0];
@@ -1713,7 +1715,9 @@ module f1tenth_nc (
     reg signed [15:0] n991_fc2_tanh_l0_xr;
     always @(posedge clk) if (rst) n991_fc2_tanh_l0_xr <= 16'd0; else if (((|n_vp336[375:362]))) n991_fc2_tanh_l0_xr <= n990_fc2_tanh_l0_xm;
     wire signed [15:0] n992_fc2_tanh_ix_x = n991_fc2_tanh_l0_xr;
-    wire signed [11:0] n992_fc2_tanh_ix_t = $signed({n992_fc2_tanh_ix_x[15], n992_fc2_tanh_ix_x[15:5]}) + $signed({11'd0, n992_fc2_tanh_ix_x[15] & (|n992_fc2_tanh_ix_x[4:0])});
+    wire signed [16:0] n992_fc2_tanh_ix_s = $signed({n992_fc2_tanh_ix_x[15], n992_fc2_tanh_ix_x}) + $signed({12'd0, {5{n992_fc2_tanh_ix_x[15]}}});
+    wire signed [11:0] n992_fc2_tanh_ix_t = n992_fc2_tanh_ix_s[16:5];
+    wire n992_fc2_tanh_ix_s_unused = &{1'b0, n992_fc2_tanh_ix_s[4:0]};
     wire signed [12:0] n992_fc2_tanh_ix_w = $signed({{1{n992_fc2_tanh_ix_t[11]}}, n992_fc2_tanh_ix_t});
     wire signed [12:0] n992_fc2_tanh_ix_i = (n992_fc2_tanh_ix_w < $signed(13'h1e00)) ? $signed(13'h0) : (n992_fc2_tanh_ix_w > $signed(13'h1ff)) ? $signed(13'h3ff) : n992_fc2_tanh_ix_w + $signed(13'h200);
     wire [9:0] n992_fc2_tanh_ix = n992_fc2_tanh_ix_i[9:0];
@@ -1782,7 +1786,9 @@ module f1tenth_nc (
     reg signed [15:0] n1022_fc2_tanh_l1_xr;
     always @(posedge clk) if (rst) n1022_fc2_tanh_l1_xr <= 16'd0; else if (((|n_vp336[375:362]))) n1022_fc2_tanh_l1_xr <= n1021_fc2_tanh_l1_xm;
     wire signed [15:0] n1023_fc2_tanh_ix_x = n1022_fc2_tanh_l1_xr;
-    wire signed [11:0] n1023_fc2_tanh_ix_t = $signed({n1023_fc2_tanh_ix_x[15], n1023_fc2_tanh_ix_x[15:5]}) + $signed({11'd0, n1023_fc2_tanh_ix_x[15] & (|n1023_fc2_tanh_ix_x[4:0])});
+    wire signed [16:0] n1023_fc2_tanh_ix_s = $signed({n1023_fc2_tanh_ix_x[15], n1023_fc2_tanh_ix_x}) + $signed({12'd0, {5{n1023_fc2_tanh_ix_x[15]}}});
+    wire signed [11:0] n1023_fc2_tanh_ix_t = n1023_fc2_tanh_ix_s[16:5];
+    wire n1023_fc2_tanh_ix_s_unused = &{1'b0, n1023_fc2_tanh_ix_s[4:0]};
     wire signed [12:0] n1023_fc2_tanh_ix_w = $signed({{1{n1023_fc2_tanh_ix_t[11]}}, n1023_fc2_tanh_ix_t});
     wire signed [12:0] n1023_fc2_tanh_ix_i = (n1023_fc2_tanh_ix_w < $signed(13'h1e00)) ? $signed(13'h0) : (n1023_fc2_tanh_ix_w > $signed(13'h1ff)) ? $signed(13'h3ff) : n1023_fc2_tanh_ix_w + $signed(13'h200);
     wire [9:0] n1023_fc2_tanh_ix = n1023_fc2_tanh_ix_i[9:0];

@@ -76,7 +76,9 @@ module tiny_tanh (
     reg signed [10:0] n19_fc1_y2;
     always @(posedge clk) if (rst) n19_fc1_y2 <= 11'd0; else if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
     wire signed [10:0] n20_fc1_tanh_ix_x = n17_fc1_y0;
-    wire signed [7:0] n20_fc1_tanh_ix_t = $signed({n20_fc1_tanh_ix_x[10], n20_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n20_fc1_tanh_ix_x[10] & (|n20_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n20_fc1_tanh_ix_s = $signed({n20_fc1_tanh_ix_x[10], n20_fc1_tanh_ix_x}) + $signed({8'd0, {4{n20_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n20_fc1_tanh_ix_t = n20_fc1_tanh_ix_s[11:4];
+    wire n20_fc1_tanh_ix_s_unused = &{1'b0, n20_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n20_fc1_tanh_ix_w = $signed({{1{n20_fc1_tanh_ix_t[7]}}, n20_fc1_tanh_ix_t});
     wire signed [8:0] n20_fc1_tanh_ix_i = (n20_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n20_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n20_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n20_fc1_tanh_ix = n20_fc1_tanh_ix_i[5:0];
@@ -84,7 +86,9 @@ module tiny_tanh (
     wire signed [7:0] n21_fc1_tanh_l0_rom;
     tiny_tanh_rom0 u_n21_fc1_tanh_l0_rom (.clk(clk), .en(n_vp[2]), .addr(n20_fc1_tanh_ix), .q(n21_fc1_tanh_l0_rom));
     wire signed [10:0] n22_fc1_tanh_ix_x = n18_fc1_y1;
-    wire signed [7:0] n22_fc1_tanh_ix_t = $signed({n22_fc1_tanh_ix_x[10], n22_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n22_fc1_tanh_ix_x[10] & (|n22_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n22_fc1_tanh_ix_s = $signed({n22_fc1_tanh_ix_x[10], n22_fc1_tanh_ix_x}) + $signed({8'd0, {4{n22_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n22_fc1_tanh_ix_t = n22_fc1_tanh_ix_s[11:4];
+    wire n22_fc1_tanh_ix_s_unused = &{1'b0, n22_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n22_fc1_tanh_ix_w = $signed({{1{n22_fc1_tanh_ix_t[7]}}, n22_fc1_tanh_ix_t});
     wire signed [8:0] n22_fc1_tanh_ix_i = (n22_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n22_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n22_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n22_fc1_tanh_ix = n22_fc1_tanh_ix_i[5:0];
@@ -92,7 +96,9 @@ module tiny_tanh (
     wire signed [7:0] n23_fc1_tanh_l1_rom;
     tiny_tanh_rom0 u_n23_fc1_tanh_l1_rom (.clk(clk), .en(n_vp[2]), .addr(n22_fc1_tanh_ix), .q(n23_fc1_tanh_l1_rom));
     wire signed [10:0] n24_fc1_tanh_ix_x = n19_fc1_y2;
-    wire signed [7:0] n24_fc1_tanh_ix_t = $signed({n24_fc1_tanh_ix_x[10], n24_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n24_fc1_tanh_ix_x[10] & (|n24_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n24_fc1_tanh_ix_s = $signed({n24_fc1_tanh_ix_x[10], n24_fc1_tanh_ix_x}) + $signed({8'd0, {4{n24_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n24_fc1_tanh_ix_t = n24_fc1_tanh_ix_s[11:4];
+    wire n24_fc1_tanh_ix_s_unused = &{1'b0, n24_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n24_fc1_tanh_ix_w = $signed({{1{n24_fc1_tanh_ix_t[7]}}, n24_fc1_tanh_ix_t});
     wire signed [8:0] n24_fc1_tanh_ix_i = (n24_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n24_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n24_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n24_fc1_tanh_ix = n24_fc1_tanh_ix_i[5:0];

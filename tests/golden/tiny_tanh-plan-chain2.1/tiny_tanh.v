@@ -110,7 +110,9 @@ module tiny_tanh (
     always @(posedge clk) if (rst) n42_fc1_y2 <= 11'd0; else if (n_vp[5]) n42_fc1_y2 <= n34_fc1_fc2_d1_r1;
     wire signed [10:0] n43_fc1_tanh_l0_xm = ({11{n_vp[5]}} & n36_fc1_y0) | ({11{n_vp[6]}} & n42_fc1_y2) | ({11{n_vp[7]}} & n41_fc1_y1);
     wire signed [10:0] n44_fc1_tanh_ix_x = n43_fc1_tanh_l0_xm;
-    wire signed [7:0] n44_fc1_tanh_ix_t = $signed({n44_fc1_tanh_ix_x[10], n44_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n44_fc1_tanh_ix_x[10] & (|n44_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n44_fc1_tanh_ix_s = $signed({n44_fc1_tanh_ix_x[10], n44_fc1_tanh_ix_x}) + $signed({8'd0, {4{n44_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n44_fc1_tanh_ix_t = n44_fc1_tanh_ix_s[11:4];
+    wire n44_fc1_tanh_ix_s_unused = &{1'b0, n44_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n44_fc1_tanh_ix_w = $signed({{1{n44_fc1_tanh_ix_t[7]}}, n44_fc1_tanh_ix_t});
     wire signed [8:0] n44_fc1_tanh_ix_i = (n44_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n44_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n44_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n44_fc1_tanh_ix = n44_fc1_tanh_ix_i[5:0];

@@ -119,7 +119,9 @@ module tiny_tanh (
     reg signed [10:0] n49_fc1_tanh_l0_xr;
     always @(posedge clk) if (rst) n49_fc1_tanh_l0_xr <= 11'd0; else if ((n_vp[5] | n_vp[6])) n49_fc1_tanh_l0_xr <= n48_fc1_tanh_l0_xm;
     wire signed [10:0] n50_fc1_tanh_ix_x = n49_fc1_tanh_l0_xr;
-    wire signed [7:0] n50_fc1_tanh_ix_t = $signed({n50_fc1_tanh_ix_x[10], n50_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n50_fc1_tanh_ix_x[10] & (|n50_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n50_fc1_tanh_ix_s = $signed({n50_fc1_tanh_ix_x[10], n50_fc1_tanh_ix_x}) + $signed({8'd0, {4{n50_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n50_fc1_tanh_ix_t = n50_fc1_tanh_ix_s[11:4];
+    wire n50_fc1_tanh_ix_s_unused = &{1'b0, n50_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n50_fc1_tanh_ix_w = $signed({{1{n50_fc1_tanh_ix_t[7]}}, n50_fc1_tanh_ix_t});
     wire signed [8:0] n50_fc1_tanh_ix_i = (n50_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n50_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n50_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n50_fc1_tanh_ix = n50_fc1_tanh_ix_i[5:0];
@@ -133,7 +135,9 @@ module tiny_tanh (
     reg signed [7:0] n53_fc1_tanh_y2;
     always @(posedge clk) if (rst) n53_fc1_tanh_y2 <= 8'd0; else if (n_vp[8]) n53_fc1_tanh_y2 <= n51_fc1_tanh_l0_rom;
     wire signed [10:0] n54_fc1_tanh_ix_x = n46_fc1_y1;
-    wire signed [7:0] n54_fc1_tanh_ix_t = $signed({n54_fc1_tanh_ix_x[10], n54_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n54_fc1_tanh_ix_x[10] & (|n54_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n54_fc1_tanh_ix_s = $signed({n54_fc1_tanh_ix_x[10], n54_fc1_tanh_ix_x}) + $signed({8'd0, {4{n54_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n54_fc1_tanh_ix_t = n54_fc1_tanh_ix_s[11:4];
+    wire n54_fc1_tanh_ix_s_unused = &{1'b0, n54_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n54_fc1_tanh_ix_w = $signed({{1{n54_fc1_tanh_ix_t[7]}}, n54_fc1_tanh_ix_t});
     wire signed [8:0] n54_fc1_tanh_ix_i = (n54_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n54_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n54_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n54_fc1_tanh_ix = n54_fc1_tanh_ix_i[5:0];

@@ -95,7 +95,9 @@ module tiny_tanh (
     reg signed [10:0] n41_fc1_tanh_l0_xr;
     always @(posedge clk) if (rst) n41_fc1_tanh_l0_xr <= 11'd0; else if ((n_vp[6] | n_vp[7] | n_vp[8])) n41_fc1_tanh_l0_xr <= n40_fc1_tanh_l0_xm;
     wire signed [10:0] n42_fc1_tanh_ix_x = n41_fc1_tanh_l0_xr;
-    wire signed [7:0] n42_fc1_tanh_ix_t = $signed({n42_fc1_tanh_ix_x[10], n42_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n42_fc1_tanh_ix_x[10] & (|n42_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n42_fc1_tanh_ix_s = $signed({n42_fc1_tanh_ix_x[10], n42_fc1_tanh_ix_x}) + $signed({8'd0, {4{n42_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n42_fc1_tanh_ix_t = n42_fc1_tanh_ix_s[11:4];
+    wire n42_fc1_tanh_ix_s_unused = &{1'b0, n42_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n42_fc1_tanh_ix_w = $signed({{1{n42_fc1_tanh_ix_t[7]}}, n42_fc1_tanh_ix_t});
     wire signed [8:0] n42_fc1_tanh_ix_i = (n42_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n42_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n42_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n42_fc1_tanh_ix = n42_fc1_tanh_ix_i[5:0];

@@ -77,7 +77,9 @@ module tiny_tanh (
     always @(posedge clk) if (rst) n19_fc1_y2 <= 11'd0; else if (n_vp[1]) n19_fc1_y2 <= n16_fc1_u2_r;
     wire signed [10:0] n20_fc1_tanh_l0_xm = ({11{n_vp[2]}} & n17_fc1_y0) | ({11{n_vp[3]}} & n19_fc1_y2);
     wire signed [10:0] n21_fc1_tanh_ix_x = n20_fc1_tanh_l0_xm;
-    wire signed [7:0] n21_fc1_tanh_ix_t = $signed({n21_fc1_tanh_ix_x[10], n21_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n21_fc1_tanh_ix_x[10] & (|n21_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n21_fc1_tanh_ix_s = $signed({n21_fc1_tanh_ix_x[10], n21_fc1_tanh_ix_x}) + $signed({8'd0, {4{n21_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n21_fc1_tanh_ix_t = n21_fc1_tanh_ix_s[11:4];
+    wire n21_fc1_tanh_ix_s_unused = &{1'b0, n21_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n21_fc1_tanh_ix_w = $signed({{1{n21_fc1_tanh_ix_t[7]}}, n21_fc1_tanh_ix_t});
     wire signed [8:0] n21_fc1_tanh_ix_i = (n21_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n21_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n21_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n21_fc1_tanh_ix = n21_fc1_tanh_ix_i[5:0];
@@ -91,7 +93,9 @@ module tiny_tanh (
     reg signed [7:0] n25_fc1_tanh_y2;
     always @(posedge clk) if (rst) n25_fc1_tanh_y2 <= 8'd0; else if (n_vp[4]) n25_fc1_tanh_y2 <= n22_fc1_tanh_l0_rom;
     wire signed [10:0] n26_fc1_tanh_ix_x = n18_fc1_y1;
-    wire signed [7:0] n26_fc1_tanh_ix_t = $signed({n26_fc1_tanh_ix_x[10], n26_fc1_tanh_ix_x[10:4]}) + $signed({7'd0, n26_fc1_tanh_ix_x[10] & (|n26_fc1_tanh_ix_x[3:0])});
+    wire signed [11:0] n26_fc1_tanh_ix_s = $signed({n26_fc1_tanh_ix_x[10], n26_fc1_tanh_ix_x}) + $signed({8'd0, {4{n26_fc1_tanh_ix_x[10]}}});
+    wire signed [7:0] n26_fc1_tanh_ix_t = n26_fc1_tanh_ix_s[11:4];
+    wire n26_fc1_tanh_ix_s_unused = &{1'b0, n26_fc1_tanh_ix_s[3:0]};
     wire signed [8:0] n26_fc1_tanh_ix_w = $signed({{1{n26_fc1_tanh_ix_t[7]}}, n26_fc1_tanh_ix_t});
     wire signed [8:0] n26_fc1_tanh_ix_i = (n26_fc1_tanh_ix_w < $signed(9'h1e0)) ? $signed(9'h0) : (n26_fc1_tanh_ix_w > $signed(9'h1f)) ? $signed(9'h3f) : n26_fc1_tanh_ix_w + $signed(9'h20);
     wire [5:0] n26_fc1_tanh_ix = n26_fc1_tanh_ix_i[5:0];
