@@ -561,26 +561,19 @@ pub fn estimate_with_facts(
             Op::Rom {
                 addr,
                 data,
-                en,
                 style,
                 group,
+                ..
             } => {
                 if f.konst.is_some() || e.late_const[i] {
                     continue;
                 }
-                match crate::hw::rules::early_enable(&node.op) {
-                    // (one flip-flop per distinct tap set, as the emitter writes it)
-                    Some(t) => {
-                        if early_en.insert(t.clone()) {
-                            per[li].ff += 1;
-                        }
-                        add_taps(&t, li, &mut lut_f);
+                // (an enable register: one flip-flop per distinct tap set, as the emitter)
+                if let Some((t, early)) = crate::hw::rules::enable_taps(&node.op) {
+                    if early && early_en.insert(t.clone()) {
+                        per[li].ff += 1;
                     }
-                    None => {
-                        if let Some(t) = en {
-                            add_taps(t, li, &mut lut_f);
-                        }
-                    }
+                    add_taps(&t, li, &mut lut_f);
                 }
                 let key: &[i128] = data;
                 let cols = match rom_cache.iter().find(|c| c.0 == key && c.1 == w) {
@@ -613,12 +606,16 @@ pub fn estimate_with_facts(
                     }
                 }
             }
-            Op::Reg { src, en } => {
+            Op::Reg { src, .. } => {
                 if f.konst.is_some() || taken {
                     continue;
                 }
-                if let Some(t) = en {
-                    add_taps(t, li, &mut lut_f);
+                // (an enable register: one flip-flop per distinct tap set, as the emitter)
+                if let Some((t, early)) = crate::hw::rules::enable_taps(&node.op) {
+                    if early && early_en.insert(t.clone()) {
+                        per[li].ff += 1;
+                    }
+                    add_taps(&t, li, &mut lut_f);
                 }
                 let s = src.index();
                 let m = map_ext(e.need[i], e.w(s), e.signed(s));

@@ -632,7 +632,7 @@ impl<'a> E<'a> {
                         let aw = dp.graph[ad].width;
                         self.mark(ad, mask(aw));
                     }
-                    let (ena, enb) = (self.rom_en(a, ea), self.rom_en(b2, eb));
+                    let (ena, enb) = (self.enable(a, ea), self.enable(b2, eb));
                     self.lines.push(format!(
                         "{module} u_{nm} (.clk(clk), .en_a({ena}), .addr_a({}), .q_a({nm}), .en_b({enb}), .addr_b({}), .q_b({}));",
                         self.name(*aa),
@@ -681,10 +681,12 @@ impl<'a> E<'a> {
                     String::new()
                 };
                 match en {
-                    Some(t) => self.lines.push(format!(
-                        "always @(posedge clk) {clear}if ({}) {nm} <= {e};",
-                        self.taps(t)
-                    )),
+                    Some(_) => {
+                        let en = self.enable(n, en);
+                        self.lines.push(format!(
+                            "always @(posedge clk) {clear}if ({en}) {nm} <= {e};"
+                        ))
+                    }
                     None => self
                         .lines
                         .push(format!("always @(posedge clk) {clear}{nm} <= {e};")),
@@ -693,9 +695,10 @@ impl<'a> E<'a> {
         }
     }
 
-    /// The enable of ROM `n` (enable taps `en`): the OR of its taps, or the register of
-    /// `rules::early_enable` (one per distinct tap set) loaded with the taps a cycle earlier.
-    fn rom_en(&mut self, n: NodeId, en: &Option<Vec<u32>>) -> String {
+    /// The enable of ROM or register `n` (enable taps `en`): the OR of its taps, or the
+    /// register of `rules::early_enable` (one per distinct tap set) loaded with the taps a cycle
+    /// earlier.
+    fn enable(&mut self, n: NodeId, en: &Option<Vec<u32>>) -> String {
         if let Some(e) = rules::early_enable(&self.dp.graph[n].op) {
             if let Some(r) = self.early_en.get(&e) {
                 return r.clone();
@@ -733,7 +736,7 @@ impl<'a> E<'a> {
         let module = self.rom_module(data, w, style, by_phase);
         let aw = dp.graph[addr].width;
         self.mark(addr, mask(aw));
-        let en = self.rom_en(n, en);
+        let en = self.enable(n, en);
         if declare {
             self.lines.push(format!("wire {d};"));
         }

@@ -122,11 +122,11 @@ impl Datapath {
                     Some(w) => put(w.0),
                     None => cases.iter().flat_map(|c| c.0.iter()).for_each(|&t| put(t)),
                 },
-                op @ Op::Rom { en: Some(t), .. } => match super::rules::early_enable(op) {
-                    Some(e) => e.iter().for_each(|&t| put(t)),
-                    None => t.iter().for_each(|&t| put(t)),
-                },
-                Op::Reg { en: Some(t), .. } => t.iter().for_each(|&t| put(t)),
+                op @ (Op::Rom { .. } | Op::Reg { .. }) => {
+                    if let Some((t, _)) = super::rules::enable_taps(op) {
+                        t.iter().for_each(|&t| put(t))
+                    }
+                }
                 _ => {}
             }
         }

@@ -67,18 +67,42 @@ pub fn range_index_width(src_bits: u32, lo: i128, hi: i128) -> u32 {
         + 1
 }
 
-/// The taps a block ROM's enable register loads from, when its enable is one: an enable of
-/// more than one tap (all from tap 1 on) is a flip-flop loaded with the OR of the taps one
-/// cycle earlier. A block RAM's enable sets up late (566 ps, as its address), and an OR of
-/// tens of taps through LUT levels before it would not fit the cycle. None: the enable is the
-/// OR of its taps itself (a LUT ROM, one tap, or tap 0 among them).
+/// Enables of more than this many taps (more than one LUT6 of ORs) are registered a cycle early
+/// (`early_enable`); a block ROM's enable from two taps on.
+pub const EARLY_ENABLE_TAPS: usize = 6;
+
+/// The taps an enable register loads from, when the enable of ROM or register `op` is one: an
+/// enable of more than one tap (all from tap 1 on) is a flip-flop loaded with the OR of the taps
+/// one cycle earlier. A block RAM's enable sets up late (566 ps, as its address), so any OR of
+/// taps before it is a register; a register's or a LUT ROM's enable is one when the OR of its
+/// taps takes more than one LUT level (an OR of 170 taps through LUT6/MUXF7/MUXF8 levels into a
+/// read port's register was a 4.61 ns path). None: the enable is the OR of its taps itself.
 pub fn early_enable(op: &Op) -> Option<Vec<u32>> {
-    match op {
+    let (t, min) = match op {
         Op::Rom {
-            en: Some(t),
-            style: RomStyle::Block,
-            ..
-        } if t.len() > 1 && t.iter().all(|&x| x >= 1) => Some(t.iter().map(|&x| x - 1).collect()),
+            en: Some(t), style, ..
+        } => (
+            t,
+            if *style == RomStyle::Block {
+                2
+            } else {
+                EARLY_ENABLE_TAPS + 1
+            },
+        ),
+        Op::Reg { en: Some(t), .. } => (t, EARLY_ENABLE_TAPS + 1),
+        _ => return None,
+    };
+    (t.len() >= min && t.iter().all(|&x| x >= 1)).then(|| t.iter().map(|&x| x - 1).collect())
+}
+
+/// The taps whose OR the enable of ROM or register `op` reads, and whether that OR loads an
+/// enable register (`early_enable`: the taps a cycle early); None without an enable.
+pub fn enable_taps(op: &Op) -> Option<(Vec<u32>, bool)> {
+    match op {
+        Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => Some(match early_enable(op) {
+            Some(e) => (e, true),
+            None => (t.clone(), false),
+        }),
         _ => None,
     }
 }

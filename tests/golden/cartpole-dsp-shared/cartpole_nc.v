@@ -675,7 +675,9 @@ module cartpole_nc (
     wire [53:0] n239_fc1_tanh_l0_xm_gt = {n239_fc1_tanh_l0_xm_g2, n239_fc1_tanh_l0_xm_g1, n239_fc1_tanh_l0_xm_g0};
     wire signed [17:0] n239_fc1_tanh_l0_xm = n239_fc1_tanh_l0_xm_gt[n_ph9_33[5:4] * 18 +: 18];
     reg signed [17:0] n240_fc1_tanh_l0_xr;
-    always @(posedge clk) if (rst) n240_fc1_tanh_l0_xr <= 18'd0; else if (((|n_vp[41:10]))) n240_fc1_tanh_l0_xr <= n239_fc1_tanh_l0_xm;
+    reg n240_fc1_tanh_l0_xr_en;
+    always @(posedge clk) if (rst) n240_fc1_tanh_l0_xr_en <= 1'b0; else n240_fc1_tanh_l0_xr_en <= ((|n_vp[40:9]));
+    always @(posedge clk) if (rst) n240_fc1_tanh_l0_xr <= 18'd0; else if (n240_fc1_tanh_l0_xr_en) n240_fc1_tanh_l0_xr <= n239_fc1_tanh_l0_xm;
     wire signed [17:0] n241_fc1_tanh_ix_x = n240_fc1_tanh_l0_xr;
     wire [14:0] n241_fc1_tanh_ix_s = n241_fc1_tanh_ix_x[14:0] + {10'd0, {5{n241_fc1_tanh_ix_x[17]}}};
     wire [9:0] n241_fc1_tanh_ix_t = n241_fc1_tanh_ix_s[14:5];

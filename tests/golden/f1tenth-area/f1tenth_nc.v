@@ -881,9 +881,11 @@ module f1tenth_nc (
     wire signed [15:0] n469_fc1_tanh_l0_xm;
     f1tenth_nc_mux16 #(.W(16)) u_n469_fc1_tanh_l0_xm_top (.s(n_ph28_161[7:4]), .d({16'h0, 16'h0, 16'h0, 16'h0, 16'h0, n469_fc1_tanh_l0_xm_g10, n469_fc1_tanh_l0_xm_g9, n469_fc1_tanh_l0_xm_g8, n469_fc1_tanh_l0_xm_g7, n469_fc1_tanh_l0_xm_g6, n469_fc1_tanh_l0_xm_g5, n469_fc1_tanh_l0_xm_g4, n469_fc1_tanh_l0_xm_g3, n469_fc1_tanh_l0_xm_g2, n469_fc1_tanh_l0_xm_g1, n469_fc1_tanh_l0_xm_g0}), .y(n469_fc1_tanh_l0_xm));
     reg signed [15:0] n470_fc1_tanh_l0_xr;
-    always @(posedge clk) if (rst) n470_fc1_tanh_l0_xr <= 16'd0; else if ((n_vp28[29] | (|n_vp28[34:31]) | n_vp28[51] | (|n_vp28[56:53]) | (|n_vp28[72:70]) | n_vp28[74] | n_vp28[76] | n_vp28[85] | n_vp28[87] | n_vp28[88] | n_vp28[91] | n_vp28[93] | n_vp28[100] | n_vp28[102] | n_vp28[103] | n_vp28[107]
-        | n_vp28[108] | n_vp28[113] | n_vp28[116] | n_vp28[119] | n_vp28[120] | n_vp28[124] | n_vp28[125] | n_vp28[129] | n_vp28[132] | n_vp28[133] | n_vp28[136] | n_vp28[139] | n_vp28[143] | n_vp28[144] | n_vp28[146] | n_vp28[147]
-        | n_vp28[151] | (|n_vp28[158:155]) | n_vp28[160] | (|n_vp28[170:166]) | n_vp28[174] | (|n_vp28[179:176]) | n_vp28[181] | (|n_vp28[185:183]) | n_vp28[187] | n_vp28[188])) n470_fc1_tanh_l0_xr <= n469_fc1_tanh_l0_xm;
+    reg n470_fc1_tanh_l0_xr_en;
+    always @(posedge clk) if (rst) n470_fc1_tanh_l0_xr_en <= 1'b0; else n470_fc1_tanh_l0_xr_en <= (n_vp28[28] | (|n_vp28[33:30]) | n_vp28[50] | (|n_vp28[55:52]) | (|n_vp28[71:69]) | n_vp28[73] | n_vp28[75] | n_vp28[84] | n_vp28[86] | n_vp28[87] | n_vp28[90] | n_vp28[92] | n_vp28[99] | n_vp28[101] | n_vp28[102] | n_vp28[106]
+        | n_vp28[107] | n_vp28[112] | n_vp28[115] | n_vp28[118] | n_vp28[119] | n_vp28[123] | n_vp28[124] | n_vp28[128] | n_vp28[131] | n_vp28[132] | n_vp28[135] | n_vp28[138] | n_vp28[142] | n_vp28[143] | n_vp28[145] | n_vp28[146]
+        | n_vp28[150] | (|n_vp28[157:154]) | n_vp28[159] | (|n_vp28[169:165]) | n_vp28[173] | (|n_vp28[178:175]) | n_vp28[180] | (|n_vp28[184:182]) | n_vp28[186] | n_vp28[187]);
+    always @(posedge clk) if (rst) n470_fc1_tanh_l0_xr <= 16'd0; else if (n470_fc1_tanh_l0_xr_en) n470_fc1_tanh_l0_xr <= n469_fc1_tanh_l0_xm;
     wire signed [15:0] n471_fc1_tanh_ix_x = n470_fc1_tanh_l0_xr;
     wire signed [16:0] n471_fc1_tanh_ix_s = $signed({n471_fc1_tanh_ix_x[15], n471_fc1_tanh_ix_x}) + $signed({12'd0, {5{n471_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n471_fc1_tanh_ix_t = n471_fc1_tanh_ix_s[16:5];
@@ -1713,7 +1715,9 @@ module f1tenth_nc (
     f1tenth_nc_mux16 #(.W(16)) u_n990_fc2_tanh_l0_xm_g0 (.s(n_ph361_15[3:0]), .d({16'h0, n689_fc2_y60, n687_fc2_y55, n685_fc2_y53, n683_fc2_y48, n681_fc2_y43, n679_fc2_y40, n677_fc2_y33, n675_fc2_y27, n673_fc2_y25, n671_fc2_y22, n669_fc2_y18, n667_fc2_y13, n665_fc2_y6, n663_fc2_y4, 16'h0}), .y(n990_fc2_tanh_l0_xm_g0));
     wire signed [15:0] n990_fc2_tanh_l0_xm = n990_fc2_tanh_l0_xm_g0;
     reg signed [15:0] n991_fc2_tanh_l0_xr;
-    always @(posedge clk) if (rst) n991_fc2_tanh_l0_xr <= 16'd0; else if (((|n_vp336[375:362]))) n991_fc2_tanh_l0_xr <= n990_fc2_tanh_l0_xm;
+    reg n991_fc2_tanh_l0_xr_en;
+    always @(posedge clk) if (rst) n991_fc2_tanh_l0_xr_en <= 1'b0; else n991_fc2_tanh_l0_xr_en <= ((|n_vp336[374:361]));
+    always @(posedge clk) if (rst) n991_fc2_tanh_l0_xr <= 16'd0; else if (n991_fc2_tanh_l0_xr_en) n991_fc2_tanh_l0_xr <= n990_fc2_tanh_l0_xm;
     wire signed [15:0] n992_fc2_tanh_ix_x = n991_fc2_tanh_l0_xr;
     wire signed [16:0] n992_fc2_tanh_ix_s = $signed({n992_fc2_tanh_ix_x[15], n992_fc2_tanh_ix_x}) + $signed({12'd0, {5{n992_fc2_tanh_ix_x[15]}}});
     wire signed [11:0] n992_fc2_tanh_ix_t = n992_fc2_tanh_ix_s[16:5];
@@ -1784,7 +1788,7 @@ module f1tenth_nc (
     f1tenth_nc_mux16 #(.W(16)) u_n1021_fc2_tanh_l1_xm_g0 (.s(n_ph361_15[3:0]), .d({16'h0, n690_fc2_y62, n688_fc2_y59, n686_fc2_y54, n684_fc2_y49, n682_fc2_y44, n680_fc2_y42, n678_fc2_y39, n676_fc2_y30, n674_fc2_y26, n672_fc2_y24, n670_fc2_y19, n668_fc2_y17, n666_fc2_y12, n664_fc2_y5, 16'h0}), .y(n1021_fc2_tanh_l1_xm_g0));
     wire signed [15:0] n1021_fc2_tanh_l1_xm = n1021_fc2_tanh_l1_xm_g0;
     reg signed [15:0] n1022_fc2_tanh_l1_xr;
-    always @(posedge clk) if (rst) n1022_fc2_tanh_l1_xr <= 16'd0; else if (((|n_vp336[375:362]))) n1022_fc2_tanh_l1_xr <= n1021_fc2_tanh_l1_xm;
+    always @(posedge clk) if (rst) n1022_fc2_tanh_l1_xr <= 16'd0; else if (n991_fc2_tanh_l0_xr_en) n1022_fc2_tanh_l1_xr <= n1021_fc2_tanh_l1_xm;
     wire signed [15:0] n1023_fc2_tanh_ix_x = n1022_fc2_tanh_l1_xr;
     wire signed [16:0] n1023_fc2_tanh_ix_s = $signed({n1023_fc2_tanh_ix_x[15], n1023_fc2_tanh_ix_x}) + $signed({12'd0, {5{n1023_fc2_tanh_ix_x[15]}}});
     wire signed [11:0] n1023_fc2_tanh_ix_t = n1023_fc2_tanh_ix_s[16:5];

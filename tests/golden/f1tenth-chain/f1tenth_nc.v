@@ -1543,7 +1543,9 @@ module f1tenth_nc (
     wire [47:0] n689_fc1_tanh_l0_xm_gt = {n689_fc1_tanh_l0_xm_g2, n689_fc1_tanh_l0_xm_g1, n689_fc1_tanh_l0_xm_g0};
     wire signed [15:0] n689_fc1_tanh_l0_xm = n689_fc1_tanh_l0_xm_gt[n_ph11_37[5:4] * 16 +: 16];
     reg signed [15:0] n690_fc1_tanh_l0_xr;
-    always @(posedge clk) if (rst) n690_fc1_tanh_l0_xr <= 16'd0; else if ((n_vp[12] | n_vp[14] | n_vp[15] | n_vp[17] | n_vp[18] | (|n_vp[47:20]))) n690_fc1_tanh_l0_xr <= n689_fc1_tanh_l0_xm;
+    reg n690_fc1_tanh_l0_xr_en;
+    always @(posedge clk) if (rst) n690_fc1_tanh_l0_xr_en <= 1'b0; else n690_fc1_tanh_l0_xr_en <= (n_vp[11] | n_vp[13] | n_vp[14] | n_vp[16] | n_vp[17] | (|n_vp[46:19]));
+    always @(posedge clk) if (rst) n690_fc1_tanh_l0_xr <= 16'd0; else if (n690_fc1_tanh_l0_xr_en) n690_fc1_tanh_l0_xr <= n689_fc1_tanh_l0_xm;
     wire signed [15:0] n691_fc1_tanh_ix_x = n690_fc1_tanh_l0_xr;
     wire signed [16:0] n691_fc1_tanh_ix_s = $signed({n691_fc1_tanh_ix_x[15], n691_fc1_tanh_ix_x}) + $signed({12'd0, {5{n691_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n691_fc1_tanh_ix_t = n691_fc1_tanh_ix_s[16:5];
@@ -1633,7 +1635,9 @@ module f1tenth_nc (
     wire [47:0] n726_fc1_tanh_l1_xm_gt = {n726_fc1_tanh_l1_xm_g2, n726_fc1_tanh_l1_xm_g1, n726_fc1_tanh_l1_xm_g0};
     wire signed [15:0] n726_fc1_tanh_l1_xm = n726_fc1_tanh_l1_xm_gt[n_ph13_35[5:4] * 16 +: 16];
     reg signed [15:0] n727_fc1_tanh_l1_xr;
-    always @(posedge clk) if (rst) n727_fc1_tanh_l1_xr <= 16'd0; else if ((n_vp[14] | n_vp[18] | (|n_vp[27:20]) | (|n_vp[47:29]))) n727_fc1_tanh_l1_xr <= n726_fc1_tanh_l1_xm;
+    reg n727_fc1_tanh_l1_xr_en;
+    always @(posedge clk) if (rst) n727_fc1_tanh_l1_xr_en <= 1'b0; else n727_fc1_tanh_l1_xr_en <= (n_vp[13] | n_vp[17] | (|n_vp[26:19]) | (|n_vp[46:28]));
+    always @(posedge clk) if (rst) n727_fc1_tanh_l1_xr <= 16'd0; else if (n727_fc1_tanh_l1_xr_en) n727_fc1_tanh_l1_xr <= n726_fc1_tanh_l1_xm;
     wire signed [15:0] n728_fc1_tanh_ix_x = n727_fc1_tanh_l1_xr;
     wire signed [16:0] n728_fc1_tanh_ix_s = $signed({n728_fc1_tanh_ix_x[15], n728_fc1_tanh_ix_x}) + $signed({12'd0, {5{n728_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n728_fc1_tanh_ix_t = n728_fc1_tanh_ix_s[16:5];

@@ -2115,7 +2115,9 @@ module f1tenth_nc (
     wire [31:0] n920_fc1_tanh_l0_xm_gt = {n920_fc1_tanh_l0_xm_g1, n920_fc1_tanh_l0_xm_g0};
     wire signed [15:0] n920_fc1_tanh_l0_xm = n920_fc1_tanh_l0_xm_gt[n_ph7_21[4:4] * 16 +: 16];
     reg signed [15:0] n921_fc1_tanh_l0_xr;
-    always @(posedge clk) if (rst) n921_fc1_tanh_l0_xr <= 16'd0; else if ((n_vp[8] | (|n_vp[27:10]))) n921_fc1_tanh_l0_xr <= n920_fc1_tanh_l0_xm;
+    reg n921_fc1_tanh_l0_xr_en;
+    always @(posedge clk) if (rst) n921_fc1_tanh_l0_xr_en <= 1'b0; else n921_fc1_tanh_l0_xr_en <= (n_vp[7] | (|n_vp[26:9]));
+    always @(posedge clk) if (rst) n921_fc1_tanh_l0_xr <= 16'd0; else if (n921_fc1_tanh_l0_xr_en) n921_fc1_tanh_l0_xr <= n920_fc1_tanh_l0_xm;
     wire signed [15:0] n922_fc1_tanh_ix_x = n921_fc1_tanh_l0_xr;
     wire signed [16:0] n922_fc1_tanh_ix_s = $signed({n922_fc1_tanh_ix_x[15], n922_fc1_tanh_ix_x}) + $signed({12'd0, {5{n922_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n922_fc1_tanh_ix_t = n922_fc1_tanh_ix_s[16:5];
@@ -2172,7 +2174,9 @@ module f1tenth_nc (
     f1tenth_nc_mux16 #(.W(16)) u_n943_fc1_tanh_l1_xm_g0 (.s(n_ph12_16[3:0]), .d({n914_fc1_y62, n867_fc1_y47, n819_fc1_y32, n770_fc1_y13, n727_fc1_y2, n825_fc1_y34, 16'h0, n868_fc1_y48, n845_fc1_y41, 16'h0, n783_fc1_y19, 16'h0, 16'h0, n812_fc1_y29, n827_fc1_y36, 16'h0}), .y(n943_fc1_tanh_l1_xm_g0));
     wire signed [15:0] n943_fc1_tanh_l1_xm = n943_fc1_tanh_l1_xm_g0;
     reg signed [15:0] n944_fc1_tanh_l1_xr;
-    always @(posedge clk) if (rst) n944_fc1_tanh_l1_xr <= 16'd0; else if ((n_vp[13] | n_vp[14] | n_vp[17] | n_vp[19] | n_vp[20] | (|n_vp[27:22]))) n944_fc1_tanh_l1_xr <= n943_fc1_tanh_l1_xm;
+    reg n944_fc1_tanh_l1_xr_en;
+    always @(posedge clk) if (rst) n944_fc1_tanh_l1_xr_en <= 1'b0; else n944_fc1_tanh_l1_xr_en <= (n_vp[12] | n_vp[13] | n_vp[16] | n_vp[18] | n_vp[19] | (|n_vp[26:21]));
+    always @(posedge clk) if (rst) n944_fc1_tanh_l1_xr <= 16'd0; else if (n944_fc1_tanh_l1_xr_en) n944_fc1_tanh_l1_xr <= n943_fc1_tanh_l1_xm;
     wire signed [15:0] n945_fc1_tanh_ix_x = n944_fc1_tanh_l1_xr;
     wire signed [16:0] n945_fc1_tanh_ix_s = $signed({n945_fc1_tanh_ix_x[15], n945_fc1_tanh_ix_x}) + $signed({12'd0, {5{n945_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n945_fc1_tanh_ix_t = n945_fc1_tanh_ix_s[16:5];
@@ -2208,7 +2212,9 @@ module f1tenth_nc (
     f1tenth_nc_mux16 #(.W(16)) u_n958_fc1_tanh_l2_xm_g0 (.s(n_ph13_15[3:0]), .d({16'h0, n919_fc1_y63, n873_fc1_y49, n824_fc1_y33, n775_fc1_y14, n732_fc1_y3, n826_fc1_y35, 16'h0, 16'h0, 16'h0, 16'h0, n785_fc1_y21, 16'h0, 16'h0, n813_fc1_y30, 16'h0}), .y(n958_fc1_tanh_l2_xm_g0));
     wire signed [15:0] n958_fc1_tanh_l2_xm = n958_fc1_tanh_l2_xm_g0;
     reg signed [15:0] n959_fc1_tanh_l2_xr;
-    always @(posedge clk) if (rst) n959_fc1_tanh_l2_xr <= 16'd0; else if ((n_vp[14] | n_vp[17] | (|n_vp[27:22]))) n959_fc1_tanh_l2_xr <= n958_fc1_tanh_l2_xm;
+    reg n959_fc1_tanh_l2_xr_en;
+    always @(posedge clk) if (rst) n959_fc1_tanh_l2_xr_en <= 1'b0; else n959_fc1_tanh_l2_xr_en <= (n_vp[13] | n_vp[16] | (|n_vp[26:21]));
+    always @(posedge clk) if (rst) n959_fc1_tanh_l2_xr <= 16'd0; else if (n959_fc1_tanh_l2_xr_en) n959_fc1_tanh_l2_xr <= n958_fc1_tanh_l2_xm;
     wire signed [15:0] n960_fc1_tanh_ix_x = n959_fc1_tanh_l2_xr;
     wire signed [16:0] n960_fc1_tanh_ix_s = $signed({n960_fc1_tanh_ix_x[15], n960_fc1_tanh_ix_x}) + $signed({12'd0, {5{n960_fc1_tanh_ix_x[15]}}});
     wire signed [11:0] n960_fc1_tanh_ix_t = n960_fc1_tanh_ix_s[16:5];
