@@ -545,15 +545,18 @@ pub fn estimate_with_facts(
                 if f.konst.is_some() || cases.is_empty() {
                     continue;
                 }
-                // large case selects are computed once (smaller ones are part of each bit)
-                for (ts, _) in cases {
-                    if ts.len() >= SHARED_SELECT {
-                        add_taps(ts, li, &mut lut_f);
-                    }
-                }
+                // large case selects are computed once (smaller ones are part of each bit),
+                // the largest into a register (`rules::select_taps`)
                 let all: Vec<u32> = cases.iter().flat_map(|c| c.0.iter().copied()).collect();
-                if default.is_some() && all.len() >= SHARED_SELECT {
-                    add_taps(&all, li, &mut lut_f);
+                let dflt = default.is_some().then_some(&all[..]);
+                for ts in cases.iter().map(|c| &c.0[..]).chain(dflt) {
+                    if ts.len() >= SHARED_SELECT {
+                        let (t, early) = crate::hw::rules::select_taps(ts);
+                        if early && early_en.insert(t.clone()) {
+                            per[li].ff += 1;
+                        }
+                        add_taps(&t, li, &mut lut_f);
+                    }
                 }
                 let v = mux_luts(&e, i, cases, *default);
                 lut_f[li] += v;

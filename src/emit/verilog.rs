@@ -587,14 +587,16 @@ impl<'a> E<'a> {
             Op::Mux { cases, default } => {
                 let mut parts = Vec::new();
                 // a bit-level selection: the cases' bits (docs/rtl.md)
-                for (ts, s) in cases {
+                for (j, (ts, s)) in cases.iter().enumerate() {
                     let e = self.bits(*s, w);
-                    parts.push(format!("({{{w}{{{}}}}} & {e})", self.taps(ts)));
+                    let sel = self.select(n, ts, &format!("s{j}"));
+                    parts.push(format!("({{{w}{{{sel}}}}} & {e})"));
                 }
                 if let Some(dflt) = default {
                     let all: Vec<u32> = cases.iter().flat_map(|c| c.0.iter().copied()).collect();
                     let e = self.bits(*dflt, w);
-                    parts.push(format!("({{{w}{{~{}}}}} & {e})", self.taps(&all)));
+                    let sel = self.select(n, &all, "sd");
+                    parts.push(format!("({{{w}{{~{sel}}}}} & {e})"));
                 }
                 // long case lists over several lines (see `E::taps`)
                 let sep = if parts.len() > MUX_CASES_PER_LINE {
@@ -699,22 +701,37 @@ impl<'a> E<'a> {
     /// register of `rules::early_enable` (one per distinct tap set) loaded with the taps a cycle
     /// earlier.
     fn enable(&mut self, n: NodeId, en: &Option<Vec<u32>>) -> String {
-        if let Some(e) = rules::early_enable(&self.dp.graph[n].op) {
-            if let Some(r) = self.early_en.get(&e) {
-                return r.clone();
-            }
-            let r = format!("{}_en", self.name(n));
-            self.lines.push(format!("reg {r};"));
-            self.lines.push(format!(
-                "always @(posedge clk) if (rst) {r} <= 1'b0; else {r} <= {};",
-                self.taps(&e)
-            ));
-            self.early_en.insert(e, r.clone());
-            return r;
+        match rules::early_enable(&self.dp.graph[n].op) {
+            Some(e) => self.early_reg(n, e, "en"),
+            None => en
+                .as_ref()
+                .map(|t| self.taps(t))
+                .unwrap_or_else(|| "1'b1".into()),
         }
-        en.as_ref()
-            .map(|t| self.taps(t))
-            .unwrap_or_else(|| "1'b1".into())
+    }
+
+    /// The select of mux `n` that is the OR of the taps `ts` (`rules::select_taps`).
+    fn select(&mut self, n: NodeId, ts: &[u32], tag: &str) -> String {
+        match rules::select_taps(ts) {
+            (e, true) => self.early_reg(n, e, tag),
+            (t, false) => self.taps(&t),
+        }
+    }
+
+    /// The flip-flop loaded with the OR of the taps `e` (one per distinct tap set; named after
+    /// node `n` and `tag` where it is first written).
+    fn early_reg(&mut self, n: NodeId, e: Vec<u32>, tag: &str) -> String {
+        if let Some(r) = self.early_en.get(&e) {
+            return r.clone();
+        }
+        let r = format!("{}_{tag}", self.name(n));
+        self.lines.push(format!("reg {r};"));
+        self.lines.push(format!(
+            "always @(posedge clk) if (rst) {r} <= 1'b0; else {r} <= {};",
+            self.taps(&e)
+        ));
+        self.early_en.insert(e, r.clone());
+        r
     }
 
     fn single_rom(

@@ -118,9 +118,21 @@ impl Datapath {
                         (*base + 1..*base + *n).for_each(&mut put);
                     }
                 }
-                Op::Mux { cases, .. } => match self.mux_window(id) {
+                Op::Mux { cases, default } => match self.mux_window(id) {
                     Some(w) => put(w.0),
-                    None => cases.iter().flat_map(|c| c.0.iter()).for_each(|&t| put(t)),
+                    None => {
+                        for (ts, _) in cases {
+                            super::rules::select_taps(ts).0.iter().for_each(|&t| put(t));
+                        }
+                        if default.is_some() {
+                            let all: Vec<u32> =
+                                cases.iter().flat_map(|c| c.0.iter().copied()).collect();
+                            let (t, early) = super::rules::select_taps(&all);
+                            if early {
+                                t.iter().for_each(|&t| put(t));
+                            }
+                        }
+                    }
                 },
                 op @ (Op::Rom { .. } | Op::Reg { .. }) => {
                     if let Some((t, _)) = super::rules::enable_taps(op) {

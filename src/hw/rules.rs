@@ -71,6 +71,18 @@ pub fn range_index_width(src_bits: u32, lo: i128, hi: i128) -> u32 {
 /// (`early_enable`); a block ROM's enable from two taps on.
 pub const EARLY_ENABLE_TAPS: usize = 6;
 
+/// An OR of the taps `t` of at least `min` taps, all from tap 1 on, is a flip-flop loaded with
+/// the OR of the taps one cycle earlier: the taps it loads from (sorted), else None.
+fn early(t: &[u32], min: usize) -> Option<Vec<u32>> {
+    if t.len() < min || t.iter().any(|&x| x == 0) {
+        return None;
+    }
+    let mut v: Vec<u32> = t.iter().map(|&x| x - 1).collect();
+    v.sort_unstable();
+    v.dedup();
+    Some(v)
+}
+
 /// The taps an enable register loads from, when the enable of ROM or register `op` is one: an
 /// enable of more than one tap (all from tap 1 on) is a flip-flop loaded with the OR of the taps
 /// one cycle earlier. A block RAM's enable sets up late (566 ps, as its address), so any OR of
@@ -78,21 +90,17 @@ pub const EARLY_ENABLE_TAPS: usize = 6;
 /// taps takes more than one LUT level (an OR of 170 taps through LUT6/MUXF7/MUXF8 levels into a
 /// read port's register was a 4.61 ns path). None: the enable is the OR of its taps itself.
 pub fn early_enable(op: &Op) -> Option<Vec<u32>> {
-    let (t, min) = match op {
+    match op {
         Op::Rom {
-            en: Some(t), style, ..
-        } => (
-            t,
-            if *style == RomStyle::Block {
-                2
-            } else {
-                EARLY_ENABLE_TAPS + 1
-            },
-        ),
-        Op::Reg { en: Some(t), .. } => (t, EARLY_ENABLE_TAPS + 1),
-        _ => return None,
-    };
-    (t.len() >= min && t.iter().all(|&x| x >= 1)).then(|| t.iter().map(|&x| x - 1).collect())
+            en: Some(t),
+            style: RomStyle::Block,
+            ..
+        } => early(t, 2),
+        Op::Rom { en: Some(t), .. } | Op::Reg { en: Some(t), .. } => {
+            early(t, EARLY_ENABLE_TAPS + 1)
+        }
+        _ => None,
+    }
 }
 
 /// The taps whose OR the enable of ROM or register `op` reads, and whether that OR loads an
@@ -104,6 +112,17 @@ pub fn enable_taps(op: &Op) -> Option<(Vec<u32>, bool)> {
             None => (t.clone(), false),
         }),
         _ => None,
+    }
+}
+
+/// The taps whose OR a one-hot mux's select of the taps `t` reads (a case's, or all of them for
+/// the default), and whether it is a register loaded a cycle early, as an enable of more than
+/// `EARLY_ENABLE_TAPS` taps is (an OR of 192 taps through three LUT6/MUXF7/MUXF8 levels
+/// selected a DSP's operand in a 6.28 ns path).
+pub fn select_taps(t: &[u32]) -> (Vec<u32>, bool) {
+    match early(t, EARLY_ENABLE_TAPS + 1) {
+        Some(e) => (e, true),
+        None => (t.to_vec(), false),
     }
 }
 

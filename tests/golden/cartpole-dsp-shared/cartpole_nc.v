@@ -537,10 +537,14 @@ module cartpole_nc (
     wire signed [20:0] n177_fc1_fc2_d9_b1_10 = $signed(21'hd9800);
     wire signed [20:0] n178_fc1_fc2_d9_b1_21 = $signed(21'h8f800);
     wire signed [0:0] n179_fc1_fc2_d9_b1_23 = $signed(1'h0);
-    wire [0:0] n180_fc1_fc2_d9_startm = ({1{(n_vp[1] | n_vp[8] | n_vp[15] | n_vp[22] | n_vp[54] | n_vp80[86] | n_vp80[89] | n_vp80[92] | n_vp80[95] | n_vp80[98] | n_vp80[101] | n_vp80[104] | n_vp80[107] | n_vp80[110])}} & n25_fc1_fc2_d0_one);
+    reg n180_fc1_fc2_d9_startm_s0;
+    always @(posedge clk) if (rst) n180_fc1_fc2_d9_startm_s0 <= 1'b0; else n180_fc1_fc2_d9_startm_s0 <= (n_accept | n_vp[7] | n_vp[14] | n_vp[21] | n_vp[53] | n_vp80[85] | n_vp80[88] | n_vp80[91] | n_vp80[94] | n_vp80[97] | n_vp80[100] | n_vp80[103] | n_vp80[106] | n_vp80[109]);
+    wire [0:0] n180_fc1_fc2_d9_startm = ({1{n180_fc1_fc2_d9_startm_s0}} & n25_fc1_fc2_d0_one);
     reg [0:0] n181_fc1_fc2_d9_start;
     always @(posedge clk) if (rst) n181_fc1_fc2_d9_start <= 1'd0; else n181_fc1_fc2_d9_start <= $signed(n180_fc1_fc2_d9_startm);
-    wire signed [21:0] n182_fc1_fc2_d9_biasm = ({22{n_vp[1]}} & n174_fc1_fc2_d9_b0_27) | ({22{n_vp[8]}} & n175_fc1_fc2_d9_b0_28) | ({22{n_vp[15]}} & {{4{n176_fc1_fc2_d9_b0_29[17]}}, n176_fc1_fc2_d9_b0_29}) | ({22{n_vp[22]}} & {{1{n177_fc1_fc2_d9_b1_10[20]}}, n177_fc1_fc2_d9_b1_10}) | ({22{n_vp[54]}} & {{1{n178_fc1_fc2_d9_b1_21[20]}}, n178_fc1_fc2_d9_b1_21}) | ({22{(n_vp80[86] | n_vp80[89] | n_vp80[92] | n_vp80[95] | n_vp80[98] | n_vp80[101] | n_vp80[104] | n_vp80[107] | n_vp80[110])}} & {{21{n179_fc1_fc2_d9_b1_23[0]}}, n179_fc1_fc2_d9_b1_23});
+    reg n182_fc1_fc2_d9_biasm_s5;
+    always @(posedge clk) if (rst) n182_fc1_fc2_d9_biasm_s5 <= 1'b0; else n182_fc1_fc2_d9_biasm_s5 <= (n_vp80[85] | n_vp80[88] | n_vp80[91] | n_vp80[94] | n_vp80[97] | n_vp80[100] | n_vp80[103] | n_vp80[106] | n_vp80[109]);
+    wire signed [21:0] n182_fc1_fc2_d9_biasm = ({22{n_vp[1]}} & n174_fc1_fc2_d9_b0_27) | ({22{n_vp[8]}} & n175_fc1_fc2_d9_b0_28) | ({22{n_vp[15]}} & {{4{n176_fc1_fc2_d9_b0_29[17]}}, n176_fc1_fc2_d9_b0_29}) | ({22{n_vp[22]}} & {{1{n177_fc1_fc2_d9_b1_10[20]}}, n177_fc1_fc2_d9_b1_10}) | ({22{n_vp[54]}} & {{1{n178_fc1_fc2_d9_b1_21[20]}}, n178_fc1_fc2_d9_b1_21}) | ({22{n182_fc1_fc2_d9_biasm_s5}} & {{21{n179_fc1_fc2_d9_b1_23[0]}}, n179_fc1_fc2_d9_b1_23});
     reg signed [21:0] n183_fc1_fc2_d9_bias;
     always @(posedge clk) if (rst) n183_fc1_fc2_d9_bias <= 22'd0; else n183_fc1_fc2_d9_bias <= n182_fc1_fc2_d9_biasm;
     wire signed [27:0] n184_fc1_fc2_d9_fb = n181_fc1_fc2_d9_start ? {{6{n183_fc1_fc2_d9_bias[21]}}, n183_fc1_fc2_d9_bias} : n186_fc1_fc2_d9_acc;

@@ -765,7 +765,9 @@ module f1tenth_nc (
     wire signed [21:0] n358_fc1_fc2_d15_b0_35 = $signed(22'h242000);
     wire signed [20:0] n359_fc1_fc2_d15_b0_40 = $signed(21'hb5000);
     wire signed [21:0] n360_fc1_fc2_d15_b1_22 = $signed(22'h278000);
-    wire [0:0] n361_fc1_fc2_d15_startm = ({1{(n_vp[1] | n_vp[6] | n_vp[18] | n_vp[30] | n_vp[32] | n_vp[57] | n_vp[60])}} & n136_fc1_fc2_d0_one);
+    reg n361_fc1_fc2_d15_startm_s0;
+    always @(posedge clk) if (rst) n361_fc1_fc2_d15_startm_s0 <= 1'b0; else n361_fc1_fc2_d15_startm_s0 <= (n_accept | n_vp[5] | n_vp[17] | n_vp[29] | n_vp[31] | n_vp[56] | n_vp[59]);
+    wire [0:0] n361_fc1_fc2_d15_startm = ({1{n361_fc1_fc2_d15_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n362_fc1_fc2_d15_start;
     always @(posedge clk) if (rst) n362_fc1_fc2_d15_start <= 1'd0; else n362_fc1_fc2_d15_start <= $signed(n361_fc1_fc2_d15_startm);
     wire signed [22:0] n363_fc1_fc2_d15_biasm = ({23{(n_vp[1] | n_vp[60] | n_vp[57])}} & {{22{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({23{n_vp[6]}} & n357_fc1_fc2_d15_b0_8) | ({23{n_vp[18]}} & {{1{n358_fc1_fc2_d15_b0_35[21]}}, n358_fc1_fc2_d15_b0_35}) | ({23{n_vp[30]}} & {{2{n359_fc1_fc2_d15_b0_40[20]}}, n359_fc1_fc2_d15_b0_40}) | ({23{n_vp[32]}} & {{1{n360_fc1_fc2_d15_b1_22[21]}}, n360_fc1_fc2_d15_b1_22});
@@ -900,7 +902,9 @@ module f1tenth_nc (
     wire signed [20:0] n421_fc1_fc2_d19_b0_26 = $signed(21'h8d000);
     wire signed [23:0] n422_fc1_fc2_d19_b0_57 = $signed(24'h50a000);
     wire signed [23:0] n423_fc1_fc2_d19_b1_30 = $signed(24'h89c000);
-    wire [0:0] n424_fc1_fc2_d19_startm = ({1{(n_vp[1] | n_vp[9] | n_vp[20] | n_vp[30] | n_vp[32] | n_vp[53] | n_vp[59])}} & n136_fc1_fc2_d0_one);
+    reg n424_fc1_fc2_d19_startm_s0;
+    always @(posedge clk) if (rst) n424_fc1_fc2_d19_startm_s0 <= 1'b0; else n424_fc1_fc2_d19_startm_s0 <= (n_accept | n_vp[8] | n_vp[19] | n_vp[29] | n_vp[31] | n_vp[52] | n_vp[58]);
+    wire [0:0] n424_fc1_fc2_d19_startm = ({1{n424_fc1_fc2_d19_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n425_fc1_fc2_d19_start;
     always @(posedge clk) if (rst) n425_fc1_fc2_d19_start <= 1'd0; else n425_fc1_fc2_d19_start <= $signed(n424_fc1_fc2_d19_startm);
     wire signed [23:0] n426_fc1_fc2_d19_biasm = ({24{n_vp[20]}} & {{2{n420_fc1_fc2_d19_b0_4[21]}}, n420_fc1_fc2_d19_b0_4}) | ({24{n_vp[30]}} & {{3{n421_fc1_fc2_d19_b0_26[20]}}, n421_fc1_fc2_d19_b0_26}) | ({24{(n_vp[1] | n_vp[53] | n_vp[59])}} & {{23{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({24{n_vp[9]}} & n422_fc1_fc2_d19_b0_57) | ({24{n_vp[32]}} & n423_fc1_fc2_d19_b1_30);
@@ -934,7 +938,9 @@ module f1tenth_nc (
     wire signed [21:0] n437_fc1_fc2_d20_b0_30 = $signed(22'h20f000);
     wire signed [21:0] n438_fc1_fc2_d20_b0_63 = $signed(22'h271000);
     wire signed [22:0] n439_fc1_fc2_d20_b1_49 = $signed(23'h214000);
-    wire [0:0] n440_fc1_fc2_d20_startm = ({1{(n_vp[1] | n_vp[9] | n_vp[19] | n_vp[29] | n_vp[32] | n_vp[53] | n_vp[59])}} & n136_fc1_fc2_d0_one);
+    reg n440_fc1_fc2_d20_startm_s0;
+    always @(posedge clk) if (rst) n440_fc1_fc2_d20_startm_s0 <= 1'b0; else n440_fc1_fc2_d20_startm_s0 <= (n_accept | n_vp[8] | n_vp[18] | n_vp[28] | n_vp[31] | n_vp[52] | n_vp[58]);
+    wire [0:0] n440_fc1_fc2_d20_startm = ({1{n440_fc1_fc2_d20_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n441_fc1_fc2_d20_start;
     always @(posedge clk) if (rst) n441_fc1_fc2_d20_start <= 1'd0; else n441_fc1_fc2_d20_start <= $signed(n440_fc1_fc2_d20_startm);
     wire signed [23:0] n442_fc1_fc2_d20_biasm = ({24{n_vp[29]}} & n436_fc1_fc2_d20_b0_12) | ({24{(n_vp[1] | n_vp[53] | n_vp[59])}} & {{23{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({24{n_vp[9]}} & {{2{n437_fc1_fc2_d20_b0_30[21]}}, n437_fc1_fc2_d20_b0_30}) | ({24{n_vp[19]}} & {{2{n438_fc1_fc2_d20_b0_63[21]}}, n438_fc1_fc2_d20_b0_63}) | ({24{n_vp[32]}} & {{1{n439_fc1_fc2_d20_b1_49[22]}}, n439_fc1_fc2_d20_b1_49});
@@ -968,7 +974,9 @@ module f1tenth_nc (
     wire signed [19:0] n453_fc1_fc2_d21_b0_36 = $signed(20'h43000);
     wire signed [21:0] n454_fc1_fc2_d21_b0_55 = $signed(22'h136000);
     wire signed [21:0] n455_fc1_fc2_d21_b1_62 = $signed(22'h197000);
-    wire [0:0] n456_fc1_fc2_d21_startm = ({1{(n_vp[1] | n_vp[7] | n_vp[16] | n_vp[25] | n_vp[32] | n_vp[53] | n_vp[57] | n_vp[59])}} & n136_fc1_fc2_d0_one);
+    reg n456_fc1_fc2_d21_startm_s0;
+    always @(posedge clk) if (rst) n456_fc1_fc2_d21_startm_s0 <= 1'b0; else n456_fc1_fc2_d21_startm_s0 <= (n_accept | n_vp[6] | n_vp[15] | n_vp[24] | n_vp[31] | n_vp[52] | n_vp[56] | n_vp[58]);
+    wire [0:0] n456_fc1_fc2_d21_startm = ({1{n456_fc1_fc2_d21_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n457_fc1_fc2_d21_start;
     always @(posedge clk) if (rst) n457_fc1_fc2_d21_start <= 1'd0; else n457_fc1_fc2_d21_start <= $signed(n456_fc1_fc2_d21_startm);
     wire signed [21:0] n458_fc1_fc2_d21_biasm = ({22{(n_vp[1] | n_vp[57] | n_vp[53] | n_vp[59])}} & {{21{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({22{n_vp[7]}} & n452_fc1_fc2_d21_b0_13) | ({22{n_vp[16]}} & {{2{n453_fc1_fc2_d21_b0_36[19]}}, n453_fc1_fc2_d21_b0_36}) | ({22{n_vp[25]}} & n454_fc1_fc2_d21_b0_55) | ({22{n_vp[32]}} & n455_fc1_fc2_d21_b1_62);
@@ -1003,7 +1011,9 @@ module f1tenth_nc (
     wire signed [23:0] n470_fc1_fc2_d22_b0_19 = $signed(24'h421000);
     wire signed [21:0] n471_fc1_fc2_d22_b0_56 = $signed(22'h2f5000);
     wire signed [16:0] n472_fc1_fc2_d22_b1_48 = $signed(17'h8000);
-    wire [0:0] n473_fc1_fc2_d22_startm = ({1{(n_vp[1] | n_vp[3] | n_vp[12] | n_vp[20] | n_vp[28] | n_vp[32] | n_vp[52])}} & n136_fc1_fc2_d0_one);
+    reg n473_fc1_fc2_d22_startm_s0;
+    always @(posedge clk) if (rst) n473_fc1_fc2_d22_startm_s0 <= 1'b0; else n473_fc1_fc2_d22_startm_s0 <= (n_accept | n_vp[2] | n_vp[11] | n_vp[19] | n_vp[27] | n_vp[31] | n_vp[51]);
+    wire [0:0] n473_fc1_fc2_d22_startm = ({1{n473_fc1_fc2_d22_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n474_fc1_fc2_d22_start;
     always @(posedge clk) if (rst) n474_fc1_fc2_d22_start <= 1'd0; else n474_fc1_fc2_d22_start <= $signed(n473_fc1_fc2_d22_startm);
     wire signed [23:0] n475_fc1_fc2_d22_biasm = ({24{n_vp[12]}} & {{4{n468_fc1_fc2_d22_b0_1[19]}}, n468_fc1_fc2_d22_b0_1}) | ({24{n_vp[20]}} & {{3{n469_fc1_fc2_d22_b0_14[20]}}, n469_fc1_fc2_d22_b0_14}) | ({24{n_vp[28]}} & n470_fc1_fc2_d22_b0_19) | ({24{n_vp[1]}} & {{23{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({24{n_vp[3]}} & {{2{n471_fc1_fc2_d22_b0_56[21]}}, n471_fc1_fc2_d22_b0_56}) | ({24{n_vp[32]}} & {{4{n329_fc1_fc2_d13_b1_55[19]}}, n329_fc1_fc2_d13_b1_55}) | ({24{n_vp[52]}} & {{7{n472_fc1_fc2_d22_b1_48[16]}}, n472_fc1_fc2_d22_b1_48});
@@ -1039,7 +1049,9 @@ module f1tenth_nc (
     wire signed [23:0] n488_fc1_fc2_d23_b0_45 = $signed(24'h875000);
     wire signed [23:0] n489_fc1_fc2_d23_b1_40 = $signed(24'h9ce000);
     wire signed [21:0] n490_fc1_fc2_d23_b1_60 = $signed(22'h2f6000);
-    wire [0:0] n491_fc1_fc2_d23_startm = ({1{(n_vp[1] | n_vp[5] | n_vp[13] | n_vp[21] | n_vp[29] | n_vp[32] | n_vp[52])}} & n136_fc1_fc2_d0_one);
+    reg n491_fc1_fc2_d23_startm_s0;
+    always @(posedge clk) if (rst) n491_fc1_fc2_d23_startm_s0 <= 1'b0; else n491_fc1_fc2_d23_startm_s0 <= (n_accept | n_vp[4] | n_vp[12] | n_vp[20] | n_vp[28] | n_vp[31] | n_vp[51]);
+    wire [0:0] n491_fc1_fc2_d23_startm = ({1{n491_fc1_fc2_d23_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n492_fc1_fc2_d23_start;
     always @(posedge clk) if (rst) n492_fc1_fc2_d23_start <= 1'd0; else n492_fc1_fc2_d23_start <= $signed(n491_fc1_fc2_d23_startm);
     wire signed [24:0] n493_fc1_fc2_d23_biasm = ({25{n_vp[1]}} & {{24{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({25{n_vp[5]}} & {{3{n485_fc1_fc2_d23_b0_23[21]}}, n485_fc1_fc2_d23_b0_23}) | ({25{n_vp[13]}} & {{7{n486_fc1_fc2_d23_b0_29[17]}}, n486_fc1_fc2_d23_b0_29}) | ({25{n_vp[21]}} & n487_fc1_fc2_d23_b0_34) | ({25{n_vp[29]}} & {{1{n488_fc1_fc2_d23_b0_45[23]}}, n488_fc1_fc2_d23_b0_45}) | ({25{n_vp[32]}} & {{1{n489_fc1_fc2_d23_b1_40[23]}}, n489_fc1_fc2_d23_b1_40}) | ({25{n_vp[52]}} & {{3{n490_fc1_fc2_d23_b1_60[21]}}, n490_fc1_fc2_d23_b1_60});
@@ -1075,7 +1087,9 @@ module f1tenth_nc (
     wire signed [21:0] n506_fc1_fc2_d24_b0_58 = $signed(22'h1cf000);
     wire signed [20:0] n507_fc1_fc2_d24_b0_59 = $signed(21'h8c000);
     wire signed [23:0] n508_fc1_fc2_d24_b1_44 = $signed(24'ha84000);
-    wire [0:0] n509_fc1_fc2_d24_startm = ({1{(n_vp[1] | n_vp[5] | n_vp[12] | n_vp[19] | n_vp[25] | n_vp[31] | n_vp[32] | n_vp[52])}} & n136_fc1_fc2_d0_one);
+    reg n509_fc1_fc2_d24_startm_s0;
+    always @(posedge clk) if (rst) n509_fc1_fc2_d24_startm_s0 <= 1'b0; else n509_fc1_fc2_d24_startm_s0 <= (n_accept | n_vp[4] | n_vp[11] | n_vp[18] | n_vp[24] | n_vp[30] | n_vp[31] | n_vp[51]);
+    wire [0:0] n509_fc1_fc2_d24_startm = ({1{n509_fc1_fc2_d24_startm_s0}} & n136_fc1_fc2_d0_one);
     reg [0:0] n510_fc1_fc2_d24_start;
     always @(posedge clk) if (rst) n510_fc1_fc2_d24_start <= 1'd0; else n510_fc1_fc2_d24_start <= $signed(n509_fc1_fc2_d24_startm);
     wire signed [23:0] n511_fc1_fc2_d24_biasm = ({24{n_vp[31]}} & {{1{n503_fc1_fc2_d24_b0_18[22]}}, n503_fc1_fc2_d24_b0_18}) | ({24{n_vp[19]}} & {{2{n504_fc1_fc2_d24_b0_43[21]}}, n504_fc1_fc2_d24_b0_43}) | ({24{(n_vp[1] | n_vp[52])}} & {{23{n149_fc1_fc2_d1_b0_25[0]}}, n149_fc1_fc2_d1_b0_25}) | ({24{n_vp[5]}} & {{1{n505_fc1_fc2_d24_b0_51[22]}}, n505_fc1_fc2_d24_b0_51}) | ({24{n_vp[25]}} & {{2{n506_fc1_fc2_d24_b0_58[21]}}, n506_fc1_fc2_d24_b0_58}) | ({24{n_vp[12]}} & {{3{n507_fc1_fc2_d24_b0_59[20]}}, n507_fc1_fc2_d24_b0_59}) | ({24{n_vp[32]}} & n508_fc1_fc2_d24_b1_44);
