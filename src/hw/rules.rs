@@ -74,7 +74,7 @@ pub const EARLY_ENABLE_TAPS: usize = 6;
 /// An OR of the taps `t` of at least `min` taps, all from tap 1 on, is a flip-flop loaded with
 /// the OR of the taps one cycle earlier: the taps it loads from (sorted), else None.
 fn early(t: &[u32], min: usize) -> Option<Vec<u32>> {
-    if t.len() < min || t.iter().any(|&x| x == 0) {
+    if t.len() < min || t.contains(&0) {
         return None;
     }
     let mut v: Vec<u32> = t.iter().map(|&x| x - 1).collect();
