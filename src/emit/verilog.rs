@@ -31,7 +31,8 @@ struct E<'a> {
     mux16_module: bool,
     /// how the taps and phases are made (`hw::control`)
     ctl: Control,
-    /// the enable registers of block ROMs (`rules::early_enable`), by the taps they load from
+    /// the enable and select registers (`rules::early_enable`, `rules::select_taps`), by the
+    /// taps they load from
     early_en: BTreeMap<Vec<u32>, String>,
 }
 

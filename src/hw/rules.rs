@@ -67,8 +67,9 @@ pub fn range_index_width(src_bits: u32, lo: i128, hi: i128) -> u32 {
         + 1
 }
 
-/// Enables of more than this many taps (more than one LUT6 of ORs) are registered a cycle early
-/// (`early_enable`); a block ROM's enable from two taps on.
+/// Enables and one-hot selects of more than this many taps (more than one LUT6 of ORs) are
+/// registered a cycle early (`early_enable`, `select_taps`); a block ROM's enable from two taps
+/// on.
 pub const EARLY_ENABLE_TAPS: usize = 6;
 
 /// An OR of the taps `t` of at least `min` taps, all from tap 1 on, is a flip-flop loaded with
@@ -143,6 +144,53 @@ pub fn bram_groups(ports: usize) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wide_ors_of_taps_are_registered_a_cycle_early() {
+        use crate::hw::NodeId;
+        let rom = |en: Vec<u32>, style| Op::Rom {
+            addr: NodeId::new(0),
+            data: vec![1, 2],
+            en: Some(en),
+            style,
+            group: None,
+        };
+        let reg = |en: Vec<u32>| Op::Reg {
+            src: NodeId::new(0),
+            en: Some(en),
+        };
+        // a block RAM's enable from two taps on, a register's from seven
+        assert_eq!(
+            early_enable(&rom(vec![5, 9], RomStyle::Block)),
+            Some(vec![4, 8])
+        );
+        assert_eq!(early_enable(&rom(vec![5], RomStyle::Block)), None);
+        assert_eq!(early_enable(&rom(vec![5, 9], RomStyle::Distributed)), None);
+        assert_eq!(early_enable(&reg((1..=6).collect())), None);
+        assert_eq!(
+            early_enable(&reg((1..=7).collect())),
+            Some((0..=6).collect())
+        );
+        // tap 0 (the accept) has no tap before it
+        assert_eq!(early_enable(&rom(vec![0, 3], RomStyle::Block)), None);
+        assert_eq!(
+            enable_taps(&reg(vec![2, 3])),
+            Some((vec![2, 3], false)),
+            "a narrow enable stays the OR of its own taps"
+        );
+        assert_eq!(
+            enable_taps(&Op::Reg {
+                src: NodeId::new(0),
+                en: None
+            }),
+            None
+        );
+        // a default's select gathers the cases' taps unordered: the register's are sorted
+        let (t, early) = select_taps(&[30, 10, 11, 12, 40, 41, 13]);
+        assert!(early);
+        assert_eq!(t, vec![9, 10, 11, 12, 29, 39, 40]);
+        assert_eq!(select_taps(&[4, 5]), (vec![4, 5], false));
+    }
 
     #[test]
     fn bram_ports_pair_up() {
