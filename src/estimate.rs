@@ -279,6 +279,24 @@ pub fn estimate_with_facts(
     }
     forward_facts(&mut e);
     backward_need(&mut e);
+    // relus folded into the register after them (`rules::relu_fold`): the register's clear is
+    // a LUT, and the clamp and casts it alone reads are not built
+    let mut folded = vec![false; n];
+    let mut fold_reg = vec![false; n];
+    for (i, fr) in fold_reg.iter_mut().enumerate() {
+        let id = petgraph::graph::NodeIndex::new(i);
+        if matches!(e.op(i), Op::Reg { .. })
+            && let Some((_, chain)) = rules::relu_fold(dp, id)
+        {
+            *fr = true;
+            for c in chain {
+                if e.users[c.index()] != 1 {
+                    break;
+                }
+                folded[c.index()] = true;
+            }
+        }
+    }
     let mut per = vec![Resources::default(); nl + 1];
     let layer_of = |i: usize| {
         dp.graph[petgraph::graph::NodeIndex::new(i)]
@@ -445,13 +463,13 @@ pub fn estimate_with_facts(
                 from_frac,
                 fmt,
             } => {
-                if f.konst.is_none() {
+                if f.konst.is_none() && !folded[i] {
                     let v = cast_luts(&e, src.index(), *from_frac, fmt, e.need[i]);
                     lut_f[li] += v;
                 }
             }
             Op::Clamp { src, lo, hi } => {
-                if f.konst.is_none() {
+                if f.konst.is_none() && !folded[i] {
                     let s = src.index();
                     let cw = rules::clamp_cmp_width(e.w(s), *lo, *hi, w);
                     let used = (128 - e.need[i].leading_zeros()).min(w) as f64;
@@ -609,9 +627,16 @@ pub fn estimate_with_facts(
                     }
                 }
             }
-            Op::Reg { src, .. } => {
+            Op::Reg { src, en } => {
                 if f.konst.is_some() || taken {
                     continue;
+                }
+                // a folded relu's clear: the reset, the enable and the sign in one LUT (the
+                // sign alone is the flip-flop's reset pin)
+                if fold_reg[i]
+                    && (en.is_some() || rules::reg_cleared(dp, petgraph::graph::NodeIndex::new(i)))
+                {
+                    lut_f[li] += 1.0;
                 }
                 // (an enable register: one flip-flop per distinct tap set, as the emitter)
                 if let Some((t, early)) = crate::hw::rules::enable_taps(&node.op) {

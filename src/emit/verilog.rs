@@ -666,30 +666,34 @@ impl<'a> E<'a> {
                 self.single_rom(n, *addr, data, en, *style, true);
             }
             Op::Reg { src, en } => {
-                let e = self.ext(*src, w);
+                // a relu before the register is its clear (`rules::relu_fold`)
+                let fold = rules::relu_fold(dp, n).map(|(x, _)| x);
+                let e = self.ext(fold.unwrap_or(*src), w);
+                let neg = fold.map(|x| {
+                    let sb = dp.graph[x].width - 1;
+                    self.mark(x, 1u128 << sb);
+                    format!("{}[{sb}]", self.name(x))
+                });
                 self.lines.push(format!("reg {d};"));
-                // A register whose value goes on into logic is cleared by the reset: a run of
-                // plain registers (a delay, or the low bits a pipelined adder tree passes
-                // through) becomes a shift-register LUT in synthesis, whose clock to out
-                // (1.47 ns, SRL16E) the logic after it cannot afford; a reset keeps the
-                // run's last stage a flip-flop (FDRE, 0.30 ns). Its value is never read
-                // before the vector that loads it, so nothing else changes.
-                let feeds_logic = dp
-                    .graph
-                    .neighbors_directed(n, petgraph::Direction::Outgoing)
-                    .any(|s| !matches!(dp.graph[s].op, Op::Reg { .. }));
-                let clear = if feeds_logic {
-                    format!("if (rst) {nm} <= {w}'d0; else ")
-                } else {
+                let en = en.as_ref().map(|_| self.enable(n, en));
+                let mut clear: Vec<String> = Vec::new();
+                if rules::reg_cleared(dp, n) {
+                    clear.push("rst".into());
+                }
+                match (&neg, &en) {
+                    (Some(s), Some(en)) => clear.push(format!("({en} & {s})")),
+                    (Some(s), None) => clear.push(s.clone()),
+                    _ => {}
+                }
+                let clear = if clear.is_empty() {
                     String::new()
+                } else {
+                    format!("if ({}) {nm} <= {w}'d0; else ", clear.join(" | "))
                 };
                 match en {
-                    Some(_) => {
-                        let en = self.enable(n, en);
-                        self.lines.push(format!(
-                            "always @(posedge clk) {clear}if ({en}) {nm} <= {e};"
-                        ))
-                    }
+                    Some(en) => self.lines.push(format!(
+                        "always @(posedge clk) {clear}if ({en}) {nm} <= {e};"
+                    )),
                     None => self
                         .lines
                         .push(format!("always @(posedge clk) {clear}{nm} <= {e};")),

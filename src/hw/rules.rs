@@ -1,7 +1,7 @@
 //! Lowering rules that more than one reader of the IR needs: the builder, the estimator, the
 //! Verilog emitter and the interpreter must agree on them, so each is written once, here.
 
-use super::{Datapath, Op, RomStyle};
+use super::{Datapath, NodeId, Op, RomStyle};
 use crate::quant::signed_width;
 
 impl Datapath {
@@ -124,6 +124,65 @@ pub fn select_taps(t: &[u32]) -> (Vec<u32>, bool) {
     match early(t, EARLY_ENABLE_TAPS + 1) {
         Some(e) => (e, true),
         None => (t.to_vec(), false),
+    }
+}
+
+/// Whether register `reg` is cleared by the reset: a register whose value goes on into logic
+/// is. A run of plain registers (a delay, or the low bits a pipelined adder tree passes through)
+/// becomes a shift-register LUT in synthesis, whose clock to out (1.47 ns, SRL16E) the logic
+/// after it cannot afford; a reset keeps the run's last stage a flip-flop (FDRE, 0.30 ns). Its
+/// value is never read before the vector that loads it, so nothing else changes.
+pub fn reg_cleared(dp: &Datapath, reg: NodeId) -> bool {
+    dp.graph
+        .neighbors_directed(reg, petgraph::Direction::Outgoing)
+        .any(|s| !matches!(dp.graph[s].op, Op::Reg { .. }))
+}
+
+/// A relu folded into the register after it: register `reg` loads `clamp(x, 0, ∞)` of a signed
+/// `x`, through casts that neither shift nor lose a value the clamp passes. The register is then
+/// cleared when x is negative (the flip-flop's synchronous reset, with the reset and the
+/// enable: one LUT) and otherwise loads x's own bits, where the clamp before an enabled register
+/// is a LUT a bit (Yosys 0.23 on a 16-bit relu into an enabled register: 19 LUTs, folded 1).
+/// Returns x and the nodes from the register's source down to the clamp.
+pub fn relu_fold(dp: &Datapath, reg: NodeId) -> Option<(NodeId, Vec<NodeId>)> {
+    let g = &dp.graph;
+    let Op::Reg { src, .. } = &g[reg].op else {
+        return None;
+    };
+    let mut chain = Vec::new();
+    let mut n = *src;
+    loop {
+        chain.push(n);
+        match &g[n].op {
+            Op::Cast {
+                src,
+                from_frac,
+                fmt,
+            } if *from_frac == fmt.frac() && chain.len() < 8 => n = *src,
+            Op::Clamp {
+                src: x,
+                lo: Some(0),
+                hi: None,
+            } => {
+                let xn = &g[*x];
+                if !xn.signed || xn.width < 2 || matches!(xn.op, Op::Const { .. }) {
+                    return None;
+                }
+                // every value of x from 0 on: k bits
+                let k = xn.width - 1;
+                let holds = |signed: bool, w: u32| if signed { w > k } else { w >= k };
+                let casts_hold = chain.iter().all(|&c| {
+                    let node = &g[c];
+                    holds(node.signed, node.width)
+                        && match &node.op {
+                            Op::Cast { fmt, .. } => holds(fmt.signed, fmt.bits),
+                            _ => true,
+                        }
+                });
+                return (casts_hold && holds(g[reg].signed, g[reg].width)).then_some((*x, chain));
+            }
+            _ => return None,
+        }
     }
 }
 

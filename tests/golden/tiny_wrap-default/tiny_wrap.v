@@ -105,14 +105,14 @@ module tiny_wrap (
     wire signed [7:0] n30_fc1_relu_e0_q_q = n29_fc1_relu_e0_c;
     wire signed [7:0] n30_fc1_relu_e0_q = n30_fc1_relu_e0_q_q[7:0];
     reg signed [7:0] n31_fc1_relu_y0;
-    always @(posedge clk) if (rst) n31_fc1_relu_y0 <= 8'd0; else if (n_vp[3]) n31_fc1_relu_y0 <= n30_fc1_relu_e0_q;
+    always @(posedge clk) if (rst | (n_vp[3] & n27_fc1_y0[7])) n31_fc1_relu_y0 <= 8'd0; else if (n_vp[3]) n31_fc1_relu_y0 <= n27_fc1_y0;
     wire signed [8:0] n32_fc1_relu_e1_c_c = (($signed({{1{n28_fc1_y1[7]}}, n28_fc1_y1}) < $signed(9'h0)) ? $signed(9'h0) : $signed({{1{n28_fc1_y1[7]}}, n28_fc1_y1}));
     wire signed [7:0] n32_fc1_relu_e1_c = n32_fc1_relu_e1_c_c[7:0];
     wire n32_fc1_relu_e1_c_c_unused = &{1'b0, n32_fc1_relu_e1_c_c[8:8]};
     wire signed [7:0] n33_fc1_relu_e1_q_q = n32_fc1_relu_e1_c;
     wire signed [7:0] n33_fc1_relu_e1_q = n33_fc1_relu_e1_q_q[7:0];
     reg signed [7:0] n34_fc1_relu_y1;
-    always @(posedge clk) if (rst) n34_fc1_relu_y1 <= 8'd0; else if (n_vp[3]) n34_fc1_relu_y1 <= n33_fc1_relu_e1_q;
+    always @(posedge clk) if (rst | (n_vp[3] & n28_fc1_y1[7])) n34_fc1_relu_y1 <= 8'd0; else if (n_vp[3]) n34_fc1_relu_y1 <= n28_fc1_y1;
     wire [9:0] n35_fc2_u0_a0_h;
     tiny_wrap_add3 #(.W(10), .SUB(1)) u_n35_fc2_u0_a0 (.a({{2{n31_fc1_relu_y0[7]}}, n31_fc1_relu_y0}), .b({{2{n34_fc1_relu_y1[7]}}, n34_fc1_relu_y1}), .c({n34_fc1_relu_y1, 2'd0}), .s(n35_fc2_u0_a0_h));
     wire signed [9:0] n35_fc2_u0_a0 = n35_fc2_u0_a0_h;
@@ -127,6 +127,8 @@ module tiny_wrap (
     wire signed [5:0] n39_out_q_e0_q = (~((&n39_out_q_e0_q_q[7:5]) | ~(|n39_out_q_e0_q_q[7:5]))) ? (n39_out_q_e0_q_q[7] ? 6'h20 : 6'h1f) : n39_out_q_e0_q_q[5:0];
     reg signed [5:0] n40_out_q_y0;
     always @(posedge clk) if (n_vp[5]) n40_out_q_y0 <= n39_out_q_e0_q;
+    wire n30_fc1_relu_e0_q_unused = &{1'b0, n30_fc1_relu_e0_q[7], n30_fc1_relu_e0_q[6], n30_fc1_relu_e0_q[5], n30_fc1_relu_e0_q[4], n30_fc1_relu_e0_q[3], n30_fc1_relu_e0_q[2], n30_fc1_relu_e0_q[1], n30_fc1_relu_e0_q[0]};
+    wire n33_fc1_relu_e1_q_unused = &{1'b0, n33_fc1_relu_e1_q[7], n33_fc1_relu_e1_q[6], n33_fc1_relu_e1_q[5], n33_fc1_relu_e1_q[4], n33_fc1_relu_e1_q[3], n33_fc1_relu_e1_q[2], n33_fc1_relu_e1_q[1], n33_fc1_relu_e1_q[0]};
 
     assign out_data = n40_out_q_y0;
 endmodule
