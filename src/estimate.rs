@@ -589,11 +589,7 @@ pub fn estimate_with_facts(
                 if f.konst.is_some() || e.late_const[i] {
                     continue;
                 }
-                // (an enable register: one flip-flop per distinct tap set, as the emitter)
-                if let Some((t, early)) = crate::hw::rules::enable_taps(&node.op) {
-                    if early && early_en.insert(t.clone()) {
-                        per[li].ff += 1;
-                    }
+                if let Some(t) = enable_ffs(&node.op, &mut early_en, &mut per[li].ff) {
                     add_taps(&t, li, &mut lut_f);
                 }
                 let key: &[i128] = data;
@@ -638,11 +634,7 @@ pub fn estimate_with_facts(
                 {
                     lut_f[li] += 1.0;
                 }
-                // (an enable register: one flip-flop per distinct tap set, as the emitter)
-                if let Some((t, early)) = crate::hw::rules::enable_taps(&node.op) {
-                    if early && early_en.insert(t.clone()) {
-                        per[li].ff += 1;
-                    }
+                if let Some(t) = enable_ffs(&node.op, &mut early_en, &mut per[li].ff) {
                     add_taps(&t, li, &mut lut_f);
                 }
                 let s = src.index();
@@ -1010,6 +1002,21 @@ fn cast_luts(e: &Est, s: usize, from_frac: i32, fmt: &Format, need: u128) -> f64
 /// a constant the source's structure does not rule out costs about half a LUT per bit above the
 /// index bits (a carry chain), and with any comparison a LUT per index bit chooses 0, the last
 /// entry or the offset value.
+/// The taps whose OR the enable of ROM or register `op` reads (None without an enable), and its
+/// enable register (`rules::early_enable`) in `ff`: one flip-flop per distinct tap set, as the
+/// emitter builds them (`seen`: the tap sets already counted).
+fn enable_ffs(
+    op: &Op,
+    seen: &mut std::collections::HashSet<Vec<u32>>,
+    ff: &mut u64,
+) -> Option<Vec<u32>> {
+    let (t, early) = rules::enable_taps(op)?;
+    if early && seen.insert(t.clone()) {
+        *ff += 1;
+    }
+    Some(t)
+}
+
 fn index_luts(w: u32, cw: u32, clamps: u32) -> f64 {
     if clamps == 0 {
         0.0

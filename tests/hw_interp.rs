@@ -789,3 +789,72 @@ fn long_programmes_with_weights_in_block_roms() {
         "codes in the word {shared}, in their own ROM {own}"
     );
 }
+
+/// LUT ROMs of more than 1 024 phases (`phase_lut_rom`): blocks of 256 read a cycle ahead,
+/// multiplexed on the phase's bits and registered. A time-shared DSP MAC's weights and a DSP
+/// chain's codes and weights (rings, no block ROMs, the chain on the second and third dense
+/// layers), each over 1 024 phases, and one at
+/// exactly 1 024 that stays one ROM (relu models: no activation tables). The interpreter equals the reference, back to back and
+/// with gaps, and the RTL lints.
+#[test]
+fn long_programmes_in_lut_roms_are_pipelined() {
+    let dev = target::find("zynq7020").unwrap();
+    let lint = common::tool("verilator");
+    let tmp = tempfile::tempdir().unwrap();
+    // (seed, widths, zeros, a DSP layer of one DSP or a chain of `dsps`, pipelined ROMs expected)
+    for (seed, widths, zeros, chain, pipelined) in [
+        (1u64, &[40usize, 40, 3][..], 0.2, None, true),
+        (2, &[32, 32, 2][..], 0.0, None, false),
+        (3, &[8, 40, 48, 40, 3][..], 0.3, Some(2usize), true),
+    ] {
+        let text = common::uniform_model(seed, widths, false, zeros, 8);
+        let net = mlp2rtl::model::load_str(&text, "long", &LoadOptions::default()).unwrap();
+        let p = match chain {
+            // (from the second dense layer on: a code ROM read at the chain's first cycle
+            // has no cycle before it to read ahead in)
+            Some(dsps) => chain_at(&net, 2, 2, dsps, 1, true, (true, false)),
+            None => plan(&net, Some(1), Some(2)),
+        };
+        check(&net, &p, 12, seed);
+        let dp = build(&net, &p, dev, 200.0).unwrap();
+        let longest = dp
+            .graph
+            .node_weights()
+            .filter_map(|n| match &n.op {
+                mlp2rtl::hw::Op::Rom { data, .. } => Some(data.len()),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0);
+        let blocks = dp
+            .graph
+            .node_weights()
+            .filter(|n| n.label.contains("_b") && matches!(n.op, mlp2rtl::hw::Op::Rom { .. }))
+            .count();
+        if pipelined {
+            assert!(blocks >= 5, "seed {seed}: {blocks} ROM blocks");
+            let left: Vec<&str> = dp
+                .graph
+                .node_weights()
+                .filter(|n| matches!(&n.op, mlp2rtl::hw::Op::Rom { data, .. } if data.len() > 256))
+                .map(|n| n.label.as_str())
+                .collect();
+            assert!(
+                longest <= 256,
+                "seed {seed}: ROMs of up to {longest} entries are left: {left:?}"
+            );
+        } else {
+            assert_eq!(blocks, 0, "seed {seed}: 1 024 phases are one ROM");
+            assert_eq!(longest, 1024, "seed {seed}: the longest ROM");
+        }
+        if lint {
+            let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
+            let dir = tmp.path().join(format!("p{seed}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            for f in &files {
+                std::fs::write(dir.join(&f.name), &f.text).unwrap();
+            }
+            common::verilator_lint(&common::verilog_files(&dir), &net.name);
+        }
+    }
+}

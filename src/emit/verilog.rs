@@ -754,7 +754,12 @@ impl<'a> E<'a> {
         let d = self.decl(n);
         // (a ROM read at a phase's address holds a time-shared unit's constants: weights,
         // select codes)
-        let by_phase = matches!(dp.graph[addr].op, Op::Phase { .. });
+        // (the blocks of a pipelined ROM read the low bits of a phase)
+        let by_phase = match &dp.graph[addr].op {
+            Op::Phase { .. } => true,
+            Op::Cast { src, .. } => matches!(dp.graph[*src].op, Op::Phase { .. }),
+            _ => false,
+        };
         let module = self.rom_module(data, w, style, by_phase);
         let aw = dp.graph[addr].width;
         self.mark(addr, mask(aw));

@@ -1233,6 +1233,114 @@ fn align_tree(
     adder_tree(b, leaves, layer, label, wrap, adders)
 }
 
+/// The blocks of a LUT ROM that `phase_lut_rom` pipelines: the 256 entries of a LUT6 with MUXF7
+/// and MUXF8.
+const PHASE_ROM_BLOCK: usize = 256;
+/// Entries of a LUT ROM at a phase counter's address beyond which `phase_lut_rom` pipelines it:
+/// up to 1 024, a LUT level of 4:1 joins the blocks after MUXF8; 1 130 entries took two, and
+/// the path was the longest of its design.
+const PHASE_ROM_PIPELINED: usize = 1024;
+
+/// `data[p]` of the phase `ph` (`Op::Phase`, p at cycle c = the node's), out at c + 1 as a
+/// registered LUT ROM's read. Up to `PHASE_ROM_PIPELINED` entries it is that ROM. Beyond, it is
+/// blocks of 256 entries read a cycle ahead, at the address of the phase one tap earlier
+/// modulo 256, then 2:1 multiplexers on the phase's bits from 8 up, then a register: a LUT ROM
+/// of 1 130 entries read at a phase counter that 29 DSPs share was a 5.14 ns path in the
+/// netlist (four LUT levels on nets of high fanout); each stage of this one has at most two.
+/// `pipe` false: the one ROM (a DSP chain that moves the weights into a block ROM replaces it).
+#[allow(clippy::too_many_arguments)]
+fn phase_lut_rom(
+    b: &mut Builder,
+    ph: NodeId,
+    data: Vec<i128>,
+    iv: Iv,
+    signed: bool,
+    li: usize,
+    label: String,
+    pipe: bool,
+) -> NodeId {
+    let at = b.cycle(ph);
+    let rom = |addr, data| Op::Rom {
+        addr,
+        data,
+        en: None,
+        style: RomStyle::Distributed,
+        group: None,
+    };
+    let Op::Phase { base, n } = b.g[ph].op else {
+        unreachable!("phase_lut_rom reads a phase")
+    };
+    if !pipe || data.len() <= PHASE_ROM_PIPELINED || base == 0 || at == 0 {
+        return b.add(rom(ph, data), iv, signed, Some(li), at + 1, label);
+    }
+    let ahead = b.add(
+        Op::Phase { base: base - 1, n },
+        (0, n as i128 - 1),
+        false,
+        Some(li),
+        at - 1,
+        format!("{label}_pa"),
+    );
+    let mut level: Vec<(NodeId, Iv)> = data
+        .chunks(PHASE_ROM_BLOCK)
+        .enumerate()
+        .map(|(k, d)| {
+            let biv = d
+                .iter()
+                .fold((i128::MAX, i128::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+            // the address bits of the block's entries (a last block may be shorter)
+            let ab = (usize::BITS - (d.len().max(2) - 1).leading_zeros()).max(1);
+            let low = b.cast(
+                ahead,
+                0,
+                Format::uq(ab, ab as i32),
+                li,
+                format!("{label}_pl{ab}"),
+            );
+            let r = b.add(
+                rom(low, d.to_vec()),
+                biv,
+                signed,
+                Some(li),
+                at,
+                format!("{label}_b{k}"),
+            );
+            (r, biv)
+        })
+        .collect();
+    let mut bit = PHASE_ROM_BLOCK.trailing_zeros();
+    while level.len() > 1 {
+        let c = b.cast(
+            ph,
+            bit as i32,
+            Format::uq(1, 1),
+            li,
+            format!("{label}_p{bit}"),
+        );
+        level = level
+            .chunks(2)
+            .enumerate()
+            .map(|(j, pair)| match pair {
+                [(f, fi), (t, ti)] => {
+                    let uiv = (fi.0.min(ti.0), fi.1.max(ti.1));
+                    let m = b.add(
+                        Op::Sel { c, t: *t, f: *f },
+                        uiv,
+                        signed,
+                        Some(li),
+                        at,
+                        format!("{label}_s{bit}_{j}"),
+                    );
+                    (m, uiv)
+                }
+                _ => pair[0],
+            })
+            .collect();
+        bit += 1;
+    }
+    b.reg(level[0].0, None, at + 1, label)
+}
+
 /// A DSP's product `x · w`: the weights from a small ROM addressed by the phase (one LUT per
 /// bit up to 64 phases), `xr` the registered operand with values in `xiv`. Valid from o + 1.
 #[allow(clippy::too_many_arguments)]
@@ -1245,24 +1353,13 @@ fn dsp_product(
     li: usize,
     o: u32,
     label: &str,
+    pipe: bool,
 ) -> NodeId {
     let wiv = wdata
         .iter()
         .fold((0i128, 0i128), |a, &v| (a.0.min(v), a.1.max(v)));
-    let wr = b.add(
-        Op::Rom {
-            addr: phase,
-            data: wdata,
-            en: None,
-            style: RomStyle::Distributed,
-            group: None,
-        },
-        wiv,
-        true,
-        Some(li),
-        o + 1,
-        format!("{label}_wr"),
-    );
+    debug_assert_eq!(b.cycle(phase), o);
+    let wr = phase_lut_rom(b, phase, wdata, wiv, true, li, format!("{label}_wr"), pipe);
     let piv = {
         let c = [xiv.0 * wiv.0, xiv.0 * wiv.1, xiv.1 * wiv.0, xiv.1 * wiv.1];
         (*c.iter().min().unwrap(), *c.iter().max().unwrap())
@@ -1684,7 +1781,7 @@ fn dense_dsp(
             format!("{}_phase", l.name),
         );
         let wdata: Vec<i128> = prog.iter().map(|p| p.2).collect();
-        let prod = dsp_product(b, phase, wdata, xr, xiv, li, o, &label);
+        let prod = dsp_product(b, phase, wdata, xr, xiv, li, o, &label, true);
         // accumulator: width from the exact intervals of its units (the sum wraps, so partial
         // sums may exceed it while the final value is exact)
         let (acc_iv, acc_w, addend) = if d.acc_auto {

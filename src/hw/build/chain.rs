@@ -852,7 +852,7 @@ pub(super) fn dense_chain(
         let xr = b.reg(xm, None, o + 1, format!("{label}_xr"));
         let wdata: Vec<i128> = prog.iter().map(|s| s.map(|s| s.3).unwrap_or(0)).collect();
         let phase = phase.expect("a DSP has a phase counter");
-        let prod = dsp_product(b, phase, wdata.clone(), xr, xiv_all, li1, o, &label);
+        let prod = dsp_product(b, phase, wdata.clone(), xr, xiv_all, li1, o, &label, !wbram);
         if let Op::Mul { b: wr, .. } = b.g[prod].op {
             wrs.push((wr, wdata));
         }
@@ -1327,6 +1327,18 @@ fn phase_rom(
         format!("{label}_{what}ph"),
     );
     let name = if what == "w" { "wsel" } else { what };
+    if style == RomStyle::Distributed {
+        return super::phase_lut_rom(
+            b,
+            ph,
+            data,
+            (0, hi),
+            false,
+            li,
+            format!("{label}_{name}"),
+            true,
+        );
+    }
     b.add(
         Op::Rom {
             addr: ph,
