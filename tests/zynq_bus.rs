@@ -518,6 +518,17 @@ fn per_element_inputs_through_the_c_driver_and_both_buses() {
         c.contains("elems_4_5_3_2_in_elem_from_double(e, in[e])"),
         "{c}"
     );
+    // the words pack each element in its own bits (8 + 4 + 0 + 6 input bits, outputs of 10
+    // and 9), where the core's ports hold every element in the layer-wide format
+    let g = mlp2rtl::zynq::Geometry::new(&a.sched.dp);
+    assert_eq!((g.in_bits, g.in_words, g.out_bits), (18, 1, 19), "{g:?}");
+    assert!(g.n_in as u32 * g.w_in > g.in_bits, "{g:?}");
+    let w = file(&a, "elems_4_5_3_2_axil.v");
+    assert!(
+        w.contains("core_in = {") && w.contains("core_pk = {"),
+        "{w}"
+    );
+    assert!(c.contains("elems_4_5_3_2_in_pos[e]"), "{c}");
 }
 
 #[test]
@@ -593,4 +604,55 @@ fn broken_wrappers_are_caught() {
         assert_eq!(err.kind, ErrorKind::Mismatch, "{}", err.message);
         assert!(err.message.contains(says), "{f}: {}", err.message);
     }
+}
+
+/// Random models with per-element input and output formats (mixed widths, signedness and
+/// rounding and overflow modes, 0-bit elements) through the C driver, the bus and the wrapper:
+/// every result equals the reference, and the words hold each element in its own bits.
+#[test]
+fn random_per_element_models_through_both_buses() {
+    let g = common::Gen {
+        per_element: true,
+        ..common::Gen::all(8, 10)
+    };
+    let mut done = 0;
+    for seed in 1..=200u64 {
+        if done == 4 {
+            break;
+        }
+        let text = common::random_model_with(seed, &g);
+        let Ok(net) = load_str(&text, "random", &LoadOptions::default()) else {
+            continue;
+        };
+        if net.input.elems.is_none() || net.output_elems().is_none() {
+            continue;
+        }
+        let iface = if done % 2 == 0 {
+            "axi-lite"
+        } else {
+            "axi-stream"
+        };
+        let Some(s) = bus(&net, iface, 150) else {
+            return;
+        };
+        assert_eq!(s.vectors, 150, "seed {seed}");
+        let a = build_artifacts(&net, &hw(iface)).unwrap();
+        let geo = mlp2rtl::zynq::Geometry::new(&a.sched.dp);
+        let own = |f: &[mlp2rtl::quant::Format]| f.iter().map(|f| f.bits).sum::<u32>();
+        assert_eq!(
+            geo.in_bits,
+            own(net.input.elems.as_ref().unwrap()),
+            "seed {seed}"
+        );
+        assert_eq!(
+            geo.out_bits,
+            own(net.output_elems().unwrap()),
+            "seed {seed}"
+        );
+        done += 1;
+    }
+    assert_eq!(
+        done, 4,
+        "four random models with per-element inputs and outputs"
+    );
 }

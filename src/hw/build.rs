@@ -476,6 +476,9 @@ pub fn build_part(
         dp.input_facts = en.elems.iter().map(|v| v.and_then(|v| v.facts)).collect();
     }
     dp.n_out = dp.outputs.len();
+    // (a part of the network has no bus)
+    dp.in_elems.clear();
+    dp.out_elems.clear();
     // the layers not built: empty plans, so the per-layer estimate keeps the model's indices
     let mut layers: Vec<LayerPlan> = Vec::with_capacity(nl);
     let mut it = std::mem::take(&mut dp.layers).into_iter().peekable();
@@ -593,6 +596,8 @@ fn datapath(
                 .collect(),
             None => Vec::new(),
         },
+        in_elems: net.input.elems.clone().unwrap_or_default(),
+        out_elems: net.output_elems().cloned().unwrap_or_default(),
     }
 }
 

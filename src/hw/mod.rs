@@ -277,6 +277,11 @@ pub struct Datapath {
     /// What is known of each input's bits (empty: nothing beyond its format; a partial build's
     /// inputs stand in for the values of the layers before).
     pub input_facts: Vec<Option<BitFacts>>,
+    /// Each input element's own format, with per-element formats (empty: every element is
+    /// `in_fmt`). The bus wrappers and the C driver pack each element in its own bits.
+    pub in_elems: Vec<Format>,
+    /// Each output element's own format, likewise (empty: every element is `out_fmt`).
+    pub out_elems: Vec<Format>,
 }
 
 impl Datapath {

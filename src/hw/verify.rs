@@ -373,6 +373,8 @@ mod tests {
             layers: vec![],
             clock_mhz: 100.0,
             input_facts: vec![],
+            in_elems: vec![],
+            out_elems: vec![],
         };
         (dp, [i, r, a, y])
     }

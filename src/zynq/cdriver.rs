@@ -152,6 +152,25 @@ pub fn driver(dp: &Datapath, net: &Network, iface: Interface, banner: &str) -> (
         })
         .collect();
     c.insert("in_elems", &elems);
+    // per-element packing of the bus words (zynq::Slot): the tables the driver packs by
+    let table = |sl: &[super::Slot]| -> Option<serde_json::Value> {
+        let list = |f: &dyn Fn(&super::Slot) -> u32| {
+            sl.iter()
+                .map(|s| f(s).to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        (!sl.is_empty()).then(|| {
+            serde_json::json!({
+                "pos": list(&|s| s.pos),
+                "bits": list(&|s| s.bits),
+                "shift": list(&|s| s.shift),
+                "signed": list(&|s| s.signed as u32),
+            })
+        })
+    };
+    c.insert("in_slots", &table(&g.in_slots));
+    c.insert("out_slots", &table(&g.out_slots));
     c.insert("reg_ctrl", &hex(super::REG_CTRL));
     c.insert("reg_status", &hex(super::REG_STATUS));
     c.insert("reg_hash_lo", &hex(super::REG_HASH_LO));

@@ -63,7 +63,8 @@ pub struct Geometry {
     pub w_out: u32,
     pub in_bits: u32,
     pub out_bits: u32,
-    /// 32-bit words of in_data / out_data (dense packing, element 0 in the low bits of word 0).
+    /// 32-bit words of in_data / out_data (dense packing, element 0 in the low bits of word 0;
+    /// with per-element formats each element in its own bits, see `Slot`).
     pub in_words: u32,
     pub out_words: u32,
     /// Byte offsets of IN[0] and OUT[0].
@@ -73,6 +74,43 @@ pub struct Geometry {
     pub addr_bits: u32,
     pub latency: u32,
     pub ii: u32,
+    /// Where each element sits in the bus words (empty: dense, `w_in` / `w_out` bits each).
+    pub in_slots: Vec<Slot>,
+    pub out_slots: Vec<Slot>,
+}
+
+/// An element of a vector with per-element formats on the bus: its own code, `bits` bits from
+/// bit `pos` of the words (0 bits: absent), and in the core's port the same value in the
+/// layer-wide format, whose code is this one shifted left by `shift` (sign- or zero-extended
+/// as `signed` says).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Slot {
+    pub pos: u32,
+    pub bits: u32,
+    pub shift: u32,
+    pub signed: bool,
+}
+
+/// The slots of elements of formats `elems` in a port of the layer-wide format `common`.
+fn slots(elems: &[crate::quant::Format], common: &crate::quant::Format) -> Vec<Slot> {
+    let mut pos = 0;
+    elems
+        .iter()
+        .map(|e| {
+            let s = Slot {
+                pos,
+                bits: e.bits,
+                shift: if e.bits == 0 {
+                    0
+                } else {
+                    (common.frac() - e.frac()).max(0) as u32
+                },
+                signed: e.signed,
+            };
+            pos += e.bits;
+            s
+        })
+        .collect()
 }
 
 fn clog2(v: u64) -> u32 {
@@ -85,8 +123,17 @@ fn clog2(v: u64) -> u32 {
 
 impl Geometry {
     pub fn new(dp: &Datapath) -> Geometry {
-        let in_bits = dp.n_in as u32 * dp.in_fmt.bits;
-        let out_bits = dp.n_out as u32 * dp.out_fmt.bits;
+        let in_slots = slots(&dp.in_elems, &dp.in_fmt);
+        let out_slots = slots(&dp.out_elems, &dp.out_fmt);
+        let packed = |sl: &[Slot], n: usize, w: u32| {
+            if sl.is_empty() {
+                n as u32 * w
+            } else {
+                sl.iter().map(|s| s.bits).sum()
+            }
+        };
+        let in_bits = packed(&in_slots, dp.n_in, dp.in_fmt.bits);
+        let out_bits = packed(&out_slots, dp.n_out, dp.out_fmt.bits);
         let in_words = in_bits.div_ceil(32).max(1);
         let out_words = out_bits.div_ceil(32).max(1);
         let out_base = IN_BASE + 4 * in_words;
@@ -105,7 +152,107 @@ impl Geometry {
             addr_bits: clog2(end).max(12),
             latency: dp.latency,
             ii: dp.ii,
+            in_slots,
+            out_slots,
         }
+    }
+    /// The core's in_data from the bus bits `src`: (declaration lines, the port's expression).
+    /// Dense: the low in_bits of `src`. With per-element formats, `core_in`: each element's
+    /// code extended and shifted into its slot of the layer-wide format (a 0-bit one is 0).
+    fn in_unpack(&self, src: &str) -> (String, String) {
+        if self.in_slots.is_empty() {
+            return (String::new(), format!("{src}[{}:0]", self.in_bits - 1));
+        }
+        let w = self.w_in;
+        let parts: Vec<String> = self
+            .in_slots
+            .iter()
+            .rev()
+            .map(|s| {
+                if s.bits == 0 {
+                    return format!("{w}'d0");
+                }
+                let top = s.pos + s.bits - 1;
+                let mut p = Vec::new();
+                let ext = w.saturating_sub(s.bits + s.shift);
+                if ext > 0 {
+                    p.push(if s.signed {
+                        format!("{{{ext}{{{src}[{top}]}}}}")
+                    } else {
+                        format!("{ext}'d0")
+                    });
+                }
+                p.push(format!("{src}[{top}:{}]", s.pos));
+                if s.shift > 0 {
+                    p.push(format!("{}'d0", s.shift));
+                }
+                p.join(", ")
+            })
+            .collect();
+        (
+            format!(
+                "    // each element from its own bits into its slot of the layer-wide format
+    wire [{}:0] core_in = {{
+        {}
+    }};
+",
+                self.n_in as u32 * w - 1,
+                parts.join(
+                    ",
+        "
+                )
+            ),
+            "core_in".into(),
+        )
+    }
+    /// The bus bits of the core's out_data `src`: (declaration lines, the expression). Dense:
+    /// `src` itself. With per-element formats, `core_pk`: each element's own code taken from its
+    /// slot (the bits around it are copies of its sign or zeros, and sunk unread).
+    fn out_pack(&self, src: &str) -> (String, String) {
+        if self.out_slots.is_empty() {
+            return (String::new(), src.into());
+        }
+        let w = self.w_out;
+        let mut parts = Vec::new();
+        let mut unread = Vec::new();
+        for (e, s) in self.out_slots.iter().enumerate().rev() {
+            let base = e as u32 * w;
+            let (lo, hi) = (base + s.shift, base + s.shift + s.bits);
+            if s.bits > 0 {
+                parts.push(format!("{src}[{}:{lo}]", hi - 1));
+            }
+            if hi < base + w {
+                unread.push(format!("{src}[{}:{hi}]", base + w - 1));
+            }
+            if lo > base {
+                unread.push(format!("{src}[{}:{base}]", lo - 1));
+            }
+        }
+        let mut d = format!(
+            "    // each element's own code from its slot of the layer-wide format
+    wire [{}:0] core_pk = {{
+        {}
+    }};
+",
+            self.out_bits - 1,
+            parts.join(
+                ",
+        "
+            )
+        );
+        if !unread.is_empty() {
+            d.push_str(&format!(
+                "    wire core_out_unused = &{{1'b0,
+        {}
+    }};
+",
+                unread.join(
+                    ",
+        "
+                )
+            ));
+        }
+        (d, "core_pk".into())
     }
     /// IN_SHAPE / OUT_SHAPE register values (count | width << 16 | words << 24, each field clipped).
     pub fn in_shape(&self) -> u32 {
@@ -176,6 +323,18 @@ pub fn wrapper(
     c.insert("out_bits", &g.out_bits);
     c.insert("in_words", &g.in_words);
     c.insert("out_words", &g.out_words);
+    c.insert("core_out_bits", &(g.n_out as u32 * g.w_out));
+    let src = if iface == Interface::AxiStream {
+        "vec"
+    } else {
+        "in_q"
+    };
+    let (in_unpack, in_data) = g.in_unpack(src);
+    c.insert("in_unpack", &in_unpack);
+    c.insert("in_data", &in_data);
+    let (out_pack, out_data) = g.out_pack("core_out");
+    c.insert("out_pack", &out_pack);
+    c.insert("out_data", &out_data);
     match iface {
         Interface::None => None,
         Interface::AxiLite => {
