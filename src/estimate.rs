@@ -998,10 +998,6 @@ fn cast_luts(e: &Est, s: usize, from_frac: i32, fmt: &Format, need: u128) -> f64
     luts as f64
 }
 
-/// LUTs of a table or range index, `cw` bits wide with `w` index bits: each comparison against
-/// a constant the source's structure does not rule out costs about half a LUT per bit above the
-/// index bits (a carry chain), and with any comparison a LUT per index bit chooses 0, the last
-/// entry or the offset value.
 /// The taps whose OR the enable of ROM or register `op` reads (None without an enable), and its
 /// enable register (`rules::early_enable`) in `ff`: one flip-flop per distinct tap set, as the
 /// emitter builds them (`seen`: the tap sets already counted).
@@ -1017,6 +1013,10 @@ fn enable_ffs(
     Some(t)
 }
 
+/// LUTs of a table or range index, `cw` bits wide with `w` index bits: each comparison against
+/// a constant the source's structure does not rule out costs about half a LUT per bit above the
+/// index bits (a carry chain), and with any comparison a LUT per index bit chooses 0, the last
+/// entry or the offset value.
 fn index_luts(w: u32, cw: u32, clamps: u32) -> f64 {
     if clamps == 0 {
         0.0
