@@ -58,6 +58,15 @@ fn ring(mut p: Plan) -> Plan {
     p
 }
 
+/// `verilator --lint-only -Wall` on the RTL of `dp`, written into `dir` (top `top`).
+fn lint_rtl(dp: &mlp2rtl::hw::Datapath, dev: &target::Device, dir: &std::path::Path, top: &str) {
+    std::fs::create_dir_all(dir).unwrap();
+    for f in mlp2rtl::emit::verilog::emit(dp, "test", "0", dev.part) {
+        std::fs::write(dir.join(&f.name), &f.text).unwrap();
+    }
+    common::verilator_lint(&common::verilog_files(dir), top);
+}
+
 /// Small deterministic generator (xorshift) so the test needs no extra crate.
 struct Rng(u64);
 impl Rng {
@@ -410,13 +419,12 @@ fn random_models_on_dsp_chains() {
             check(&net, &p, 80, seed);
             if lint && chained < 12 {
                 let dp = build(&net, &p, dev, 200.0).unwrap();
-                let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
-                let dir = tmp.path().join(format!("s{seed}-{dsps}"));
-                std::fs::create_dir_all(&dir).unwrap();
-                for f in &files {
-                    std::fs::write(dir.join(&f.name), &f.text).unwrap();
-                }
-                common::verilator_lint(&common::verilog_files(&dir), &net.name);
+                lint_rtl(
+                    &dp,
+                    dev,
+                    &tmp.path().join(format!("s{seed}-{dsps}")),
+                    &net.name,
+                );
             }
         }
         chained += 1;
@@ -479,13 +487,7 @@ fn random_per_element_models_all_bindings() {
             check(&net, p, 60, seed);
             if lint && linted < 8 && pi == 2 {
                 let dp = build(&net, p, dev, 200.0).unwrap();
-                let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
-                let dir = tmp.path().join(format!("e{seed}"));
-                std::fs::create_dir_all(&dir).unwrap();
-                for f in &files {
-                    std::fs::write(dir.join(&f.name), &f.text).unwrap();
-                }
-                common::verilator_lint(&common::verilog_files(&dir), &net.name);
+                lint_rtl(&dp, dev, &tmp.path().join(format!("e{seed}")), &net.name);
                 linted += 1;
             }
         }
@@ -624,13 +626,12 @@ fn random_models_on_long_dsp_chains() {
                     }
                     if lint && linted < 10 && (dsps == 5 || (wroms > 0 && linted < 5)) {
                         let dp = build(&net, &p, dev, 200.0).unwrap();
-                        let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
-                        let dir = tmp.path().join(format!("f{fi}-s{seed}-{dense}"));
-                        std::fs::create_dir_all(&dir).unwrap();
-                        for f in &files {
-                            std::fs::write(dir.join(&f.name), &f.text).unwrap();
-                        }
-                        common::verilator_lint(&common::verilog_files(&dir), &net.name);
+                        lint_rtl(
+                            &dp,
+                            dev,
+                            &tmp.path().join(format!("f{fi}-s{seed}-{dense}")),
+                            &net.name,
+                        );
                         linted += 1;
                     }
                 }
@@ -775,13 +776,7 @@ fn long_programmes_with_weights_in_block_roms() {
             if codes > 0 { own += 1 } else { shared += 1 }
         }
         if lint {
-            let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
-            let dir = tmp.path().join(format!("l{seed}"));
-            std::fs::create_dir_all(&dir).unwrap();
-            for f in &files {
-                std::fs::write(dir.join(&f.name), &f.text).unwrap();
-            }
-            common::verilator_lint(&common::verilog_files(&dir), &net.name);
+            lint_rtl(&dp, dev, &tmp.path().join(format!("l{seed}")), &net.name);
         }
     }
     assert!(
@@ -821,7 +816,7 @@ fn long_programmes_in_lut_roms_are_pipelined() {
             .graph
             .node_weights()
             .filter_map(|n| match &n.op {
-                mlp2rtl::hw::Op::Rom { data, .. } => Some(data.len()),
+                Op::Rom { data, .. } => Some(data.len()),
                 _ => None,
             })
             .max()
@@ -829,14 +824,14 @@ fn long_programmes_in_lut_roms_are_pipelined() {
         let blocks = dp
             .graph
             .node_weights()
-            .filter(|n| n.label.contains("_b") && matches!(n.op, mlp2rtl::hw::Op::Rom { .. }))
+            .filter(|n| n.label.contains("_b") && matches!(n.op, Op::Rom { .. }))
             .count();
         if pipelined {
             assert!(blocks >= 5, "seed {seed}: {blocks} ROM blocks");
             let left: Vec<&str> = dp
                 .graph
                 .node_weights()
-                .filter(|n| matches!(&n.op, mlp2rtl::hw::Op::Rom { data, .. } if data.len() > 256))
+                .filter(|n| matches!(&n.op, Op::Rom { data, .. } if data.len() > 256))
                 .map(|n| n.label.as_str())
                 .collect();
             assert!(
@@ -848,13 +843,7 @@ fn long_programmes_in_lut_roms_are_pipelined() {
             assert_eq!(longest, 1024, "seed {seed}: the longest ROM");
         }
         if lint {
-            let files = mlp2rtl::emit::verilog::emit(&dp, "test", "0", dev.part);
-            let dir = tmp.path().join(format!("p{seed}"));
-            std::fs::create_dir_all(&dir).unwrap();
-            for f in &files {
-                std::fs::write(dir.join(&f.name), &f.text).unwrap();
-            }
-            common::verilator_lint(&common::verilog_files(&dir), &net.name);
+            lint_rtl(&dp, dev, &tmp.path().join(format!("p{seed}")), &net.name);
         }
     }
 }
